@@ -1,0 +1,1 @@
+"""rigdaq package."""
