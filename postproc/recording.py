@@ -1,0 +1,617 @@
+"""The HDF5 recording format: an incremental, crash-safe writer and a reader.
+
+The layout is documented in ``docs/recording-format.md``.  In short::
+
+    /                      attrs: format, schema_version, sample_rate_hz, ...
+    /channels/<name>       float32 (n,), chunked, extendible; attrs: units, role, gains ...
+    /gaps                  compound (index, lost_samples, reason), extendible
+    /snapshots             compound (start, stop, reason, label, sync_hz), extendible
+
+The writer opens the file in SWMR mode (single writer, multiple readers): all
+datasets are created up front, appends only resize them, and the file is
+flushed at least every ``flush_interval_s``.  Another process can open it
+with :func:`open_recording` while it is written (and call
+:meth:`Recording.refresh`), and a writer killed with SIGKILL leaves a file
+that opens and holds every sample up to its last flush.
+
+Examples
+--------
+>>> import tempfile, os
+>>> from postproc.model import rig_channels
+>>> path = os.path.join(tempfile.mkdtemp(), "demo.h5")
+>>> with RecordingWriter(path, rig_channels(), 100_000.0) as w:
+...     w.append(np.zeros((5, 1000)))
+...     _ = w.add_snapshot(0, 1000, "manual")
+>>> with open_recording(path) as rec:
+...     rec.n_samples, len(rec.snapshots), rec.complete
+(1000, 1, True)
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from collections.abc import Iterator, Mapping, Sequence
+from datetime import UTC, datetime
+from pathlib import Path
+from typing import Any
+
+import h5py
+import numpy as np
+
+from postproc.model import (
+    PROBE_ROLES,
+    SNAPSHOT_REASONS,
+    ChannelInfo,
+    FormatError,
+    Gap,
+    RigMetadata,
+    Snapshot,
+    SnapshotData,
+)
+
+FORMAT_NAME = "rotor-rig-recording"
+SCHEMA_VERSION = 1
+"""Version of the layout this module writes; the reader accepts 1..SCHEMA_VERSION."""
+
+_REASON_LEN = 64
+_LABEL_LEN = 128
+GAP_DTYPE = np.dtype([("index", "<i8"), ("lost_samples", "<i8"), ("reason", f"S{_REASON_LEN}")])
+SNAPSHOT_DTYPE = np.dtype(
+    [
+        ("start", "<i8"),
+        ("stop", "<i8"),
+        ("reason", "S16"),
+        ("label", f"S{_LABEL_LEN}"),
+        ("sync_hz", "<f8"),
+    ]
+)
+_CHANNEL_ATTRS = (
+    "role",
+    "physical_channel",
+    "amp_gain",
+    "inverted",
+    "probe_gain_v_per_m",
+    "dc_offset_m",
+    "calibration_id",
+    "sensor_angle_deg",
+)
+
+
+def _encode(text: str, length: int) -> bytes:
+    raw = text.encode("utf-8")
+    if len(raw) > length:
+        raw = raw[:length]
+        while raw:  # never cut a multi-byte character in half
+            try:
+                raw.decode("utf-8")
+                break
+            except UnicodeDecodeError:
+                raw = raw[:-1]
+    return raw
+
+
+def _decode(value: bytes | str) -> str:
+    return value.decode("utf-8") if isinstance(value, bytes) else str(value)
+
+
+class RecordingWriter:
+    """Write a recording incrementally, crash-safe and readable while written.
+
+    Parameters
+    ----------
+    path
+        File to create (an existing file is an error: recordings are never
+        overwritten by accident).
+    channels
+        The acquired channels, in the order of the rows given to :meth:`append`.
+    sample_rate_hz
+        The *actual* sample rate (as coerced by the board).
+    metadata
+        Rig and test description.
+    source, device
+        Who produced the data (``"nidaqmx"``, ``"mock"``, ``"replay"``,
+        ``"legacy"``, ``"simulator"``) and a human-readable device name.
+    requested_rate_hz
+        The rate the user asked for (NaN if not applicable).
+    settings
+        The producing application's full settings, JSON-serialisable; stored
+        verbatim so the run can be reproduced.
+    start_time
+        Wall-clock time of the first sample (default: now, UTC).
+    flush_interval_s
+        Longest time between flushes during :meth:`append`.
+    chunk_samples
+        HDF5 chunk length per channel.
+    swmr
+        Open in SWMR mode (default).  Off only for one-shot writers such as
+        the legacy import, which then may add auxiliary datasets.
+    """
+
+    def __init__(
+        self,
+        path: str | Path,
+        channels: Sequence[ChannelInfo],
+        sample_rate_hz: float,
+        *,
+        metadata: RigMetadata | None = None,
+        source: str = "",
+        device: str = "",
+        requested_rate_hz: float | None = None,
+        settings: Mapping[str, Any] | None = None,
+        start_time: datetime | None = None,
+        flush_interval_s: float = 1.0,
+        chunk_samples: int = 65536,
+        swmr: bool = True,
+    ) -> None:
+        self.path = Path(path)
+        channels = tuple(channels)
+        if not channels:
+            raise ValueError(f"{self.path}: a recording needs at least one channel")
+        names = [c.name for c in channels]
+        if len(set(names)) != len(names):
+            raise ValueError(f"{self.path}: channel names must be unique, got {names}")
+        probe_roles = [c.role for c in channels if c.is_probe]
+        if len(set(probe_roles)) != len(probe_roles):
+            raise ValueError(f"{self.path}: each probe role may appear once, got {probe_roles}")
+        if not (math.isfinite(sample_rate_hz) and sample_rate_hz > 0):
+            raise ValueError(f"{self.path}: sample_rate_hz must be > 0, got {sample_rate_hz}")
+        if not flush_interval_s > 0:
+            raise ValueError(f"{self.path}: flush_interval_s must be > 0, got {flush_interval_s}")
+        if chunk_samples < 1024:
+            raise ValueError(f"{self.path}: chunk_samples must be >= 1024, got {chunk_samples}")
+        if self.path.exists():
+            raise FileExistsError(f"{self.path}: file exists; recordings are never overwritten")
+        settings_json = json.dumps(dict(settings or {}), sort_keys=True, default=str)
+        self.channels = channels
+        self.sample_rate_hz = float(sample_rate_hz)
+        self.flush_interval_s = float(flush_interval_s)
+        self._n = 0
+        self._flushed_n = 0
+        self._n_gaps = 0
+        self._n_snapshots = 0
+        self._closed = False
+        start = start_time or datetime.now(UTC)
+        if start.tzinfo is None:
+            start = start.replace(tzinfo=UTC)
+
+        # ~4 chunks per channel in the chunk cache keeps partial chunks resident
+        cache = max(1 << 20, 4 * chunk_samples * 4 * len(channels))
+        self._file = h5py.File(self.path, "w", libver="latest", rdcc_nbytes=cache)
+        f = self._file
+        try:
+            f.attrs["format"] = FORMAT_NAME
+            f.attrs["schema_version"] = SCHEMA_VERSION
+            f.attrs["sample_rate_hz"] = self.sample_rate_hz
+            f.attrs["requested_rate_hz"] = (
+                float("nan") if requested_rate_hz is None else float(requested_rate_hz)
+            )
+            f.attrs["start_time"] = start.isoformat()
+            f.attrs["source"] = source
+            f.attrs["device"] = device
+            f.attrs["metadata_json"] = json.dumps((metadata or RigMetadata()).to_dict())
+            f.attrs["settings_json"] = settings_json
+            f.attrs["closed_cleanly"] = False
+            f.attrs["created_by"] = "postproc.recording"
+            grp = f.create_group("channels")
+            grp.attrs["order"] = json.dumps(names)
+            self._datasets = []
+            for ch in channels:
+                ds = grp.create_dataset(
+                    ch.name,
+                    shape=(0,),
+                    maxshape=(None,),
+                    dtype="<f4",
+                    chunks=(chunk_samples,),
+                )
+                ds.attrs["units"] = ch.raw_units
+                for key in _CHANNEL_ATTRS:
+                    ds.attrs[key] = getattr(ch, key)
+                self._datasets.append(ds)
+            self._gaps = f.create_dataset(
+                "gaps", shape=(0,), maxshape=(None,), dtype=GAP_DTYPE, chunks=(256,)
+            )
+            self._gaps.attrs["units"] = json.dumps(
+                {"index": "sample", "lost_samples": "sample periods", "reason": "text"}
+            )
+            self._snaps = f.create_dataset(
+                "snapshots", shape=(0,), maxshape=(None,), dtype=SNAPSHOT_DTYPE, chunks=(256,)
+            )
+            self._snaps.attrs["units"] = json.dumps(
+                {"start": "sample", "stop": "sample", "reason": "text", "label": "text",
+                 "sync_hz": "Hz"}
+            )
+            self._swmr = swmr
+            if swmr:
+                f.swmr_mode = True
+            f.flush()
+        except Exception:
+            f.close()
+            raise
+        self._last_flush = time.monotonic()
+
+    # -- writing -----------------------------------------------------------------
+    @property
+    def n_samples(self) -> int:
+        """Samples per channel appended so far."""
+        return self._n
+
+    @property
+    def flushed_samples(self) -> int:
+        """Samples per channel that had reached the file at the last flush."""
+        return self._flushed_n
+
+    @property
+    def file(self) -> h5py.File:
+        """The open h5py file (for auxiliary datasets when ``swmr=False``)."""
+        return self._file
+
+    def _check_open(self) -> None:
+        if self._closed:
+            raise ValueError(f"{self.path}: recording is closed")
+
+    def append(self, block: np.ndarray) -> None:
+        """Append a block of samples, shape ``(n_channels, n)``, in raw units."""
+        self._check_open()
+        block = np.asarray(block)
+        if block.ndim != 2 or block.shape[0] != len(self.channels):
+            raise ValueError(
+                f"{self.path}: block shape {block.shape} does not match "
+                f"({len(self.channels)}, n) for channels {[c.name for c in self.channels]}"
+            )
+        n = block.shape[1]
+        if n:
+            new = self._n + n
+            for row, ds in zip(block, self._datasets, strict=True):
+                ds.resize((new,))
+                ds[self._n : new] = row
+            self._n = new
+        if time.monotonic() - self._last_flush >= self.flush_interval_s:
+            self.flush()
+
+    def add_gap(self, lost_samples: int, reason: str) -> Gap:
+        """Record that ``lost_samples`` sample periods are missing before the next sample.
+
+        Use ``-1`` when the count is unknown (it then counts as zero in
+        :meth:`Recording.time_at`).
+        """
+        self._check_open()
+        lost = int(lost_samples)
+        if lost < -1:
+            raise ValueError(f"{self.path}: lost_samples must be >= 0 or -1 (unknown), got {lost}")
+        gap = Gap(self._n, lost, reason)
+        self._gaps.resize((self._n_gaps + 1,))
+        self._gaps[self._n_gaps] = (gap.index, gap.lost_samples, _encode(reason, _REASON_LEN))
+        self._n_gaps += 1
+        self.flush()
+        return gap
+
+    def add_snapshot(
+        self, start: int, stop: int, reason: str, label: str = "", sync_hz: float = math.nan
+    ) -> int:
+        """Mark ``[start, stop)`` of the stored samples as a snapshot; returns its index.
+
+        The range may reach past the samples appended so far (a timed save
+        that is still filling); readers ignore it until the data are there.
+        """
+        self._check_open()
+        snap = Snapshot(int(start), int(stop), reason, label, float(sync_hz))
+        self._snaps.resize((self._n_snapshots + 1,))
+        self._snaps[self._n_snapshots] = (
+            snap.start,
+            snap.stop,
+            _encode(reason, 16),
+            _encode(label, _LABEL_LEN),
+            snap.sync_hz,
+        )
+        self._n_snapshots += 1
+        self.flush()
+        return self._n_snapshots - 1
+
+    def flush(self) -> None:
+        """Push everything appended so far to the file (readers and crash survivors see it)."""
+        self._check_open()
+        self._file.flush()
+        self._flushed_n = self._n
+        self._last_flush = time.monotonic()
+
+    def close(self) -> None:
+        """Flush, close, and mark the file as closed cleanly."""
+        if self._closed:
+            return
+        try:
+            self._file.flush()
+        finally:
+            self._file.close()
+            self._closed = True
+        self._flushed_n = self._n
+        # SWMR forbids attribute changes while open; mark completion afterwards.
+        with h5py.File(self.path, "r+", libver="latest") as f:
+            f.attrs["closed_cleanly"] = True
+
+    def __enter__(self) -> RecordingWriter:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def open_recording(path: str | Path) -> Recording:
+    """Open a recording for reading (also while it is being written).
+
+    Raises
+    ------
+    FormatError
+        If the file is not a recording, is of an unknown or newer schema, or a
+        dataset is malformed.  The message names the file and the field.
+    FileNotFoundError
+        If there is no such file.
+    """
+    return Recording(path)
+
+
+class Recording:
+    """Read access to a recording; see :func:`open_recording`."""
+
+    def __init__(self, path: str | Path) -> None:
+        self.path = Path(path)
+        if not self.path.is_file():
+            raise FileNotFoundError(f"{self.path}: no such recording file")
+        try:
+            self._file = h5py.File(self.path, "r", libver="latest", swmr=True)
+        except OSError as err:
+            try:
+                self._file = h5py.File(self.path, "r")
+            except OSError:
+                raise FormatError(f"{self.path}: not a readable HDF5 file ({err})") from None
+        try:
+            self._load_header()
+            self.refresh()
+        except FormatError:
+            self._file.close()
+            raise
+        except (KeyError, ValueError, TypeError) as err:
+            self._file.close()
+            raise FormatError(f"{self.path}: malformed recording ({err})") from None
+
+    # -- header --------------------------------------------------------------------
+    def _attr(self, name: str, where: h5py.HLObject | None = None) -> Any:
+        obj = self._file if where is None else where
+        if name not in obj.attrs:
+            raise FormatError(f"{self.path}: attribute {obj.name}@{name} is missing")
+        value = obj.attrs[name]
+        return _decode(value) if isinstance(value, bytes) else value
+
+    def _load_header(self) -> None:
+        f = self._file
+        fmt = f.attrs.get("format")
+        if fmt is None or _decode(fmt) != FORMAT_NAME:
+            raise FormatError(
+                f"{self.path}: not a rig recording (attribute /@format is {fmt!r}, "
+                f"expected {FORMAT_NAME!r})"
+            )
+        version = self._attr("schema_version")
+        if isinstance(version, np.generic):
+            version = version.item()
+        if not isinstance(version, (int, np.integer)) or not 1 <= int(version) <= SCHEMA_VERSION:
+            raise FormatError(
+                f"{self.path}: schema_version {version} is not supported; this version of "
+                f"postproc reads schema 1..{SCHEMA_VERSION} (a newer file needs a newer postproc)"
+            )
+        self.schema_version = int(version)
+        self.sample_rate_hz = float(self._attr("sample_rate_hz"))
+        if not (math.isfinite(self.sample_rate_hz) and self.sample_rate_hz > 0):
+            raise FormatError(f"{self.path}: /@sample_rate_hz must be > 0, got {self.sample_rate_hz}")
+        self.requested_rate_hz = float(f.attrs.get("requested_rate_hz", math.nan))
+        self.start_time = datetime.fromisoformat(self._attr("start_time"))
+        self.source = str(self._attr("source"))
+        self.device = str(self._attr("device"))
+        try:
+            self.metadata = RigMetadata.from_dict(json.loads(self._attr("metadata_json")))
+            self.settings: dict[str, Any] = json.loads(self._attr("settings_json"))
+        except (json.JSONDecodeError, TypeError) as err:
+            raise FormatError(f"{self.path}: /@metadata_json or /@settings_json: {err}") from None
+        if "channels" not in f:
+            raise FormatError(f"{self.path}: group /channels is missing")
+        grp = f["channels"]
+        order = json.loads(self._attr("order", grp))
+        channels = []
+        self._datasets = []
+        for name in order:
+            if name not in grp:
+                raise FormatError(f"{self.path}: dataset /channels/{name} is missing")
+            ds = grp[name]
+            if ds.ndim != 1:
+                raise FormatError(f"{self.path}: /channels/{name} must be 1-D, has shape {ds.shape}")
+            kwargs = {key: ds.attrs[key] for key in _CHANNEL_ATTRS if key in ds.attrs}
+            kwargs = {k: _decode(v) if isinstance(v, bytes) else v for k, v in kwargs.items()}
+            for key in ("amp_gain", "probe_gain_v_per_m", "dc_offset_m", "sensor_angle_deg"):
+                if key in kwargs:
+                    kwargs[key] = float(kwargs[key])
+            if "inverted" in kwargs:
+                kwargs["inverted"] = bool(kwargs["inverted"])
+            try:
+                channels.append(
+                    ChannelInfo(name=name, raw_units=self._attr("units", ds), **kwargs)
+                )
+            except ValueError as err:
+                raise FormatError(f"{self.path}: /channels/{name}: {err}") from None
+            self._datasets.append(ds)
+        self.channels: tuple[ChannelInfo, ...] = tuple(channels)
+        for name, dtype in (("gaps", GAP_DTYPE), ("snapshots", SNAPSHOT_DTYPE)):
+            if name not in f:
+                raise FormatError(f"{self.path}: dataset /{name} is missing")
+            missing = set(dtype.names or ()) - set(f[name].dtype.names or ())
+            if missing:
+                raise FormatError(f"{self.path}: /{name} lacks field(s) {sorted(missing)}")
+
+    def refresh(self) -> None:
+        """Re-read sizes, gaps and snapshots (for a file still being written)."""
+        for ds in self._datasets:
+            ds.refresh()
+        self._file["gaps"].refresh()
+        self._file["snapshots"].refresh()
+        # after a crash the channels may differ by one unflushed block: use the common part
+        self.n_samples = min((ds.shape[0] for ds in self._datasets), default=0)
+        rows = self._file["gaps"][()]
+        self.gaps = tuple(
+            Gap(int(r["index"]), int(r["lost_samples"]), _decode(r["reason"])) for r in rows
+        )
+        self._lost_before = np.cumsum([max(g.lost_samples, 0) for g in self.gaps])
+        snaps = []
+        self.warnings: list[str] = []
+        for i, r in enumerate(self._file["snapshots"][()]):
+            reason = _decode(r["reason"])
+            try:
+                snap = Snapshot(
+                    int(r["start"]), int(r["stop"]), reason, _decode(r["label"]),
+                    float(r["sync_hz"]),
+                )
+            except ValueError as err:
+                self.warnings.append(f"/snapshots[{i}] ignored: {err}")
+                continue
+            if snap.stop > self.n_samples:
+                self.warnings.append(
+                    f"/snapshots[{i}] [{snap.start}, {snap.stop}) reaches past the "
+                    f"{self.n_samples} stored samples; ignored"
+                )
+                continue
+            snaps.append(snap)
+        self.snapshots: tuple[Snapshot, ...] = tuple(snaps)
+        self.complete = bool(self._file.attrs.get("closed_cleanly", False))
+
+    # -- queries ------------------------------------------------------------------
+    @property
+    def duration_s(self) -> float:
+        """Time spanned by the stored samples, including recorded gaps."""
+        if self.n_samples == 0:
+            return 0.0
+        return self.time_at(self.n_samples - 1) + 1.0 / self.sample_rate_hz
+
+    @property
+    def probe_roles(self) -> tuple[str, ...]:
+        """Probe roles present, in FH, FV, RH, RV order."""
+        present = {c.role for c in self.channels if c.is_probe}
+        return tuple(r for r in PROBE_ROLES if r in present)
+
+    def channel(self, name_or_role: str) -> ChannelInfo:
+        """The channel with that name, or else the first with that role."""
+        for ch in self.channels:
+            if ch.name == name_or_role:
+                return ch
+        for ch in self.channels:
+            if ch.role == name_or_role:
+                return ch
+        raise KeyError(
+            f"{self.path}: no channel named or with role {name_or_role!r}; "
+            f"channels are {[c.name for c in self.channels]}"
+        )
+
+    def time_at(self, index: int | np.ndarray) -> float | np.ndarray:
+        """Seconds from the first sample to stored sample ``index``, gaps included.
+
+        Gaps of unknown length (``lost_samples == -1``) count as zero.
+        """
+        idx = np.asarray(index, dtype=np.int64)
+        if self.gaps:
+            gap_idx = np.array([g.index for g in self.gaps], dtype=np.int64)
+            k = np.searchsorted(gap_idx, idx, side="right")
+            lost = np.where(k > 0, self._lost_before[np.maximum(k - 1, 0)], 0)
+        else:
+            lost = 0
+        t = (idx + lost) / self.sample_rate_hz
+        return float(t) if np.ndim(t) == 0 else t
+
+    def _check_range(self, start: int, stop: int) -> None:
+        if not 0 <= start < stop <= self.n_samples:
+            raise ValueError(
+                f"{self.path}: sample range [{start}, {stop}) is outside the "
+                f"{self.n_samples} stored samples"
+            )
+
+    def read_raw(self, start: int, stop: int, names: Sequence[str] | None = None) -> np.ndarray:
+        """Raw samples ``[start, stop)`` of the named channels (all by default), float64."""
+        self._check_range(start, stop)
+        chans = self.channels if names is None else [self.channel(n) for n in names]
+        out = np.empty((len(chans), stop - start), dtype=np.float64)
+        by_name = {c.name: ds for c, ds in zip(self.channels, self._datasets, strict=True)}
+        for row, ch in zip(out, chans, strict=True):
+            row[:] = by_name[ch.name][start:stop]
+        return out
+
+    def read_window(self, start: int, stop: int, *, _snapshot: Snapshot | None = None,
+                    _index: int = -1) -> SnapshotData:
+        """Converted samples of any index range (see :meth:`read_snapshot`)."""
+        snap = _snapshot or Snapshot(start, stop, "manual")
+        raw = self.read_raw(start, stop)
+        probes: dict[str, np.ndarray] = {}
+        raw_v: dict[str, np.ndarray] = {}
+        spare: dict[str, np.ndarray] = {}
+        tach = None
+        tach_units = ""
+        for ch, row in zip(self.channels, raw, strict=True):
+            if ch.is_probe:
+                probes[ch.role] = ch.to_displacement_m(row)
+                if ch.raw_units == "V":
+                    raw_v[ch.role] = row
+            elif ch.role == "tach" and tach is None:
+                tach, tach_units = row, ch.raw_units
+            else:
+                spare[ch.name] = row
+        inside = tuple(g for g in self.gaps if start < g.index < stop)
+        return SnapshotData(
+            index=_index,
+            snapshot=snap,
+            sample_rate_hz=self.sample_rate_hz,
+            t0_s=float(self.time_at(start)),
+            probes_m=probes,
+            tach=tach,
+            tach_units=tach_units,
+            raw_v=raw_v,
+            spare=spare,
+            gaps=inside,
+        )
+
+    def read_snapshot(self, i: int) -> SnapshotData:
+        """Snapshot ``i``: probes in metres (+X, +Y, inversion applied) and the tach.
+
+        Only the snapshot's samples are read from disk.
+        """
+        if not -len(self.snapshots) <= i < len(self.snapshots):
+            raise IndexError(f"{self.path}: snapshot {i} does not exist ({len(self.snapshots)} stored)")
+        i %= len(self.snapshots)
+        snap = self.snapshots[i]
+        return self.read_window(snap.start, snap.stop, _snapshot=snap, _index=i)
+
+    def iter_snapshots(self) -> Iterator[SnapshotData]:
+        """Every snapshot in order, one at a time."""
+        for i in range(len(self.snapshots)):
+            yield self.read_snapshot(i)
+
+    def close(self) -> None:
+        """Close the file."""
+        self._file.close()
+
+    def __enter__(self) -> Recording:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def __repr__(self) -> str:
+        return (
+            f"Recording({str(self.path)!r}, {len(self.channels)} channels, "
+            f"{self.n_samples} samples at {self.sample_rate_hz:g} Hz, "
+            f"{len(self.snapshots)} snapshots, {len(self.gaps)} gaps)"
+        )
+
+
+__all__ = [
+    "FORMAT_NAME",
+    "SCHEMA_VERSION",
+    "SNAPSHOT_REASONS",
+    "Recording",
+    "RecordingWriter",
+    "open_recording",
+]
