@@ -320,15 +320,32 @@ class RecordingWriter:
         """Flush, close, and mark the file as closed cleanly."""
         if self._closed:
             return
+        self._closed = True
         try:
             self._file.flush()
+            self._flushed_n = self._n
         finally:
+            # after a write failure (disk full) the file still holds everything up
+            # to the last successful flush; closing must not lose that
             self._file.close()
-            self._closed = True
-        self._flushed_n = self._n
         # SWMR forbids attribute changes while open; mark completion afterwards.
         with h5py.File(self.path, "r+", libver="latest") as f:
             f.attrs["closed_cleanly"] = True
+
+    def abort(self) -> None:
+        """Close after a write failure without raising; the file keeps what was flushed."""
+        if self._closed:
+            return
+        self._closed = True
+        try:
+            self._file.flush()
+            self._flushed_n = self._n
+        except (OSError, RuntimeError, ValueError):
+            pass
+        try:
+            self._file.close()
+        except (OSError, RuntimeError, ValueError):
+            pass
 
     def __enter__(self) -> RecordingWriter:
         return self
