@@ -1,0 +1,429 @@
+"""Amplitude spectra, cascade/waterfall data, sub-synchronous whirl (postprocessing.md §8).
+
+Window and amplitude correction
+-------------------------------
+:func:`amplitude_spectrum` removes the mean (the mean position is the
+centerline's business and its leakage would swamp low bins), multiplies by the
+window ``w`` and scales the one-sided FFT magnitude by ``2 / Σw`` (``1 / Σw``
+at DC and Nyquist).  A sinusoid of amplitude A whose frequency falls exactly
+on a bin therefore reads A (0-peak, in the units of the input) for every
+window.  Between bins the reading is low by the window's scallop loss:
+up to 15 % for ``"hann"`` (the default: narrow main lobe, −31 dB first
+side lobe, fast side-lobe decay — the right choice for a cascade), below
+0.1 % for ``"flattop"``, up to 36 % for ``"rect"``.
+:func:`interpolate_peak` recovers the true frequency and amplitude of a
+tone from a Hann spectrum exactly (ratio of the two largest bins, the
+closed-form Hann kernel), which :func:`subsync_peak` uses.
+
+Cascade vs waterfall
+--------------------
+Both are the same stack of per-snapshot spectra; a *cascade* is plotted
+against rotor **speed**, a *waterfall* against **time** (the source insists
+on the distinction).  :class:`CascadeWriter` streams the rows into an HDF5
+file (``spectra.h5``) so memory does not grow with the recording.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Literal
+
+import numpy as np
+import scipy.fft
+import scipy.signal
+
+Window = Literal["hann", "flattop", "rect"]
+_WINDOWS: tuple[str, ...] = ("hann", "flattop", "rect")
+
+_window_cache: dict[tuple[str, int], np.ndarray] = {}
+
+
+def _window(name: str, n: int) -> np.ndarray:
+    if name not in _WINDOWS:
+        raise ValueError(f"window {name!r} is not one of {_WINDOWS}")
+    key = (name, n)
+    w = _window_cache.get(key)
+    if w is None:
+        if name == "rect":
+            w = np.ones(n)
+        else:
+            w = scipy.signal.get_window(name, n, fftbins=True)
+        if len(_window_cache) > 16:
+            _window_cache.clear()
+        _window_cache[key] = w
+    return w
+
+
+def amplitude_spectrum(
+    x: np.ndarray, fs: float, *, window: Window = "hann", detrend: bool = True, axis: int = -1
+) -> tuple[np.ndarray, np.ndarray]:
+    """One-sided amplitude spectrum, 0-peak, in the units of ``x``.
+
+    Parameters
+    ----------
+    x
+        Signal(s); the transform runs along ``axis``.
+    fs
+        Sample rate, Hz (> 0).
+    window
+        ``"hann"`` (default), ``"flattop"`` or ``"rect"``; see the module notes
+        for the amplitude correction and scallop loss.
+    detrend
+        Remove the mean first (default).
+    axis
+        Axis of time.
+
+    Returns
+    -------
+    freq_hz, amp
+        Bin frequencies (``fs·k/n``) and 0-peak amplitudes.
+
+    Examples
+    --------
+    >>> fs, n = 1000.0, 1000
+    >>> t = np.arange(n) / fs
+    >>> f, a = amplitude_spectrum(3.0 * np.cos(2 * np.pi * 50.0 * t), fs)
+    >>> round(float(a[50]), 9)
+    3.0
+    """
+    if not (np.isfinite(fs) and fs > 0):
+        raise ValueError(f"fs must be > 0 and finite, got {fs}")
+    x = np.asarray(x, dtype=np.float64)
+    n = x.shape[axis]
+    if n < 2:
+        raise ValueError(f"amplitude_spectrum needs at least 2 samples along axis {axis}, got {n}")
+    if detrend:
+        x = x - x.mean(axis=axis, keepdims=True)
+    w = _window(window, n)
+    shape = [1] * x.ndim
+    shape[axis] = n
+    spec = scipy.fft.rfft(x * w.reshape(shape), axis=axis)
+    amp = np.abs(spec) * (2.0 / w.sum())
+    sl_dc = [slice(None)] * x.ndim
+    sl_dc[axis] = slice(0, 1)
+    amp[tuple(sl_dc)] *= 0.5
+    if n % 2 == 0:
+        sl_ny = [slice(None)] * x.ndim
+        sl_ny[axis] = slice(-1, None)
+        amp[tuple(sl_ny)] *= 0.5
+    return scipy.fft.rfftfreq(n, 1.0 / fs), amp
+
+
+def interpolate_peak(freq_hz: np.ndarray, amp: np.ndarray, k: int) -> tuple[float, float]:
+    """Frequency and amplitude of a tone near bin ``k`` of a **Hann** spectrum.
+
+    Uses the larger neighbour: with ``α = a[k±1]/a[k]`` the offset is
+    ``δ = ±(2α − 1)/(α + 1)`` bins and the amplitude ``a[k]·(1 − δ²)/sinc(δ)``
+    (the Hann kernel), exact for one tone away from DC and Nyquist.
+
+    Examples
+    --------
+    >>> fs, n = 1000.0, 1000
+    >>> t = np.arange(n) / fs
+    >>> f, a = amplitude_spectrum(2.0 * np.sin(2 * np.pi * 100.4 * t), fs)
+    >>> fk, ak = interpolate_peak(f, a, int(np.argmax(a)))
+    >>> round(fk, 3), round(ak, 3)
+    (100.4, 2.0)
+    """
+    if k <= 0 or k >= amp.size - 1 or amp[k] <= 0:
+        return float(freq_hz[k]), float(amp[k])
+    left, right = amp[k - 1], amp[k + 1]
+    if right >= left:
+        alpha = right / amp[k]
+        delta = (2 * alpha - 1) / (alpha + 1)
+    else:
+        alpha = left / amp[k]
+        delta = -(2 * alpha - 1) / (alpha + 1)
+    delta = float(np.clip(delta, -0.5, 0.5))  # a second tone nearby can push it out
+    df = float(freq_hz[1] - freq_hz[0])
+    gain = np.sinc(delta) / (1.0 - delta * delta)
+    return float(freq_hz[k] + delta * df), float(amp[k] / gain)
+
+
+@dataclass(frozen=True)
+class SubsyncPeak:
+    """The largest sub-synchronous peak of one spectrum."""
+
+    freq_hz: float
+    amp: float
+    whirl_ratio: float
+
+
+def subsync_band(
+    freq_hz: np.ndarray, speed_hz: float, *, min_ratio: float = 0.1, max_ratio: float = 0.9
+) -> np.ndarray:
+    """Mask of the bins searched for sub-synchronous whirl.
+
+    ``min_ratio·f_sync ≤ f ≤ max_ratio·f_sync``, and at least 4 bins away from
+    DC and from 1X (the Hann main lobe is ±2 bins wide and a coast-down smears
+    1X over about two more).
+    """
+    df = float(freq_hz[1] - freq_hz[0])
+    lo = max(min_ratio * speed_hz, 4 * df)
+    hi = min(max_ratio * speed_hz, speed_hz - 4 * df)
+    return (freq_hz >= lo) & (freq_hz <= hi)
+
+
+def subsync_peak(
+    freq_hz: np.ndarray,
+    amp: np.ndarray,
+    speed_hz: float,
+    *,
+    min_ratio: float = 0.1,
+    max_ratio: float = 0.9,
+) -> tuple[float, float, float]:
+    """Largest sub-synchronous peak: (peak_hz, peak_amp, whirl_ratio).
+
+    The peak is refined by :func:`interpolate_peak` (exact for a Hann
+    spectrum).  Returns NaNs when the speed is unknown or the band is empty.
+
+    Parameters
+    ----------
+    freq_hz, amp
+        A spectrum from :func:`amplitude_spectrum` (``window="hann"``).
+    speed_hz
+        Synchronous frequency.
+    min_ratio, max_ratio
+        Search band as fractions of the synchronous frequency (see
+        :func:`subsync_band`).
+    """
+    nan3 = (float("nan"),) * 3
+    if not (np.isfinite(speed_hz) and speed_hz > 0):
+        return nan3
+    band = np.flatnonzero(subsync_band(freq_hz, speed_hz, min_ratio=min_ratio, max_ratio=max_ratio))
+    if band.size == 0 or not np.all(np.isfinite(amp[band])):
+        return nan3
+    k = int(band[np.argmax(amp[band])])
+    f, a = interpolate_peak(freq_hz, amp, k)
+    return f, a, f / speed_hz
+
+
+def order_lines(speed_hz: np.ndarray, orders: Sequence[float]) -> dict[float, np.ndarray]:
+    """Frequency of each order line at each speed, ``n·f_sync``."""
+    s = np.asarray(speed_hz, dtype=np.float64)
+    return {float(n): n * s for n in orders}
+
+
+@dataclass(frozen=True)
+class WhirlEvent:
+    """One stretch of sub-synchronous vibration above a threshold.
+
+    ``onset_*`` is where it started and ``end_*`` where it stopped, in recording
+    (time) order; speeds are interpolated linearly at the threshold crossing.
+    ``open_start``/``open_end`` say the stretch was already present at the first
+    point / still present at the last (the true onset/end lies outside the data).
+    """
+
+    onset_rpm: float
+    end_rpm: float
+    onset_time_s: float
+    end_time_s: float
+    peak_amp: float
+    open_start: bool
+    open_end: bool
+
+
+def _crossing(t0: float, t1: float, a0: float, a1: float, thr: float) -> float:
+    if not (np.isfinite(a0) and np.isfinite(a1)) or a1 == a0:
+        return 0.5 * (t0 + t1)
+    return t0 + (thr - a0) / (a1 - a0) * (t1 - t0)
+
+
+def whirl_events(
+    time_s: np.ndarray,
+    speed_rpm: np.ndarray,
+    amp: np.ndarray,
+    threshold: float,
+    *,
+    min_points: int = 2,
+) -> list[WhirlEvent]:
+    """Onset and end speeds of sub-synchronous vibration above ``threshold``.
+
+    Points are taken in time order; a stretch of at least ``min_points``
+    consecutive points with ``amp > threshold`` is an event (a single noisy
+    point is not).  NaN amplitudes count as below the threshold.
+
+    Examples
+    --------
+    >>> t = np.arange(6.0)
+    >>> rpm = 60_000 - 10_000 * t
+    >>> amp = np.array([0.0, 0.0, 2.0, 2.0, 0.0, 0.0])
+    >>> ev = whirl_events(t, rpm, amp, 1.0)[0]
+    >>> ev.onset_rpm, ev.end_rpm
+    (45000.0, 25000.0)
+    """
+    t = np.asarray(time_s, dtype=np.float64)
+    s = np.asarray(speed_rpm, dtype=np.float64)
+    a = np.asarray(amp, dtype=np.float64)
+    if not (t.shape == s.shape == a.shape):
+        raise ValueError(f"time, speed and amp must have equal shapes, got {t.shape}, {s.shape}, {a.shape}")
+    order = np.argsort(t, kind="stable")
+    t, s, a = t[order], s[order], a[order]
+    above = np.nan_to_num(a, nan=-np.inf) > threshold
+    events: list[WhirlEvent] = []
+    i = 0
+    n = a.size
+    while i < n:
+        if not above[i]:
+            i += 1
+            continue
+        j = i
+        while j + 1 < n and above[j + 1]:
+            j += 1
+        if j - i + 1 >= min_points:
+            if i == 0:
+                on_t, on_s = t[0], s[0]
+            else:
+                on_t = _crossing(t[i - 1], t[i], a[i - 1], a[i], threshold)
+                on_s = float(np.interp(on_t, t[i - 1 : i + 1], s[i - 1 : i + 1]))
+            if j == n - 1:
+                end_t, end_s = t[j], s[j]
+            else:
+                end_t = _crossing(t[j], t[j + 1], a[j], a[j + 1], threshold)
+                end_s = float(np.interp(end_t, t[j : j + 2], s[j : j + 2]))
+            events.append(
+                WhirlEvent(
+                    onset_rpm=float(on_s), end_rpm=float(end_s), onset_time_s=float(on_t),
+                    end_time_s=float(end_t), peak_amp=float(np.max(a[i : j + 1])),
+                    open_start=i == 0, open_end=j == n - 1,
+                )
+            )
+        i = j + 1
+    return events
+
+
+class CascadeWriter:
+    """Stream per-snapshot spectra into an HDF5 file (``spectra.h5``).
+
+    Layout::
+
+        /freq_hz                (m,)            float64, attrs units="Hz"
+        /snapshot               (n,)            int64   snapshot/window index
+        /time_s                 (n,)            float64 window centre from recording start
+        /speed_hz               (n,)            float64 NaN = no speed
+        /amp/<role>             (n, m)          float32 0-pk amplitude, attrs units="m"
+        attrs: window, sample_rate_hz, n_fft, amplitude="0-peak", schema="postproc.spectra/1"
+
+    Rows are appended with :meth:`append`; at most ``chunk_rows`` rows are held in memory.
+    """
+
+    def __init__(self, path: str | Path, freq_hz: np.ndarray, roles: Sequence[str], *,
+                 window: str, sample_rate_hz: float, chunk_rows: int = 16,
+                 max_freq_hz: float | None = None) -> None:
+        import h5py
+
+        self.path = Path(path)
+        freq = np.asarray(freq_hz, dtype=np.float64)
+        self._m = int(freq.size if max_freq_hz is None else np.searchsorted(freq, max_freq_hz, "right"))
+        self.roles = tuple(roles)
+        self._f = h5py.File(self.path, "w")
+        f = self._f
+        f.attrs.update(
+            window=window, sample_rate_hz=float(sample_rate_hz), n_fft=int(2 * (freq.size - 1)),
+            amplitude="0-peak", schema="postproc.spectra/1",
+        )
+        d = f.create_dataset("freq_hz", data=freq[: self._m])
+        d.attrs["units"] = "Hz"
+        self._cols = {
+            "snapshot": f.create_dataset("snapshot", (0,), "i8", maxshape=(None,), chunks=(1024,)),
+            "time_s": f.create_dataset("time_s", (0,), "f8", maxshape=(None,), chunks=(1024,)),
+            "speed_hz": f.create_dataset("speed_hz", (0,), "f8", maxshape=(None,), chunks=(1024,)),
+        }
+        self._cols["time_s"].attrs["units"] = "s"
+        self._cols["speed_hz"].attrs["units"] = "Hz"
+        g = f.create_group("amp")
+        g.attrs["units"] = "m"
+        self._amp = {
+            r: g.create_dataset(r, (0, self._m), "f4", maxshape=(None, self._m),
+                                chunks=(chunk_rows, self._m))
+            for r in self.roles
+        }
+        for d in self._amp.values():
+            d.attrs["units"] = "m"
+        self.n_rows = 0
+        self._chunk_rows = max(int(chunk_rows), 1)
+        self._buf_meta: list[tuple[int, float, float]] = []
+        self._buf: dict[str, list[np.ndarray]] = {r: [] for r in self.roles}
+
+    def append(self, snapshot: int, time_s: float, speed_hz: float,
+               amp: Mapping[str, np.ndarray]) -> None:
+        """Add one row: the spectrum of each role at one snapshot (missing role = NaN).
+
+        Rows are buffered ``chunk_rows`` at a time (bounded memory) and written
+        in one go; :meth:`close` writes the rest.
+        """
+        self._buf_meta.append((snapshot, time_s, speed_hz))
+        for r in self.roles:
+            row = amp.get(r)
+            self._buf[r].append(
+                np.full(self._m, np.nan, np.float32) if row is None
+                else np.asarray(row[: self._m], dtype=np.float32)
+            )
+        if len(self._buf_meta) >= self._chunk_rows:
+            self._write()
+
+    def _write(self) -> None:
+        k = len(self._buf_meta)
+        if k == 0:
+            return
+        n0, n1 = self.n_rows, self.n_rows + k
+        meta = np.array(self._buf_meta, dtype=np.float64)
+        for col, key in enumerate(("snapshot", "time_s", "speed_hz")):
+            d = self._cols[key]
+            d.resize((n1,))
+            d[n0:n1] = meta[:, col]
+        for r, d in self._amp.items():
+            d.resize((n1, self._m))
+            d[n0:n1, :] = np.stack(self._buf[r])
+            self._buf[r].clear()
+        self._buf_meta.clear()
+        self.n_rows = n1
+
+    def close(self) -> None:
+        """Write buffered rows and close the file (idempotent)."""
+        if self._f.id.valid:
+            self._write()
+            self._f.close()
+
+    def __enter__(self) -> CascadeWriter:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+@dataclass(frozen=True)
+class Cascade:
+    """Spectra stacked by snapshot (read back from ``spectra.h5``)."""
+
+    freq_hz: np.ndarray
+    snapshot: np.ndarray
+    time_s: np.ndarray
+    speed_hz: np.ndarray
+    amp: dict[str, np.ndarray]
+    window: str
+
+    @property
+    def speed_rpm(self) -> np.ndarray:
+        """Speed of each row, rpm."""
+        return self.speed_hz * 60.0
+
+
+def read_cascade(path: str | Path, *, max_freq_hz: float | None = None,
+                 max_rows: int | None = None) -> Cascade:
+    """Read ``spectra.h5`` (optionally band-limited and thinned to ``max_rows`` rows)."""
+    import h5py
+
+    with h5py.File(path, "r") as f:
+        freq = f["freq_hz"][()]
+        m = freq.size if max_freq_hz is None else int(np.searchsorted(freq, max_freq_hz, "right"))
+        n = f["time_s"].shape[0]
+        step = 1 if not max_rows or n <= max_rows else int(np.ceil(n / max_rows))
+        rows = slice(0, n, step)
+        amp = {r: f["amp"][r][rows, :m] for r in f["amp"]}
+        return Cascade(
+            freq_hz=freq[:m], snapshot=f["snapshot"][rows], time_s=f["time_s"][rows],
+            speed_hz=f["speed_hz"][rows], amp=amp, window=str(f.attrs["window"]),
+        )

@@ -1,0 +1,58 @@
+"""Coast-down exponential fit (postprocessing.md §9)."""
+
+import numpy as np
+import pytest
+
+from postproc.coastdown import fit_coastdown, fit_range
+
+
+def _coastdown(tau=50.0, n0=2000.0, dwell_s=2.0, dt=0.2):
+    """Spin-up 5 s, dwell, then exponential decay for 140 s (to ~7 krpm at τ = 50 s)."""
+    t = np.arange(0, 5 + dwell_s + 140, dt)
+    s = np.where(t < 5, n0 * t / 5, n0)
+    dec = t >= 5 + dwell_s
+    s = np.where(dec, n0 * np.exp(-(t - 5 - dwell_s) / tau), s)
+    return t, s
+
+
+def test_fit_coastdown___exact_exponential___tau_and_n0_recovered():
+    t, s = _coastdown()
+    fit = fit_coastdown(t, s)
+    assert fit.ok
+    assert fit.tau_s == pytest.approx(50.0, rel=1e-9)
+    assert fit.n0_hz == pytest.approx(fit.speed_hz(np.array([fit.t0_s]))[0])
+    # automatic range: starts after the dwell below 98 % of the peak, ends above 10 krpm
+    assert fit.t0_s == pytest.approx(7.0 + 50 * np.log(1 / 0.98), abs=0.2 + 1e-9)
+    assert fit.speed_hz(np.array([fit.t_end_s]))[0] * 60 >= 10_000
+    assert fit.speed_hz(np.array([fit.t_end_s + 0.4]))[0] * 60 < 10_000
+
+
+def test_fit_coastdown___noisy_speed___tau_std_matches_monte_carlo_scatter():
+    t, s = _coastdown(tau=44.0)
+    rng = np.random.default_rng(7)
+    taus, stds = [], []
+    for _ in range(200):
+        fit = fit_coastdown(t, s + rng.normal(0, 5.0, s.size), t_range_s=(7.5, 100.0))
+        taus.append(fit.tau_s)
+        stds.append(fit.tau_std_s)
+    taus = np.array(taus)
+    assert taus.mean() == pytest.approx(44.0, abs=3 * taus.std() / np.sqrt(200))
+    # 200 samples estimate a standard deviation to ±5 % (1σ); allow 20 %
+    assert np.mean(stds) == pytest.approx(taus.std(), rel=0.2)
+
+
+def test_fit_coastdown___too_few_points_or_no_decay___ok_false_with_reason():
+    fit = fit_coastdown(np.array([0.0, 1.0]), np.array([100.0, 90.0]))
+    assert not fit.ok and "no coast-down" in fit.message and np.isnan(fit.tau_s)
+    rise = fit_coastdown(np.arange(5.0), 100 + np.arange(5.0), t_range_s=(0, 4))
+    assert not rise.ok and "does not decay" in rise.message
+    with pytest.raises(ValueError, match="equal shapes"):
+        fit_coastdown(np.arange(3.0), np.arange(4.0))
+
+
+def test_fit_range___nan_speeds_and_runup_only___handled():
+    t, s = _coastdown()
+    s[10] = np.nan
+    t0, t1 = fit_range(t, s)
+    assert 7.0 < t0 < 8.5 and 120 < t1 < 135
+    assert all(np.isnan(fit_range(np.arange(10.0), np.arange(10.0))))

@@ -1,0 +1,125 @@
+"""Amplitude spectra, sub-synchronous peaks, whirl onset/end, cascade file."""
+
+import numpy as np
+import pytest
+
+from postproc.spectra import (
+    CascadeWriter,
+    amplitude_spectrum,
+    interpolate_peak,
+    order_lines,
+    read_cascade,
+    subsync_peak,
+    whirl_events,
+)
+
+FS, N = 100_000.0, 20_000  # the rig's snapshot: 0.2 s at 100 kS/s, 5 Hz bins
+T = np.arange(N) / FS
+
+
+@pytest.mark.parametrize("window", ["hann", "flattop", "rect"])
+def test_amplitude_spectrum___tone_on_a_bin___reads_its_amplitude(window):
+    x = 7.5 + 12.0 * np.cos(2 * np.pi * 1235.0 * T + 0.3)  # 1235 Hz = bin 247
+    f, a = amplitude_spectrum(x, FS, window=window)
+    assert f[247] == 1235.0
+    # exact in exact arithmetic; rounding of a 20k-point FFT is ~1e-12
+    assert a[247] == pytest.approx(12.0, rel=1e-9)
+    assert a[0] < 1e-9  # the mean is removed
+
+
+def test_amplitude_spectrum___tone_between_bins___flattop_within_0p1pct_hann_scallops_15pct():
+    x = 2.0 * np.sin(2 * np.pi * 1237.5 * T)  # exactly half-way between bins
+    _, a_ft = amplitude_spectrum(x, FS, window="flattop")
+    _, a_hn = amplitude_spectrum(x, FS, window="hann")
+    # flat-top scallop loss is < 0.01 dB (0.12 %); Hann's at half a bin is 1 − 0.8488
+    assert a_ft.max() == pytest.approx(2.0, rel=2e-3)
+    assert a_hn.max() == pytest.approx(2.0 * 0.8488, rel=1e-3)
+
+
+@pytest.mark.parametrize("offset_bins", [0.0, 0.1, 0.25, 0.5, 0.77])
+def test_interpolate_peak___hann_tone_between_bins___frequency_and_amplitude_exact(offset_bins):
+    f0 = 400 * 5.0 + offset_bins * 5.0
+    x = 3.0 * np.cos(2 * np.pi * f0 * T - 1.0)
+    f, a = amplitude_spectrum(x, FS)
+    fk, ak = interpolate_peak(f, a, int(np.argmax(a)))
+    # the Hann kernel formula is exact for one tone; the negative-frequency image
+    # 800 bins away leaks < 1e-9 of the amplitude
+    assert fk == pytest.approx(f0, abs=1e-4)
+    assert ak == pytest.approx(3.0, rel=1e-6)
+
+
+def test_amplitude_spectrum___2d_input_and_bad_fs___per_row_and_clear_error():
+    x = np.vstack([np.cos(2 * np.pi * 100 * T), 2 * np.cos(2 * np.pi * 200 * T)])
+    f, a = amplitude_spectrum(x, FS)
+    assert a.shape == (2, N // 2 + 1)
+    assert a[0, 20] == pytest.approx(1.0) and a[1, 40] == pytest.approx(2.0)
+    with pytest.raises(ValueError, match="fs must be > 0"):
+        amplitude_spectrum(x, 0.0)
+    with pytest.raises(ValueError, match="window 'kaiser' is not one of"):
+        amplitude_spectrum(x, FS, window="kaiser")
+
+
+def test_subsync_peak___whirl_below_strong_1x___found_with_its_ratio():
+    sync = 1000.0
+    whirl = 0.43 * sync + 1.7  # off-bin
+    x = 20.0 * np.cos(2 * np.pi * sync * T) + 1.5 * np.cos(2 * np.pi * whirl * T)
+    x += 0.05 * np.random.default_rng(0).standard_normal(N)
+    f, a = amplitude_spectrum(x, FS)
+    pf, pa, ratio = subsync_peak(f, a, sync)
+    # noise floor per bin ≈ 0.05·sqrt(2·1.5/N) ≈ 6e-4: amplitude to < 0.5 %, freq to < 0.05 Hz
+    assert pf == pytest.approx(whirl, abs=0.05)
+    assert pa == pytest.approx(1.5, rel=5e-3)
+    assert ratio == pytest.approx(whirl / sync, abs=1e-4)
+    assert all(np.isnan(v) for v in subsync_peak(f, a, np.nan))
+
+
+def test_subsync_peak___low_speed_1x_leakage___not_taken_for_whirl():
+    sync = 60.0  # 12 bins: the 1X main lobe and coast-down smear must stay out of the band
+    x = 10.0 * np.cos(2 * np.pi * sync * T) + 0.2 * np.cos(2 * np.pi * 25.0 * T)
+    f, a = amplitude_spectrum(x, FS)
+    pf, pa, _ = subsync_peak(f, a, sync)
+    assert pf == pytest.approx(25.0, abs=0.1) and pa == pytest.approx(0.2, rel=1e-2)
+
+
+def test_order_lines___orders___n_times_speed():
+    lines = order_lines(np.array([100.0, 200.0]), (0.5, 1, 2))
+    assert lines[0.5].tolist() == [50.0, 100.0] and lines[2.0].tolist() == [200.0, 400.0]
+
+
+def test_whirl_events___coastdown_with_whirl_band___onset_and_end_interpolated():
+    t = np.arange(10.0)
+    rpm = 100_000 - 8_000 * t
+    amp = np.array([0.1, 0.2, 3.0, 5.0, 4.0, 0.2, 2.0, 0.1, 0.1, 0.1])
+    events = whirl_events(t, rpm, amp, 1.0)
+    assert len(events) == 1  # the single point at t=6 is not an event (min_points=2)
+    ev = events[0]
+    # crossing 1.0 between t=1 (0.2) and t=2 (3.0): t = 1 + 0.8/2.8
+    assert ev.onset_time_s == pytest.approx(1 + 0.8 / 2.8)
+    assert ev.onset_rpm == pytest.approx(100_000 - 8_000 * (1 + 0.8 / 2.8))
+    assert ev.end_time_s == pytest.approx(4 + 3.0 / 3.8)
+    assert ev.peak_amp == 5.0 and not ev.open_start and not ev.open_end
+
+
+def test_whirl_events___above_at_both_ends_and_nan___open_flags_and_nan_is_below():
+    t = np.arange(5.0)
+    ev = whirl_events(t, 1000 * t, np.array([2.0, 2.0, np.nan, 2.0, 2.0]), 1.0)
+    assert len(ev) == 2 and ev[0].open_start and ev[1].open_end
+    assert ev[0].onset_rpm == 0.0 and ev[1].end_rpm == 4000.0
+
+
+def test_cascade_writer___rows_streamed___read_back_identical(tmp_path):
+    f, _ = amplitude_spectrum(np.zeros(N), FS)
+    path = tmp_path / "spectra.h5"
+    rows = []
+    with CascadeWriter(path, f, ("FH", "FV"), window="hann", sample_rate_hz=FS, chunk_rows=4) as w:
+        for i in range(11):
+            a = np.random.default_rng(i).random(f.size)
+            rows.append(a)
+            w.append(i, 0.2 * i + 0.1, 2000.0 - 10 * i, {"FH": a})  # FV missing -> NaN
+    c = read_cascade(path)
+    assert c.amp["FH"].shape == (11, f.size) and c.window == "hann"
+    assert np.allclose(c.amp["FH"], np.array(rows), rtol=1e-7)  # float32 on disk
+    assert np.all(np.isnan(c.amp["FV"]))
+    assert c.speed_rpm[3] == pytest.approx(60 * 1970.0) and c.time_s[10] == pytest.approx(2.1)
+    thin = read_cascade(path, max_freq_hz=1000.0, max_rows=4)
+    assert thin.freq_hz[-1] == 1000.0 and thin.amp["FH"].shape[0] == 4
