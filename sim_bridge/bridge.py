@@ -1,0 +1,375 @@
+"""Write simulated speed runs as a rig recording.
+
+The orbit simulator works in the MODEL frame (x̃ along gravity, ỹ
+horizontal, imbalance at rotor angle ω·t from +x̃ toward +ỹ).  The rig and
+:mod:`postproc` work in the RIG frame (X horizontal, Y vertical up, rotation
++Z) with a once-per-revolution tach.  This module turns a list of
+:class:`~sim_bridge.orbit.SpeedRun` into a recording in the foundation's HDF5
+format (:class:`postproc.recording.RecordingWriter`) that ``postproc process``
+reads exactly like a measured coast-down (orbit-model.md §6):
+
+* probes FH, FV, RH, RV stored in metres (``raw_units="m"``, not inverted),
+  ``X_rig = ỹ`` and ``Y_rig = −x̃``; the motion is cylindrical, so the
+  rear plane repeats the front plane;
+* a synthetic tach in volts like the rig's sensor (idle −4.8 V, 0 V while the
+  ~15 % target passes, a short linear rise and fall), whose rising edge fires
+  when the imbalance points at −X_rig (the imbalance and the tach target share
+  the 0° mark and the tach sensor looks along −X_rig);
+* one snapshot per speed (reason ``"simulated"``, ``sync_hz`` = the speed),
+  with a :class:`~postproc.model.Gap` before each new speed because simulated
+  time is not continuous from one speed to the next.
+
+Sign chain
+----------
+The imbalance points along rig angle ``ω t − 90°`` (+x̃ is −Y_rig), so it
+points at −X_rig (rig angle 180°) when ``ω t ≡ 270°``: the tach edges are at
+``t_k = (3π/2 + 2π k) / ω``.  A rotor centre lagging the imbalance by 180°
+then peaks in X at the edge (measured phase ψX = 0°) and in Y a quarter turn
+later (ψY = 90°); with ζX = 180°, ζY = 90° both compensate to −180°
+(postprocessing.md §5).  ``tests/sim_bridge/test_bridge.py`` checks this
+through postproc's own tach, sync and phase code.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from scipy.interpolate import CubicSpline
+
+from postproc.model import PROBE_ROLES, RIG_ZETA_DEG, ChannelInfo, RigMetadata
+
+if TYPE_CHECKING:  # pragma: no cover - typing only
+    from sim_bridge.orbit import SpeedRun
+
+__all__ = [
+    "DEFAULT_SAMPLE_RATE_HZ",
+    "TACH_DUTY",
+    "TACH_IDLE_V",
+    "TACH_ON_V",
+    "TACH_RISE_SAMPLES",
+    "TACH_TRIGGER_V",
+    "RigFrameRun",
+    "sim_channels",
+    "tach_edge_times",
+    "tach_waveform_v",
+    "to_rig_frame",
+    "write_recording",
+]
+
+DEFAULT_SAMPLE_RATE_HZ = 100_000.0
+"""Sample rate of simulated recordings: the rig's usual 100 kHz."""
+
+TACH_IDLE_V = -4.8
+"""Tach output while no target is in front of the sensor (rig-and-daq.md §4)."""
+
+TACH_ON_V = 0.0
+"""Tach output while the target passes."""
+
+TACH_DUTY = 0.15
+"""Fraction of a revolution the tach target covers."""
+
+TACH_RISE_SAMPLES = 3.5
+"""Rise (and fall) time of the synthetic tach edge in sample periods: a linear
+ramp, so the edge is band-limited rather than a step.  3.5 samples put at
+least one whole sample period of the ramp on each side of the trigger level,
+so postproc's linear interpolation of the crossing is exact; at 100 kHz that
+is 35 µs (29° of rotation at 140 krpm, like a real sensor's finite rise)."""
+
+TACH_TRIGGER_V = -3.3
+"""Raw level at which the edge is defined to fire: the crossing that
+postproc's default tach settings detect (offset 4.8 V, threshold 1.5 V →
+raw −3.3 V).  The ramp is placed so this level is crossed exactly at the
+instant the imbalance points at −X_rig; linear interpolation of the crossing
+between samples (postproc.tach) is then exact because the ramp is linear."""
+
+_TACH_FIRE_ANGLE_RAD = 1.5 * math.pi
+"""Rotor angle ω·t (model frame, from +x̃) at which the imbalance points at −X_rig."""
+
+
+def sim_channels() -> tuple[ChannelInfo, ...]:
+    """Channel map of a simulated recording.
+
+    Probes in metres (not inverted: the bridge already writes +X/+Y), with the
+    rig's tach sensor angles ζX = 180°, ζY = 90°; tach in volts.
+    """
+    probes = tuple(
+        ChannelInfo(
+            name=role,
+            role=role,
+            physical_channel=f"sim/{role}",
+            raw_units="m",
+            inverted=False,
+            sensor_angle_deg=RIG_ZETA_DEG[role],
+        )
+        for role in PROBE_ROLES
+    )
+    tach = ChannelInfo(name="TACH", role="tach", physical_channel="sim/tach", raw_units="V")
+    return (*probes, tach)
+
+
+def tach_edge_times(speed_hz: float, t0_s: float, t1_s: float) -> np.ndarray:
+    """Times in ``[t0_s, t1_s)`` at which the synthetic tach fires.
+
+    The imbalance is at model angle ``ω t``; it points at −X_rig when
+    ``ω t ≡ 3π/2 (mod 2π)``.
+
+    Examples
+    --------
+    >>> tach_edge_times(1.0, 0.0, 2.0)
+    array([0.75, 1.75])
+    """
+    _check_speed(speed_hz)
+    omega = 2.0 * math.pi * speed_hz
+    k0 = math.ceil((omega * t0_s - _TACH_FIRE_ANGLE_RAD) / (2.0 * math.pi) - 1e-12)
+    k1 = math.ceil((omega * t1_s - _TACH_FIRE_ANGLE_RAD) / (2.0 * math.pi) - 1e-12)
+    k = np.arange(k0, k1, dtype=np.float64)
+    return (_TACH_FIRE_ANGLE_RAD + 2.0 * math.pi * k) / omega
+
+
+def tach_waveform_v(
+    t_s: np.ndarray,
+    speed_hz: float,
+    *,
+    idle_v: float = TACH_IDLE_V,
+    on_v: float = TACH_ON_V,
+    duty: float = TACH_DUTY,
+    rise_s: float = TACH_RISE_SAMPLES / DEFAULT_SAMPLE_RATE_HZ,
+    trigger_v: float = TACH_TRIGGER_V,
+) -> np.ndarray:
+    """Synthetic tach voltage at times ``t_s`` for a rotor at constant speed.
+
+    Parameters
+    ----------
+    t_s
+        Sample times, s (the simulator's time base: imbalance at ``ω t``).
+    speed_hz
+        Rotor speed, Hz.
+    idle_v, on_v
+        Output without and with the target in front of the sensor, V.
+    duty
+        Fraction of a revolution covered by the target, 0 < duty < 0.5.
+    rise_s
+        Duration of the linear rise and fall, s (default
+        :data:`TACH_RISE_SAMPLES` periods at 100 kHz).
+    trigger_v
+        Level crossed (rising) exactly at each :func:`tach_edge_times` instant.
+
+    Returns
+    -------
+    ndarray
+        Volts, same shape as ``t_s``.
+    """
+    _check_speed(speed_hz)
+    if not 0.0 < duty < 0.5:
+        raise ValueError(f"tach duty must be 0 < duty < 0.5, got {duty}")
+    if not on_v > trigger_v > idle_v:
+        raise ValueError(
+            "tach levels must satisfy idle_v < trigger_v < on_v, "
+            f"got {idle_v}, {trigger_v}, {on_v}"
+        )
+    period = 1.0 / speed_hz
+    frac_at_trigger = (trigger_v - idle_v) / (on_v - idle_v)
+    # The rise above the trigger level and the fall down to it must fit in the pulse.
+    max_rise_s = duty * period / (2.0 * (1.0 - frac_at_trigger))
+    if not 0.0 < rise_s < max_rise_s:
+        raise ValueError(
+            f"tach rise_s must be > 0 and < {max_rise_s:.3g} s so the target passage "
+            f"(duty {duty} at {speed_hz:.6g} Hz) holds a whole rise and fall, got {rise_s:.3g} s; "
+            "raise the sample rate for higher speeds"
+        )
+    t = np.asarray(t_s, dtype=np.float64)
+    omega = 2.0 * math.pi * speed_hz
+    # Time since the nearest edge, in [−T/2, T/2).
+    phase = np.mod(omega * t - _TACH_FIRE_ANGLE_RAD + math.pi, 2.0 * math.pi) - math.pi
+    tau = phase / omega
+    rise = np.clip(tau / rise_s + frac_at_trigger, 0.0, 1.0)
+    fall = np.clip((duty * period - tau) / rise_s + frac_at_trigger, 0.0, 1.0)
+    level = np.minimum(rise, fall)
+    return idle_v + (on_v - idle_v) * level
+
+
+@dataclass(frozen=True)
+class RigFrameRun:
+    """One speed resampled onto the recording's clock, in the rig frame.
+
+    Attributes
+    ----------
+    speed_rpm
+        Rotor speed.
+    t_s
+        Sample times in the simulator's time base (uniform at the recording rate).
+    x_m, y_m
+        Rotor centre along +X_rig (= ỹ) and +Y_rig (= −x̃), m.
+    tach_v
+        Synthetic tach, V.
+    """
+
+    speed_rpm: float
+    t_s: np.ndarray
+    x_m: np.ndarray
+    y_m: np.ndarray
+    tach_v: np.ndarray
+
+    @property
+    def speed_hz(self) -> float:
+        """Rotor speed, Hz."""
+        return self.speed_rpm / 60.0
+
+
+def to_rig_frame(run: SpeedRun, sample_rate_hz: float = DEFAULT_SAMPLE_RATE_HZ) -> RigFrameRun:
+    """Resample a run onto a uniform clock and rotate it into the rig frame.
+
+    The simulator's kept revolutions are resampled with a cubic spline (the
+    solver stores tens to hundreds of samples per revolution, so the
+    interpolation error is far below the response) and transformed with
+    ``X_rig = ỹ``, ``Y_rig = −x̃``.
+
+    Raises
+    ------
+    ValueError
+        If the run has fewer than 4 samples, non-uniform or non-increasing
+        times, or non-finite rotor motion.
+    """
+    if not (math.isfinite(sample_rate_hz) and sample_rate_hz > 0):
+        raise ValueError(f"sample_rate_hz must be > 0 and finite, got {sample_rate_hz}")
+    speed_hz = float(run.speed_rpm) / 60.0
+    _check_speed(speed_hz)
+    t = np.asarray(run.t_s, dtype=np.float64)
+    xm = np.asarray(run.rotor_x_m, dtype=np.float64)
+    ym = np.asarray(run.rotor_y_m, dtype=np.float64)
+    label = f"SpeedRun at {run.speed_rpm:.6g} rpm"
+    if t.ndim != 1 or t.size < 4 or xm.shape != t.shape or ym.shape != t.shape:
+        raise ValueError(
+            f"{label}: t_s, rotor_x_m, rotor_y_m must be 1-D of equal length >= 4, got shapes "
+            f"{t.shape}, {xm.shape}, {ym.shape}"
+        )
+    dt = np.diff(t)
+    if not np.all(dt > 0):
+        raise ValueError(f"{label}: t_s must be strictly increasing")
+    if not (np.all(np.isfinite(xm)) and np.all(np.isfinite(ym))):
+        raise ValueError(f"{label}: rotor motion contains non-finite values")
+    n_out = int(math.floor((t[-1] - t[0]) * sample_rate_hz + 1e-9)) + 1
+    t_out = t[0] + np.arange(n_out) / sample_rate_hz
+    t_out = np.minimum(t_out, t[-1])  # guard the last sample against round-off
+    x_rig = CubicSpline(t, ym)(t_out)
+    y_rig = -CubicSpline(t, xm)(t_out)
+    tach = tach_waveform_v(t_out, speed_hz, rise_s=TACH_RISE_SAMPLES / sample_rate_hz)
+    return RigFrameRun(float(run.speed_rpm), t_out, x_rig, y_rig, tach)
+
+
+def write_recording(
+    runs: Sequence[SpeedRun],
+    path: str | Path,
+    *,
+    sample_rate_hz: float = DEFAULT_SAMPLE_RATE_HZ,
+    metadata: RigMetadata | None = None,
+    settings: Mapping[str, Any] | None = None,
+) -> Path:
+    """Write speed runs as one recording, one snapshot per usable speed.
+
+    Runs are written in the given order.  A run whose motion is missing or not
+    finite (e.g. ``status == "error"``) gets no snapshot; every run, written or
+    not, is listed with its status in ``settings["simulation"]["runs"]`` of the
+    recording, together with the keys of ``settings``.
+
+    Parameters
+    ----------
+    runs
+        Results of :func:`sim_bridge.orbit.simulate_speed`.
+    path
+        Output HDF5 file.
+    sample_rate_hz
+        Sample rate of the recording.
+    metadata
+        Rig/test description stored with the recording.
+    settings
+        Extra JSON-serialisable settings (e.g. the simulation parameters).
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
+    from postproc.recording import RecordingWriter
+
+    path = Path(path)
+    run_table: list[dict[str, Any]] = []
+    prepared: list[tuple[SpeedRun, RigFrameRun | None, str]] = []
+    for run in runs:
+        try:
+            rig = to_rig_frame(run, sample_rate_hz)
+            note = ""
+        except ValueError as exc:
+            rig, note = None, str(exc)
+        prepared.append((run, rig, note))
+    all_settings: dict[str, Any] = dict(settings or {})
+    sim_settings = dict(all_settings.get("simulation", {}))
+    sim_settings["frame"] = "X_rig = y_model, Y_rig = -x_model; front plane = rear plane"
+    sim_settings["tach"] = {
+        "fires_when": "imbalance points at -X_rig (model angle omega*t = 270 deg)",
+        "idle_v": TACH_IDLE_V,
+        "on_v": TACH_ON_V,
+        "duty": TACH_DUTY,
+        "rise_s": TACH_RISE_SAMPLES / sample_rate_hz,
+        "trigger_v": TACH_TRIGGER_V,
+    }
+    for run, rig, note in prepared:
+        run_table.append(
+            {
+                "speed_rpm": float(run.speed_rpm),
+                "status": str(run.status),
+                "message": str(run.message) or note,
+                "min_film_m": _finite_or_none(run.min_film_m),
+                "growth_m": _finite_or_none(run.growth_m),
+                "written": rig is not None,
+            }
+        )
+    sim_settings["runs"] = run_table
+    all_settings["simulation"] = sim_settings
+
+    with RecordingWriter(
+        path,
+        sim_channels(),
+        sample_rate_hz,
+        metadata=metadata,
+        source="simulator",
+        device="Orbit simulator (sim_bridge)",
+        requested_rate_hz=sample_rate_hz,
+        settings=all_settings,
+    ) as writer:
+        first = True
+        for run, rig, _ in prepared:
+            if rig is None:
+                continue
+            if not first:
+                writer.add_gap(-1, f"simulator: new speed {run.speed_rpm:.6g} rpm")
+            first = False
+            start = writer.n_samples
+            block = np.vstack([rig.x_m, rig.y_m, rig.x_m, rig.y_m, rig.tach_v])
+            writer.append(block)
+            writer.add_snapshot(
+                start,
+                writer.n_samples,
+                "simulated",
+                label=f"{run.speed_rpm / 1000.0:.3f} krpm, {run.status}",
+                sync_hz=rig.speed_hz,
+            )
+    return path
+
+
+def _finite_or_none(value: Any) -> float | None:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        return None
+    return v if math.isfinite(v) else None
+
+
+def _check_speed(speed_hz: float) -> None:
+    if not (math.isfinite(speed_hz) and speed_hz > 0):
+        raise ValueError(f"speed must be > 0 and finite, got {speed_hz} Hz")

@@ -1,0 +1,645 @@
+"""Speed sweeps: independent orbit simulations run in parallel.
+
+A sweep runs :func:`sim_bridge.orbit.simulate_speed` once per speed.  The
+runs are independent, so they go to a pool of local processes by default
+(:class:`concurrent.futures.ProcessPoolExecutor` with the ``spawn`` start
+method, safe on every platform and with numba) or to an existing Dask
+``distributed`` cluster when a scheduler address is given.  Both modes call
+the same function with the same arguments, so they return identical results.
+
+``rigsim sweep`` wraps this: it writes the runs as a rig recording
+(:mod:`sim_bridge.bridge`), then computes ``summary.csv`` and the Bode and
+cascade figures **through postproc** from that recording, so simulated and
+measured data take the same code path.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import math
+import multiprocessing
+import os
+import sys
+import time
+from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, TextIO
+
+import numpy as np
+
+if TYPE_CHECKING:  # pragma: no cover - typing only
+    from sim_bridge.orbit import SpeedRun
+    from sim_bridge.params import SimParams
+
+__all__ = [
+    "ProgressBar",
+    "SUMMARY_COLUMNS",
+    "add_subparser",
+    "parse_speeds_krpm",
+    "run_sweep",
+    "summarize_recording",
+    "write_summary_csv",
+]
+
+ProgressFn = Callable[[int, int, "SpeedRun"], None]
+SimulateFn = Callable[..., "SpeedRun"]
+
+
+# --------------------------------------------------------------------------- progress
+
+
+class ProgressBar:
+    """Terminal progress bar with counts, elapsed time and ETA.
+
+    On a terminal the bar redraws in place; on anything else (a log file, a
+    pipe) it prints one line per completed run, so progress is visible in CI
+    logs too.
+
+    Parameters
+    ----------
+    total
+        Number of runs.
+    stream
+        Where to draw (default ``sys.stderr``).
+    width
+        Bar width in characters.
+    """
+
+    def __init__(self, total: int, *, stream: TextIO | None = None, width: int = 30) -> None:
+        self.total = int(total)
+        self.stream = stream if stream is not None else sys.stderr
+        self.width = int(width)
+        self.t0 = time.monotonic()
+        self._tty = bool(getattr(self.stream, "isatty", lambda: False)())
+        self.done = 0
+
+    def line(self, done: int, last: str = "") -> str:
+        """The text of the bar after ``done`` runs."""
+        elapsed = time.monotonic() - self.t0
+        frac = done / self.total if self.total else 1.0
+        filled = int(round(frac * self.width))
+        bar = "#" * filled + "." * (self.width - filled)
+        eta = elapsed / done * (self.total - done) if done else math.nan
+        text = (
+            f"sweep [{bar}] {done}/{self.total} speeds  elapsed {_fmt_s(elapsed)}  "
+            f"ETA {_fmt_s(eta)}"
+        )
+        return f"{text}  {last}" if last else text
+
+    def __call__(self, done: int, total: int, run: SpeedRun) -> None:
+        """Report that ``done`` of ``total`` runs are finished, the last being ``run``."""
+        self.done = done
+        last = f"last: {run.speed_rpm / 1000.0:.1f} krpm {run.status}"
+        if self._tty:
+            end = "\n" if done >= self.total else ""
+            self.stream.write("\r" + self.line(done, last) + "\x1b[K" + end)
+        else:
+            self.stream.write(self.line(done, last) + "\n")
+        self.stream.flush()
+
+
+def _fmt_s(seconds: float) -> str:
+    if not math.isfinite(seconds):
+        return "--:--"
+    m, s = divmod(int(round(seconds)), 60)
+    return f"{m}:{s:02d}" if m < 60 else f"{m // 60}:{m % 60:02d}:{s:02d}"
+
+
+# --------------------------------------------------------------------------- sweeps
+
+
+def _default_simulate() -> SimulateFn:
+    from sim_bridge.orbit import simulate_speed
+
+    return simulate_speed
+
+
+def _run_one(
+    simulate: SimulateFn,
+    params: SimParams,
+    speed_rpm: float,
+    revs: int,
+    keep_revs: int,
+    samples_per_rev: int | None,
+) -> SpeedRun:
+    """One sweep point; module-level so spawn-started workers can import it."""
+    return simulate(
+        params, speed_rpm, revs=revs, keep_revs=keep_revs, samples_per_rev=samples_per_rev
+    )
+
+
+def run_sweep(
+    params: SimParams,
+    speeds_rpm: Sequence[float],
+    *,
+    revs: int = 200,
+    keep_revs: int = 20,
+    samples_per_rev: int | None = None,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    progress: bool | ProgressFn = True,
+    simulate: SimulateFn | None = None,
+    connect_timeout_s: float = 10.0,
+) -> list[SpeedRun]:
+    """Simulate every speed, in parallel, and return the runs in speed order given.
+
+    Parameters
+    ----------
+    params
+        Simulation parameters (:func:`sim_bridge.params.load_config`).
+    speeds_rpm
+        Speeds to run, rpm (each > 0).
+    revs, keep_revs, samples_per_rev
+        Passed to :func:`sim_bridge.orbit.simulate_speed`.
+    workers
+        Local worker processes (default: the number of CPU cores, at most the
+        number of speeds).  ``1`` runs in this process without a pool.
+        Ignored when ``scheduler`` is given (the cluster's workers are used).
+    scheduler
+        Address of a running Dask ``distributed`` scheduler, e.g.
+        ``"tcp://127.0.0.1:8786"``.  Its workers must be able to import
+        ``sim_bridge`` (same installation).
+    progress
+        ``True`` draws a :class:`ProgressBar` on stderr, ``False`` is silent,
+        a callable is called as ``progress(done, total, run)`` after each run.
+    simulate
+        The function run per speed (default
+        :func:`sim_bridge.orbit.simulate_speed`); must be importable by name
+        by the workers (a module-level function).
+    connect_timeout_s
+        How long to try reaching ``scheduler`` before giving up.
+
+    Returns
+    -------
+    list of SpeedRun
+        One per speed, in the order of ``speeds_rpm``.
+
+    Raises
+    ------
+    ValueError
+        On a bad speed, ``revs``, ``keep_revs`` or ``workers`` value.
+    """
+    speeds = [float(s) for s in speeds_rpm]
+    if not speeds:
+        raise ValueError("speeds_rpm must hold at least one speed")
+    bad = [s for s in speeds if not (math.isfinite(s) and s > 0)]
+    if bad:
+        raise ValueError(f"speeds_rpm must be > 0 and finite, got {bad}")
+    if int(revs) != revs or revs < 1:
+        raise ValueError(f"revs must be a positive integer, got {revs}")
+    if int(keep_revs) != keep_revs or not 1 <= keep_revs <= revs:
+        raise ValueError(f"keep_revs must be an integer in 1..revs ({revs}), got {keep_revs}")
+    if workers is not None and (int(workers) != workers or workers < 1):
+        raise ValueError(f"workers must be a positive integer, got {workers}")
+    simulate = simulate or _default_simulate()
+    report = _progress_fn(progress, len(speeds))
+    args = (int(revs), int(keep_revs), samples_per_rev)
+    if scheduler:
+        return _run_dask(simulate, params, speeds, args, scheduler, report, connect_timeout_s)
+    n_workers = min(int(workers or os.cpu_count() or 1), len(speeds))
+    if n_workers == 1:
+        results = []
+        for i, speed in enumerate(speeds):
+            results.append(_run_one(simulate, params, speed, *args))
+            report(i + 1, len(speeds), results[-1])
+        return results
+    return _run_local(simulate, params, speeds, args, n_workers, report)
+
+
+def _progress_fn(progress: bool | ProgressFn, total: int) -> ProgressFn:
+    if progress is True:
+        return ProgressBar(total)
+    if progress is False or progress is None:
+        return lambda done, total, run: None
+    return progress
+
+
+def _run_local(
+    simulate: SimulateFn,
+    params: SimParams,
+    speeds: list[float],
+    args: tuple[int, int, int | None],
+    n_workers: int,
+    report: ProgressFn,
+) -> list[SpeedRun]:
+    results: list[SpeedRun | None] = [None] * len(speeds)
+    ctx = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(max_workers=n_workers, mp_context=ctx) as pool:
+        futures = {
+            pool.submit(_run_one, simulate, params, speed, *args): i
+            for i, speed in enumerate(speeds)
+        }
+        try:
+            for done, fut in enumerate(as_completed(futures), start=1):
+                i = futures[fut]
+                results[i] = _result_or_raise(fut, speeds[i])
+                report(done, len(speeds), results[i])
+        except BaseException:
+            for fut in futures:
+                fut.cancel()
+            raise
+    return results  # type: ignore[return-value]
+
+
+def _run_dask(
+    simulate: SimulateFn,
+    params: SimParams,
+    speeds: list[float],
+    args: tuple[int, int, int | None],
+    scheduler: str,
+    report: ProgressFn,
+    connect_timeout_s: float,
+) -> list[SpeedRun]:
+    from distributed import Client
+    from distributed import as_completed as dask_as_completed
+
+    try:
+        client = Client(scheduler, timeout=f"{connect_timeout_s}s", set_as_default=False)
+    except (OSError, TimeoutError) as exc:
+        raise ConnectionError(
+            f"cannot reach the Dask scheduler at {scheduler!r} ({exc}); start one with "
+            "`dask scheduler` and workers with `dask worker ADDRESS`, or omit --scheduler"
+        ) from exc
+    results: list[SpeedRun | None] = [None] * len(speeds)
+    with client:
+        params_future = client.scatter(params, broadcast=True)
+        futures = [
+            client.submit(_run_one, simulate, params_future, speed, *args, pure=False)
+            for speed in speeds
+        ]
+        index = {fut.key: i for i, fut in enumerate(futures)}
+        try:
+            for done, fut in enumerate(dask_as_completed(futures, loop=client.loop), start=1):
+                i = index[fut.key]
+                results[i] = _result_or_raise(fut, speeds[i])
+                report(done, len(speeds), results[i])
+        except BaseException:
+            client.cancel(futures)
+            raise
+    return results  # type: ignore[return-value]
+
+
+def _result_or_raise(fut: Any, speed_rpm: float) -> SpeedRun:
+    try:
+        return fut.result()
+    except Exception as exc:
+        raise RuntimeError(f"sweep: the run at {speed_rpm:.6g} rpm failed: {exc}") from exc
+
+
+# --------------------------------------------------------------------------- summary
+
+SUMMARY_COLUMNS: tuple[str, ...] = (
+    "speed_rpm",
+    "speed_krpm",
+    "amp_1x_x_um",
+    "phase_1x_x_deg",
+    "phase_comp_1x_x_deg",
+    "amp_1x_y_um",
+    "phase_1x_y_deg",
+    "phase_comp_1x_y_deg",
+    "major_1x_um",
+    "minor_1x_um",
+    "forward",
+    "amp_subsync_um",
+    "subsync_hz",
+    "whirl_ratio",
+    "mean_x_um",
+    "mean_y_um",
+    "min_film_um",
+    "growth_um",
+    "status",
+)
+"""Columns of ``summary.csv`` (front plane; the rear plane is identical)."""
+
+
+@dataclass(frozen=True)
+class _RunInfo:
+    status: str
+    min_film_um: float
+    growth_um: float
+
+
+def summarize_recording(path: str | Path) -> list[dict[str, Any]]:
+    """One summary row per speed of a simulated recording, computed through postproc.
+
+    The 1X phasors come from postproc's tach edge detection and synchronous
+    estimator on the recorded probe and tach signals, the ellipse from
+    :func:`postproc.orbit.ellipse`, the compensated phase from
+    :func:`postproc.phase.compensate_phase_deg`, and the sub-synchronous
+    amplitude and whirl ratio from the amplitude spectrum of the probes
+    (largest peak below 1X, :func:`postproc.spectra.subsync_peak`) — exactly
+    what a measured recording goes through.  ``min_film_um``, ``growth_um``
+    and ``status`` are the simulator's own (stored in the recording settings).
+    Speeds that have no snapshot (failed runs) get a row with NaNs.
+    """
+    from postproc.recording import open_recording
+
+    rows: list[dict[str, Any]] = []
+    with open_recording(path) as rec:
+        runs_info = rec.settings.get("simulation", {}).get("runs", [])
+        info_by_speed = {
+            float(r["speed_rpm"]): _RunInfo(
+                str(r.get("status", "")),
+                _um(r.get("min_film_m")),
+                _um(r.get("growth_m")),
+            )
+            for r in runs_info
+        }
+        done_speeds: set[float] = set()
+        zeta_x = rec.channel("FH").sensor_angle_deg
+        zeta_y = rec.channel("FV").sensor_angle_deg
+        for i, snap in enumerate(rec.snapshots):
+            data = rec.read_snapshot(i)
+            speed_rpm = snap.sync_hz * 60.0
+            info = _closest_info(info_by_speed, speed_rpm)
+            row = _snapshot_row(data, speed_rpm, zeta_x, zeta_y)
+            row.update(_info_cols(info))
+            rows.append(row)
+            done_speeds.add(round(speed_rpm, 6))
+        for speed_rpm, info in info_by_speed.items():
+            if round(speed_rpm, 6) in done_speeds:
+                continue
+            row = {c: math.nan for c in SUMMARY_COLUMNS}
+            row.update(speed_rpm=speed_rpm, speed_krpm=speed_rpm / 1000.0, forward="")
+            row.update(_info_cols(info))
+            rows.append(row)
+    rows.sort(key=lambda r: r["speed_rpm"])
+    return rows
+
+
+def _um(value: Any) -> float:
+    return math.nan if value is None else float(value) * 1e6
+
+
+def _closest_info(info: dict[float, _RunInfo], speed_rpm: float) -> _RunInfo | None:
+    if not info:
+        return None
+    key = min(info, key=lambda s: abs(s - speed_rpm))
+    return info[key] if abs(key - speed_rpm) < 1e-3 else None
+
+
+def _info_cols(info: _RunInfo | None) -> dict[str, Any]:
+    if info is None:
+        return {"min_film_um": math.nan, "growth_um": math.nan, "status": ""}
+    return {"min_film_um": info.min_film_um, "growth_um": info.growth_um, "status": info.status}
+
+
+def _snapshot_row(data: Any, speed_rpm: float, zeta_x: float, zeta_y: float) -> dict[str, Any]:
+    from postproc.orbit import ellipse
+    from postproc.phase import compensate_phase_deg
+    from postproc.spectra import amplitude_spectrum, subsync_peak
+    from postproc.sync import sync_response
+    from postproc.tach import TachSettings, find_edges
+
+    fs = data.sample_rate_hz
+    edges = find_edges(data.tach, fs, TachSettings())
+    x = data.probes_m["FH"]
+    y = data.probes_m["FV"]
+    sx = sync_response(x, fs, edges.times_s, orders=(1,))
+    sy = sync_response(y, fs, edges.times_s, orders=(1,))
+    px, py = sx.phasors[1], sy.phasors[1]
+    ell = ellipse(px.amp, px.phase_rad, py.amp, py.phase_rad)
+    sub_amp, sub_hz = 0.0, math.nan
+    for sig in (x, y):
+        freq, amp = amplitude_spectrum(sig - np.mean(sig), fs)
+        peak_hz, peak_amp, _ = subsync_peak(freq, amp, speed_rpm / 60.0)
+        if math.isfinite(peak_amp) and peak_amp > sub_amp:
+            sub_amp, sub_hz = float(peak_amp), float(peak_hz)
+    phase_x_deg = math.degrees(px.phase_rad)
+    phase_y_deg = math.degrees(py.phase_rad)
+    return {
+        "speed_rpm": speed_rpm,
+        "speed_krpm": speed_rpm / 1000.0,
+        "amp_1x_x_um": px.amp * 1e6,
+        "phase_1x_x_deg": phase_x_deg,
+        "phase_comp_1x_x_deg": float(compensate_phase_deg(phase_x_deg, zeta_x)),
+        "amp_1x_y_um": py.amp * 1e6,
+        "phase_1x_y_deg": phase_y_deg,
+        "phase_comp_1x_y_deg": float(compensate_phase_deg(phase_y_deg, zeta_y)),
+        "major_1x_um": ell.major * 1e6,
+        "minor_1x_um": ell.minor * 1e6,
+        "forward": bool(ell.forward),
+        "amp_subsync_um": sub_amp * 1e6,
+        "subsync_hz": sub_hz,
+        "whirl_ratio": sub_hz / (speed_rpm / 60.0),
+        "mean_x_um": float(np.mean(x)) * 1e6,
+        "mean_y_um": float(np.mean(y)) * 1e6,
+    }
+
+
+def write_summary_csv(rows: Sequence[dict[str, Any]], path: str | Path) -> Path:
+    """Write summary rows (:data:`SUMMARY_COLUMNS`) as CSV."""
+    path = Path(path)
+    with path.open("w", newline="", encoding="utf-8") as fh:
+        writer = csv.DictWriter(fh, fieldnames=list(SUMMARY_COLUMNS), extrasaction="ignore")
+        writer.writeheader()
+        for row in rows:
+            writer.writerow({k: _csv_value(row.get(k, "")) for k in SUMMARY_COLUMNS})
+    return path
+
+
+def _csv_value(value: Any) -> Any:
+    if isinstance(value, float):
+        return "nan" if math.isnan(value) else f"{value:.6g}"
+    return value
+
+
+# --------------------------------------------------------------------------- CLI
+
+
+def parse_speeds_krpm(text: str) -> list[float]:
+    """Parse ``START:STOP:STEP`` (krpm, STOP included when on the grid) into rpm.
+
+    A single number or a comma-separated list is accepted too.
+
+    Examples
+    --------
+    >>> parse_speeds_krpm("5:11:2")
+    [5000.0, 7000.0, 9000.0, 11000.0]
+    """
+    text = text.strip()
+    try:
+        if ":" in text:
+            parts = [float(p) for p in text.split(":")]
+            if len(parts) != 3:
+                raise ValueError
+            start, stop, step = parts
+            if not (step > 0 and start > 0 and stop >= start):
+                raise ValueError
+            n = int(math.floor((stop - start) / step + 1e-9)) + 1
+            krpm = [start + k * step for k in range(n)]
+        else:
+            krpm = [float(p) for p in text.split(",")]
+    except ValueError:
+        raise ValueError(
+            f"--speeds-krpm {text!r}: expected START:STOP:STEP with 0 < START <= STOP and "
+            "STEP > 0 (krpm), or a comma-separated list of speeds"
+        ) from None
+    if not krpm or any(not (math.isfinite(k) and k > 0) for k in krpm):
+        raise ValueError(f"--speeds-krpm {text!r}: every speed must be > 0 krpm")
+    return [round(k * 1000.0, 9) for k in krpm]
+
+
+def add_subparser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
+    """Register ``rigsim sweep`` on the subcommand set ``sub``."""
+    p = sub.add_parser(
+        "sweep",
+        help="simulate a speed sweep and write a recording, summary.csv and figures",
+        description=(
+            "Run the orbit simulation at each speed (in parallel), write the runs as a rig "
+            "recording (sweep.h5: probes in the rig frame, synthetic tach), then compute "
+            "summary.csv and Bode/cascade figures through postproc from that recording."
+        ),
+    )
+    p.add_argument("config", help="TOML rig description, or the name of a shipped example")
+    p.add_argument(
+        "--speeds-krpm", required=True, metavar="START:STOP:STEP", help="speeds, krpm"
+    )
+    p.add_argument("--out", required=True, type=Path, help="output folder")
+    p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        dest="overrides",
+        help="override a config key, e.g. --set bearing.clearance_um=33 (repeatable)",
+    )
+    p.add_argument("--revs", type=int, default=200, help="revolutions per speed (default 200)")
+    p.add_argument(
+        "--keep-revs", type=int, default=20, help="revolutions kept per speed (default 20)"
+    )
+    p.add_argument("--workers", type=int, default=None, help="local worker processes")
+    p.add_argument(
+        "--scheduler", default=None, metavar="ADDRESS", help="Dask scheduler, e.g. tcp://host:8786"
+    )
+    p.add_argument("--no-progress", action="store_true", help="do not draw the progress bar")
+    p.set_defaults(func=_cmd_sweep)
+    return p
+
+
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    from sim_bridge.params import apply_overrides, load_config
+
+    speeds = parse_speeds_krpm(args.speeds_krpm)
+    params = load_config(args.config)
+    if args.overrides:
+        params = apply_overrides(params, args.overrides)
+    out: Path = args.out
+    out.mkdir(parents=True, exist_ok=True)
+    t0 = time.monotonic()
+    runs = run_sweep(
+        params,
+        speeds,
+        revs=args.revs,
+        keep_revs=args.keep_revs,
+        workers=args.workers,
+        scheduler=args.scheduler,
+        progress=not args.no_progress,
+    )
+    elapsed = time.monotonic() - t0
+    written = write_sweep_outputs(
+        runs,
+        out,
+        params=params,
+        settings={
+            "config": str(args.config),
+            "overrides": list(args.overrides),
+            "revs": args.revs,
+            "keep_revs": args.keep_revs,
+        },
+    )
+    print(f"simulated {len(runs)} speeds in {elapsed:.1f} s")
+    for path in written:
+        print(f"wrote {path}")
+    return 0
+
+
+def write_sweep_outputs(
+    runs: Sequence[SpeedRun],
+    out: str | Path,
+    *,
+    params: SimParams | None = None,
+    settings: dict[str, Any] | None = None,
+) -> list[Path]:
+    """Write the recording, ``summary.csv`` and figures of a finished sweep into ``out``."""
+    from sim_bridge.bridge import write_recording
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    rec_path = out / "sweep.h5"
+    if rec_path.exists():
+        rec_path.unlink()
+    sim_settings: dict[str, Any] = dict(settings or {})
+    if params is not None:
+        sim_settings["params"] = _params_dict(params)
+    write_recording(
+        runs,
+        rec_path,
+        metadata=_metadata(params),
+        settings={"simulation": sim_settings},
+    )
+    rows = summarize_recording(rec_path)
+    written = [rec_path, write_summary_csv(rows, out / "summary.csv")]
+    written += _figures(rec_path, rows, out)
+    return written
+
+
+def _params_dict(params: Any) -> dict[str, Any]:
+    for name in ("to_dict", "as_dict"):
+        fn = getattr(params, name, None)
+        if callable(fn):
+            return _jsonable(fn())
+    try:
+        from dataclasses import asdict
+
+        return _jsonable(asdict(params))
+    except TypeError:
+        return {"repr": repr(params)}
+
+
+def _jsonable(obj: Any) -> Any:
+    if isinstance(obj, dict):
+        return {str(k): _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, np.generic):
+        return obj.item()
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return str(obj)
+    if obj is None or isinstance(obj, bool | int | float | str):
+        return obj
+    return str(obj)
+
+
+def _metadata(params: Any) -> Any:
+    from postproc.model import RigMetadata
+
+    def get(path: str) -> float:
+        obj = params
+        for part in path.split("."):
+            obj = getattr(obj, part, None)
+            if obj is None:
+                return math.nan
+        try:
+            return float(obj)
+        except (TypeError, ValueError):
+            return math.nan
+
+    return RigMetadata(
+        test_id="orbit simulation",
+        rig="orbit simulator (sim_bridge)",
+        clearance_m=get("bearing.clearance_m"),
+        shim_m=get("bearing.shim_m"),
+        imbalance_kg_m=0.0 if math.isnan(get("imbalance.kg_m")) else get("imbalance.kg_m"),
+        notes="simulated speed sweep; front and rear planes identical (cylindrical motion)",
+    )
+
+
+def _figures(rec_path: Path, rows: Sequence[dict[str, Any]], out: Path) -> list[Path]:
+    """Bode and cascade figures through postproc.plots (filled in below)."""
+    return []

@@ -1,0 +1,166 @@
+"""The bridge from simulated speed runs to rig recordings (sim_bridge.bridge).
+
+Ground truth: synthetic runs whose rotor motion is known in closed form
+(a circle lagging the imbalance by a chosen angle, plus a static sag along
+gravity), pushed through the bridge and read back through postproc's own
+recording reader, tach edge detection, synchronous estimator and phase
+compensation — the code path measured data take.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+import pytest
+
+from postproc.recording import open_recording
+from sim_bridge import bridge
+
+FS = bridge.DEFAULT_SAMPLE_RATE_HZ
+
+
+@dataclass(frozen=True)
+class FakeRun:
+    """Test double with the fields of contract §6's SpeedRun (the bridge only reads them)."""
+
+    speed_rpm: float
+    t_s: np.ndarray
+    rotor_x_m: np.ndarray
+    rotor_y_m: np.ndarray
+    shell_x_m: np.ndarray
+    shell_y_m: np.ndarray
+    pad_tilt_rad: np.ndarray = field(default_factory=lambda: np.zeros((4, 0)))
+    pad_defl_m: np.ndarray = field(default_factory=lambda: np.zeros((4, 0)))
+    min_film_m: float = 10e-6
+    growth_m: float = 1e-6
+    status: str = "ok"
+    message: str = ""
+
+
+def circular_run(
+    speed_rpm: float,
+    lag_deg: float,
+    *,
+    radius_m: float = 2e-6,
+    sag_m: float = 5e-6,
+    revs: int = 20,
+    first_rev: int = 180,
+    samples_per_rev: int = 64,
+    whirl: tuple[float, float] = (0.0, 0.0),
+) -> FakeRun:
+    """Rotor centre on a forward circle lagging the imbalance (at model angle ωt) by lag.
+
+    ``whirl`` = (amplitude m, frequency ratio) of an added forward sub-synchronous circle.
+    """
+    omega = 2 * math.pi * speed_rpm / 60.0
+    period = 2 * math.pi / omega
+    n = revs * samples_per_rev
+    t = (first_rev + np.arange(n) / samples_per_rev) * period
+    ang = omega * t - math.radians(lag_deg)
+    x = sag_m + radius_m * np.cos(ang)
+    y = radius_m * np.sin(ang)
+    if whirl[0]:
+        x = x + whirl[0] * np.cos(whirl[1] * omega * t + 0.3)
+        y = y + whirl[0] * np.sin(whirl[1] * omega * t + 0.3)
+    zeros = np.zeros_like(t)
+    return FakeRun(speed_rpm, t, x, y, zeros, zeros)
+
+
+def test_tach_edge_times___imbalance_at_minus_x_rig___edges_at_270deg_of_rotor_angle() -> None:
+    # Model angle ωt = 270°: imbalance along (cos, sin) = (0, −1) in (x̃, ỹ), i.e.
+    # ỹ = −1 → X_rig = −1, Y_rig = −x̃ = 0: pointing at −X_rig.
+    f = 1000.0
+    edges = bridge.tach_edge_times(f, 0.0, 3.0 / f)
+    np.testing.assert_allclose(edges * f, [0.75, 1.75, 2.75], rtol=0, atol=1e-12)
+
+
+def test_tach_waveform___rig_levels___idle_minus_4p8_on_0v_duty_15pct() -> None:
+    f = 500.0
+    t = np.arange(int(FS / f) * 10) / FS
+    v = bridge.tach_waveform_v(t, f)
+    assert v.min() == pytest.approx(-4.8)
+    assert v.max() == pytest.approx(0.0)
+    # Duty measured at the mid level: 15 % (± one sample per edge over 200 samples/rev).
+    assert np.mean(v > -2.4) == pytest.approx(0.15, abs=2 / 200)
+
+
+def test_tach_waveform___trigger_level___crossed_exactly_at_edge_times_by_linear_interp() -> None:
+    # postproc's default settings detect raw −3.3 V; interpolating linearly between the
+    # two samples that bracket it must land on the true edge (the ramp is linear there).
+    f = 140_000 / 60.0
+    t = 0.123 + np.arange(4000) / FS  # arbitrary start: edges at arbitrary sub-sample spots
+    v = bridge.tach_waveform_v(t, f)
+    level = bridge.TACH_TRIGGER_V
+    i = np.flatnonzero((v[:-1] <= level) & (v[1:] > level))
+    found = t[i] + (level - v[i]) / (v[i + 1] - v[i]) / FS
+    true = bridge.tach_edge_times(f, t[0], t[-1])
+    assert len(found) == len(true) == 93
+    # float64 round-off only (the ramp is linear where it is interpolated).
+    np.testing.assert_allclose(found, true, rtol=0, atol=1e-12)
+
+
+def test_tach_waveform___speed_too_high_for_sample_rate___clear_error() -> None:
+    with pytest.raises(ValueError, match="rise_s"):
+        bridge.tach_waveform_v(np.arange(10) / FS, 4000.0)
+
+
+def test_to_rig_frame___model_sag_and_circle___x_is_ytilde_y_is_minus_xtilde() -> None:
+    run = circular_run(30_000, 90.0, radius_m=2e-6, sag_m=5e-6)
+    rig = bridge.to_rig_frame(run, FS)
+    # Gravity sag +x̃ shows as the rotor sitting low: mean Y_rig = −5 µm, mean X_rig = 0.
+    # The window is 20 revolutions less one sample: the mean of the circle over it is
+    # at most r / (π · 20) away from 0.
+    leak = 2e-6 / (math.pi * 20)
+    assert np.mean(rig.y_m) == pytest.approx(-5e-6, abs=leak)
+    assert np.mean(rig.x_m) == pytest.approx(0.0, abs=leak)
+    omega = 2 * math.pi * 500.0
+    ang = omega * rig.t_s - math.pi / 2
+    # Cubic spline from 64 samples/rev: error ~ (2π/64)^4/384·r ≈ 5e-13 m; 1e-10 m bound.
+    np.testing.assert_allclose(rig.x_m, 2e-6 * np.sin(ang), rtol=0, atol=1e-10)
+    np.testing.assert_allclose(rig.y_m, -(5e-6 + 2e-6 * np.cos(ang)), rtol=0, atol=1e-10)
+    assert np.allclose(np.diff(rig.t_s), 1 / FS, rtol=1e-9, atol=0)
+
+
+def test_to_rig_frame___nan_motion___refused_naming_the_speed() -> None:
+    run = circular_run(30_000, 0.0)
+    run.rotor_x_m[5] = np.nan
+    with pytest.raises(ValueError, match="30000 rpm.*non-finite"):
+        bridge.to_rig_frame(run, FS)
+
+
+def test_write_recording___three_speeds_one_failed___snapshots_gaps_channels(tmp_path) -> None:
+    runs = [circular_run(10_000, 10.0), circular_run(20_000, 40.0), circular_run(30_000, 170.0)]
+    failed = circular_run(25_000, 0.0)
+    failed.rotor_y_m[:] = np.nan
+    failed = replace(failed, status="error", message="solver diverged")
+    path = bridge.write_recording([runs[0], runs[1], failed, runs[2]], tmp_path / "s.h5")
+    with open_recording(path) as rec:
+        assert rec.source == "simulator"
+        assert rec.sample_rate_hz == FS
+        assert rec.complete
+        assert [c.name for c in rec.channels] == ["FH", "FV", "RH", "RV", "TACH"]
+        assert [c.raw_units for c in rec.channels] == ["m", "m", "m", "m", "V"]
+        assert [rec.channel(r).sensor_angle_deg for r in ("FH", "FV")] == [180.0, 90.0]
+        assert len(rec.snapshots) == 3
+        assert [s.reason for s in rec.snapshots] == ["simulated"] * 3
+        assert [s.sync_hz * 60 for s in rec.snapshots] == pytest.approx([10_000, 20_000, 30_000])
+        # One gap of unknown length before each new speed, at the snapshot start.
+        assert [g.index for g in rec.gaps] == [s.start for s in rec.snapshots[1:]]
+        assert all(g.lost_samples == -1 for g in rec.gaps)
+        runs_info = rec.settings["simulation"]["runs"]
+        assert [r["status"] for r in runs_info] == ["ok", "ok", "error", "ok"]
+        assert [r["written"] for r in runs_info] == [True, True, False, True]
+        assert runs_info[2]["message"] == "solver diverged"
+        snap = rec.read_snapshot(1)
+        # Cylindrical motion: rear plane = front plane, sample for sample.
+        np.testing.assert_array_equal(snap.probes_m["FH"], snap.probes_m["RH"])
+        np.testing.assert_array_equal(snap.probes_m["FV"], snap.probes_m["RV"])
+        # The run spans 20 − 1/64 revolutions of 3 ms: 59.953 ms at 100 kHz is
+        # 5995.3 sample periods → 5996 samples (the simulated span is never extrapolated).
+        assert snap.n_samples == 5996
+        # float32 on disk: 2 µm circle + 5 µm sag stored to ~1e-12 m.
+        ref = bridge.to_rig_frame(runs[1], FS)
+        np.testing.assert_allclose(snap.probes_m["FH"], ref.x_m, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(snap.tach, ref.tach_v, rtol=0, atol=1e-6)
