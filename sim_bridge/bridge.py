@@ -12,7 +12,7 @@ reads exactly like a measured coast-down (orbit-model.md §6):
   ``X_rig = ỹ`` and ``Y_rig = −x̃``; the motion is cylindrical, so the
   rear plane repeats the front plane;
 * a synthetic tach in volts like the rig's sensor (idle −4.8 V, 0 V while the
-  ~15 % target passes, a short linear rise and fall), whose rising edge fires
+  ~15 % target passes, Gaussian-smoothed edges), whose rising edge fires
   when the imbalance points at −X_rig (the imbalance and the tach target share
   the 0° mark and the tach sensor looks along −X_rig);
 * one snapshot per speed (reason ``"simulated"``, ``sync_hz`` = the speed),
@@ -40,6 +40,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from scipy.interpolate import CubicSpline
+from scipy.special import ndtr, ndtri
 
 from postproc.model import PROBE_ROLES, RIG_ZETA_DEG, ChannelInfo, RigMetadata
 
@@ -51,7 +52,7 @@ __all__ = [
     "TACH_DUTY",
     "TACH_IDLE_V",
     "TACH_ON_V",
-    "TACH_RISE_SAMPLES",
+    "TACH_RISE_SIGMA_SAMPLES",
     "TACH_TRIGGER_V",
     "RigFrameRun",
     "sim_channels",
@@ -73,19 +74,20 @@ TACH_ON_V = 0.0
 TACH_DUTY = 0.15
 """Fraction of a revolution the tach target covers."""
 
-TACH_RISE_SAMPLES = 3.5
-"""Rise (and fall) time of the synthetic tach edge in sample periods: a linear
-ramp, so the edge is band-limited rather than a step.  3.5 samples put at
-least one whole sample period of the ramp on each side of the trigger level,
-so postproc's linear interpolation of the crossing is exact; at 100 kHz that
-is 35 µs (29° of rotation at 140 krpm, like a real sensor's finite rise)."""
+TACH_RISE_SIGMA_SAMPLES = 1.0
+"""Width of the synthetic tach edges: each transition is a normal-CDF step
+(a Gaussian-smoothed, band-limited edge, like the sensor's finite rise) of
+standard deviation one sample period: 10 µs at 100 kHz, a 26 µs 10–90 %
+rise whose spectrum is 43 dB down at the 50 kHz Nyquist frequency.  The same
+edge model postproc's own tests use (``postproc.synth.tach_signal``), which
+its sub-sample edge interpolation is built for."""
 
 TACH_TRIGGER_V = -3.3
-"""Raw level at which the edge is defined to fire: the crossing that
+"""Raw level at which the edge is defined to fire: the rising crossing that
 postproc's default tach settings detect (offset 4.8 V, threshold 1.5 V →
-raw −3.3 V).  The ramp is placed so this level is crossed exactly at the
-instant the imbalance points at −X_rig; linear interpolation of the crossing
-between samples (postproc.tach) is then exact because the ramp is linear."""
+raw −3.3 V; the hysteresis only moves the falling threshold).  The edge is
+placed so the continuous signal crosses this level exactly at the instant the
+imbalance points at −X_rig."""
 
 _TACH_FIRE_ANGLE_RAD = 1.5 * math.pi
 """Rotor angle ω·t (model frame, from +x̃) at which the imbalance points at −X_rig."""
@@ -138,10 +140,16 @@ def tach_waveform_v(
     idle_v: float = TACH_IDLE_V,
     on_v: float = TACH_ON_V,
     duty: float = TACH_DUTY,
-    rise_s: float = TACH_RISE_SAMPLES / DEFAULT_SAMPLE_RATE_HZ,
+    rise_sigma_s: float = TACH_RISE_SIGMA_SAMPLES / DEFAULT_SAMPLE_RATE_HZ,
     trigger_v: float = TACH_TRIGGER_V,
 ) -> np.ndarray:
     """Synthetic tach voltage at times ``t_s`` for a rotor at constant speed.
+
+    The output idles at ``idle_v`` and sits at ``on_v`` while the target
+    passes (``duty`` of a revolution from each edge); each transition is a
+    normal-CDF step of standard deviation ``rise_sigma_s`` placed so the
+    continuous signal crosses ``trigger_v`` rising exactly at each
+    :func:`tach_edge_times` instant (and falling at the end of the target).
 
     Parameters
     ----------
@@ -153,16 +161,21 @@ def tach_waveform_v(
         Output without and with the target in front of the sensor, V.
     duty
         Fraction of a revolution covered by the target, 0 < duty < 0.5.
-    rise_s
-        Duration of the linear rise and fall, s (default
-        :data:`TACH_RISE_SAMPLES` periods at 100 kHz).
+    rise_sigma_s
+        Standard deviation of the edges, s (default one sample at 100 kHz).
     trigger_v
-        Level crossed (rising) exactly at each :func:`tach_edge_times` instant.
+        Level crossed (rising) exactly at each edge instant.
 
     Returns
     -------
     ndarray
         Volts, same shape as ``t_s``.
+
+    Examples
+    --------
+    >>> v = tach_waveform_v(np.array([0.0, 0.75e-3, 0.8e-3]), 1000.0)
+    >>> [round(float(x), 3) + 0.0 for x in v]
+    [-4.8, -3.3, 0.0]
     """
     _check_speed(speed_hz)
     if not 0.0 < duty < 0.5:
@@ -173,23 +186,19 @@ def tach_waveform_v(
             f"got {idle_v}, {trigger_v}, {on_v}"
         )
     period = 1.0 / speed_hz
-    frac_at_trigger = (trigger_v - idle_v) / (on_v - idle_v)
-    # The rise above the trigger level and the fall down to it must fit in the pulse.
-    max_rise_s = duty * period / (2.0 * (1.0 - frac_at_trigger))
-    if not 0.0 < rise_s < max_rise_s:
+    if not 0.0 < rise_sigma_s <= duty * period / 4.0:
         raise ValueError(
-            f"tach rise_s must be > 0 and < {max_rise_s:.3g} s so the target passage "
-            f"(duty {duty} at {speed_hz:.6g} Hz) holds a whole rise and fall, got {rise_s:.3g} s; "
+            f"tach rise_sigma_s must be > 0 and <= {duty * period / 4.0:.3g} s (a quarter of "
+            f"the target passage, duty {duty} at {speed_hz:.6g} Hz), got {rise_sigma_s:.3g} s; "
             "raise the sample rate for higher speeds"
         )
     t = np.asarray(t_s, dtype=np.float64)
     omega = 2.0 * math.pi * speed_hz
-    # Time since the nearest edge, in [−T/2, T/2).
-    phase = np.mod(omega * t - _TACH_FIRE_ANGLE_RAD + math.pi, 2.0 * math.pi) - math.pi
-    tau = phase / omega
-    rise = np.clip(tau / rise_s + frac_at_trigger, 0.0, 1.0)
-    fall = np.clip((duty * period - tau) / rise_s + frac_at_trigger, 0.0, 1.0)
-    level = np.minimum(rise, fall)
+    # Time since the nearest rising edge, in [−T/2, T/2).
+    tau = (np.mod(omega * t - _TACH_FIRE_ANGLE_RAD + math.pi, 2.0 * math.pi) - math.pi) / omega
+    frac_at_trigger = (trigger_v - idle_v) / (on_v - idle_v)
+    shift = rise_sigma_s * float(ndtri(frac_at_trigger))
+    level = ndtr((tau + shift) / rise_sigma_s) - ndtr((tau - duty * period - shift) / rise_sigma_s)
     return idle_v + (on_v - idle_v) * level
 
 
@@ -258,7 +267,8 @@ def to_rig_frame(run: SpeedRun, sample_rate_hz: float = DEFAULT_SAMPLE_RATE_HZ) 
     t_out = np.minimum(t_out, t[-1])  # guard the last sample against round-off
     x_rig = CubicSpline(t, ym)(t_out)
     y_rig = -CubicSpline(t, xm)(t_out)
-    tach = tach_waveform_v(t_out, speed_hz, rise_s=TACH_RISE_SAMPLES / sample_rate_hz)
+    sigma_s = TACH_RISE_SIGMA_SAMPLES / sample_rate_hz
+    tach = tach_waveform_v(t_out, speed_hz, rise_sigma_s=sigma_s)
     return RigFrameRun(float(run.speed_rpm), t_out, x_rig, y_rig, tach)
 
 
@@ -315,7 +325,7 @@ def write_recording(
         "idle_v": TACH_IDLE_V,
         "on_v": TACH_ON_V,
         "duty": TACH_DUTY,
-        "rise_s": TACH_RISE_SAMPLES / sample_rate_hz,
+        "rise_sigma_s": TACH_RISE_SIGMA_SAMPLES / sample_rate_hz,
         "trigger_v": TACH_TRIGGER_V,
     }
     for run, rig, note in prepared:

@@ -388,10 +388,11 @@ def _info_cols(info: _RunInfo | None) -> dict[str, Any]:
 
 
 def _snapshot_row(data: Any, speed_rpm: float, zeta_x: float, zeta_y: float) -> dict[str, Any]:
+    from postproc.sync import sync_response
+
     from postproc.orbit import ellipse
     from postproc.phase import compensate_phase_deg
     from postproc.spectra import amplitude_spectrum, subsync_peak
-    from postproc.sync import sync_response
     from postproc.tach import TachSettings, find_edges
 
     fs = data.sample_rate_hz
@@ -588,16 +589,9 @@ def write_sweep_outputs(
 
 
 def _params_dict(params: Any) -> dict[str, Any]:
-    for name in ("to_dict", "as_dict"):
-        fn = getattr(params, name, None)
-        if callable(fn):
-            return _jsonable(fn())
-    try:
-        from dataclasses import asdict
+    from sim_bridge.params import params_to_dict
 
-        return _jsonable(asdict(params))
-    except TypeError:
-        return {"repr": repr(params)}
+    return _jsonable(params_to_dict(params))
 
 
 def _jsonable(obj: Any) -> Any:
@@ -619,23 +613,14 @@ def _jsonable(obj: Any) -> Any:
 def _metadata(params: Any) -> Any:
     from postproc.model import RigMetadata
 
-    def get(path: str) -> float:
-        obj = params
-        for part in path.split("."):
-            obj = getattr(obj, part, None)
-            if obj is None:
-                return math.nan
-        try:
-            return float(obj)
-        except (TypeError, ValueError):
-            return math.nan
-
+    if params is None:
+        return RigMetadata(test_id="orbit simulation", rig="orbit simulator (sim_bridge)")
     return RigMetadata(
-        test_id="orbit simulation",
+        test_id=f"orbit simulation {params.name}".strip(),
         rig="orbit simulator (sim_bridge)",
-        clearance_m=get("bearing.clearance_m"),
-        shim_m=get("bearing.shim_m"),
-        imbalance_kg_m=0.0 if math.isnan(get("imbalance.kg_m")) else get("imbalance.kg_m"),
+        clearance_m=float(params.bearing.clearance),
+        shim_m=float(params.bearing.shim),
+        imbalance_kg_m=float(params.imbalance.moment),
         notes="simulated speed sweep; front and rear planes identical (cylindrical motion)",
     )
 

@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 
 from postproc.recording import open_recording
+from postproc.tach import TachSettings, find_edges
 from sim_bridge import bridge
 
 FS = bridge.DEFAULT_SAMPLE_RATE_HZ
@@ -86,24 +87,29 @@ def test_tach_waveform___rig_levels___idle_minus_4p8_on_0v_duty_15pct() -> None:
     assert np.mean(v > -2.4) == pytest.approx(0.15, abs=2 / 200)
 
 
-def test_tach_waveform___trigger_level___crossed_exactly_at_edge_times_by_linear_interp() -> None:
-    # postproc's default settings detect raw −3.3 V; interpolating linearly between the
-    # two samples that bracket it must land on the true edge (the ramp is linear there).
+def test_tach_waveform___trigger_level___continuous_signal_crosses_it_at_edge_times() -> None:
     f = 140_000 / 60.0
-    t = 0.123 + np.arange(4000) / FS  # arbitrary start: edges at arbitrary sub-sample spots
+    edges = bridge.tach_edge_times(f, 0.01, 0.012)
+    v = bridge.tach_waveform_v(edges, f)
+    # Off only by the tail of the same pulse's falling edge, 5.9 σ away at 140 krpm:
+    # 4.8 V · Φ(−5.9) ≈ 1e-8 V, i.e. 6e-14 s of edge time at the 0.17 V/µs slope.
+    np.testing.assert_allclose(v, bridge.TACH_TRIGGER_V, rtol=0, atol=2e-8)
+    slope = bridge.tach_waveform_v(edges + 1e-7, f) - v
+    assert np.all(slope > 0)  # rising there
+
+
+@pytest.mark.parametrize("speed_rpm", [5_000.0, 60_000.0, 140_000.0])
+def test_tach_waveform___postproc_default_edges___within_0p01_sample_of_truth(speed_rpm) -> None:
+    f = speed_rpm / 60.0
+    t = 0.123 + np.arange(20_000) / FS  # arbitrary start: edges at arbitrary sub-sample spots
     v = bridge.tach_waveform_v(t, f)
-    level = bridge.TACH_TRIGGER_V
-    i = np.flatnonzero((v[:-1] <= level) & (v[1:] > level))
-    found = t[i] + (level - v[i]) / (v[i + 1] - v[i]) / FS
-    true = bridge.tach_edge_times(f, t[0], t[-1])
-    assert len(found) == len(true) == 93
-    # float64 round-off only (the ramp is linear where it is interpolated).
-    np.testing.assert_allclose(found, true, rtol=0, atol=1e-12)
-
-
-def test_tach_waveform___speed_too_high_for_sample_rate___clear_error() -> None:
-    with pytest.raises(ValueError, match="rise_s"):
-        bridge.tach_waveform_v(np.arange(10) / FS, 4000.0)
+    found = find_edges(v, FS, TachSettings())
+    true = bridge.tach_edge_times(f, t[0], t[-1]) - t[0]
+    assert found.n_missing == 0 and found.n_extra == 0
+    np.testing.assert_array_equal(found.times_s.size, true.size)
+    # 0.01 sample = 0.1 µs = 0.08° at 140 krpm: far below the 0.5° phase budget of
+    # the estimators; the cubic edge interpolation on a 1-sample-σ edge does better.
+    np.testing.assert_allclose(found.times_s, true, rtol=0, atol=0.01 / FS)
 
 
 def test_to_rig_frame___model_sag_and_circle___x_is_ytilde_y_is_minus_xtilde() -> None:
@@ -164,3 +170,42 @@ def test_write_recording___three_speeds_one_failed___snapshots_gaps_channels(tmp
         ref = bridge.to_rig_frame(runs[1], FS)
         np.testing.assert_allclose(snap.probes_m["FH"], ref.x_m, rtol=0, atol=1e-12)
         np.testing.assert_allclose(snap.tach, ref.tach_v, rtol=0, atol=1e-6)
+
+
+def _wrapped_diff_deg(a: float, b: float) -> float:
+    return (a - b + 180.0) % 360.0 - 180.0
+
+
+@pytest.mark.parametrize("speed_rpm", [5_000.0, 60_000.0, 140_000.0])
+@pytest.mark.parametrize("lag_deg", [0.0, 90.0, 180.0])
+def test_sign_chain___rotor_lagging_imbalance___postproc_compensated_phase_is_minus_lag(
+    tmp_path, speed_rpm, lag_deg
+) -> None:
+    # Spec postprocessing.md §5: compensated phase 0° well below the critical speed
+    # (no lag), −180° well above (rotor centre opposite the imbalance); 90° is the
+    # critical itself.  The recording goes through postproc exactly as rig data do.
+    from postproc.orbit import ellipse
+    from postproc.phase import compensate_phase_deg
+    from postproc.sync import sync_response
+
+    run = circular_run(speed_rpm, lag_deg, radius_m=2e-6)
+    path = bridge.write_recording([run], tmp_path / "sign.h5")
+    with open_recording(path) as rec:
+        snap = rec.read_snapshot(0)
+        edges = find_edges(snap.tach, rec.sample_rate_hz, TachSettings())
+        result = {}
+        for role in ("FH", "FV", "RH", "RV"):
+            s = sync_response(snap.probes_m[role], rec.sample_rate_hz, edges, orders=(1,))
+            p = s.phasors[1]
+            comp = float(compensate_phase_deg(math.degrees(p.phase_rad),
+                                              rec.channel(role).sensor_angle_deg))
+            result[role] = (p.amp, p.phase_rad, comp)
+    for role, (amp, _, comp) in result.items():
+        # Error budget: tach edges < 0.01 sample (0.08° at 140 krpm), float32 storage
+        # 1e-7 relative, spline resampling < 1e-6 relative: 0.2° and 0.1 % are ample.
+        assert abs(_wrapped_diff_deg(comp, -lag_deg)) < 0.2, (role, comp)
+        assert amp == pytest.approx(2e-6, rel=1e-3), role
+    ell = ellipse(result["FH"][0], result["FH"][1], result["FV"][0], result["FV"][1])
+    assert ell.forward  # the rotor whirls with the rotation (+X toward +Y)
+    assert ell.major == pytest.approx(2e-6, rel=1e-3)
+    assert ell.minor == pytest.approx(2e-6, rel=1e-3)
