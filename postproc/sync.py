@@ -1,0 +1,508 @@
+"""Synchronous (order) response: amplitude and phase of 0.5X, 1X, 2X, … per window.
+
+Two estimators, both returning the phasor ``P = A·exp(iφ)`` of each order
+``n`` such that the order-``n`` component of the signal is
+``Re(P · exp(i n θ(t)))``, where ``θ(t)`` is the rotor angle, 0 at each tach
+rising edge.  ``A`` is the 0-pk amplitude in the units of ``x``; the phase
+``φ = −(lag from a tach rising edge to the next response peak)`` in radians,
+wrapped to ``(−2π, 0]`` (negative = lag; a cosine peaking a quarter
+revolution after the edge has φ = −π/2).  Fractional orders (0.5X) are
+referred to the first tach edge of the window (revolution 0) and to every
+second edge after it.
+
+``method="default"`` -- least squares on the revolution angle
+    The cleaned, sub-sample tach edges (revolution numbers bridging any
+    missing pulse) are fitted with a smooth polynomial ``k(t)`` (degree 1
+    with < 4 edges, 2 with < 8, else 3; in centred, scaled time), so
+    ``θ(t) = 2π k(t)`` follows the coast-down's speed change inside the
+    window and averages the edge jitter.  The signal is then fitted, by
+    linear least squares over every sample, with ``cos nθ`` and ``sin nθ``
+    for every requested order *and* the model orders (0.5X…6X by default:
+    an unmodelled strong order leaks into the others when a window holds few
+    revolutions) plus a quadratic drift of the mean position.  Orders at or
+    above 0.45·fs are left out (NaN).  With white noise this is the
+    maximum-likelihood estimate; at σ = 0.1·A and 20 000 samples its
+    standard error is ≈ 0.1 % in amplitude and 0.06° in phase.  The design
+    matrix's pseudo-inverse is cached per (fs, n, edges), so the four probes
+    of a snapshot pay for it once.
+
+``method="thesis"`` -- the old MATLAB program, reproduced
+    * Butterworth band-pass, pass band ``[0.97, 1.03]·n·f`` (±3 %), prototype
+      order 2 (a 4th-order band-pass), second-order sections, applied
+      zero-phase forward-backward (``scipy.signal.sosfiltfilt``; the
+      effective magnitude response is the square), on ``x − mean(x)``.
+    * Transients skipped at each end: ``min(2 / B, T/4)`` with
+      ``B = 0.06·n·f`` the pass-band width (2/B is where the envelope of
+      the impulse response has decayed to ~1 %); so below ~670 Hz the skip
+      is capped at a quarter of the window and start-up transients remain
+      inside the kept part -- the reason for the thesis's large errors at
+      low speed.
+    * Amplitude ``A = ½ (max a − min a)`` over the kept part.
+    * Phase: for each tach rising edge in the kept part, taken at whole
+      samples as the old pulse train did (the first sample above threshold,
+      ``floor(t·fs) + 1``), the next peak of ``a`` at the nearest sample
+      (the largest sample in the following period of the order), lag
+      ``Δt``, ``φ = −2π n f Δt``; the per-revolution phases are averaged as
+      unit vectors (a circular mean, so lags near 0°/360° do not average to
+      180°).  The whole-sample edges and peaks give the old program's
+      resolution: 7.2° at 2 kHz (120 krpm) and 100 kHz per sample.
+    * ``f`` is the mean speed from the edges.
+
+Examples
+--------
+>>> import numpy as np
+>>> fs, f = 100_000.0, 500.0
+>>> t = np.arange(20_000) / fs
+>>> edges = np.arange(0.0, 0.2, 1 / f)
+>>> x = 2.0 * np.cos(2 * np.pi * f * t - np.pi / 2)   # peaks a quarter rev after each edge
+>>> r = sync_response(x, fs, edges, orders=(1,))
+>>> round(r.phasors[1].amp, 6), round(r.phasors[1].phase_deg, 4)
+(2.0, -90.0)
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+from collections import OrderedDict
+from collections.abc import Sequence
+from dataclasses import dataclass
+from fractions import Fraction
+from typing import Literal
+
+import numpy as np
+from scipy import linalg, signal
+
+from postproc.tach import TachEdges
+
+__all__ = [
+    "MODEL_ORDERS",
+    "OrderPhasor",
+    "SyncResult",
+    "sync_response",
+    "subsync_residual",
+    "wrap_phase",
+]
+
+MODEL_ORDERS: tuple[float, ...] = (0.5, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0)
+"""Orders always modelled by the default estimator besides the requested ones."""
+
+NYQUIST_FRACTION = 0.45
+"""Orders whose frequency is at or above this fraction of fs are not estimated."""
+
+THESIS_HALF_BAND = 0.03
+"""Half-width of the thesis band-pass, as a fraction of the order's frequency."""
+
+THESIS_PROTOTYPE_ORDER = 2
+"""Butterworth prototype order of the thesis band-pass (a 4th-order band-pass)."""
+
+MIN_REVS = 2
+"""Fewest whole revolutions between the first and last edge for an estimate."""
+
+_MAX_DENOMINATOR = 12
+
+
+@dataclass(frozen=True)
+class OrderPhasor:
+    """Amplitude and phase of one order.
+
+    Attributes
+    ----------
+    amp
+        0-pk amplitude in the units of the signal (``nan`` = not estimated).
+    phase_rad
+        φ in (−2π, 0] rad (negative = lag from the tach rising edge).
+    complex
+        ``amp · exp(i · phase_rad)``.
+    """
+
+    amp: float
+    phase_rad: float
+    complex: complex
+
+    @property
+    def phase_deg(self) -> float:
+        """φ in degrees, in (−360, 0]."""
+        return math.degrees(self.phase_rad)
+
+    @classmethod
+    def from_complex(cls, p: complex) -> OrderPhasor:
+        """Phasor from its complex value (phase wrapped to (−2π, 0])."""
+        if not (math.isfinite(p.real) and math.isfinite(p.imag)):
+            return _NAN_PHASOR
+        phase = wrap_phase(math.atan2(p.imag, p.real))
+        amp = abs(p)
+        return cls(amp, phase, complex(amp * math.cos(phase), amp * math.sin(phase)))
+
+
+_NAN_PHASOR = OrderPhasor(math.nan, math.nan, complex(math.nan, math.nan))
+
+
+@dataclass(frozen=True)
+class SyncResult:
+    """Synchronous response of one signal in one window.
+
+    Attributes
+    ----------
+    phasors
+        ``{order: OrderPhasor}`` for every requested order (NaN phasors when
+        not estimated).
+    speed_hz
+        Mean speed in the window, from the edges (nan if unknown).
+    n_revs
+        Whole revolutions between the first and the last edge used.
+    method
+        ``"default"`` or ``"thesis"``.
+    ok
+        False when no estimate could be made (the phasors are NaN); see
+        ``message``.
+    message
+        Why not, or what was unusual ("" when all is well).
+    """
+
+    phasors: dict[float, OrderPhasor]
+    speed_hz: float
+    n_revs: int
+    method: str
+    ok: bool
+    message: str = ""
+
+
+def wrap_phase(phase_rad: float | np.ndarray) -> float | np.ndarray:
+    """Wrap a phase to (−2π, 0].
+
+    Examples
+    --------
+    >>> round(math.degrees(wrap_phase(math.radians(90.0))), 9)
+    -270.0
+    >>> wrap_phase(0.0)
+    0.0
+    """
+    lag = np.mod(-np.asarray(phase_rad, dtype=np.float64), 2 * np.pi)
+    out = np.where(lag >= 2 * np.pi, 0.0, -lag) + 0.0  # + 0.0 turns −0.0 into 0.0
+    return float(out) if np.ndim(out) == 0 else out
+
+
+# --------------------------------------------------------------------------- input handling
+
+
+def _edges_and_revs(edges_s: np.ndarray | TachEdges, t_end: float
+                    ) -> tuple[np.ndarray, np.ndarray, str]:
+    """Edge times inside the window and their revolution numbers (first = 0)."""
+    if isinstance(edges_s, TachEdges):
+        t = np.asarray(edges_s.times_s, dtype=np.float64)
+        r = np.asarray(edges_s.revs, dtype=np.int64)
+        if r.shape != t.shape:
+            raise ValueError(
+                f"edges_s: TachEdges.revs shape {r.shape} differs from times_s {t.shape}")
+    else:
+        t = np.asarray(edges_s, dtype=np.float64).ravel()
+        r = np.zeros(0, dtype=np.int64)
+    note = ""
+    keep = np.isfinite(t) & (t >= 0.0) & (t <= t_end)
+    if not keep.all():
+        note = f"{int((~keep).sum())} edge(s) outside the window ignored"
+    if r.size:
+        t, r = t[keep], r[keep]
+    else:
+        t = t[keep]
+        if t.size and np.any(np.diff(t) <= 0):
+            raise ValueError("edges_s must be strictly increasing times in seconds")
+        if t.size >= 2:
+            dt = np.diff(t)
+            period = float(np.median(dt))
+            steps = np.maximum(np.rint(dt / period), 1).astype(np.int64)
+            r = np.concatenate(([0], np.cumsum(steps)))
+        else:
+            r = np.arange(t.size, dtype=np.int64)
+    if r.size:
+        r = r - r[0]
+    return t, r, note
+
+
+def _check_inputs(x: np.ndarray, fs: float, orders: Sequence[float], method: str
+                  ) -> tuple[np.ndarray, tuple[float, ...]]:
+    arr = np.asarray(x, dtype=np.float64)
+    if arr.ndim != 1:
+        raise ValueError(f"x must be 1-D (one channel), got shape {arr.shape}")
+    if not (isinstance(fs, int | float | np.floating) and math.isfinite(fs) and fs > 0):
+        raise ValueError(f"sample rate fs must be > 0 and finite, got {fs!r}")
+    if method not in ("default", "thesis"):
+        raise ValueError(f"method must be 'default' or 'thesis', got {method!r}")
+    ords = tuple(float(o) for o in orders)
+    if not ords:
+        raise ValueError("orders must name at least one order, e.g. (1,)")
+    for o in ords:
+        if not (math.isfinite(o) and o > 0):
+            raise ValueError(f"orders must be > 0 and finite, got {o!r}")
+        frac = Fraction(o).limit_denominator(_MAX_DENOMINATOR)
+        if abs(float(frac) - o) > 1e-9:
+            raise ValueError(
+                f"order {o!r} is not a ratio of small integers (denominator <= "
+                f"{_MAX_DENOMINATOR}), e.g. 0.5, 1, 2, 1/3")
+    return arr, ords
+
+
+def _denominator(order: float) -> int:
+    return Fraction(order).limit_denominator(_MAX_DENOMINATOR).denominator
+
+
+def _failed(orders: tuple[float, ...], method: str, message: str, speed_hz: float = math.nan,
+            n_revs: int = 0) -> SyncResult:
+    return SyncResult({o: _NAN_PHASOR for o in orders}, speed_hz, n_revs, method, False, message)
+
+
+# --------------------------------------------------------------------------- default estimator
+
+
+@dataclass(frozen=True)
+class _Design:
+    basis: np.ndarray           # (n_columns, n_samples) design matrix, transposed
+    chol: tuple                 # Cholesky factor of basis @ basis.T
+    orders: tuple[float, ...]   # order of each (cos, sin) column pair, after the drift terms
+    n_drift: int
+    speed_hz: float
+    n_revs: int
+    note: str
+
+    def solve(self, x: np.ndarray) -> np.ndarray:
+        """Least-squares coefficients of the basis for the samples ``x``."""
+        return linalg.cho_solve(self.chol, self.basis @ x)
+
+
+_CACHE: OrderedDict[tuple, _Design] = OrderedDict()
+_CACHE_LOCK = threading.Lock()
+_CACHE_SIZE = 8
+
+
+def _angle_fit(t: np.ndarray, r: np.ndarray, n: int, fs: float
+               ) -> tuple[np.ndarray, float, str]:
+    """Revolution count k(t) at every sample from a polynomial fit of revs vs edge time."""
+    deg = 1 if t.size < 4 else (2 if t.size < 8 else 3)
+    tc = 0.5 * (t[0] + t[-1])
+    half = 0.5 * (t[-1] - t[0])
+    u = (t - tc) / half
+    coef = np.polynomial.polynomial.polyfit(u, r.astype(np.float64), deg)
+    resid = r - np.polynomial.polynomial.polyval(u, coef)
+    note = ""
+    worst = float(np.max(np.abs(resid))) if resid.size else 0.0
+    if worst > 0.01:
+        note = (f"speed not smooth in the window: edge-fit residual {worst * 360:.1f} deg "
+                f"(degree-{deg} fit)")
+    us = (np.arange(n) / fs - tc) / half
+    k = np.polynomial.polynomial.polyval(us, coef)
+    speed = float((r[-1] - r[0]) / (t[-1] - t[0]))
+    return k, speed, note
+
+
+def _design(fs: float, n: int, t: np.ndarray, r: np.ndarray, orders: tuple[float, ...],
+            model_orders: tuple[float, ...]) -> _Design:
+    key = (float(fs), n, t.tobytes(), r.tobytes(), orders, model_orders)
+    with _CACHE_LOCK:
+        hit = _CACHE.get(key)
+        if hit is not None:
+            _CACHE.move_to_end(key)
+            return hit
+    k, speed, note = _angle_fit(t, r, n, fs)
+    f_max = speed * 1.05
+    fit_orders = tuple(sorted({*orders, *model_orders}))
+    fit_orders = tuple(o for o in fit_orders if o * f_max < NYQUIST_FRACTION * fs)
+    q = math.lcm(*(_denominator(o) for o in fit_orders)) if fit_orders else 1
+    base = np.exp(1j * (2 * np.pi / q) * k)  # exp(i θ / q)
+    steps = [round(o * q) for o in fit_orders]
+    # rows of the design matrix (basis functions x samples): drift as
+    # Legendre P0, P1, P2 of the scaled sample time, then cos, sin per order
+    n_drift = 3
+    basis = np.empty((n_drift + 2 * len(steps), n))
+    u = np.linspace(-1.0, 1.0, n)
+    basis[0] = 1.0
+    basis[1] = u
+    basis[2] = 1.5 * u * u - 0.5
+    power = np.ones(n, dtype=np.complex128)
+    m_done = 0
+    for i, m in enumerate(steps):
+        while m_done < m:
+            power *= base
+            m_done += 1
+            if m_done % 16 == 0:  # renormalise against rounding drift of |z^m|
+                power /= np.abs(power)
+        basis[n_drift + 2 * i] = power.real
+        basis[n_drift + 2 * i + 1] = power.imag
+    # normal equations: the columns are near-orthogonal (cond(G) ~ 10 even
+    # with 4 revolutions), so G = B Bᵀ loses nothing against QR and is ~10x cheaper
+    gram = basis @ basis.T
+    chol = linalg.cho_factor(gram)
+    revs = int(r[-1] - r[0])
+    design = _Design(basis, chol, fit_orders, n_drift, speed, revs, note)
+    with _CACHE_LOCK:
+        _CACHE[key] = design
+        while len(_CACHE) > _CACHE_SIZE:
+            _CACHE.popitem(last=False)
+    return design
+
+
+def _default(x: np.ndarray, fs: float, t: np.ndarray, r: np.ndarray,
+             orders: tuple[float, ...], model_orders: tuple[float, ...]
+             ) -> tuple[dict[float, OrderPhasor], _Design]:
+    d = _design(fs, x.size, t, r, orders, model_orders)
+    coef = d.solve(x)
+    by_order: dict[float, complex] = {}
+    for i, o in enumerate(d.orders):
+        a = coef[d.n_drift + 2 * i]
+        b = coef[d.n_drift + 2 * i + 1]
+        # a cos nθ + b sin nθ = Re((a − i b) e^{i n θ})
+        by_order[o] = complex(a, -b)
+    ph = {o: OrderPhasor.from_complex(by_order[o]) if o in by_order else _NAN_PHASOR
+          for o in orders}
+    return ph, d
+
+
+# --------------------------------------------------------------------------- thesis estimator
+
+
+def _thesis(x: np.ndarray, fs: float, t: np.ndarray, r: np.ndarray, orders: tuple[float, ...]
+            ) -> tuple[dict[float, OrderPhasor], float, list[str]]:
+    n = x.size
+    speed = float((r[-1] - r[0]) / (t[-1] - t[0]))
+    xc = x - x.mean()
+    duration = n / fs
+    edge_idx = np.floor(t * fs).astype(np.int64) + 1   # first sample of the old pulse train
+    notes: list[str] = []
+    out: dict[float, OrderPhasor] = {}
+    for o in orders:
+        fc = o * speed
+        if fc * (1 + THESIS_HALF_BAND) >= NYQUIST_FRACTION * fs:
+            out[o] = _NAN_PHASOR
+            notes.append(f"{o:g}X at {fc:.0f} Hz is above {NYQUIST_FRACTION:g}·fs")
+            continue
+        band = (fc * (1 - THESIS_HALF_BAND), fc * (1 + THESIS_HALF_BAND))
+        sos = signal.butter(THESIS_PROTOTYPE_ORDER, band, btype="bandpass", output="sos", fs=fs)
+        a = signal.sosfiltfilt(sos, xc)
+        skip = int(round(min(2.0 / (2 * THESIS_HALF_BAND * fc), 0.25 * duration) * fs))
+        lo, hi = skip, n - skip
+        amp = 0.5 * (a[lo:hi].max() - a[lo:hi].min())
+        period = fs / fc                                    # samples per period of the order
+        span = int(math.ceil(period)) + 1
+        q = _denominator(o)
+        use = (r % q == 0) & (edge_idx >= lo) & (edge_idx + span <= hi)
+        ei = edge_idx[use]
+        if ei.size == 0:
+            out[o] = OrderPhasor(float(amp), math.nan, complex(math.nan, math.nan))
+            notes.append(f"{o:g}X: no tach edge in the settled part of the filtered signal")
+            continue
+        win = ei[:, None] + np.arange(span)[None, :]
+        peak = ei + np.argmax(a[win], axis=1)
+        lag = 2 * np.pi * fc * (peak - ei) / fs            # the old program's phase lag
+        mean = np.mean(np.exp(-1j * lag))
+        out[o] = OrderPhasor.from_complex(complex(amp * mean / abs(mean)))
+    return out, speed, notes
+
+
+# --------------------------------------------------------------------------- public API
+
+
+def sync_response(x: np.ndarray, fs: float, edges_s: np.ndarray | TachEdges, *,
+                  orders: Sequence[float] = (0.5, 1, 2, 3),
+                  method: Literal["default", "thesis"] = "default",
+                  model_orders: Sequence[float] = MODEL_ORDERS) -> SyncResult:
+    """Amplitude and phase of the orders of ``x`` referred to the tach.
+
+    Parameters
+    ----------
+    x
+        One channel's samples over the window (e.g. metres), 1-D.
+    fs
+        Sample rate in Hz.
+    edges_s
+        Tach rising-edge times in seconds from the first sample of ``x``
+        (sub-sample, e.g. ``find_edges(...).times_s``), or the
+        :class:`~postproc.tach.TachEdges` itself -- preferred, because its
+        revolution numbers bridge missing pulses.  From a bare array the
+        revolution numbers are inferred by rounding intervals to the median
+        period.  Edges outside the window are ignored.
+    orders
+        Orders to report (0.5, 1, 2, 3, …; small-integer ratios).
+    method
+        ``"default"`` (least squares on the revolution angle) or
+        ``"thesis"`` (the old band-pass program); see the module docstring.
+    model_orders
+        Default method only: orders modelled in the fit besides ``orders``.
+
+    Returns
+    -------
+    SyncResult
+        ``ok=False`` with NaN phasors and a message when there are fewer
+        than two whole revolutions between edges, no edges, or NaN samples.
+
+    Raises
+    ------
+    ValueError
+        For malformed arguments (wrong shape, bad fs, unknown method, bad
+        orders) -- not for valid-but-empty windows.
+    """
+    arr, ords = _check_inputs(x, fs, orders, method)
+    mords = tuple(float(o) for o in model_orders)
+    n = arr.size
+    if n < 2:
+        return _failed(ords, method, f"window too short ({n} samples)")
+    t, r, note = _edges_and_revs(edges_s, (n - 1) / fs)
+    if t.size == 0:
+        return _failed(ords, method, "no tach edges in the window")
+    n_revs = int(r[-1] - r[0])
+    if n_revs < MIN_REVS or t.size < 2:
+        return _failed(ords, method,
+                       f"too few revolutions: {n_revs} between {t.size} tach edge(s), "
+                       f"need at least {MIN_REVS}", n_revs=n_revs)
+    n_nan = int(np.count_nonzero(~np.isfinite(arr)))
+    speed = float((r[-1] - r[0]) / (t[-1] - t[0]))
+    if n_nan:
+        return _failed(ords, method, f"x contains {n_nan} NaN/inf sample(s)", speed, n_revs)
+    notes = [note] if note else []
+    if method == "default":
+        ph, d = _default(arr, fs, t, r, ords, mords)
+        if d.note:
+            notes.append(d.note)
+        skipped = [o for o in ords if not math.isfinite(ph[o].amp)]
+    else:
+        ph, speed, tnotes = _thesis(arr, fs, t, r, ords)
+        notes.extend(tnotes)
+        skipped = []
+    if skipped:
+        notes.append("not estimated (at or above "
+                     f"{NYQUIST_FRACTION:g}·fs): " + ", ".join(f"{o:g}X" for o in skipped))
+    return SyncResult(ph, speed, n_revs, method, True, "; ".join(notes))
+
+
+def subsync_residual(x: np.ndarray, fs: float, edges_s: np.ndarray | TachEdges) -> np.ndarray:
+    """The part of ``x`` below 1X: synchronous orders and everything above 1X removed.
+
+    The integer orders 1X…6X (up to 0.45·fs) are fitted by the default
+    estimator's least squares on the revolution angle and subtracted exactly
+    (0.5X and the mean are kept), then a zero-phase Butterworth low-pass
+    (prototype order 4, applied forward-backward: −6 dB at 1X, −48 dB at
+    2X) at the 1X frequency removes the non-synchronous content above 1X.
+    Sub-synchronous whirl, 0.5X and the mean position remain.
+
+    Returns
+    -------
+    ndarray
+        Same shape as ``x``; all NaN when the window has no usable speed
+        (fewer than two revolutions between edges, no edges) or NaN samples.
+    """
+    arr, _ = _check_inputs(x, fs, (1.0,), "default")
+    n = arr.size
+    nan = np.full(n, np.nan)
+    if n < 2 or not np.isfinite(arr).all():
+        return nan
+    t, r, _ = _edges_and_revs(edges_s, (n - 1) / fs)
+    if t.size < 2 or int(r[-1] - r[0]) < MIN_REVS:
+        return nan
+    d = _design(fs, n, t, r, (1.0,), MODEL_ORDERS)
+    coef = d.solve(arr)
+    rows = [d.n_drift + 2 * i + j for i, o in enumerate(d.orders) if o >= 1.0 for j in (0, 1)]
+    resid = arr - coef[rows] @ d.basis[rows]
+    cutoff = d.speed_hz
+    if cutoff >= NYQUIST_FRACTION * fs:
+        return resid
+    sos = signal.butter(4, cutoff, btype="lowpass", output="sos", fs=fs)
+    return signal.sosfiltfilt(sos, resid)

@@ -1,0 +1,157 @@
+"""Synthetic tach and probe signals with known ground truth (for tests and benchmarks).
+
+Independent of the simulated rig (``hardware_mock``): just the rotor angle,
+a tach with band-limited edges and probe signals made of orders.
+
+Conventions (the measurement convention of :mod:`postproc.sync`):
+
+* the rotor angle ``θ(t)`` is 0 (mod 2π) at every tach rising edge, where
+  the rising edge is the instant the *continuous* tach signal crosses the
+  trigger level ``threshold_v - offset_v``;
+* the order-``n`` component of a probe is ``Re(P · exp(i n θ(t)))``: ``|P|``
+  is its 0-pk amplitude and ``angle(P)`` its phase φ (negative = the peak
+  comes after the tach edge);
+* speed ``f(t) = f0 · exp(-t / τ)`` (``τ = inf`` for constant speed).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+
+import numpy as np
+from scipy.special import ndtr, ndtri
+
+__all__ = [
+    "THESIS_TEST1",
+    "angle",
+    "edge_times",
+    "tach_signal",
+    "order_signal",
+    "thesis_mix",
+]
+
+
+def angle(t_s: np.ndarray, f0_hz: float, tau_s: float = math.inf, theta0_rad: float = 0.0
+          ) -> np.ndarray:
+    """Rotor angle θ(t) = θ0 + 2π ∫₀ᵗ f0·exp(−s/τ) ds (rad)."""
+    t = np.asarray(t_s, dtype=np.float64)
+    if math.isinf(tau_s):
+        return theta0_rad + 2 * np.pi * f0_hz * t
+    return theta0_rad + 2 * np.pi * f0_hz * tau_s * (-np.expm1(-t / tau_s))
+
+
+def edge_times(t_end_s: float, f0_hz: float, tau_s: float = math.inf,
+               theta0_rad: float = 0.0, *, angle_offset_rad: float = 0.0) -> np.ndarray:
+    """Times in [0, t_end] at which θ(t) = 2π m + angle_offset (ascending)."""
+    th_end = float(angle(np.array([t_end_s]), f0_hz, tau_s, theta0_rad)[0])
+    m0 = math.ceil((theta0_rad - angle_offset_rad) / (2 * np.pi))
+    m1 = math.floor((th_end - angle_offset_rad) / (2 * np.pi))
+    target = 2 * np.pi * np.arange(m0, m1 + 1) + angle_offset_rad - theta0_rad
+    if math.isinf(tau_s):
+        t = target / (2 * np.pi * f0_hz)
+    else:
+        t = -tau_s * np.log1p(-target / (2 * np.pi * f0_hz * tau_s))
+    return t[(t >= 0) & (t <= t_end_s)]
+
+
+def tach_signal(n: int, fs: float, f0_hz: float, tau_s: float = math.inf,
+                theta0_rad: float = 0.0, *, duty: float = 0.15, low_v: float = -4.78,
+                high_v: float = 0.0, trigger_v: float = 1.5 - 4.8, rise_sigma_s: float = 10e-6,
+                noise_v: float = 0.0, rng: np.random.Generator | None = None
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """Raw tach voltage with Gaussian-smoothed (band-limited) edges.
+
+    The signal idles at ``low_v`` and sits at ``high_v`` while the target
+    passes (``duty`` of a revolution, starting at θ = 0).  Each transition is
+    a normal-CDF step of standard deviation ``rise_sigma_s`` (10 µs: a
+    26 µs 10–90 % rise, whose spectrum is 43 dB down at 50 kHz), placed so
+    that the continuous signal crosses ``trigger_v`` exactly at the true edge.
+
+    Returns
+    -------
+    raw_v, true_edges_s
+        Samples at ``t = i / fs`` and the true rising-edge times.
+    """
+    t_end = (n - 1) / fs
+    pad = 10 * rise_sigma_s
+    p = (trigger_v - low_v) / (high_v - low_v)
+    if not 0 < p < 1:
+        raise ValueError(f"trigger_v {trigger_v} must lie between low_v and high_v")
+    shift = rise_sigma_s * float(ndtri(p))
+    # extend a revolution on each side so truncated pulses are drawn too
+    f_max = f0_hz
+    ext = 1.5 / max(f_max * math.exp(-t_end / tau_s) if math.isfinite(tau_s) else f_max, 1e-9)
+    rises = _edges_window(-ext, t_end + ext, f0_hz, tau_s, theta0_rad, 0.0)
+    falls = _edges_window(-ext, t_end + ext, f0_hz, tau_s, theta0_rad, 2 * np.pi * duty)
+    # rising: crosses trigger at the edge; falling: crosses trigger (going down) there too
+    c_r = rises - shift
+    c_f = falls + shift
+    t = np.arange(n) / fs
+    level = _smooth_count(t, c_r, rise_sigma_s, pad) - _smooth_count(t, c_f, rise_sigma_s, pad)
+    # level is 1 inside a pulse, 0 outside (the window may start inside a pulse)
+    level = level - np.floor(level.min() + 0.5) if level.size else level
+    raw = low_v + (high_v - low_v) * level
+    if noise_v > 0:
+        rng = rng if rng is not None else np.random.default_rng(0)
+        raw = raw + rng.normal(0.0, noise_v, n)
+    true = rises[(rises >= 0) & (rises <= t_end)]
+    return raw, true
+
+
+def _edges_window(t0: float, t1: float, f0: float, tau: float, theta0: float, off: float
+                  ) -> np.ndarray:
+    """Edge times in [t0, t1] (t0 may be negative: the angle law extended backwards)."""
+    th0 = float(angle(np.array([t0]), f0, tau, theta0)[0])
+    th1 = float(angle(np.array([t1]), f0, tau, theta0)[0])
+    m = np.arange(math.ceil((th0 - off) / (2 * np.pi)), math.floor((th1 - off) / (2 * np.pi)) + 1)
+    target = 2 * np.pi * m + off - theta0
+    if math.isinf(tau):
+        return target / (2 * np.pi * f0)
+    return -tau * np.log1p(-target / (2 * np.pi * f0 * tau))
+
+
+def _smooth_count(t: np.ndarray, centres: np.ndarray, sigma: float, pad: float) -> np.ndarray:
+    """Σ_k Φ((t − c_k)/σ) for sorted centres, evaluating only the two nearest exactly."""
+    i = np.searchsorted(centres, t)
+    out = np.maximum(i - 1, 0).astype(np.float64)
+    for j in (i - 1, i):
+        valid = (j >= 0) & (j < centres.size)
+        jj = np.clip(j, 0, max(centres.size - 1, 0))
+        if centres.size:
+            out += np.where(valid, ndtr((t - centres[jj]) / sigma), 0.0)
+    return out
+
+
+def order_signal(theta_rad: np.ndarray, phasors: Mapping[float, complex], *,
+                 dc: float = 0.0, noise: float = 0.0, rng: np.random.Generator | None = None
+                 ) -> np.ndarray:
+    """``dc + Σ_n Re(P_n · exp(i n θ)) + N(0, noise²)``."""
+    x = np.full(theta_rad.shape, float(dc))
+    for order, p in phasors.items():
+        x += np.real(complex(p) * np.exp(1j * float(order) * theta_rad))
+    if noise > 0:
+        rng = rng if rng is not None else np.random.default_rng(0)
+        x += rng.normal(0.0, noise, theta_rad.shape)
+    return x
+
+
+def _p(amp: float, phase_deg: float) -> complex:
+    return amp * complex(math.cos(math.radians(phase_deg)), math.sin(math.radians(phase_deg)))
+
+
+THESIS_TEST1: dict[float, complex] = {
+    0.5: _p(0.5, -180.0),
+    1.0: _p(1.0, -90.0),
+    2.0: _p(1.0, -45.0),
+    3.0: _p(1.0, -135.0),
+    4.0: _p(0.5, -90.0),
+}
+"""The thesis's accuracy-study mix (postprocessing.md §7), 1X at its Test 1 phase."""
+
+
+def thesis_mix(amp_1x: float = 1.0, phase_1x_deg: float = -90.0) -> dict[float, complex]:
+    """The §7 mix with the 1X amplitude (Test 1) or phase (Test 2) changed."""
+    mix = dict(THESIS_TEST1)
+    mix[1.0] = _p(amp_1x, phase_1x_deg)
+    return mix
