@@ -1,0 +1,547 @@
+"""The ``rigdaq`` main window: header indicators, saving controls, views and settings tabs.
+
+The window is given its collaborators — the acquisition engine, the live model
+and the settings — and builds none of them (``rigdaq.gui.app`` does), so tests
+drive the real window on the mock backend.  A ``QTimer`` pulls the newest
+:class:`rigdaq.live.LiveState` and the engine status and copies them into the
+visible view; nothing here runs on another thread and nothing here computes.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from PySide6 import QtCore, QtGui, QtWidgets
+
+from rigdaq.gui.settings_tabs import (
+    AmplifierTab,
+    ChecklistTab,
+    DaqTab,
+    FieldError,
+    NumberField,
+    ProbeTab,
+    SettingsController,
+    TachTab,
+    TestInfoTab,
+    _set_attr,
+)
+from rigdaq.gui.style import OK_COLOUR, configure_pyqtgraph
+from rigdaq.gui.views.indicators import Light, RecordingStatusPanel, SpeedPanel, SubsyncIndicator
+from rigdaq.gui.views.plots import (
+    BodeView,
+    CascadeView,
+    CenterlineView,
+    OrbitView,
+    SpectrumView,
+    TimeTraceView,
+)
+from rigdaq.live import LiveModel, LiveState
+from rigdaq.settings import AppSettings, probe_gains_from_calibration
+
+#: Names of the main view tabs, in order (screenshots and tests use them).
+VIEW_NAMES = ("Time traces", "Spectra", "Orbits", "Bode", "Cascade", "Centerline")
+
+
+class SavingPanel(QtWidgets.QGroupBox):
+    """Saving controls and indicators of the old VI (green lights while saving), plus
+    continuous recording, speed-step saving and pre-trigger."""
+
+    def __init__(self, controller: SettingsController) -> None:
+        super().__init__("Saving")
+        self.controller = controller
+        s = controller.settings.saving
+        form = QtWidgets.QFormLayout(self)
+        self.folder = QtWidgets.QLineEdit(s.folder)
+        self.folder.editingFinished.connect(self._folder_edited)
+        self.browse = QtWidgets.QToolButton()
+        self.browse.setText("…")
+        row = QtWidgets.QHBoxLayout()
+        row.addWidget(self.folder, 1)
+        row.addWidget(self.browse)
+        form.addRow("Folder:", row)
+        self.folder_error = FieldError()
+        form.addRow(self.folder_error)
+        self.prefix = QtWidgets.QLineEdit(s.prefix)
+        self.prefix.editingFinished.connect(self._prefix_edited)
+        form.addRow("File prefix:", self.prefix)
+        self.prefix_error = FieldError()
+        form.addRow(self.prefix_error)
+
+        self.record_button = QtWidgets.QPushButton("Start recording")
+        self.record_button.setCheckable(True)
+        self.record_light = Light()
+        form.addRow(self._with_light(self.record_button, self.record_light))
+
+        self.snapshot_button = QtWidgets.QPushButton("Save snapshot (manual)")
+        self.snapshot_light = Light()
+        form.addRow(self._with_light(self.snapshot_button, self.snapshot_light))
+        self.snapshot_len = NumberField(
+            controller, "saving.snapshot_s", lambda s: s.saving.snapshot_s,
+            _set_attr(lambda s: s.saving, "snapshot_s"), suffix="s", decimals=2, step=0.1,
+        )
+        form.addRow("Snapshot length:", self.snapshot_len)
+        self.pretrigger = NumberField(
+            controller, "saving.pretrigger_s", lambda s: s.saving.pretrigger_s,
+            _set_attr(lambda s: s.saving, "pretrigger_s"), suffix="s", decimals=1, step=0.5,
+        )
+        form.addRow("Pre-trigger:", self.pretrigger)
+
+        self.timed_button = QtWidgets.QPushButton("Start timed save")
+        self.timed_button.setCheckable(True)
+        self.timed_light = Light()
+        form.addRow(self._with_light(self.timed_button, self.timed_light))
+        self.timed_wait = NumberField(
+            controller, "saving.timed_wait_s", lambda s: s.saving.timed_wait_s,
+            _set_attr(lambda s: s.saving, "timed_wait_s"), suffix="s", decimals=1, step=0.5,
+        )
+        form.addRow("Wait between saves:", self.timed_wait)
+        self.timed_duration = NumberField(
+            controller, "saving.timed_duration_s", lambda s: s.saving.timed_duration_s,
+            _set_attr(lambda s: s.saving, "timed_duration_s"), suffix="s", decimals=1, step=1.0,
+        )
+        form.addRow("Timed save for:", self.timed_duration)
+
+        self.step_button = QtWidgets.QPushButton("Save every speed step")
+        self.step_button.setCheckable(True)
+        self.step_light = Light()
+        form.addRow(self._with_light(self.step_button, self.step_light))
+        self.speed_step = NumberField(
+            controller, "saving.speed_step_rpm", lambda s: s.saving.speed_step_rpm,
+            _set_attr(lambda s: s.saving, "speed_step_rpm"), suffix="rpm", decimals=0,
+            step=100.0,
+        )
+        form.addRow("Speed step:", self.speed_step)
+        self.message = QtWidgets.QLabel("")
+        self.message.setWordWrap(True)
+        form.addRow(self.message)
+
+    @staticmethod
+    def _with_light(button: QtWidgets.QWidget, light: Light) -> QtWidgets.QHBoxLayout:
+        row = QtWidgets.QHBoxLayout()
+        row.addWidget(button, 1)
+        row.addWidget(light)
+        return row
+
+    def _folder_edited(self) -> None:
+        p = self.controller.try_set(
+            "saving.folder", _set_attr(lambda s: s.saving, "folder"), self.folder.text().strip()
+        )
+        self.folder_error.show_problems(p)
+        if p:
+            self.folder.setText(self.controller.settings.saving.folder)
+
+    def _prefix_edited(self) -> None:
+        p = self.controller.try_set(
+            "saving.prefix", _set_attr(lambda s: s.saving, "prefix"), self.prefix.text().strip()
+        )
+        self.prefix_error.show_problems(p)
+        if p:
+            self.prefix.setText(self.controller.settings.saving.prefix)
+
+
+class MainWindow(QtWidgets.QMainWindow):
+    """The live acquisition window.
+
+    Parameters
+    ----------
+    engine
+        A started or stopped :class:`rigdaq.engine.AcquisitionEngine`.
+    live
+        The :class:`rigdaq.live.LiveModel` reading from ``engine``.
+    settings
+        The application settings (edited in place by the settings tabs).
+    settings_path
+        Where the settings are saved on close (``None`` = not saved).
+    calibration_store
+        Anything with ``latest_accepted(probe_id)`` (``calibration.CalibrationStore``);
+        ``None`` disables "Load probe gains from calibration records".
+    restart_engine
+        Called with the settings to build a new engine when DAQ settings
+        changed (Stop → Start); ``None`` = restart the same engine.
+    refresh_ms
+        GUI refresh period.
+    """
+
+    def __init__(
+        self,
+        engine: Any,
+        live: LiveModel,
+        settings: AppSettings,
+        *,
+        settings_path: str | Path | None = None,
+        calibration_store: Any = None,
+        restart_engine: Callable[[AppSettings], Any] | None = None,
+        refresh_ms: int = 40,
+        status_every: int = 5,
+    ) -> None:
+        super().__init__()
+        configure_pyqtgraph()
+        self.engine = engine
+        self.live = live
+        self.settings = settings
+        self.settings_path = Path(settings_path) if settings_path is not None else None
+        self.calibration_store = calibration_store
+        self._restart_engine = restart_engine
+        self.controller = SettingsController(settings, self)
+        self.controller.changed.connect(self._settings_changed)
+        self._last_seq = -1
+        self._state: LiveState | None = None
+        self._ticks = 0
+        self._status_every = max(1, int(status_every))
+        self._snapshot_light_until = 0.0
+        self.frames = 0  # GUI frames that copied a new LiveState into the visible view
+        self.setWindowTitle("rigdaq — rotor rig live acquisition")
+
+        # ---- header
+        header = QtWidgets.QWidget()
+        hbox = QtWidgets.QHBoxLayout(header)
+        hbox.setContentsMargins(4, 4, 4, 4)
+        self.backend_label = QtWidgets.QLabel(self._backend_text())
+        f = self.backend_label.font()
+        f.setPointSize(13)
+        f.setBold(True)
+        self.backend_label.setFont(f)
+        self.backend_label.setToolTip("Where the samples come from")
+        self.run_button = QtWidgets.QPushButton("Stop acquisition")
+        self.run_button.setCheckable(True)
+        self.run_light = Light()
+        left = QtWidgets.QVBoxLayout()
+        left.addWidget(self.backend_label)
+        row = QtWidgets.QHBoxLayout()
+        row.addWidget(self.run_button)
+        row.addWidget(self.run_light)
+        self.clear_button = QtWidgets.QPushButton("Clear Bode/cascade history")
+        row.addWidget(self.clear_button)
+        row.addStretch(1)
+        left.addLayout(row)
+        self.live_message = QtWidgets.QLabel("")
+        self.live_message.setWordWrap(True)
+        left.addWidget(self.live_message)
+        hbox.addLayout(left, 1)
+        self.speed_panel = SpeedPanel(settings.target_speed_krpm)
+        hbox.addWidget(self.speed_panel)
+        self.subsync = SubsyncIndicator()
+        hbox.addWidget(self.subsync)
+
+        # ---- left column: saving + status
+        self.saving = SavingPanel(self.controller)
+        self.status_panel = RecordingStatusPanel()
+        side = QtWidgets.QWidget()
+        sbox = QtWidgets.QVBoxLayout(side)
+        sbox.setContentsMargins(0, 0, 0, 0)
+        sbox.addWidget(self.saving)
+        sbox.addWidget(self.status_panel)
+        sbox.addStretch(1)
+        scroll = QtWidgets.QScrollArea()
+        scroll.setWidget(side)
+        scroll.setWidgetResizable(True)
+        scroll.setMinimumWidth(330)
+        scroll.setMaximumWidth(400)
+
+        # ---- views and settings
+        self.views: dict[str, Any] = {
+            "Time traces": TimeTraceView(),
+            "Spectra": SpectrumView(),
+            "Orbits": OrbitView(),
+            "Bode": BodeView(),
+            "Cascade": CascadeView(),
+            "Centerline": CenterlineView(),
+        }
+        self.tabs = QtWidgets.QTabWidget()
+        for name, view in self.views.items():
+            self.tabs.addTab(view, name)
+        self.settings_tabs = QtWidgets.QTabWidget()
+        self.daq_tab = DaqTab(self.controller, self._backend_text())
+        self.amp_tab = AmplifierTab(self.controller)
+        self.probe_tab = ProbeTab(
+            self.controller, self._load_calibration if calibration_store is not None else None
+        )
+        self.tach_tab = TachTab(self.controller)
+        self.checklist_tab = ChecklistTab()
+        self.test_tab = TestInfoTab(self.controller)
+        for name, tab in (
+            ("DAQ", self.daq_tab),
+            ("Amplifier", self.amp_tab),
+            ("Probes", self.probe_tab),
+            ("Tachometer", self.tach_tab),
+            ("Checklist", self.checklist_tab),
+            ("Test info", self.test_tab),
+        ):
+            self.settings_tabs.addTab(tab, name)
+        self.tabs.addTab(self.settings_tabs, "Settings")
+        self.tabs.currentChanged.connect(lambda _i: self._refresh_view(force=True))
+        self.settings_tabs.currentChanged.connect(lambda _i: self._refresh_view(force=True))
+
+        central = QtWidgets.QWidget()
+        grid = QtWidgets.QGridLayout(central)
+        grid.setContentsMargins(2, 2, 2, 2)
+        grid.addWidget(header, 0, 0, 1, 2)
+        grid.addWidget(scroll, 1, 0)
+        grid.addWidget(self.tabs, 1, 1)
+        grid.setColumnStretch(1, 1)
+        self.setCentralWidget(central)
+        self.statusBar().showMessage("ready")
+
+        # ---- actions
+        self.run_button.toggled.connect(self._run_toggled)
+        self.clear_button.clicked.connect(self.live.reset_history)
+        self.saving.record_button.toggled.connect(self._record_toggled)
+        self.saving.snapshot_button.clicked.connect(self.save_snapshot)
+        self.saving.timed_button.toggled.connect(self._timed_toggled)
+        self.saving.step_button.toggled.connect(self._step_toggled)
+        self.saving.browse.clicked.connect(self._browse)
+        QtGui.QShortcut(QtGui.QKeySequence("Space"), self, activated=self.save_snapshot)
+
+        self.timer = QtCore.QTimer(self)
+        self.timer.setInterval(int(refresh_ms))
+        self.timer.timeout.connect(self.tick)
+        self._sync_run_button()
+        self.timer.start()
+        self.resize(1500, 900)
+
+    # ------------------------------------------------------------------ helpers
+    def _backend_text(self) -> str:
+        try:
+            return str(self.engine.status().backend_description)
+        except Exception:  # noqa: BLE001 - a status failure must not stop the window
+            return "backend: unknown"
+
+    def current_view_name(self) -> str:
+        return self.tabs.tabText(self.tabs.currentIndex())
+
+    def show_view(self, name: str) -> None:
+        """Bring a main view (or "Settings") to the front."""
+        for i in range(self.tabs.count()):
+            if self.tabs.tabText(i) == name:
+                self.tabs.setCurrentIndex(i)
+                return
+        for i in range(self.settings_tabs.count()):
+            if self.settings_tabs.tabText(i) == name:
+                self.tabs.setCurrentWidget(self.settings_tabs)
+                self.settings_tabs.setCurrentIndex(i)
+                return
+        raise KeyError(f"no view {name!r}")
+
+    # --------------------------------------------------------------- the timer
+    def tick(self) -> None:
+        """Copy the newest live state and (every few ticks) the engine status."""
+        self._ticks += 1
+        self._refresh_view()
+        if self._ticks % self._status_every == 0:
+            self.refresh_status()
+
+    def _refresh_view(self, force: bool = False) -> None:
+        state = self.live.latest()
+        if state is None or (state.seq == self._last_seq and not force):
+            return
+        self._last_seq = state.seq
+        self._state = state
+        self.speed_panel.update_state(state)
+        self.subsync.update_state(state)
+        if self.live.last_error:
+            self.live_message.setText(f"live: {self.live.last_error}")
+        else:
+            self.live_message.setText(state.message)
+        widget = self.tabs.currentWidget()
+        if widget is self.settings_tabs:
+            inner = self.settings_tabs.currentWidget()
+            if hasattr(inner, "update_state"):
+                inner.update_state(state)
+        elif hasattr(widget, "update_state"):
+            widget.update_state(state)
+        self.frames += 1
+
+    def refresh_status(self) -> None:
+        try:
+            st = self.engine.status()
+        except Exception as exc:  # noqa: BLE001
+            self.statusBar().showMessage(f"engine status failed: {exc}")
+            return
+        self.status_panel.update_status(st)
+        recording = bool(getattr(st, "recording_path", None))
+        self.saving.record_light.set_on(recording)
+        self._set_checked(self.saving.record_button, recording)
+        self.saving.record_button.setText("Stop recording" if recording else "Start recording")
+        running = bool(getattr(st, "running", False))
+        self.run_light.set_on(running)
+        self._set_checked(self.run_button, not running)
+        self.run_button.setText("Stop acquisition" if running else "Start acquisition")
+        timed = bool(getattr(st, "timed_saving", False))
+        self.saving.timed_light.set_on(timed)
+        self._set_checked(self.saving.timed_button, timed)
+        step = bool(getattr(st, "speed_step_saving", False))
+        self.saving.step_light.set_on(step)
+        self._set_checked(self.saving.step_button, step)
+        saving_now = bool(getattr(st, "saving_snapshot", False))
+        self.saving.snapshot_light.set_on(
+            saving_now or time.monotonic() < self._snapshot_light_until, OK_COLOUR
+        )
+        err = getattr(st, "last_error", "")
+        if err:
+            self.statusBar().showMessage(err)
+
+    @staticmethod
+    def _set_checked(button: QtWidgets.QAbstractButton, on: bool) -> None:
+        if button.isChecked() != on:
+            button.blockSignals(True)
+            button.setChecked(on)
+            button.blockSignals(False)
+
+    def _sync_run_button(self) -> None:
+        self.refresh_status()
+
+    # ----------------------------------------------------------------- actions
+    def _run_toggled(self, stopped: bool) -> None:
+        if stopped:
+            self.stop_acquisition()
+        else:
+            self.start_acquisition()
+
+    def start_acquisition(self) -> None:
+        """(Re)start the engine with the current settings and the live model."""
+        if self._restart_engine is not None:
+            try:
+                self.engine.stop()
+                new = self._restart_engine(self.settings)
+            except Exception as exc:  # noqa: BLE001 - shown to the operator
+                self.statusBar().showMessage(f"cannot start: {exc}")
+                self.refresh_status()
+                return
+            if new is not None and new is not self.engine:
+                self.engine = new
+                self.live.set_source(new)
+        try:
+            self.engine.start()
+        except Exception as exc:  # noqa: BLE001
+            self.statusBar().showMessage(f"cannot start: {exc}")
+        self.backend_label.setText(self._backend_text())
+        self.live.start()
+        self.refresh_status()
+
+    def stop_acquisition(self) -> None:
+        self.engine.stop()
+        self.refresh_status()
+
+    def _record_toggled(self, on: bool) -> None:
+        if on:
+            self.start_recording()
+        else:
+            self.stop_recording()
+
+    def start_recording(self) -> Path | None:
+        """Start the continuous recording into the next numbered file of the folder."""
+        problems = [m for f, m in self.settings.validate() if f.startswith("saving.")]
+        if problems:
+            self.saving.message.setText("Cannot record: " + "; ".join(problems))
+            self.refresh_status()
+            return None
+        path = self.settings.saving.next_path()
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            self.engine.start_recording(path, self.settings.metadata)
+        except Exception as exc:  # noqa: BLE001
+            self.saving.message.setText(f"Cannot record to {path}: {exc}")
+            self.refresh_status()
+            return None
+        self.saving.message.setText(f"Recording to {path}")
+        self.live.reset_history()
+        self.refresh_status()
+        return path
+
+    def stop_recording(self) -> None:
+        self.engine.stop_recording()
+        self.saving.message.setText("Recording stopped")
+        self.refresh_status()
+
+    def save_snapshot(self) -> None:
+        """Mark a manual snapshot (with the pre-trigger) in the recording."""
+        try:
+            self.engine.save_snapshot(reason="pretrigger" if self.settings.saving.pretrigger_s > 0
+                                      else "manual")
+        except Exception as exc:  # noqa: BLE001
+            self.saving.message.setText(f"Snapshot not saved: {exc}")
+            return
+        self._snapshot_light_until = time.monotonic() + max(0.3, self.settings.saving.snapshot_s)
+        self.saving.snapshot_light.set_on(True)
+        self.saving.message.setText("Snapshot marked")
+        self.refresh_status()
+
+    def _timed_toggled(self, on: bool) -> None:
+        try:
+            if on:
+                self.engine.start_timed_save()
+            else:
+                self.engine.stop_timed_save()
+        except Exception as exc:  # noqa: BLE001
+            self.saving.message.setText(f"Timed save: {exc}")
+        self.refresh_status()
+
+    def _step_toggled(self, on: bool) -> None:
+        try:
+            self.engine.set_speed_step_saving(on)
+        except Exception as exc:  # noqa: BLE001
+            self.saving.message.setText(f"Speed-step save: {exc}")
+        self.refresh_status()
+
+    def _browse(self) -> None:
+        folder = QtWidgets.QFileDialog.getExistingDirectory(
+            self, "Folder for recordings", self.settings.saving.folder
+        )
+        if folder:
+            self.saving.folder.setText(folder)
+            self.saving._folder_edited()
+
+    def _load_calibration(self) -> str:
+        report = probe_gains_from_calibration(self.settings, self.calibration_store)
+        self.controller.changed.emit("channels")
+        return "\n".join(f"{name}: {msg}" for name, msg in report)
+
+    def _settings_changed(self, path: str) -> None:
+        """Push accepted edits to the live model and the engine where they apply now."""
+        s = self.settings
+        if path.startswith("tach"):
+            self.live.set_tach(s.tach)
+        if path.startswith("channels"):
+            try:
+                infos = s.channel_infos()
+            except ValueError:
+                infos = None
+            if infos is not None and len(infos) == len(self.engine.channels):
+                self.live.set_channels(infos)
+        if path == "target_speed_krpm":
+            self.speed_panel.set_target(s.target_speed_krpm)
+        update = getattr(self.engine, "update_settings", None)
+        if update is not None and not path.startswith("daq"):
+            try:
+                update(s)
+            except Exception as exc:  # noqa: BLE001
+                self.statusBar().showMessage(f"settings not applied: {exc}")
+        if path.startswith("daq"):
+            self.statusBar().showMessage("DAQ settings change: Stop and Start acquisition")
+
+    # ------------------------------------------------------------------- close
+    def closeEvent(self, event: QtGui.QCloseEvent) -> None:  # noqa: N802 - Qt API
+        self.shutdown()
+        super().closeEvent(event)
+
+    def shutdown(self) -> None:
+        """Stop the timer, the live worker, the recording and the engine; save settings."""
+        self.timer.stop()
+        try:
+            self.live.stop()
+        finally:
+            try:
+                self.engine.stop_recording()
+            except Exception:  # noqa: BLE001, S110 - stop() below still runs
+                pass
+            finally:
+                self.engine.stop()
+        if self.settings_path is not None:
+            try:
+                self.settings.save(self.settings_path)
+            except OSError as exc:
+                self.statusBar().showMessage(f"settings not saved: {exc}")
+

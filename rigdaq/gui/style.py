@@ -1,0 +1,72 @@
+"""Colours and plot defaults shared by every view.
+
+Front/Rear colour coding is the same everywhere: Front probes are blue (FH dark,
+FV light), Rear probes are red/orange (RH dark red, RV orange); a plane's own
+colour is the darker one of its pair.
+"""
+
+from __future__ import annotations
+
+import pyqtgraph as pg
+
+ROLE_COLOURS: dict[str, str] = {
+    "FH": "#0b4f9c",
+    "FV": "#3a9ad9",
+    "RH": "#b2182b",
+    "RV": "#f08020",
+}
+PLANE_COLOURS: dict[str, str] = {"Front": "#0b4f9c", "Rear": "#b2182b"}
+ROLE_LABELS: dict[str, str] = {
+    "FH": "Front horizontal (FH, X)",
+    "FV": "Front vertical (FV, Y)",
+    "RH": "Rear horizontal (RH, X)",
+    "RV": "Rear vertical (RV, Y)",
+}
+TACH_COLOUR = "#404040"
+OK_COLOUR = "#2e9d3a"
+WARN_COLOUR = "#e0a000"
+ALARM_COLOUR = "#d0202a"
+IDLE_COLOUR = "#9a9a9a"
+
+_configured = False
+
+
+def configure_pyqtgraph() -> None:
+    """White background, black text, no antialiasing (speed); idempotent."""
+    global _configured
+    if not _configured:
+        pg.setConfigOptions(background="w", foreground="k", antialias=False)
+        _configured = True
+
+
+def pen(role_or_colour: str, width: float = 1.5, **kwargs) -> object:
+    """A cosmetic pen in a role's colour (or any colour string)."""
+    colour = ROLE_COLOURS.get(role_or_colour, PLANE_COLOURS.get(role_or_colour, role_or_colour))
+    return pg.mkPen(colour, width=width, **kwargs)
+
+
+def setup_plot(
+    plot: pg.PlotItem, *, title: str = "", x: str = "", y: str = "", legend: bool = False
+) -> pg.PlotItem:
+    """Label a plot (units in the label text, never pyqtgraph's SI prefixes)."""
+    if title:
+        plot.setTitle(title, size="11pt")
+    font_style = {"font-size": "10pt"}
+    if x:
+        plot.setLabel("bottom", x, **font_style)
+    if y:
+        plot.setLabel("left", y, **font_style)
+    plot.showGrid(x=True, y=True, alpha=0.25)
+    for name in ("bottom", "left"):
+        plot.getAxis(name).enableAutoSIPrefix(False)
+    if legend:
+        plot.addLegend(offset=(-5, 5), labelTextSize="9pt")
+    return plot
+
+
+def light_style(colour: str) -> str:
+    """Style sheet of a round indicator light."""
+    return (
+        f"background-color: {colour}; border: 1px solid #555; border-radius: 8px;"
+        "min-width: 16px; max-width: 16px; min-height: 16px; max-height: 16px;"
+    )

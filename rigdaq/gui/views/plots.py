@@ -1,0 +1,428 @@
+"""The plot views: time traces, spectra, orbits, Bode, cascade, centerline.
+
+Every view builds its curves once and, in :meth:`update_state`, only copies the
+arrays of a :class:`rigdaq.live.LiveState` into them with ``setData``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pyqtgraph as pg
+from PySide6 import QtCore, QtWidgets
+
+from postproc.model import PROBE_ROLES
+from rigdaq.gui.style import (
+    PLANE_COLOURS,
+    ROLE_COLOURS,
+    TACH_COLOUR,
+    configure_pyqtgraph,
+    pen,
+    setup_plot,
+)
+from rigdaq.live import CASCADE_ORDERS, PLANES, LiveState
+
+_EMPTY = np.zeros(0)
+
+
+class _LayoutView(QtWidgets.QWidget):
+    """A view made of one pyqtgraph GraphicsLayoutWidget."""
+
+    def __init__(self, parent: QtWidgets.QWidget | None = None) -> None:
+        super().__init__(parent)
+        configure_pyqtgraph()
+        self.layout_widget = pg.GraphicsLayoutWidget()
+        box = QtWidgets.QVBoxLayout(self)
+        box.setContentsMargins(2, 2, 2, 2)
+        box.addWidget(self.layout_widget)
+
+    def update_state(self, state: LiveState) -> None:  # pragma: no cover - overridden
+        raise NotImplementedError
+
+
+class TimeTraceView(_LayoutView):
+    """Probe displacement and tach pulse train: sampled (newest) and triggered on the tach."""
+
+    def __init__(self, parent: QtWidgets.QWidget | None = None) -> None:
+        super().__init__(parent)
+        lw = self.layout_widget
+        self.sampled = setup_plot(
+            lw.addPlot(row=0, col=0),
+            title="Sampled — newest revolutions",
+            y="displacement (µm)",
+            legend=True,
+        )
+        self.sampled_tach = setup_plot(
+            lw.addPlot(row=1, col=0), x="time before now (ms)", y="tach pulse"
+        )
+        self.triggered = setup_plot(
+            lw.addPlot(row=0, col=1),
+            title="Triggered — two revolutions from a tach rising edge",
+            y="displacement (µm)",
+        )
+        self.triggered_tach = setup_plot(
+            lw.addPlot(row=1, col=1), x="time after tach rising edge (ms)", y="tach pulse"
+        )
+        for top, bottom in ((self.sampled, self.sampled_tach), (self.triggered, self.triggered_tach)):
+            bottom.setXLink(top)
+            bottom.setMaximumHeight(150)
+        lw.ci.layout.setRowStretchFactor(0, 3)
+        lw.ci.layout.setRowStretchFactor(1, 1)
+        self.sampled_curves = {
+            r: self.sampled.plot(pen=pen(r), name=r) for r in PROBE_ROLES
+        }
+        self.triggered_curves = {r: self.triggered.plot(pen=pen(r)) for r in PROBE_ROLES}
+        self.sampled_pulse = self.sampled_tach.plot(pen=pen(TACH_COLOUR))
+        self.triggered_pulse = self.triggered_tach.plot(pen=pen(TACH_COLOUR))
+
+    def update_state(self, state: LiveState) -> None:
+        for r, c in self.sampled_curves.items():
+            if r in state.trace_um:
+                c.setData(state.trace_t_ms, state.trace_um[r])
+            else:
+                c.setData(_EMPTY, _EMPTY)
+        self.sampled_pulse.setData(state.trace_t_ms, state.trace_pulse)
+        for r, c in self.triggered_curves.items():
+            if r in state.trig_um:
+                c.setData(state.trig_t_ms, state.trig_um[r])
+            else:
+                c.setData(_EMPTY, _EMPTY)
+        self.triggered_pulse.setData(state.trig_t_ms, state.trig_pulse)
+
+
+class SpectrumView(_LayoutView):
+    """Amplitude spectra (0-pk µm vs Hz) of the four probes, with 1X/2X/… markers."""
+
+    ORDERS = (0.5, 1.0, 2.0, 3.0, 6.0)
+
+    def __init__(self, parent: QtWidgets.QWidget | None = None) -> None:
+        super().__init__(parent)
+        lw = self.layout_widget
+        self.plots: dict[str, pg.PlotItem] = {}
+        self.curves: dict[str, pg.PlotDataItem] = {}
+        self.order_lines: dict[str, list[pg.InfiniteLine]] = {}
+        for k, r in enumerate(PROBE_ROLES):
+            p = setup_plot(
+                lw.addPlot(row=k // 2, col=k % 2),
+                title=f"{r} spectrum",
+                x="frequency (Hz)",
+                y="amplitude 0-pk (µm)",
+            )
+            self.plots[r] = p
+            self.curves[r] = p.plot(pen=pen(r, width=1.2))
+            lines = []
+            for order in self.ORDERS:
+                line = pg.InfiniteLine(
+                    angle=90,
+                    movable=False,
+                    pen=pg.mkPen("#888", width=1, style=QtCore.Qt.PenStyle.DashLine),
+                    label=f"{order:g}X",
+                    labelOpts={"position": 0.93, "color": "#555"},
+                )
+                line.setVisible(False)
+                p.addItem(line, ignoreBounds=True)
+                lines.append(line)
+            self.order_lines[r] = lines
+        for p in list(self.plots.values())[1:]:
+            p.setXLink(self.plots["FH"])
+
+    def update_state(self, state: LiveState) -> None:
+        have_speed = math.isfinite(state.speed_hz)
+        for r, c in self.curves.items():
+            if r in state.spectrum_um:
+                c.setData(state.freq_hz, state.spectrum_um[r])
+            else:
+                c.setData(_EMPTY, _EMPTY)
+            for order, line in zip(self.ORDERS, self.order_lines[r], strict=True):
+                line.setVisible(have_speed)
+                if have_speed:
+                    line.setValue(order * state.speed_hz)
+
+
+class OrbitView(_LayoutView):
+    """Orbits per plane: sampled, and one triggered revolution with keyphasor and direction."""
+
+    def __init__(self, parent: QtWidgets.QWidget | None = None) -> None:
+        super().__init__(parent)
+        lw = self.layout_widget
+        self.sampled: dict[str, pg.PlotItem] = {}
+        self.rev: dict[str, pg.PlotItem] = {}
+        self.sampled_curves: dict[str, pg.PlotDataItem] = {}
+        self.rev_curves: dict[str, pg.PlotDataItem] = {}
+        self.keyphasors: dict[str, pg.ScatterPlotItem] = {}
+        self.arrows: dict[str, list[pg.ArrowItem]] = {}
+        self.labels: dict[str, pg.TextItem] = {}
+        for col, plane in enumerate(PLANES):
+            colour = PLANE_COLOURS[plane]
+            hx, vy = PLANES[plane]
+            s = setup_plot(
+                lw.addPlot(row=0, col=col),
+                title=f"<span style='color:{colour}'>{plane} orbit — sampled</span>",
+                x=f"{hx}: X horizontal (µm)",
+                y=f"{vy}: Y vertical (µm)",
+            )
+            t = setup_plot(
+                lw.addPlot(row=1, col=col),
+                title=f"<span style='color:{colour}'>{plane} — one triggered revolution</span>",
+                x=f"{hx}: X horizontal (µm)",
+                y=f"{vy}: Y vertical (µm)",
+            )
+            for p in (s, t):
+                p.setAspectLocked(True)
+            self.sampled[plane], self.rev[plane] = s, t
+            self.sampled_curves[plane] = s.plot(pen=pen(colour, width=1.0))
+            self.rev_curves[plane] = t.plot(pen=pen(colour, width=2.0))
+            kp = pg.ScatterPlotItem(size=12, brush=pg.mkBrush("k"), pen=pg.mkPen("w", width=1))
+            t.addItem(kp)
+            self.keyphasors[plane] = kp
+            arrows = []
+            for _ in range(3):
+                a = pg.ArrowItem(
+                    angle=0, headLen=14, tipAngle=35, brush=pg.mkBrush(colour), pen=pg.mkPen(colour)
+                )
+                a.setVisible(False)
+                t.addItem(a)
+                arrows.append(a)
+            self.arrows[plane] = arrows
+            label = pg.TextItem(color="k", anchor=(0, 0))
+            label.setParentItem(t.vb)
+            label.setPos(4, 2)
+            self.labels[plane] = label
+
+    def update_state(self, state: LiveState) -> None:
+        for plane in PLANES:
+            orb = state.orbits.get(plane)
+            if orb is None:
+                self.sampled_curves[plane].setData(_EMPTY, _EMPTY)
+                self.rev_curves[plane].setData(_EMPTY, _EMPTY)
+                self.keyphasors[plane].setData([], [])
+                for a in self.arrows[plane]:
+                    a.setVisible(False)
+                self.labels[plane].setText("")
+                continue
+            self.sampled_curves[plane].setData(orb.x_um, orb.y_um)
+            self.rev_curves[plane].setData(orb.rev_x_um, orb.rev_y_um)
+            kx, ky = orb.keyphasor_um
+            if math.isfinite(kx) and math.isfinite(ky):
+                self.keyphasors[plane].setData([kx], [ky])
+            else:
+                self.keyphasors[plane].setData([], [])
+            for k, a in enumerate(self.arrows[plane]):
+                if k < orb.arrows.shape[0]:
+                    x, y, ang = orb.arrows[k]
+                    # ArrowItem's angle 0 points its tip to the left (−x); the view's
+                    # y axis points up, Qt's down, hence the sign.
+                    a.setStyle(angle=180.0 - ang)
+                    a.setPos(x, y)
+                    a.setVisible(True)
+                else:
+                    a.setVisible(False)
+            if math.isfinite(orb.major_um):
+                whirl = "forward" if orb.forward else "backward"
+                text = (
+                    f"1X ellipse: major {orb.major_um:.1f} µm, minor {orb.minor_um:.1f} µm, "
+                    f"{whirl}   ● = tach"
+                )
+            else:
+                text = "● = tach rising edge"
+            self.labels[plane].setText(text)
+
+
+class BodeView(QtWidgets.QWidget):
+    """Live Bode: 1X amplitude and phase vs speed (krpm), plus the nX phasor table."""
+
+    TABLE_ORDERS = (1.0, 2.0, 3.0, 6.0)
+
+    def __init__(self, parent: QtWidgets.QWidget | None = None) -> None:
+        super().__init__(parent)
+        configure_pyqtgraph()
+        self.layout_widget = pg.GraphicsLayoutWidget()
+        lw = self.layout_widget
+        self.amp = setup_plot(
+            lw.addPlot(row=0, col=0),
+            title="Bode — 1X response during the run",
+            y="1X amplitude 0-pk (µm)",
+            legend=True,
+        )
+        self.phase = setup_plot(
+            lw.addPlot(row=1, col=0),
+            x="speed (krpm)",
+            y="1X phase vs imbalance (deg, − = lag)",
+        )
+        self.phase.setXLink(self.amp)
+        self.phase.setYRange(-360, 0)
+        self.amp_curves = {
+            r: self.amp.plot(pen=pen(r), name=r, symbol="o", symbolSize=3,
+                             symbolBrush=ROLE_COLOURS[r], symbolPen=None)
+            for r in PROBE_ROLES
+        }
+        self.phase_curves = {
+            r: self.phase.plot(pen=None, symbol="o", symbolSize=3,
+                               symbolBrush=ROLE_COLOURS[r], symbolPen=None)
+            for r in PROBE_ROLES
+        }
+        self.table = QtWidgets.QTableWidget(len(PROBE_ROLES), len(self.TABLE_ORDERS))
+        self.table.setHorizontalHeaderLabels([f"{o:g}X  µm ∠deg" for o in self.TABLE_ORDERS])
+        self.table.setVerticalHeaderLabels(list(PROBE_ROLES))
+        self.table.setEditTriggers(QtWidgets.QAbstractItemView.EditTrigger.NoEditTriggers)
+        self.table.horizontalHeader().setSectionResizeMode(
+            QtWidgets.QHeaderView.ResizeMode.Stretch
+        )
+        self.table.setMaximumHeight(150)
+        for i in range(len(PROBE_ROLES)):
+            for j in range(len(self.TABLE_ORDERS)):
+                self.table.setItem(i, j, QtWidgets.QTableWidgetItem("—"))
+        box = QtWidgets.QVBoxLayout(self)
+        box.setContentsMargins(2, 2, 2, 2)
+        box.addWidget(lw, 1)
+        caption = QtWidgets.QLabel("Live nX phasors (measured phase, 0 = tach rising edge)")
+        box.addWidget(caption)
+        box.addWidget(self.table)
+
+    def update_state(self, state: LiveState) -> None:
+        h = state.history
+        for r in PROBE_ROLES:
+            if r in h.amp1x_um:
+                self.amp_curves[r].setData(h.speed_krpm, h.amp1x_um[r])
+                self.phase_curves[r].setData(h.speed_krpm, h.phase1x_deg[r])
+            else:
+                self.amp_curves[r].setData(_EMPTY, _EMPTY)
+                self.phase_curves[r].setData(_EMPTY, _EMPTY)
+        for i, r in enumerate(PROBE_ROLES):
+            ph = state.phasors.get(r, {})
+            for j, order in enumerate(self.TABLE_ORDERS):
+                if order in ph:
+                    amp, deg = ph[order]
+                    text = f"{amp:7.2f} ∠{deg:6.1f}°"
+                else:
+                    text = "—"
+                self.table.item(i, j).setText(text)
+
+
+class CascadeView(QtWidgets.QWidget):
+    """Live cascade: spectra against speed (colour = µm) with order lines."""
+
+    def __init__(self, parent: QtWidgets.QWidget | None = None) -> None:
+        super().__init__(parent)
+        configure_pyqtgraph()
+        self.layout_widget = pg.GraphicsLayoutWidget()
+        self.plot = setup_plot(
+            self.layout_widget.addPlot(row=0, col=0),
+            title="Cascade — spectra vs speed",
+            x="frequency (Hz)",
+            y="speed (krpm)",
+        )
+        self.image = pg.ImageItem(axisOrder="row-major")
+        self.plot.addItem(self.image)
+        cmap = pg.colormap.get("viridis")
+        self.colorbar = pg.ColorBarItem(
+            values=(0, 10), colorMap=cmap, label="amplitude 0-pk (µm)", interactive=False
+        )
+        self.colorbar.setImageItem(self.image, insert_in=self.plot)
+        self.order_lines: list[pg.PlotDataItem] = []
+        for _ in CASCADE_ORDERS:
+            line = self.plot.plot(
+                pen=pg.mkPen("w", width=1.2, style=QtCore.Qt.PenStyle.DashLine)
+            )
+            self.order_lines.append(line)
+        self.order_labels = [
+            pg.TextItem(f"{o:g}X", color="w", anchor=(0, 1)) for o in CASCADE_ORDERS
+        ]
+        for t in self.order_labels:
+            self.plot.addItem(t)
+        self.speed_marker = pg.InfiniteLine(
+            angle=0, movable=False, pen=pg.mkPen("#ff4040", width=1.5)
+        )
+        self.plot.addItem(self.speed_marker, ignoreBounds=True)
+        self.role = QtWidgets.QComboBox()
+        self.role.addItems(list(PROBE_ROLES))
+        top = QtWidgets.QHBoxLayout()
+        top.addWidget(QtWidgets.QLabel("Probe:"))
+        top.addWidget(self.role)
+        top.addStretch(1)
+        self.rows_label = QtWidgets.QLabel("")
+        top.addWidget(self.rows_label)
+        box = QtWidgets.QVBoxLayout(self)
+        box.setContentsMargins(2, 2, 2, 2)
+        box.addLayout(top)
+        box.addWidget(self.layout_widget, 1)
+        self._last_key: tuple | None = None
+
+    def update_state(self, state: LiveState) -> None:
+        h = state.history
+        role = self.role.currentText()
+        img = h.cascade_amp_um.get(role)
+        if h.cascade_freq_hz.size:
+            fmax = float(h.cascade_freq_hz[-1] + 0.5 * (h.cascade_freq_hz[1] - h.cascade_freq_hz[0]))
+            smax = float(h.cascade_speed_krpm[-1] + 0.5 * h.cascade_step_krpm)
+        else:
+            fmax, smax = 1.0, 1.0
+        key = (role, id(img))
+        if img is not None and key != self._last_key:
+            self._last_key = key
+            top = float(img.max()) if img.size else 0.0
+            self.image.setImage(img, autoLevels=False)
+            self.image.setRect(QtCore.QRectF(0.0, 0.0, fmax, smax))
+            self.colorbar.setLevels((0.0, max(top, 1e-3)))
+        for order, line, label in zip(CASCADE_ORDERS, self.order_lines, self.order_labels,
+                                      strict=True):
+            # f = n · speed: the line from (0, 0) to where it leaves the plot
+            s_end = min(smax, fmax / order * 60.0 / 1000.0)
+            line.setData([0.0, order * s_end * 1000.0 / 60.0], [0.0, s_end])
+            label.setPos(order * s_end * 1000.0 / 60.0 * 0.92, s_end * 0.92)
+        if math.isfinite(state.speed_krpm):
+            self.speed_marker.setValue(state.speed_krpm)
+            self.speed_marker.setVisible(True)
+        else:
+            self.speed_marker.setVisible(False)
+        self.rows_label.setText(f"{h.cascade_rows} spectra, one per {h.cascade_step_krpm:g} krpm")
+
+
+class CenterlineView(_LayoutView):
+    """Live shaft average centerline: Y vs X per plane, and position vs speed."""
+
+    def __init__(self, parent: QtWidgets.QWidget | None = None) -> None:
+        super().__init__(parent)
+        lw = self.layout_widget
+        self.xy = setup_plot(
+            lw.addPlot(row=0, col=0, rowspan=2),
+            title="Shaft centerline (0 at the highest speed)",
+            x="X horizontal (µm)",
+            y="Y vertical (µm)",
+            legend=True,
+        )
+        self.xy.setAspectLocked(True)
+        self.xy_curves = {
+            plane: self.xy.plot(pen=pen(plane, width=1.5), name=plane, symbol="o",
+                                symbolSize=4, symbolBrush=PLANE_COLOURS[plane], symbolPen=None)
+            for plane in PLANES
+        }
+        self.vs_speed = setup_plot(
+            lw.addPlot(row=0, col=1),
+            title="Average position vs speed",
+            y="position (µm)",
+            legend=True,
+        )
+        self.vs_speed_curves = {
+            r: self.vs_speed.plot(pen=pen(r), name=r) for r in PROBE_ROLES
+        }
+        self.speed_t = setup_plot(
+            lw.addPlot(row=1, col=1), x="speed (krpm)", y="time (s)", title="Speed history"
+        )
+        self.speed_curve = self.speed_t.plot(pen=pen(TACH_COLOUR))
+        self.speed_t.setXLink(self.vs_speed)
+
+    def update_state(self, state: LiveState) -> None:
+        h = state.history
+        for plane, (rx, ry) in PLANES.items():
+            if rx in h.centre_um and ry in h.centre_um:
+                self.xy_curves[plane].setData(h.centerline_um[rx], h.centerline_um[ry])
+            else:
+                self.xy_curves[plane].setData(_EMPTY, _EMPTY)
+        for r, c in self.vs_speed_curves.items():
+            if r in h.centre_um:
+                c.setData(h.speed_krpm, h.centerline_um[r])
+            else:
+                c.setData(_EMPTY, _EMPTY)
+        self.speed_curve.setData(h.speed_krpm, h.t_s)

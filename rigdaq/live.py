@@ -1,0 +1,714 @@
+"""Live computations for the acquisition views (no Qt in this module).
+
+A :class:`LiveModel` owns one worker thread.  Every ``period_s`` it takes the
+newest window of samples from the acquisition engine's ring buffer
+(``source.ring.latest(n)``), runs the ``postproc`` functions on it — speed
+(:func:`postproc.tach.estimate_speed`), the 1X/nX phasors
+(:func:`postproc.sync.sync_response`), spectra
+(:func:`postproc.spectra.amplitude_spectrum`), the 1X ellipse
+(:func:`postproc.orbit.ellipse`), one tach-triggered revolution and the
+sub-synchronous peak — and accumulates the coast-down history (Bode points,
+cascade rows, shaft centerline).  The result is published as an immutable
+:class:`LiveState`; the GUI *pulls* the latest one from a timer
+(:meth:`LiveModel.latest`), so no widget is ever touched from this thread.
+
+Everything here is SI inside; the published state carries display units in
+its field names (``_um``, ``_krpm``, ``_deg``, ``_ms``) so the views only copy
+arrays into curves.
+
+The ``source`` only needs ``ring.latest(n) -> (start_index, ndarray)``,
+``channels`` and ``sample_rate_hz`` (the contract of
+:class:`rigdaq.engine.AcquisitionEngine`).
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+import numpy as np
+
+from postproc.model import PROBE_ROLES, ChannelInfo
+from postproc.orbit import ellipse
+from postproc.phase import compensate_phase_deg
+from postproc.spectra import amplitude_spectrum, subsync_peak
+from postproc.sync import sync_response
+from postproc.tach import TachSettings, estimate_speed, pulse_train
+
+#: Measurement planes and their (horizontal X, vertical Y) probe roles.
+PLANES: dict[str, tuple[str, str]] = {"Front": ("FH", "FV"), "Rear": ("RH", "RV")}
+#: Orders whose phasors are computed live (1X for Bode, nX for the table).
+LIVE_ORDERS: tuple[float, ...] = (1.0, 2.0, 3.0, 6.0)
+#: Order lines drawn over the cascade.
+CASCADE_ORDERS: tuple[float, ...] = (0.5, 1.0, 2.0, 3.0)
+#: Probe voltage magnitude (V) above which a channel is flagged as near the
+#: ±10 V input range of the PCI-4472 (the board clips at 10 V).
+NEAR_SATURATION_V = 9.5
+CLIPPED_V = 9.95
+
+
+class RingLike(Protocol):
+    """What the live model needs from the engine's ring buffer."""
+
+    def latest(self, n: int) -> tuple[int, np.ndarray]: ...
+
+
+class LiveSource(Protocol):
+    """What the live model needs from the acquisition engine."""
+
+    ring: RingLike
+    channels: Sequence[ChannelInfo]
+    sample_rate_hz: float
+
+
+def _frozen(a: Any) -> np.ndarray:
+    """A read-only float64 array (the published state must not be mutated)."""
+    arr = np.array(a, dtype=np.float64, copy=True)
+    arr.setflags(write=False)
+    return arr
+
+
+_EMPTY = _frozen([])
+
+
+def _empty() -> np.ndarray:
+    return _EMPTY
+
+
+@dataclass(frozen=True)
+class ProbeLevel:
+    """Live level of one probe channel (the Probe settings tab)."""
+
+    role: str
+    mean_v: float
+    min_v: float
+    max_v: float
+    gap_mm: float
+    position_um: float
+    near_saturation: bool
+    clipped: bool
+
+
+@dataclass(frozen=True)
+class PlaneOrbit:
+    """Orbit of one plane: sampled trajectory and one triggered revolution."""
+
+    plane: str
+    x_um: np.ndarray = field(default_factory=_empty)
+    y_um: np.ndarray = field(default_factory=_empty)
+    rev_x_um: np.ndarray = field(default_factory=_empty)
+    rev_y_um: np.ndarray = field(default_factory=_empty)
+    keyphasor_um: tuple[float, float] = (math.nan, math.nan)
+    #: direction-of-travel markers: rows of (x_um, y_um, angle_deg of travel)
+    arrows: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    major_um: float = math.nan
+    minor_um: float = math.nan
+    forward: bool | None = None
+
+
+@dataclass(frozen=True)
+class SubsyncPeak:
+    """Largest sub-synchronous peak over the probes."""
+
+    role: str
+    peak_hz: float
+    amp_um: float
+    whirl_ratio: float
+
+
+@dataclass(frozen=True)
+class LiveHistory:
+    """What accumulates during a coast-down (Bode, centerline, cascade)."""
+
+    t_s: np.ndarray = field(default_factory=_empty)
+    speed_krpm: np.ndarray = field(default_factory=_empty)
+    amp1x_um: dict[str, np.ndarray] = field(default_factory=dict)
+    phase1x_deg: dict[str, np.ndarray] = field(default_factory=dict)
+    centre_um: dict[str, np.ndarray] = field(default_factory=dict)
+    #: mean position shifted so the point at the highest speed is (0, 0) (spec §1)
+    centerline_um: dict[str, np.ndarray] = field(default_factory=dict)
+    cascade_speed_krpm: np.ndarray = field(default_factory=_empty)
+    cascade_freq_hz: np.ndarray = field(default_factory=_empty)
+    #: role -> (n_speed_bins, n_freq_bins) 0-pk amplitude in µm (0 where no data yet)
+    cascade_amp_um: dict[str, np.ndarray] = field(default_factory=dict)
+    cascade_step_krpm: float = 1.0
+    cascade_rows: int = 0
+
+    @property
+    def n_points(self) -> int:
+        """Number of Bode/centerline points."""
+        return int(self.speed_krpm.size)
+
+
+@dataclass(frozen=True)
+class LiveState:
+    """One immutable snapshot of everything the live views show."""
+
+    seq: int
+    end_index: int
+    sample_rate_hz: float
+    window_s: float
+    speed_hz: float
+    speed_method: str
+    speed_message: str
+    n_missing_pulses: int
+    n_extra_pulses: int
+    roles: tuple[str, ...]
+    trace_t_ms: np.ndarray
+    trace_um: dict[str, np.ndarray]
+    trace_pulse: np.ndarray
+    tach_raw_v: np.ndarray
+    #: raw tach + offset (what is compared with the threshold)
+    tach_shifted_v: np.ndarray
+    trig_t_ms: np.ndarray
+    trig_um: dict[str, np.ndarray]
+    trig_pulse: np.ndarray
+    freq_hz: np.ndarray
+    spectrum_um: dict[str, np.ndarray]
+    #: role -> order -> (0-pk amplitude µm, measured phase deg, negative = lag)
+    phasors: dict[str, dict[float, tuple[float, float]]]
+    #: role -> 1X phase after the tach-orientation correction (deg, negative = lag)
+    phase1x_comp_deg: dict[str, float]
+    orbits: dict[str, PlaneOrbit]
+    levels: dict[str, ProbeLevel]
+    subsync: SubsyncPeak | None
+    history: LiveHistory
+    compute_s: float
+    message: str = ""
+
+    @property
+    def speed_krpm(self) -> float:
+        """Speed in krpm (NaN when there is no speed)."""
+        return self.speed_hz * 60.0 / 1000.0
+
+    @property
+    def t_s(self) -> float:
+        """Time of the newest sample from the start of acquisition."""
+        return self.end_index / self.sample_rate_hz
+
+
+class _History:
+    """Append-only coast-down history owned by the worker thread."""
+
+    def __init__(self, max_speed_krpm: float, cascade_step_krpm: float, freq_hz: np.ndarray):
+        self.cap = 1024
+        self.n = 0
+        self.t = np.empty(self.cap)
+        self.speed = np.empty(self.cap)
+        self.amp = {r: np.empty(self.cap) for r in PROBE_ROLES}
+        self.phase = {r: np.empty(self.cap) for r in PROBE_ROLES}
+        self.centre = {r: np.empty(self.cap) for r in PROBE_ROLES}
+        self.step = cascade_step_krpm
+        n_bins = max(1, int(math.ceil(max_speed_krpm / cascade_step_krpm)))
+        self.cascade_speed = _frozen((np.arange(n_bins) + 0.5) * cascade_step_krpm)
+        self.cascade_freq = _frozen(freq_hz)
+        zeros = np.zeros((n_bins, freq_hz.size))
+        zeros.setflags(write=False)
+        self.cascade = {r: zeros for r in PROBE_ROLES}
+        self.filled = np.zeros(n_bins, dtype=bool)
+        self.last_bin = -1
+        self.rows = 0
+        self.snapshot_cache: LiveHistory | None = None
+
+    def _grow(self) -> None:
+        self.cap *= 2
+        for name in ("t", "speed"):
+            old = getattr(self, name)
+            new = np.empty(self.cap)
+            new[: self.n] = old[: self.n]
+            setattr(self, name, new)
+        for d in (self.amp, self.phase, self.centre):
+            for r, old in d.items():
+                new = np.empty(self.cap)
+                new[: self.n] = old[: self.n]
+                d[r] = new
+
+    def add_point(
+        self,
+        t_s: float,
+        speed_krpm: float,
+        amp_um: dict[str, float],
+        phase_deg: dict[str, float],
+        centre_um: dict[str, float],
+    ) -> None:
+        if self.n == self.cap:
+            self._grow()
+        i = self.n
+        self.t[i] = t_s
+        self.speed[i] = speed_krpm
+        for r in PROBE_ROLES:
+            self.amp[r][i] = amp_um.get(r, math.nan)
+            self.phase[r][i] = phase_deg.get(r, math.nan)
+            self.centre[r][i] = centre_um.get(r, math.nan)
+        self.n += 1
+        self.snapshot_cache = None
+
+    def add_cascade_row(self, speed_krpm: float, rows_um: dict[str, np.ndarray]) -> None:
+        b = int(speed_krpm // self.step)
+        if not 0 <= b < self.filled.size or b == self.last_bin:
+            return
+        # copy-on-write: published arrays stay unchanged
+        for r, row in rows_um.items():
+            new = self.cascade[r].copy()
+            new[b] = row
+            new.setflags(write=False)
+            self.cascade[r] = new
+        self.filled[b] = True
+        self.last_bin = b
+        self.rows += 1
+        self.snapshot_cache = None
+
+    def snapshot(self, roles: Sequence[str]) -> LiveHistory:
+        if self.snapshot_cache is None:
+            n = self.n
+
+            def view(a: np.ndarray) -> np.ndarray:
+                v = a[:n]
+                v.setflags(write=False)
+                return v
+
+            speed = self.speed[:n]
+            ref = int(np.argmax(speed)) if n else 0
+            self.snapshot_cache = LiveHistory(
+                t_s=view(self.t),
+                speed_krpm=view(self.speed),
+                amp1x_um={r: view(self.amp[r]) for r in roles},
+                phase1x_deg={r: view(self.phase[r]) for r in roles},
+                centre_um={r: view(self.centre[r]) for r in roles},
+                centerline_um={
+                    r: _frozen(self.centre[r][:n] - self.centre[r][ref]) if n else _EMPTY
+                    for r in roles
+                },
+                cascade_speed_krpm=self.cascade_speed,
+                cascade_freq_hz=self.cascade_freq,
+                cascade_amp_um={r: self.cascade[r] for r in roles},
+                cascade_step_krpm=self.step,
+                cascade_rows=self.rows,
+            )
+        return self.snapshot_cache
+
+
+def _pool_max(freq: np.ndarray, amp: np.ndarray, bin_hz: float, n_bins: int) -> np.ndarray:
+    """Largest amplitude of ``amp`` in each frequency bin ``[k·bin_hz, (k+1)·bin_hz)``."""
+    k = (freq // bin_hz).astype(np.int64)
+    ok = (k >= 0) & (k < n_bins)
+    out = np.zeros(n_bins)
+    np.maximum.at(out, k[ok], amp[ok])
+    return out
+
+
+class LiveModel:
+    """Worker that turns the newest ring-buffer window into a :class:`LiveState`.
+
+    Parameters
+    ----------
+    source
+        The acquisition engine (``ring.latest``, ``channels``, ``sample_rate_hz``).
+    tach
+        Tach processing settings (offset, threshold, scale, hysteresis).
+    period_s
+        Time between computations of the worker thread.
+    window_s
+        Length of the analysed window (spectra, phasors, speed); the old VI
+        used 0.2 s (20 000 samples at 100 kHz).
+    max_speed_krpm
+        Top of the cascade's speed axis.
+    cascade_step_krpm
+        Speed resolution of the cascade (one spectrum row per step).
+    bode_step_krpm
+        Speed change between two Bode/centerline points.
+    spectrum_max_hz, cascade_max_hz, cascade_bin_hz
+        Frequency span of the spectrum plots and of the cascade, and the width
+        of the cascade's frequency bins (the largest amplitude in a bin is kept).
+    channels
+        Channel map to convert the raw volts with; ``None`` = ``source.channels``.
+    clock
+        Monotonic clock (for tests).
+    """
+
+    def __init__(
+        self,
+        source: LiveSource,
+        tach: TachSettings,
+        *,
+        period_s: float = 0.05,
+        window_s: float = 0.2,
+        max_speed_krpm: float = 132.0,
+        cascade_step_krpm: float = 1.0,
+        bode_step_krpm: float = 0.1,
+        spectrum_max_hz: float = 12_500.0,
+        cascade_max_hz: float = 6_000.0,
+        cascade_bin_hz: float = 10.0,
+        trace_revs: float = 8.0,
+        max_trace_points: int = 2000,
+        channels: Sequence[ChannelInfo] | None = None,
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
+        for name, value in (
+            ("period_s", period_s),
+            ("window_s", window_s),
+            ("max_speed_krpm", max_speed_krpm),
+            ("cascade_step_krpm", cascade_step_krpm),
+            ("bode_step_krpm", bode_step_krpm),
+            ("spectrum_max_hz", spectrum_max_hz),
+            ("cascade_max_hz", cascade_max_hz),
+            ("cascade_bin_hz", cascade_bin_hz),
+        ):
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(f"LiveModel: {name} must be > 0, got {value}")
+        self._source = source
+        self._tach = tach
+        self._channels: tuple[ChannelInfo, ...] | None = (
+            tuple(channels) if channels is not None else None
+        )
+        self.period_s = float(period_s)
+        self.window_s = float(window_s)
+        self.max_speed_krpm = float(max_speed_krpm)
+        self.cascade_step_krpm = float(cascade_step_krpm)
+        self.bode_step_krpm = float(bode_step_krpm)
+        self.spectrum_max_hz = float(spectrum_max_hz)
+        self.cascade_max_hz = float(cascade_max_hz)
+        self.cascade_bin_hz = float(cascade_bin_hz)
+        self.trace_revs = float(trace_revs)
+        self.max_trace_points = int(max_trace_points)
+        self._clock = clock
+        self._lock = threading.Lock()
+        self._state: LiveState | None = None
+        self._seq = 0
+        self._thread: threading.Thread | None = None
+        self._stop = threading.Event()
+        self._reset = threading.Event()
+        self._history = self._new_history()
+        self._last_bode_krpm = math.nan
+        self._last_end = -1
+        self.last_error = ""
+        self.n_computed = 0
+
+    # ----------------------------------------------------------- configuration
+    @property
+    def tach(self) -> TachSettings:
+        return self._tach
+
+    def set_tach(self, tach: TachSettings) -> None:
+        """Use new tach settings from the next computation on."""
+        self._tach = tach
+
+    def set_source(self, source: LiveSource) -> None:
+        """Read from another engine from the next computation on (after a restart)."""
+        self._source = source
+        self._last_end = -1
+
+    def set_channels(self, channels: Sequence[ChannelInfo] | None) -> None:
+        """Convert with this channel map (gains, inversion, offsets) from now on."""
+        self._channels = tuple(channels) if channels is not None else None
+
+    def reset_history(self) -> None:
+        """Forget the Bode/cascade/centerline history (start of a new run)."""
+        self._reset.set()
+
+    def _new_history(self) -> _History:
+        n_bins = int(math.ceil(self.cascade_max_hz / self.cascade_bin_hz))
+        centres = (np.arange(n_bins) + 0.5) * self.cascade_bin_hz
+        return _History(self.max_speed_krpm, self.cascade_step_krpm, centres)
+
+    # ---------------------------------------------------------------- threading
+    def start(self) -> None:
+        """Start the worker thread (idempotent)."""
+        if self._thread is not None and self._thread.is_alive():
+            return
+        self._stop.clear()
+        self._thread = threading.Thread(target=self._run, name="rigdaq-live", daemon=True)
+        self._thread.start()
+
+    def stop(self, timeout_s: float = 5.0) -> None:
+        """Stop and join the worker thread (idempotent)."""
+        self._stop.set()
+        thread, self._thread = self._thread, None
+        if thread is not None:
+            thread.join(timeout_s)
+            if thread.is_alive():
+                raise RuntimeError("LiveModel: worker thread did not stop within {timeout_s} s")
+
+    @property
+    def running(self) -> bool:
+        return self._thread is not None and self._thread.is_alive()
+
+    def _run(self) -> None:
+        while not self._stop.is_set():
+            t0 = self._clock()
+            try:
+                self.compute_once()
+            except Exception as exc:  # keep the worker alive; the GUI shows the message
+                self.last_error = f"{type(exc).__name__}: {exc}"
+            self._stop.wait(max(0.0, self.period_s - (self._clock() - t0)))
+
+    def latest(self) -> LiveState | None:
+        """The newest published state (``None`` before the first)."""
+        with self._lock:
+            return self._state
+
+    # -------------------------------------------------------------- computation
+    def compute_once(self, *, force: bool = False) -> LiveState | None:
+        """Compute one state from the newest window and publish it.
+
+        Returns ``None`` (and publishes nothing) when the ring holds fewer than
+        a window of samples or no new samples arrived since the last call
+        (unless ``force``).
+        """
+        t_start = self._clock()
+        if self._reset.is_set():
+            self._reset.clear()
+            self._history = self._new_history()
+            self._last_bode_krpm = math.nan
+        fs = float(self._source.sample_rate_hz)
+        n = int(round(self.window_s * fs))
+        try:
+            start, block = self._source.ring.latest(n)
+        except (ValueError, IndexError, LookupError):
+            return None
+        block = np.asarray(block)
+        if block.ndim != 2 or block.shape[1] < n:
+            return None
+        end = int(start) + block.shape[1]
+        if end == self._last_end and not force:
+            return None
+        self._last_end = end
+        channels = self._channels if self._channels is not None else tuple(self._source.channels)
+        if len(channels) != block.shape[0]:
+            raise ValueError(
+                f"LiveModel: channel map has {len(channels)} channels, ring block has "
+                f"{block.shape[0]}"
+            )
+        state = self._compute(block, fs, end, channels)
+        state = _replace_compute_time(state, self._clock() - t_start)
+        with self._lock:
+            self._state = state
+        self.n_computed += 1
+        return state
+
+    def _compute(
+        self, block: np.ndarray, fs: float, end: int, channels: Sequence[ChannelInfo]
+    ) -> LiveState:
+        tach = self._tach
+        n = block.shape[1]
+        probes = {ch.role: i for i, ch in enumerate(channels) if ch.is_probe}
+        roles = tuple(r for r in PROBE_ROLES if r in probes)
+        tach_idx = next((i for i, ch in enumerate(channels) if ch.role == "tach"), None)
+        disp_m = {r: channels[probes[r]].to_displacement_m(block[probes[r]]) for r in roles}
+
+        # --- speed from the tach
+        messages: list[str] = []
+        speed_hz, method, speed_msg, n_miss, n_extra = math.nan, "none", "no tach channel", 0, 0
+        edges_s = np.zeros(0)
+        if tach_idx is not None:
+            raw_tach = block[tach_idx]
+            pulse = pulse_train(raw_tach, tach)
+            est = estimate_speed(raw_tach, fs, tach)
+            speed_hz, method, speed_msg = float(est.speed_hz), est.method, est.message
+            if est.edges is not None:
+                edges_s = np.asarray(est.edges.times_s, dtype=np.float64)
+                n_miss, n_extra = int(est.edges.n_missing), int(est.edges.n_extra)
+        else:
+            raw_tach = np.zeros(n)
+            pulse = np.zeros(n)
+        have_speed = math.isfinite(speed_hz) and speed_hz > 0
+
+        # --- sampled traces: the last few revolutions (at least 5 ms)
+        if have_speed:
+            n_disp = int(self.trace_revs * fs / speed_hz)
+        else:
+            n_disp = int(0.02 * fs)
+        n_disp = int(np.clip(n_disp, int(0.005 * fs), n))
+        stride = max(1, int(math.ceil(n_disp / self.max_trace_points)))
+        sl = slice(n - n_disp, n, stride)
+        trace_t_ms = _frozen((np.arange(n - n_disp, n, stride) - n) / fs * 1e3)
+        trace_um = {r: _frozen(disp_m[r][sl] * 1e6) for r in roles}
+        trace_pulse = _frozen(pulse[sl])
+        tach_raw_v = _frozen(raw_tach[sl])
+
+        # --- levels (probe tab)
+        levels: dict[str, ProbeLevel] = {}
+        for r in roles:
+            ch = channels[probes[r]]
+            v = block[probes[r]]
+            vmin, vmax, vmean = float(v.min()), float(v.max()), float(v.mean())
+            peak = max(abs(vmin), abs(vmax))
+            gap = float(ch.gap_m(np.array([vmean]))[0]) * 1e3 if ch.raw_units == "V" else math.nan
+            levels[r] = ProbeLevel(
+                role=r,
+                mean_v=vmean,
+                min_v=vmin,
+                max_v=vmax,
+                gap_mm=gap,
+                position_um=float(disp_m[r].mean()) * 1e6,
+                near_saturation=ch.raw_units == "V" and peak >= NEAR_SATURATION_V,
+                clipped=ch.raw_units == "V" and peak >= CLIPPED_V,
+            )
+
+        # --- spectra (mean removed)
+        freq_all: np.ndarray | None = None
+        spec_all: dict[str, np.ndarray] = {}
+        for r in roles:
+            x = disp_m[r]
+            f, a = amplitude_spectrum(x - x.mean(), fs)
+            freq_all = np.asarray(f)
+            spec_all[r] = np.asarray(a)
+        if freq_all is None:
+            freq_all = np.zeros(0)
+        keep = freq_all <= self.spectrum_max_hz
+        freq_hz = _frozen(freq_all[keep])
+        spectrum_um = {r: _frozen(spec_all[r][keep] * 1e6) for r in roles}
+
+        # --- synchronous phasors
+        phasors: dict[str, dict[float, tuple[float, float]]] = {}
+        comp: dict[str, float] = {}
+        cplx: dict[str, complex] = {}
+        if have_speed and edges_s.size >= 3:
+            for r in roles:
+                res = sync_response(disp_m[r], fs, edges_s, orders=LIVE_ORDERS)
+                if not res.ok:
+                    messages.append(f"{r}: {res.message}")
+                    continue
+                phasors[r] = {
+                    float(o): (float(p.amp) * 1e6, math.degrees(float(p.phase_rad)))
+                    for o, p in res.phasors.items()
+                }
+                p1 = res.phasors.get(1.0, res.phasors.get(1))
+                if p1 is not None:
+                    cplx[r] = complex(p1.complex)
+                    zeta = channels[probes[r]].sensor_angle_deg
+                    comp[r] = float(compensate_phase_deg(math.degrees(p1.phase_rad), zeta))
+
+        # --- triggered traces (two revolutions from a tach edge) and one revolution
+        trig_t_ms, trig_pulse = _EMPTY, _EMPTY
+        trig_um: dict[str, np.ndarray] = {}
+        orbits: dict[str, PlaneOrbit] = {}
+        rev = None
+        if edges_s.size >= 3:
+            e0, e1, e2 = edges_s[-3], edges_s[-2], edges_s[-1]
+            i0, i2 = int(math.ceil(e0 * fs)), min(int(math.floor(e2 * fs)) + 1, n)
+            tstride = max(1, int(math.ceil((i2 - i0) / self.max_trace_points)))
+            idx = np.arange(i0, i2, tstride)
+            trig_t_ms = _frozen((idx / fs - e0) * 1e3)
+            trig_um = {r: _frozen(disp_m[r][idx] * 1e6) for r in roles}
+            trig_pulse = _frozen(pulse[idx])
+            j0, j1 = int(math.ceil(e1 * fs)), min(int(math.floor(e2 * fs)) + 1, n)
+            rev = (e1, e2, j0, j1)
+        for plane, (rx, ry) in PLANES.items():
+            if rx not in disp_m or ry not in disp_m:
+                continue
+            x_um, y_um = disp_m[rx][sl] * 1e6, disp_m[ry][sl] * 1e6
+            kwargs: dict[str, Any] = {"x_um": _frozen(x_um), "y_um": _frozen(y_um)}
+            if rev is not None:
+                e1, e2, j0, j1 = rev
+                idx = np.arange(j0, j1)
+                kx = float(np.interp(e1 * fs, idx, disp_m[rx][j0:j1])) * 1e6
+                ky = float(np.interp(e1 * fs, idx, disp_m[ry][j0:j1])) * 1e6
+                rx_um = np.concatenate(([kx], disp_m[rx][j0:j1] * 1e6))
+                ry_um = np.concatenate(([ky], disp_m[ry][j0:j1] * 1e6))
+                kwargs.update(
+                    rev_x_um=_frozen(rx_um),
+                    rev_y_um=_frozen(ry_um),
+                    keyphasor_um=(kx, ky),
+                    arrows=_arrows(rx_um, ry_um),
+                )
+            if rx in phasors and ry in phasors and 1.0 in phasors[rx] and 1.0 in phasors[ry]:
+                ax, px = phasors[rx][1.0]
+                ay, py = phasors[ry][1.0]
+                el = ellipse(ax, math.radians(px), ay, math.radians(py))
+                kwargs.update(
+                    major_um=float(el.major), minor_um=float(el.minor), forward=bool(el.forward)
+                )
+            orbits[plane] = PlaneOrbit(plane=plane, **kwargs)
+
+        # --- sub-synchronous peak (largest over the probes)
+        subsync: SubsyncPeak | None = None
+        if have_speed and freq_all.size:
+            for r in roles:
+                pk_hz, pk_amp, ratio = subsync_peak(freq_all, spec_all[r], speed_hz)
+                if math.isfinite(pk_amp) and (subsync is None or pk_amp * 1e6 > subsync.amp_um):
+                    subsync = SubsyncPeak(r, float(pk_hz), float(pk_amp) * 1e6, float(ratio))
+
+        # --- history; the average position is taken over whole revolutions
+        rev_span = slice(0, n)
+        if edges_s.size >= 2:
+            rev_span = slice(int(math.ceil(edges_s[0] * fs)), int(math.ceil(edges_s[-1] * fs)))
+        t_now = end / fs
+        hist = self._history
+        if have_speed:
+            krpm = speed_hz * 0.06
+            if cplx and not (abs(krpm - self._last_bode_krpm) < self.bode_step_krpm):
+                hist.add_point(
+                    t_now,
+                    krpm,
+                    {r: abs(c) * 1e6 for r, c in cplx.items()},
+                    comp,
+                    {r: float(disp_m[r][rev_span].mean()) * 1e6 for r in roles},
+                )
+                self._last_bode_krpm = krpm
+            if int(krpm // hist.step) != hist.last_bin:
+                nb = hist.cascade_freq.size
+                hist.add_cascade_row(
+                    krpm,
+                    {
+                        r: _pool_max(freq_all, spec_all[r] * 1e6, self.cascade_bin_hz, nb)
+                        for r in roles
+                    },
+                )
+
+        self._seq += 1
+        return LiveState(
+            seq=self._seq,
+            end_index=end,
+            sample_rate_hz=fs,
+            window_s=n / fs,
+            speed_hz=speed_hz if have_speed else math.nan,
+            speed_method=method,
+            speed_message=speed_msg,
+            n_missing_pulses=n_miss,
+            n_extra_pulses=n_extra,
+            roles=roles,
+            trace_t_ms=trace_t_ms,
+            trace_um=trace_um,
+            trace_pulse=trace_pulse,
+            tach_raw_v=tach_raw_v,
+            tach_shifted_v=_frozen(tach_raw_v + tach.offset_v),
+            trig_t_ms=trig_t_ms,
+            trig_um=trig_um,
+            trig_pulse=trig_pulse,
+            freq_hz=freq_hz,
+            spectrum_um=spectrum_um,
+            phasors=phasors,
+            phase1x_comp_deg=comp,
+            orbits=orbits,
+            levels=levels,
+            subsync=subsync,
+            history=hist.snapshot(roles),
+            compute_s=0.0,
+            message="; ".join(messages),
+        )
+
+
+def _arrows(x: np.ndarray, y: np.ndarray, fractions: Sequence[float] = (0.2, 0.45, 0.7)) -> np.ndarray:
+    """Direction-of-travel markers along one revolution: rows (x, y, angle_deg)."""
+    m = x.size
+    if m < 4:
+        return np.zeros((0, 3))
+    rows = []
+    for f in fractions:
+        i = int(f * (m - 1))
+        j = min(i + max(1, m // 50), m - 1)
+        rows.append((x[i], y[i], math.degrees(math.atan2(y[j] - y[i], x[j] - x[i]))))
+    out = np.array(rows, dtype=np.float64)
+    out.setflags(write=False)
+    return out
+
+
+def _replace_compute_time(state: LiveState, compute_s: float) -> LiveState:
+    from dataclasses import replace
+
+    return replace(state, compute_s=float(compute_s))

@@ -1,0 +1,171 @@
+"""The Qt-free live model: values against the known truth of synthetic rig signals."""
+
+from __future__ import annotations
+
+import cmath
+import math
+
+import numpy as np
+import pytest
+
+from postproc.tach import TachSettings
+from rigdaq.live import LiveModel
+
+UM = 1e-6
+
+
+def _p(amp_um: float, phase_deg: float) -> complex:
+    return amp_um * UM * cmath.exp(1j * math.radians(phase_deg))
+
+
+# A forward 1X orbit in both planes (Y lags X by 90°) with a 2X in FH.
+PHASORS = {
+    "FH": {1.0: _p(20.0, -60.0), 2.0: _p(3.0, -10.0)},
+    "FV": {1.0: _p(20.0, -150.0)},
+    "RH": {1.0: _p(12.0, -30.0)},
+    "RV": {1.0: _p(8.0, -120.0)},
+}
+
+
+def _model(src, **kw) -> LiveModel:
+    return LiveModel(src, TachSettings(), **kw)
+
+
+def test_compute_once___constant_1000hz___speed_phasors_and_spectrum_match_truth(make_source):
+    src = make_source(1000.0, phasors=PHASORS)
+    src.feed(0.25)
+    st = _model(src).compute_once()
+    assert st is not None
+    # pulse method over ~200 revolutions of a noise-free tach: far better than 1e-4
+    assert st.speed_hz == pytest.approx(1000.0, rel=1e-4)
+    assert st.speed_method == "pulse"
+    assert st.speed_krpm == pytest.approx(60.0, rel=1e-4)
+    for role, orders in PHASORS.items():
+        for order, p in orders.items():
+            amp_um, deg = st.phasors[role][order]
+            # exact synthetic orders, whole revolutions: 0.5 % / 0.5° is generous
+            assert amp_um == pytest.approx(abs(p) / UM, rel=5e-3)
+            assert (deg - math.degrees(cmath.phase(p)) + 180) % 360 - 180 == pytest.approx(
+                0.0, abs=0.5
+            )
+    # spectrum: 1000 Hz falls on a bin of the 0.2 s window, Hann amplitude is exact there
+    k = int(np.argmin(abs(st.freq_hz - 1000.0)))
+    assert st.spectrum_um["FH"][k] == pytest.approx(20.0, rel=1e-2)
+    k2 = int(np.argmin(abs(st.freq_hz - 2000.0)))
+    assert st.spectrum_um["FH"][k2] == pytest.approx(3.0, rel=2e-2)
+    assert st.freq_hz[-1] <= 12_500.0
+    # one Bode point, 1X amplitude as truth
+    h = st.history
+    assert h.n_points == 1
+    assert h.amp1x_um["RH"][0] == pytest.approx(12.0, rel=5e-3)
+    # compensated phase: FV measured −150°, ζ = 90° → lag ψ = 150°, φ = 240°, shown −240°
+    assert st.phase1x_comp_deg["FV"] == pytest.approx(-240.0, abs=0.5)
+    # no sub-synchronous content: the indicator's peak is tiny (leakage only)
+    assert st.subsync is not None and st.subsync.amp_um < 0.2
+
+
+def test_orbits___forward_circle___ellipse_keyphasor_and_arrows_follow_travel(make_source):
+    ph = {"FH": {1.0: _p(10.0, -40.0)}, "FV": {1.0: _p(10.0, -130.0)},
+          "RH": {1.0: _p(5.0, 0.0)}, "RV": {1.0: _p(5.0, 90.0)}}  # Rear: backward
+    src = make_source(500.0, phasors=ph)
+    src.feed(0.25)
+    st = _model(src).compute_once()
+    front, rear = st.orbits["Front"], st.orbits["Rear"]
+    assert front.major_um == pytest.approx(10.0, rel=1e-2)
+    assert front.minor_um == pytest.approx(10.0, rel=1e-2)
+    assert front.forward is True
+    assert rear.forward is False
+    # keyphasor dot = position at the tach edge (θ = 0): Re(P) plus the DC of the gap volts
+    dc_x = front.rev_x_um.mean()
+    dc_y = front.rev_y_um.mean()
+    kx, ky = front.keyphasor_um
+    assert kx - dc_x == pytest.approx(10.0 * math.cos(math.radians(-40.0)), abs=0.2)
+    assert ky - dc_y == pytest.approx(10.0 * math.cos(math.radians(-130.0)), abs=0.2)
+    # one revolution at 500 Hz and 100 kHz: 200 samples (+ the interpolated dot)
+    assert 199 <= front.rev_x_um.size <= 202
+    # travel direction: counter-clockwise (forward) in front, clockwise in rear
+    for orb, sign in ((front, 1.0), (rear, -1.0)):
+        cx, cy = orb.rev_x_um.mean(), orb.rev_y_um.mean()
+        assert orb.arrows.shape == (3, 3)
+        for x, y, ang in orb.arrows:
+            cross = (x - cx) * math.sin(math.radians(ang)) - (y - cy) * math.cos(math.radians(ang))
+            assert sign * cross > 0
+
+
+def test_history___coastdown___bode_and_cascade_grow_with_falling_speed(make_source):
+    # fast synthetic coast-down (τ = 2 s) so 1.2 s of signal spans ~45 → 25 krpm
+    src = make_source(750.0, tau_s=2.0, phasors=PHASORS, ring_s=0.5)
+    model = _model(src, bode_step_krpm=0.5, cascade_step_krpm=2.0)
+    states = []
+    for _ in range(12):
+        src.feed(0.1)
+        st = model.compute_once()
+        if st is not None:
+            states.append(st)
+    h = states[-1].history
+    assert h.n_points >= 8
+    assert np.all(np.diff(h.speed_krpm) < 0)
+    # each point is the mean speed of its 0.2 s window: within 1 % of the truth
+    t_mid = h.t_s - 0.1
+    truth_krpm = 750.0 * np.exp(-t_mid / 2.0) * 0.06
+    np.testing.assert_allclose(h.speed_krpm, truth_krpm, rtol=1e-2)
+    np.testing.assert_allclose(h.amp1x_um["FH"], 20.0, rtol=1e-2)
+    assert h.cascade_rows >= 5
+    filled = np.flatnonzero(h.cascade_amp_um["FH"].max(axis=1) > 0)
+    assert filled.size == h.cascade_rows
+    # every filled row peaks at its own 1X (bin of 10 Hz)
+    for b in filled:
+        row = h.cascade_amp_um["FH"][b]
+        f_peak = h.cascade_freq_hz[int(np.argmax(row))]
+        speed_hz = h.cascade_speed_krpm[b] / 0.06
+        assert abs(f_peak - speed_hz) < h.cascade_step_krpm / 0.06
+    # centerline: constant DC here, so 0 everywhere after the normalisation
+    np.testing.assert_allclose(h.centerline_um["FV"], 0.0, atol=0.05)
+    # the published arrays are frozen
+    with pytest.raises(ValueError):
+        h.speed_krpm[0] = 1.0
+    model.reset_history()
+    src.feed(0.1)
+    assert model.compute_once().history.n_points == 1
+
+
+def test_levels___probe_near_10v___flagged_and_gap_from_volts(make_source):
+    src = make_source(800.0, phasors=PHASORS, extra_v={"RV": -4.7})  # RV at −9.65 V
+    src.feed(0.25)
+    st = _model(src).compute_once()
+    assert st.levels["RV"].near_saturation and not st.levels["RV"].clipped
+    assert not st.levels["FH"].near_saturation
+    # gap = |−4.95 V| / 11 V/mm = 0.45 mm (1X of ±0.22 V averages out over whole revs)
+    assert st.levels["FV"].gap_mm == pytest.approx(0.45, abs=2e-3)
+
+
+def test_compute_once___ring_shorter_than_window___publishes_nothing(make_source):
+    src = make_source(800.0, phasors=PHASORS)
+    src.feed(0.05)
+    model = _model(src)
+    assert model.compute_once() is None
+    assert model.latest() is None
+
+
+def test_worker_thread___started_and_stopped___publishes_states_and_leaves_no_thread(make_source):
+    src = make_source(800.0, phasors=PHASORS)
+    src.feed(0.25)
+    model = _model(src, period_s=0.02)
+    model.start()
+    try:
+        import time
+
+        deadline = time.monotonic() + 5.0
+        while model.latest() is None and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert model.latest() is not None
+        assert model.latest().speed_hz == pytest.approx(800.0, rel=1e-4)
+    finally:
+        model.stop()
+    assert not model.running
+
+
+def test_constructor___nonpositive_window___raises_naming_parameter(make_source):
+    src = make_source(800.0)
+    with pytest.raises(ValueError, match="window_s must be > 0"):
+        LiveModel(src, TachSettings(), window_s=0.0)
