@@ -1,0 +1,326 @@
+"""The recorder thread: ring buffer → :class:`postproc.recording.RecordingWriter`.
+
+It follows the ring from a start index, appends every sample to the file (so
+the whole run is recorded, gap-free), copies the ring's gap records to the
+file at the right indices, and marks snapshots (manual / pre-trigger, timed,
+speed step) as index ranges once their data are in the file.  It runs on its
+own thread, so the reader never waits for the disk.
+
+Failure policy: any error while writing (disk full, I/O error) stops the
+recording cleanly — the writer is closed, which leaves a valid file holding
+everything up to the failure — and is reported through ``last_error``.  The
+acquisition itself goes on.  The recorder also stops on its own when the free
+space on the disk falls below ``min_free_bytes``.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import queue
+import shutil
+import threading
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from postproc.model import Gap, Snapshot
+from postproc.tach import TachSettings, estimate_speed
+from rigdaq.ringbuffer import RingBuffer
+from rigdaq.triggers import SnapshotRequest, SpeedStepTrigger, TimedSave
+
+__all__ = ["Recorder"]
+
+log = logging.getLogger("rigdaq.recorder")
+
+
+class Recorder:
+    """Write stream samples ``[start_index, ...)`` of ``ring`` to ``writer``.
+
+    Parameters
+    ----------
+    ring
+        The engine's ring buffer.
+    writer
+        An open :class:`~postproc.recording.RecordingWriter` (or anything
+        with its ``append/add_gap/add_snapshot/close/n_samples`` interface).
+    start_index
+        Stream index that becomes file index 0.
+    sample_rate_hz
+        Actual rate (for seconds ↔ samples).
+    tach_row
+        Row of the tach channel (``None``: no speed-step snapshots).
+    tach
+        Tach settings for the speed estimate.
+    snapshot_s, speed_step_rpm
+        Snapshot length; speed step (0 = off).
+    min_free_bytes
+        Stop cleanly when the disk has less free space than this.
+    on_event
+        Called with ``(level, message)`` for the operator (from this thread).
+    disk_usage
+        ``shutil.disk_usage``-like function (injected in tests).
+    """
+
+    def __init__(
+        self,
+        ring: RingBuffer,
+        writer: Any,
+        *,
+        start_index: int,
+        sample_rate_hz: float,
+        tach_row: int | None,
+        tach: TachSettings,
+        snapshot_s: float,
+        speed_step_rpm: float,
+        min_free_bytes: float = 200e6,
+        on_event: Callable[[str, str], None] | None = None,
+        disk_usage: Callable[[str], Any] = shutil.disk_usage,
+    ) -> None:
+        self.ring = ring
+        self.writer = writer
+        self.path = Path(getattr(writer, "path", ""))
+        self.r0 = int(start_index)
+        self.fs = float(sample_rate_hz)
+        self.tach_row = tach_row
+        self.tach = tach
+        self.snap_n = max(1, round(snapshot_s * self.fs))
+        self._speed = (
+            SpeedStepTrigger(speed_step_rpm / 60.0, self.snap_n)
+            if speed_step_rpm > 0 and tach_row is not None
+            else None
+        )
+        self.min_free_bytes = float(min_free_bytes)
+        self._on_event = on_event or (lambda level, msg: None)
+        self._disk_usage = disk_usage
+        self._requests: queue.SimpleQueue[Any] = queue.SimpleQueue()
+        self._pending: list[SnapshotRequest] = []
+        self._timed: TimedSave | None = None
+        self.snapshots: list[Snapshot] = []
+        self.gaps: list[Gap] = []
+        self.cursor = self.r0
+        self._stop_at: int | None = None
+        self._stop_evt = threading.Event()
+        self.last_error = ""
+        self.disk_free_bytes = math.nan
+        self.speed_hz = math.nan
+        self.closed = False
+        self._lost_in_file = 0  # stream samples never stored (recorder overrun)
+        self._n_gaps_seen = len(ring.gaps)
+        self._old_gaps = [g for g in ring.gaps if g.index > self.r0]
+        self._thread = threading.Thread(target=self._run, name="rigdaq-recorder", daemon=True)
+
+    # ------------------------------------------------------------ control
+    def start(self) -> None:
+        """Start the thread."""
+        self._check_disk()
+        self._thread.start()
+
+    def request(self, req: SnapshotRequest) -> None:
+        """Mark a snapshot (thread-safe); written once its data are in the file."""
+        self._requests.put(req)
+
+    def start_timed(self, start: int, wait_s: float, duration_s: float) -> None:
+        """Switch timed saving on from stream index ``start`` (thread-safe)."""
+        self._requests.put(
+            TimedSave(start, round(wait_s * self.fs), round(duration_s * self.fs), self.snap_n)
+        )
+
+    def stop_timed(self) -> None:
+        """Switch timed saving off (thread-safe)."""
+        self._requests.put("stop_timed")
+
+    def timed_active(self) -> bool:
+        """Whether timed saving is on."""
+        t = self._timed
+        return t is not None and t.active(self.cursor)
+
+    def stop(self, at_index: int | None = None, timeout: float = 30.0) -> None:
+        """Write up to ``at_index`` (default: the ring's end now, and pending snapshots), close."""
+        if not self._thread.is_alive() and self.closed:
+            return
+        self._stop_at = self.ring.end if at_index is None else int(at_index)
+        self._stop_evt.set()
+        if self._thread.is_alive():
+            self._thread.join(timeout)
+        if self._thread.is_alive():  # pragma: no cover - disk hung
+            log.error("recorder did not finish within %.0f s", timeout)
+
+    def join(self, timeout: float | None = None) -> None:
+        """Wait for the thread to finish (after the ring closed)."""
+        self._thread.join(timeout)
+
+    @property
+    def alive(self) -> bool:
+        """Whether the recorder thread is running."""
+        return self._thread.is_alive()
+
+    @property
+    def recorded_samples(self) -> int:
+        """Samples per channel written to the file."""
+        return int(self.writer.n_samples)
+
+    # ----------------------------------------------------------- the loop
+    def _run(self) -> None:
+        last_disk = time.monotonic()
+        last_speed = self.cursor
+        chunk = max(1, round(0.1 * self.fs))
+        try:
+            while True:
+                self._drain_requests()
+                target = self._target()
+                if self.cursor >= target and self._finished():
+                    break
+                if self.cursor >= self.ring.end:
+                    self.ring.wait_for(self.cursor + 1, timeout=0.1)
+                    continue
+                end = min(self.ring.end, target, self.cursor + 10 * chunk)
+                self._write_until(end)
+                if self._speed is not None and self.cursor - last_speed >= chunk:
+                    last_speed = self.cursor
+                    self._speed_check()
+                if self._timed is not None:
+                    for r in self._timed.due(self.cursor):
+                        self._pending.append(r)
+                self._flush_pending()
+                now = time.monotonic()
+                if now - last_disk >= 1.0:
+                    last_disk = now
+                    if not self._check_disk():
+                        break
+        except Exception as exc:
+            self.last_error = f"recording stopped: {self.path}: {type(exc).__name__}: {exc}"
+            log.error("%s", self.last_error)
+            self._on_event("error", self.last_error)
+        finally:
+            self._close()
+
+    def _finished(self) -> bool:
+        if self._stop_evt.is_set():
+            return True
+        return self.ring.closed and self.cursor >= self.ring.end
+
+    def _target(self) -> int:
+        """Index to write up to: the stop index extended to cover pending snapshots."""
+        if self._stop_evt.is_set() and self._stop_at is not None:
+            want = max([self._stop_at] + [r.stop for r in self._pending])
+            if self.ring.closed:
+                want = min(want, self.ring.end)
+            return want
+        return self.ring.end
+
+    def _drain_requests(self) -> None:
+        while True:
+            try:
+                item = self._requests.get_nowait()
+            except queue.Empty:
+                return
+            if isinstance(item, SnapshotRequest):
+                self._pending.append(item)
+            elif isinstance(item, TimedSave):
+                self._timed = item
+            elif item == "stop_timed":
+                self._timed = None
+
+    def _new_gaps(self, start: int, stop: int) -> list[Gap]:
+        gaps = [g for g in self._old_gaps if start <= g.index < stop]
+        all_gaps = self.ring.gaps
+        gaps += [g for g in all_gaps[self._n_gaps_seen :] if start <= g.index < stop]
+        return sorted(gaps, key=lambda g: g.index)
+
+    def _write_until(self, end: int) -> None:
+        """Append stream samples ``[cursor, end)``, with the gaps that precede any of them."""
+        if self.cursor < self.ring.start:
+            # We fell more than the ring's length behind: those samples are gone.
+            lost = self.ring.start - self.cursor
+            reason = f"recorder fell behind the ring buffer by {lost} samples"
+            self._add_gap(lost, reason)
+            self._on_event("warning", reason)
+            self._lost_in_file += lost
+            self.cursor = self.ring.start
+        pos = self.cursor
+        # Each gap index lies in exactly one [cursor, end) range, so each is written once.
+        for g in self._new_gaps(self.cursor, end):
+            if g.index > pos:
+                self._append(pos, g.index)
+                pos = g.index
+            self._add_gap(g.lost_samples, g.reason)
+        if end > pos:
+            self._append(pos, end)
+        self.cursor = end
+
+    def _file_index(self, stream_index: int) -> int:
+        return stream_index - self.r0 - self._lost_in_file
+
+    def _append(self, start: int, stop: int) -> None:
+        self.writer.append(self.ring.read(start, stop - start))
+
+    def _add_gap(self, lost: int, reason: str) -> None:
+        self.gaps.append(self.writer.add_gap(lost, reason))
+
+    def _speed_check(self) -> None:
+        n = min(self.snap_n, self.cursor - self.r0)
+        if n < self.snap_n or self.tach_row is None or self._speed is None:
+            return
+        try:
+            raw = self.ring.read(self.cursor - n, n)[self.tach_row].astype(np.float64)
+        except LookupError:
+            return
+        est = estimate_speed(raw, self.fs, self.tach)
+        self.speed_hz = est.speed_hz
+        req = self._speed.update(self.cursor, est.speed_hz)
+        if req is not None:
+            self._pending.append(req)
+
+    def _flush_pending(self, *, final: bool = False) -> None:
+        keep = []
+        for r in self._pending:
+            if r.stop <= self.cursor or final:
+                start = max(0, self._file_index(r.start))
+                stop = min(self._file_index(r.stop), self.writer.n_samples)
+                if stop > start:
+                    label = r.label if r.stop <= self.cursor else (r.label + " (truncated)").strip()
+                    self.writer.add_snapshot(start, stop, r.reason, label, r.sync_hz)
+                    self.snapshots.append(Snapshot(start, stop, r.reason, label, r.sync_hz))
+            else:
+                keep.append(r)
+        self._pending = keep
+
+    def _check_disk(self) -> bool:
+        try:
+            self.disk_free_bytes = float(self._disk_usage(str(self.path.parent or ".")).free)
+        except OSError:
+            return True
+        if self.disk_free_bytes < self.min_free_bytes:
+            self.last_error = (
+                f"recording stopped: only {self.disk_free_bytes / 1e6:.0f} MB free on the disk "
+                f"of {self.path} (minimum {self.min_free_bytes / 1e6:.0f} MB)"
+            )
+            log.error("%s", self.last_error)
+            self._on_event("error", self.last_error)
+            return False
+        return True
+
+    def _close(self) -> None:
+        try:
+            if not self.last_error:
+                self._drain_requests()
+                self._flush_pending(final=True)
+        except Exception as exc:  # the snapshots are lost, the data are not
+            self.last_error = self.last_error or f"recording: marking snapshots failed: {exc}"
+        failed = bool(self.last_error)
+        try:
+            if failed and hasattr(self.writer, "abort"):
+                # After a write failure: close without another write; the file
+                # keeps everything up to the last successful flush and opens.
+                self.writer.abort()
+            else:
+                self.writer.close()
+        except Exception as exc:
+            msg = f"closing {self.path} failed: {type(exc).__name__}: {exc}"
+            self.last_error = f"{self.last_error}; {msg}" if self.last_error else msg
+            log.error("%s", msg)
+        self.closed = True
