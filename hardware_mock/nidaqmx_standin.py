@@ -117,6 +117,8 @@ class StandinBoard:
         self.closed = False
         self.n_reads = 0
         self._stalls: dict[int, float] = {}
+        self._errors_at: dict[int, int] = {}
+        self.channels: list[Any] = []  # the AIChannel stand-ins, in creation order
         self._t_start = 0.0
         self._read = 0          # samples read since the task (re)started
         self._total_read = 0    # samples read over the whole run
@@ -125,8 +127,13 @@ class StandinBoard:
         self._t_overflow = 0.0
         self._next_source = 0   # source index where the next start begins
         self.n_lines = 0
+        self.rows: list[int] = []
 
     # ------------------------------------------------------------ injection
+    def inject_error(self, at_read: int, error_code: int) -> None:
+        """The ``at_read``-th read call raises ``DaqError(error_code)`` (e.g. a device removal)."""
+        self._errors_at[int(at_read)] = int(error_code)
+
     def inject_stall(self, at_read: int, stall_s: float) -> None:
         """Before the ``at_read``-th read call (1-based), the program 'stalls' ``stall_s``."""
         self._stalls[int(at_read)] = float(stall_s)
@@ -183,6 +190,8 @@ class StandinBoard:
         self.n_reads += 1
         if self.n_reads in self._stalls:
             self.clock.sleep(self._stalls[self.n_reads])
+        if self.n_reads in self._errors_at:
+            raise DaqError("injected error", self._errors_at[self.n_reads])
         if n < 0:
             raise DaqError("reading all available samples is not modelled", -200011)
         if data.shape != (self.n_lines, n) or data.dtype != np.float64:
@@ -212,7 +221,7 @@ class StandinBoard:
                                -200284)
             self.clock.sleep(wait + 1e-9)
         src = self._base + self._read
-        data[...] = self.source.read(src, n)[: self.n_lines]
+        data[...] = self.source.read(src, n)[self.rows]
         self._read += n
         self._total_read += n
         return n
@@ -236,7 +245,11 @@ class StandinBoard:
                 {"physical_channel": physical_channel, "name": name_to_assign_to_channel, **kw}
             )
             board.n_lines += 1
-            return mock.create_autospec(AIChannel, instance=True, spec_set=True)
+            # Source row = the line number ("Dev1/ai7" -> row 7), as wired on the rig.
+            board.rows.append(int(str(physical_channel).rsplit("ai", 1)[-1]))
+            chan = mock.create_autospec(AIChannel, instance=True, spec_set=True)
+            board.channels.append(chan)
+            return chan
 
         chans.add_ai_voltage_chan.side_effect = add_ai_voltage_chan
         task.ai_channels = chans

@@ -74,6 +74,8 @@ class EngineStatus:
         Seconds of signal in the file.
     recorded_samples
         Samples per channel in the file.
+    recording_start_index
+        Stream index (ring index) of the file's first sample.
     disk_free_bytes
         Free space where the recording goes (NaN if unknown).
     backend_description
@@ -104,6 +106,7 @@ class EngineStatus:
     recording: bool
     recording_s: float
     recorded_samples: int
+    recording_start_index: int
     disk_free_bytes: float
     backend_description: str
     sample_rate_hz: float
@@ -169,6 +172,7 @@ class AcquisitionEngine:
         self._messages: collections.deque[tuple[float, str, str]] = collections.deque(maxlen=50)
         self._recorder: Recorder | None = None
         self._last_path: Path | None = None
+        self._speed_step_on = True
 
     # -------------------------------------------------------------- properties
     @property
@@ -314,6 +318,7 @@ class AcquisitionEngine:
                 on_event=self._event,
                 disk_usage=self._disk_usage,
             )
+            self._recorder.set_speed_step(self._speed_step_on)
             self._last_path = path
             self._recorder.start()
         self._event("info", f"recording to {path}")
@@ -347,8 +352,10 @@ class AcquisitionEngine:
         press = self.ring.end
         pre = round(s.pretrigger_s * fs)
         n = max(1, round(s.snapshot_s * fs))
-        if pre > 0 and reason == "manual":
-            reason = "pretrigger"
+        if reason in ("manual", "pretrigger"):
+            reason = "pretrigger" if pre > 0 else "manual"
+        else:
+            pre = 0
         req = SnapshotRequest(press - pre, press + n, reason, label)
         rec.request(req)
         return req
@@ -363,6 +370,21 @@ class AcquisitionEngine:
         """Switch timed saving off."""
         if self._recorder is not None:
             self._recorder.stop_timed()
+
+    def set_speed_step_saving(self, on: bool) -> None:
+        """Switch the speed-step snapshots (every ``saving.speed_step_rpm``) on or off.
+
+        Applies to the current recording and the next ones.
+        """
+        self._speed_step_on = bool(on)
+        rec = self._recorder
+        if rec is not None and rec.alive:
+            rec.set_speed_step(self._speed_step_on)
+
+    @property
+    def speed_step_saving(self) -> bool:
+        """Whether speed-step snapshots are on."""
+        return self._speed_step_on
 
     def _require_recording(self) -> Recorder:
         rec = self._recorder
@@ -415,6 +437,7 @@ class AcquisitionEngine:
             recording=rec is not None and rec.alive,
             recording_s=recorded / fs if fs > 0 else 0.0,
             recorded_samples=recorded,
+            recording_start_index=rec.r0 if rec is not None else 0,
             disk_free_bytes=disk,
             backend_description=self.backend.description,
             sample_rate_hz=fs,

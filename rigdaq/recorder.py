@@ -93,6 +93,7 @@ class Recorder:
             if speed_step_rpm > 0 and tach_row is not None
             else None
         )
+        self._speed_step_on = True
         self.min_free_bytes = float(min_free_bytes)
         self._on_event = on_event or (lambda level, msg: None)
         self._disk_usage = disk_usage
@@ -132,6 +133,10 @@ class Recorder:
     def stop_timed(self) -> None:
         """Switch timed saving off (thread-safe)."""
         self._requests.put("stop_timed")
+
+    def set_speed_step(self, on: bool) -> None:
+        """Speed-step snapshots on/off (thread-safe: a flag read by the loop)."""
+        self._speed_step_on = bool(on)
 
     def timed_active(self) -> bool:
         """Whether timed saving is on."""
@@ -271,6 +276,9 @@ class Recorder:
             return
         est = estimate_speed(raw, self.fs, self.tach)
         self.speed_hz = est.speed_hz
+        if not self._speed_step_on:
+            self._speed.reference_hz = math.nan  # mark afresh when switched on again
+            return
         req = self._speed.update(self.cursor, est.speed_hz)
         if req is not None:
             self._pending.append(req)

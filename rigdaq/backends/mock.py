@@ -36,6 +36,12 @@ class MockBackend:
         Noise seed of the rig.
     rig
         An already built rig (its rate must match); for tests and benchmarks.
+    channels_from
+        ``"rig"`` (default): the recorded channel gains, inversion and DC
+        offsets are the simulated rig's own (its "calibration", so displayed
+        and recorded displacements match the simulation's truth); names and
+        lines come from the settings.  ``"settings"``: the operator's channel
+        settings, as with the NI card.
     clock, sleep
         Time source for pacing (tests).
     """
@@ -52,11 +58,15 @@ class MockBackend:
         duration_s: float | None = None,
         seed: int = 0,
         rig: Any = None,
+        channels_from: str = "rig",
         clock: Callable[[], float] = time.monotonic,
         sleep: Callable[[float], None] = time.sleep,
     ) -> None:
+        if channels_from not in ("rig", "settings"):
+            raise ValueError(f"channels_from must be 'rig' or 'settings', got {channels_from!r}")
         self._settings = settings.copy()
         self._channels = self._settings.channel_infos()
+        self._channels_from = channels_from
         self._requested = float(self._settings.daq.rate_hz)
         self._rate = pci4472_coerced_rate(self._requested)
         self._scenario = scenario
@@ -114,11 +124,21 @@ class MockBackend:
                 raise BackendError(f"mock backend: {exc}") from exc
         rig_fs = float(self._rig.sample_rate_hz)
         if abs(rig_fs - self._rate) > 1e-9 * self._rate:
-            raise BackendError(f"mock backend: rig runs at {rig_fs} Hz, settings ask {self._rate} Hz")
+            raise BackendError(
+                f"mock backend: rig runs at {rig_fs} Hz, settings ask {self._rate} Hz"
+            )
         if max(self._rows) >= self._rig.n_channels:
             raise BackendError(
                 f"mock backend: line ai{max(self._rows)} enabled but the rig has "
                 f"{self._rig.n_channels} channels"
+            )
+        if self._channels_from == "rig":
+            rig_ch = tuple(self._rig.channels)
+            self._channels = tuple(
+                rig_ch[row].with_(name=ch.name, physical_channel=ch.physical_channel)
+                if row < len(rig_ch) and rig_ch[row].role == ch.role
+                else ch
+                for row, ch in zip(self._rows, self._channels, strict=True)
             )
         dur = self._rig.duration_s if self._duration_s is None else self._duration_s
         self._stop = round(dur * self._rate)

@@ -1,0 +1,153 @@
+"""The ``rigdaq`` command: the live GUI (default) or ``rigdaq record`` without a GUI.
+
+::
+
+    rigdaq                                   # the GUI (NI card if present, else simulated rig)
+    rigdaq gui --backend mock --scenario dwell
+    rigdaq record --backend mock --scenario coastdown --duration 30 --out run.h5 --fast
+    rigdaq record --backend replay --replay run.h5 --duration 10 --out copy.h5
+    rigdaq record --backend nidaqmx --duration 600 --out coast_0001.h5
+
+``record`` runs the same engine as the GUI, records continuously, marks
+snapshots by speed step (and by timed save with ``--timed``), and prints the
+samples acquired, the gaps and the snapshots at the end.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+
+from rigdaq.settings import AppSettings, SettingsError
+
+__all__ = ["main", "record"]
+
+
+def _add_backend_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--backend", choices=("mock", "nidaqmx", "replay"), default=None,
+                   help="sample source (default: nidaqmx if the NI driver and device are "
+                        "present, else the simulated rig running 'coastdown')")
+    p.add_argument("--scenario", default="coastdown",
+                   help="mock backend: scenario of the simulated rig (default coastdown)")
+    p.add_argument("--replay", type=Path, default=None,
+                   help="replay backend: recording (.h5) to play back")
+    p.add_argument("--fast", action="store_true",
+                   help="mock/replay: as fast as possible instead of real time")
+    p.add_argument("--config", type=Path, default=None,
+                   help="settings file (default $RIGDAQ_CONFIG_DIR/settings.json or "
+                        "~/.config/rigdaq/settings.json)")
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="rigdaq",
+        description="Live acquisition for the gas-bearing rotor rig (NI PCI-4472, simulated "
+                    "rig or replay). Without a subcommand: the GUI.",
+    )
+    sub = p.add_subparsers(dest="command")
+    g = sub.add_parser("gui", help="the live acquisition window (default)")
+    _add_backend_args(g)
+    r = sub.add_parser("record", help="record without the GUI through the same engine")
+    _add_backend_args(r)
+    r.add_argument("--duration", type=float, required=True, metavar="S",
+                   help="seconds of signal to record")
+    r.add_argument("--out", type=Path, required=True, metavar="FILE.h5",
+                   help="recording to write (must not exist)")
+    r.add_argument("--timed", action="store_true",
+                   help="timed save on for the whole run (settings' wait time)")
+    r.add_argument("--seed", type=int, default=0, help="mock: noise seed")
+    return p
+
+
+def _load_settings(path: Path | None) -> AppSettings:
+    s = AppSettings.load(path)
+    problems = s.validate()
+    if problems:
+        raise SettingsError(
+            "settings are invalid: " + "; ".join(f"{f}: {m}" for f, m in problems)
+        )
+    return s
+
+
+def record(args: argparse.Namespace, out=sys.stdout) -> int:
+    """Run ``rigdaq record``; returns the exit code."""
+    from rigdaq.backends import default_backend_name, open_backend
+    from rigdaq.engine import AcquisitionEngine
+
+    if not (math.isfinite(args.duration) and args.duration > 0):
+        raise ValueError(f"--duration must be > 0 s, got {args.duration}")
+    if args.out.exists():
+        raise ValueError(f"--out {args.out}: file exists; recordings are never overwritten")
+    settings = _load_settings(args.config)
+    name = args.backend
+    if name is None:
+        name, why = default_backend_name(settings)
+        print(f"backend: {name} ({why})", file=out)
+    if name == "replay" and args.replay is None:
+        raise ValueError("--backend replay needs --replay FILE")
+    backend = open_backend(name, settings, scenario=args.scenario, replay=args.replay,
+                           fast=args.fast,
+                           duration_s=args.duration if name == "mock" else None,
+                           seed=args.seed)
+    eng = AcquisitionEngine(backend, settings)
+    t0 = time.perf_counter()
+    eng.start()
+    try:
+        target = round(args.duration * eng.sample_rate_hz)
+        eng.start_recording(args.out, settings.metadata)
+        if args.timed:
+            eng.start_timed_save()
+        print(f"recording {args.duration:g} s from {backend.description} "
+              f"at {eng.sample_rate_hz:.6g} Hz to {args.out}", file=out)
+        while True:
+            st = eng.status()
+            if st.samples_acquired >= target or not st.running:
+                break
+            time.sleep(0.02)
+    except KeyboardInterrupt:
+        print("interrupted; closing the recording", file=out)
+    finally:
+        eng.stop()
+    wall = time.perf_counter() - t0
+    st = eng.status()
+    print(f"backend:          {st.backend_description}", file=out)
+    print(f"sample rate:      {st.sample_rate_hz:.6f} Hz (requested "
+          f"{backend.requested_rate_hz:.6f} Hz)", file=out)
+    print(f"samples acquired: {st.samples_acquired} per channel "
+          f"({st.samples_acquired / st.sample_rate_hz:.2f} s in {wall:.2f} s wall)", file=out)
+    print(f"samples recorded: {st.recorded_samples} per channel in {st.recording_path}", file=out)
+    print(f"gaps:             {len(st.gaps)} ({st.lost_samples} samples lost)", file=out)
+    for g in st.gaps:
+        print(f"  at {g.index}: {g.lost_samples} samples, {g.reason}", file=out)
+    print(f"snapshots:        {len(st.snapshots)}", file=out)
+    for i, sn in enumerate(st.snapshots):
+        sync = f", {sn.sync_hz * 60:.0f} rpm" if math.isfinite(sn.sync_hz) else ""
+        print(f"  {i}: [{sn.start}, {sn.stop}) {sn.reason}{sync} {sn.label}".rstrip(), file=out)
+    if st.last_error:
+        print(f"error: {st.last_error}", file=out)
+        return 1
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``rigdaq`` command."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    args = _parser().parse_args(argv)
+    if args.command in (None, "gui"):
+        from rigdaq.gui.app import main as gui_main
+
+        gui_argv = argv[1:] if args.command == "gui" else argv
+        return int(gui_main(gui_argv) or 0)
+    try:
+        return record(args)
+    except (ValueError, FileExistsError, OSError) as exc:
+        print(f"rigdaq record: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
