@@ -28,15 +28,17 @@ second edge after it.
 
 ``method="thesis"`` -- the old MATLAB program, reproduced
     * Butterworth band-pass, pass band ``[0.97, 1.03]·n·f`` (±3 %), prototype
-      order 2 (a 4th-order band-pass), second-order sections, applied
-      zero-phase forward-backward (``scipy.signal.sosfiltfilt``; the
-      effective magnitude response is the square), on ``x − mean(x)``.
+      order 1 (a 2nd-order band-pass; the source does not state the order,
+      this one reproduces the thesis's reported errors best), second-order
+      sections, applied zero-phase forward-backward
+      (``scipy.signal.sosfiltfilt``; the effective magnitude response is
+      the square), on ``x − mean(x)``.
     * Transients skipped at each end: ``min(2 / B, T/4)`` with
-      ``B = 0.06·n·f`` the pass-band width (2/B is where the envelope of
-      the impulse response has decayed to ~1 %); so below ~670 Hz the skip
-      is capped at a quarter of the window and start-up transients remain
-      inside the kept part -- the reason for the thesis's large errors at
-      low speed.
+      ``B = 0.06·n·f`` the pass-band width (the envelope of the filter's
+      impulse response decays as ``exp(−πBt)``, so after 2/B to 0.2 %);
+      below ~670 Hz the skip is capped at a quarter of the window and
+      start-up transients remain inside the kept part -- the reason for the
+      thesis's large errors at low speed.
     * Amplitude ``A = ½ (max a − min a)`` over the kept part.
     * Phase: for each tach rising edge in the kept part, taken at whole
       samples as the old pulse train did (the first sample above threshold,
@@ -62,6 +64,7 @@ Examples
 
 from __future__ import annotations
 
+import functools
 import math
 import threading
 from collections import OrderedDict
@@ -73,6 +76,7 @@ from typing import Literal
 import numpy as np
 from scipy import linalg, signal
 
+from postproc._kernels import gram, order_basis, project
 from postproc.tach import TachEdges
 
 __all__ = [
@@ -93,8 +97,12 @@ NYQUIST_FRACTION = 0.45
 THESIS_HALF_BAND = 0.03
 """Half-width of the thesis band-pass, as a fraction of the order's frequency."""
 
-THESIS_PROTOTYPE_ORDER = 2
-"""Butterworth prototype order of the thesis band-pass (a 4th-order band-pass)."""
+THESIS_PROTOTYPE_ORDER = 1
+"""Butterworth prototype order of the thesis band-pass (a 2nd-order band-pass;
+forward-backward, its magnitude response is squared).  The source does not
+state the order; order 1 reproduces the thesis's reported accuracy best
+(prototype order 2 and 3 give several times larger transient errors at
+100–500 Hz, see ``benchmarks/bench_sync_accuracy.py``)."""
 
 MIN_REVS = 2
 """Fewest whole revolutions between the first and last edge for an estimate."""
@@ -243,6 +251,7 @@ def _check_inputs(x: np.ndarray, fs: float, orders: Sequence[float], method: str
     return arr, ords
 
 
+@functools.lru_cache(maxsize=256)
 def _denominator(order: float) -> int:
     return Fraction(order).limit_denominator(_MAX_DENOMINATOR).denominator
 
@@ -267,7 +276,7 @@ class _Design:
 
     def solve(self, x: np.ndarray) -> np.ndarray:
         """Least-squares coefficients of the basis for the samples ``x``."""
-        return linalg.cho_solve(self.chol, self.basis @ x)
+        return linalg.cho_solve(self.chol, project(self.basis, x))
 
 
 _CACHE: OrderedDict[tuple, _Design] = OrderedDict()
@@ -308,30 +317,20 @@ def _design(fs: float, n: int, t: np.ndarray, r: np.ndarray, orders: tuple[float
     fit_orders = tuple(sorted({*orders, *model_orders}))
     fit_orders = tuple(o for o in fit_orders if o * f_max < NYQUIST_FRACTION * fs)
     q = math.lcm(*(_denominator(o) for o in fit_orders)) if fit_orders else 1
-    base = np.exp(1j * (2 * np.pi / q) * k)  # exp(i θ / q)
-    steps = [round(o * q) for o in fit_orders]
+    steps = np.array([round(o * q) for o in fit_orders], dtype=np.int64)
     # rows of the design matrix (basis functions x samples): drift as
     # Legendre P0, P1, P2 of the scaled sample time, then cos, sin per order
     n_drift = 3
-    basis = np.empty((n_drift + 2 * len(steps), n))
+    basis = np.empty((n_drift + 2 * steps.size, n))
     u = np.linspace(-1.0, 1.0, n)
     basis[0] = 1.0
     basis[1] = u
     basis[2] = 1.5 * u * u - 0.5
-    power = np.ones(n, dtype=np.complex128)
-    m_done = 0
-    for i, m in enumerate(steps):
-        while m_done < m:
-            power *= base
-            m_done += 1
-            if m_done % 16 == 0:  # renormalise against rounding drift of |z^m|
-                power /= np.abs(power)
-        basis[n_drift + 2 * i] = power.real
-        basis[n_drift + 2 * i + 1] = power.imag
+    if steps.size:
+        order_basis(k, steps, q, basis, n_drift)
     # normal equations: the columns are near-orthogonal (cond(G) ~ 10 even
-    # with 4 revolutions), so G = B Bᵀ loses nothing against QR and is ~10x cheaper
-    gram = basis @ basis.T
-    chol = linalg.cho_factor(gram)
+    # with 4 revolutions), so G = B Bᵀ loses nothing against QR and is cheaper
+    chol = linalg.cho_factor(gram(basis))
     revs = int(r[-1] - r[0])
     design = _Design(basis, chol, fit_orders, n_drift, speed, revs, note)
     with _CACHE_LOCK:

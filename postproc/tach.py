@@ -43,7 +43,8 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy import special
+
+from postproc._kernels import EDGE_HALF_TAPS, edge_refine
 
 __all__ = [
     "PULSE_MIN_HZ",
@@ -296,24 +297,6 @@ def _clean_state(state: np.ndarray, min_samples: float) -> np.ndarray:
     return state
 
 
-_SINC_HALF = 8
-"""Half-length of the windowed-sinc edge interpolator (16 taps)."""
-
-_SINC_BETA = 8.0
-"""Kaiser window shape of the edge interpolator."""
-
-
-def _sinc_weights(d: np.ndarray) -> np.ndarray:
-    """Kaiser-windowed sinc weights for offsets ``d`` (edges × taps), normalised to sum 1.
-
-    Normalising makes the interpolator exact for constants, which removes
-    the truncation bias on the flat parts either side of a step.
-    """
-    arg = np.clip(1.0 - (d / _SINC_HALF) ** 2, 0.0, 1.0)
-    w = np.sinc(d) * special.i0(_SINC_BETA * np.sqrt(arg))
-    return w / w.sum(axis=1, keepdims=True)
-
-
 def _subsample_crossings(y: np.ndarray, k: np.ndarray, threshold: float) -> np.ndarray:
     """Fractional sample positions of the threshold crossings just before samples ``k``.
 
@@ -322,10 +305,11 @@ def _subsample_crossings(y: np.ndarray, k: np.ndarray, threshold: float) -> np.n
 
     1. linear interpolation between ``y[k-1]`` and ``y[k]``;
     2. Newton steps on the 4-point Lagrange cubic through ``y[k-2] … y[k+1]``;
-    3. Newton steps on a 16-tap Kaiser-windowed sinc interpolant (β = 8),
-       i.e. band-limited reconstruction of the edge.  On a Gaussian-smoothed
-       edge of 10 µs σ sampled at 100 kHz (26 µs rise) it locates a crossing
-       at 31 % of the swing within 0.02 µs (linear: 0.7 µs, cubic: 0.24 µs).
+    3. Newton steps on a 16-tap Hann-windowed sinc interpolant (weights
+       normalised to sum 1), i.e. band-limited reconstruction of the edge.
+       On a Gaussian-smoothed edge of 10 µs σ sampled at 100 kHz (26 µs
+       rise) it locates a crossing at 31 % of the swing within 0.02 µs
+       (linear interpolation: 0.7 µs, cubic: 0.24 µs).
 
     Where taps are missing (window boundary) or NaN, or an iteration leaves
     the sample interval, the previous stage is kept.
@@ -354,29 +338,8 @@ def _subsample_crossings(y: np.ndarray, k: np.ndarray, threshold: float) -> np.n
             s = s - p / dp
         good = has4 & np.isfinite(s) & (s >= 0.0) & (s <= 1.0)
     s = np.where(good, s, s_lin)
-    # band-limited refinement
-    m = _SINC_HALF
-    full = (k - m >= 0) & (k - 1 + m < n)
-    if not full.any():
-        return s
-    sel = np.flatnonzero(full)
-    taps = np.arange(-m + 1, m + 1)
-    ywin = y[(k[sel] - 1)[:, None] + taps[None, :]]
-    finite = np.isfinite(ywin).all(axis=1)
-    sel, ywin = sel[finite], ywin[finite]
-    if sel.size == 0:
-        return s
-    ss = s[sel].copy()
-    eps = 1e-4
-    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
-        for _ in range(3):
-            d = ss[:, None] - taps[None, :]
-            p = (ywin * _sinc_weights(d)).sum(axis=1) - threshold
-            p2 = (ywin * _sinc_weights(d + eps)).sum(axis=1) - threshold
-            ss = ss - p * eps / (p2 - p)
-    ok = np.isfinite(ss) & (ss >= -0.5) & (ss <= 1.5)
-    s[sel[ok]] = ss[ok]
-    return s
+    # band-limited refinement (compiled kernel; plain-Python twin in _kernels)
+    return edge_refine(y, k.astype(np.int64), s, float(threshold), EDGE_HALF_TAPS)
 
 
 def _clean_edges(times: np.ndarray) -> tuple[np.ndarray, np.ndarray, int, int, float]:
@@ -574,6 +537,10 @@ def _tone_speed(raw: np.ndarray, fs: float) -> tuple[float, str]:
     if not band.any() or not np.any(spec[band] > 0):
         return math.nan, "tach signal is flat: no tone"
     idx = int(np.flatnonzero(band)[np.argmax(spec[band])])
+    if not (0 < idx < spec.size - 1 and spec[idx - 1] < spec[idx] > spec[idx + 1]):
+        # the maximum sits on the edge of the band: the tail of the window's
+        # low-frequency lobe (less than two cycles in the window), not a tone
+        return math.nan, f"no tone peak above {lo:.1f} Hz in the tach spectrum"
     noise = float(np.median(spec[band]))
     if spec[idx] < _TONE_MIN_SNR * max(noise, 1e-300):
         return math.nan, "no clear tone in the tach spectrum"
@@ -597,10 +564,14 @@ def estimate_speed(raw: np.ndarray, fs: float, settings: TachSettings) -> SpeedE
     frequency of the largest FFT component of the raw tach ("tone", Hann
     window, 8× zero padding and parabolic interpolation of the peak; at least
     two cycles in the window and a peak 20 dB above the median spectrum
-    level are required).  When neither works -- standstill, stuck tach,
-    empty window -- the result is ``speed_hz = nan``, ``method = "none"``
-    with a message.  If the tone method fails below 20 Hz but there are at
-    least two edges, the pulse speed is returned.
+    level are required, and the tone must agree with the edges: within
+    ``[(n-1)/T, (n+1)/T]`` for ``n`` edges in a window of ``T`` seconds, and
+    within 5 % of the pulse speed when there are two edges or more -- the
+    largest peak is otherwise a harmonic or the window's low-frequency lobe).
+    When neither works -- standstill, stuck tach, empty window -- the result
+    is ``speed_hz = nan``, ``method = "none"`` with a message.  If the tone
+    method fails below 20 Hz but there are at least two edges, the pulse
+    speed is returned (with a message saying so).
 
     Parameters
     ----------
@@ -634,6 +605,20 @@ def estimate_speed(raw: np.ndarray, fs: float, settings: TachSettings) -> SpeedE
     if edges.stuck and edges.n_edges == 0:
         return SpeedEstimate(math.nan, "none", math.nan, edges, f"no speed: {edges.message}")
     tone, why = _tone_speed(arr, fs)
+    if math.isfinite(tone):
+        # n rising edges in a window of length T mean (n-1)/T <= f < (n+1)/T;
+        # a tone outside that is the window's low-frequency lobe or noise
+        n_raw = edges.raw_times_s.size
+        duration = arr.size / fs
+        f_lo, f_hi = 0.95 * (n_raw - 1) / duration, (n_raw + 1) / duration
+        if not f_lo <= tone <= f_hi:
+            why = (f"tone at {tone:.2f} Hz disagrees with {n_raw} tach edge(s) in "
+                   f"{duration:g} s")
+            tone = math.nan
+        elif math.isfinite(speed) and abs(tone / speed - 1.0) > 0.05:
+            # e.g. a harmonic when the fundamental has < 2 cycles in the window
+            why = f"tone at {tone:.2f} Hz disagrees with the pulse period ({speed:.2f} Hz)"
+            tone = math.nan
     if math.isfinite(tone):
         return SpeedEstimate(tone, "tone", math.nan, edges, edges.message)
     if math.isfinite(speed):
