@@ -48,6 +48,8 @@ CASCADE_ORDERS: tuple[float, ...] = (0.5, 1.0, 2.0, 3.0)
 #: Probe voltage magnitude (V) above which a channel is flagged as near the
 #: ±10 V input range of the PCI-4472 (the board clips at 10 V).
 NEAR_SATURATION_V = 9.5
+#: Bottom of the cascade's dB colour scale (dB re 1 µm): 0.01 µm.
+CASCADE_FLOOR_DB = -40.0
 CLIPPED_V = 9.95
 
 
@@ -102,6 +104,11 @@ class PlaneOrbit:
     y_um: np.ndarray = field(default_factory=_empty)
     rev_x_um: np.ndarray = field(default_factory=_empty)
     rev_y_um: np.ndarray = field(default_factory=_empty)
+    #: synchronous average of the window's revolutions (closed curve from θ = 0)
+    avg_x_um: np.ndarray = field(default_factory=_empty)
+    avg_y_um: np.ndarray = field(default_factory=_empty)
+    n_avg_revs: int = 0
+    #: position at the tach rising edge (θ = 0) on the averaged revolution
     keyphasor_um: tuple[float, float] = (math.nan, math.nan)
     #: direction-of-travel markers: rows of (x_um, y_um, angle_deg of travel)
     arrows: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
@@ -135,6 +142,8 @@ class LiveHistory:
     cascade_freq_hz: np.ndarray = field(default_factory=_empty)
     #: role -> (n_speed_bins, n_freq_bins) 0-pk amplitude in µm (0 where no data yet)
     cascade_amp_um: dict[str, np.ndarray] = field(default_factory=dict)
+    #: the same in dB re 1 µm, floored at :data:`CASCADE_FLOOR_DB` (for the colour scale)
+    cascade_db: dict[str, np.ndarray] = field(default_factory=dict)
     cascade_step_krpm: float = 1.0
     cascade_rows: int = 0
 
@@ -171,7 +180,8 @@ class LiveState:
     spectrum_um: dict[str, np.ndarray]
     #: role -> order -> (0-pk amplitude µm, measured phase deg, negative = lag)
     phasors: dict[str, dict[float, tuple[float, float]]]
-    #: role -> 1X phase after the tach-orientation correction (deg, negative = lag)
+    #: role -> 1X phase after the tach-orientation correction (deg, negative = lag),
+    #: in (−330°, 30°]
     phase1x_comp_deg: dict[str, float]
     orbits: dict[str, PlaneOrbit]
     levels: dict[str, ProbeLevel]
@@ -208,7 +218,10 @@ class _History:
         self.cascade_freq = _frozen(freq_hz)
         zeros = np.zeros((n_bins, freq_hz.size))
         zeros.setflags(write=False)
+        floor = np.full((n_bins, freq_hz.size), CASCADE_FLOOR_DB)
+        floor.setflags(write=False)
         self.cascade = {r: zeros for r in PROBE_ROLES}
+        self.cascade_db = {r: floor for r in PROBE_ROLES}
         self.filled = np.zeros(n_bins, dtype=bool)
         self.last_bin = -1
         self.rows = 0
@@ -257,6 +270,10 @@ class _History:
             new[b] = row
             new.setflags(write=False)
             self.cascade[r] = new
+            db = self.cascade_db[r].copy()
+            db[b] = np.maximum(20.0 * np.log10(np.maximum(row, 1e-12)), CASCADE_FLOOR_DB)
+            db.setflags(write=False)
+            self.cascade_db[r] = db
         self.filled[b] = True
         self.last_bin = b
         self.rows += 1
@@ -286,6 +303,7 @@ class _History:
                 cascade_speed_krpm=self.cascade_speed,
                 cascade_freq_hz=self.cascade_freq,
                 cascade_amp_um={r: self.cascade[r] for r in roles},
+                cascade_db={r: self.cascade_db[r] for r in roles},
                 cascade_step_krpm=self.step,
                 cascade_rows=self.rows,
             )
@@ -465,10 +483,13 @@ class LiveModel:
             self._history = self._new_history()
             self._last_bode_krpm = math.nan
         fs = float(self._source.sample_rate_hz)
+        if not (math.isfinite(fs) and fs > 0):
+            return None
         n = int(round(self.window_s * fs))
         try:
             start, block = self._source.ring.latest(n)
-        except (ValueError, IndexError, LookupError):
+        except (ValueError, LookupError, RuntimeError):
+            # not started yet (EngineError), or fewer samples than a window so far
             return None
         block = np.asarray(block)
         if block.ndim != 2 or block.shape[1] < n:
@@ -526,7 +547,10 @@ class LiveModel:
         stride = max(1, int(math.ceil(n_disp / self.max_trace_points)))
         sl = slice(n - n_disp, n, stride)
         trace_t_ms = _frozen((np.arange(n - n_disp, n, stride) - n) / fs * 1e3)
-        trace_um = {r: _frozen(disp_m[r][sl] * 1e6) for r in roles}
+        # traces and orbits are shown about their mean (the average position has its
+        # own views: probe levels and the centerline)
+        mean_m = {r: float(disp_m[r].mean()) for r in roles}
+        trace_um = {r: _frozen((disp_m[r][sl] - mean_m[r]) * 1e6) for r in roles}
         trace_pulse = _frozen(pulse[sl])
         tach_raw_v = _frozen(raw_tach[sl])
 
@@ -581,7 +605,10 @@ class LiveModel:
                 if p1 is not None:
                     cplx[r] = complex(p1.complex)
                     zeta = channels[probes[r]].sensor_angle_deg
-                    comp[r] = float(compensate_phase_deg(math.degrees(p1.phase_rad), zeta))
+                    c = float(compensate_phase_deg(math.degrees(p1.phase_rad), zeta))
+                    # shown in (−330°, 30°] so a response in phase with the imbalance
+                    # (0°, slightly ahead or behind) does not jump to −360°
+                    comp[r] = c + 360.0 if c <= -330.0 else c
 
         # --- triggered traces (two revolutions from a tach edge) and one revolution
         trig_t_ms, trig_pulse = _EMPTY, _EMPTY
@@ -594,27 +621,35 @@ class LiveModel:
             tstride = max(1, int(math.ceil((i2 - i0) / self.max_trace_points)))
             idx = np.arange(i0, i2, tstride)
             trig_t_ms = _frozen((idx / fs - e0) * 1e3)
-            trig_um = {r: _frozen(disp_m[r][idx] * 1e6) for r in roles}
+            trig_um = {r: _frozen((disp_m[r][idx] - mean_m[r]) * 1e6) for r in roles}
             trig_pulse = _frozen(pulse[idx])
             j0, j1 = int(math.ceil(e1 * fs)), min(int(math.floor(e2 * fs)) + 1, n)
             rev = (e1, e2, j0, j1)
         for plane, (rx, ry) in PLANES.items():
             if rx not in disp_m or ry not in disp_m:
                 continue
-            x_um, y_um = disp_m[rx][sl] * 1e6, disp_m[ry][sl] * 1e6
+            mx, my = mean_m[rx], mean_m[ry]
+            x_um, y_um = (disp_m[rx][sl] - mx) * 1e6, (disp_m[ry][sl] - my) * 1e6
             kwargs: dict[str, Any] = {"x_um": _frozen(x_um), "y_um": _frozen(y_um)}
             if rev is not None:
                 e1, e2, j0, j1 = rev
                 idx = np.arange(j0, j1)
-                kx = float(np.interp(e1 * fs, idx, disp_m[rx][j0:j1])) * 1e6
-                ky = float(np.interp(e1 * fs, idx, disp_m[ry][j0:j1])) * 1e6
-                rx_um = np.concatenate(([kx], disp_m[rx][j0:j1] * 1e6))
-                ry_um = np.concatenate(([ky], disp_m[ry][j0:j1] * 1e6))
+                xs, ys = (disp_m[rx][j0:j1] - mx) * 1e6, (disp_m[ry][j0:j1] - my) * 1e6
+                kx = float(np.interp(e1 * fs, idx, xs))
+                ky = float(np.interp(e1 * fs, idx, ys))
+                # synchronous average of the window's revolutions on the rotor angle:
+                # noise and non-synchronous motion average out, the shape stays
+                ax_um, n_avg = _sync_average(disp_m[rx] - mx, fs, edges_s)
+                ay_um, _ = _sync_average(disp_m[ry] - my, fs, edges_s)
+                ax_um, ay_um = ax_um * 1e6, ay_um * 1e6
                 kwargs.update(
-                    rev_x_um=_frozen(rx_um),
-                    rev_y_um=_frozen(ry_um),
-                    keyphasor_um=(kx, ky),
-                    arrows=_arrows(rx_um, ry_um),
+                    rev_x_um=_frozen(np.concatenate(([kx], xs))),
+                    rev_y_um=_frozen(np.concatenate(([ky], ys))),
+                    avg_x_um=_frozen(ax_um),
+                    avg_y_um=_frozen(ay_um),
+                    n_avg_revs=n_avg,
+                    keyphasor_um=(float(ax_um[0]), float(ay_um[0])),
+                    arrows=_arrows(ax_um, ay_um),
                 )
             if rx in phasors and ry in phasors and 1.0 in phasors[rx] and 1.0 in phasors[ry]:
                 ax, px = phasors[rx][1.0]
@@ -691,6 +726,23 @@ class LiveModel:
             compute_s=0.0,
             message="; ".join(messages),
         )
+
+
+def _sync_average(
+    x: np.ndarray, fs: float, edges_s: np.ndarray, m: int = 256, max_revs: int = 200
+) -> tuple[np.ndarray, int]:
+    """Average of the last revolutions of ``x`` resampled on the rotor angle.
+
+    Revolution k spans tach edges ``e_k .. e_{k+1}``; each is sampled at
+    ``m`` equal angle steps (linear interpolation; the angle is taken linear
+    in time within one revolution).  Returns ``m + 1`` points (closed: the
+    last equals the first revolution's end) and the number of revolutions.
+    """
+    e = edges_s[-(max_revs + 1):]
+    frac = np.arange(m + 1) / m
+    t = e[:-1, None] + frac[None, :] * np.diff(e)[:, None]
+    vals = np.interp(t.ravel() * fs, np.arange(x.size), x).reshape(t.shape)
+    return vals.mean(axis=0), int(t.shape[0])
 
 
 def _arrows(x: np.ndarray, y: np.ndarray, fractions: Sequence[float] = (0.2, 0.45, 0.7)) -> np.ndarray:

@@ -28,7 +28,7 @@ from rigdaq.gui.settings_tabs import (
     TestInfoTab,
     _set_attr,
 )
-from rigdaq.gui.style import OK_COLOUR, configure_pyqtgraph
+from rigdaq.gui.style import configure_pyqtgraph
 from rigdaq.gui.views.indicators import Light, RecordingStatusPanel, SpeedPanel, SubsyncIndicator
 from rigdaq.gui.views.plots import (
     BodeView,
@@ -192,6 +192,8 @@ class MainWindow(QtWidgets.QMainWindow):
         self._ticks = 0
         self._status_every = max(1, int(status_every))
         self._snapshot_light_until = 0.0
+        self._has_run = False
+        self._shut_down = False
         self.frames = 0  # GUI frames that copied a new LiveState into the visible view
         self.setWindowTitle("rigdaq — rotor rig live acquisition")
 
@@ -361,24 +363,24 @@ class MainWindow(QtWidgets.QMainWindow):
             self.statusBar().showMessage(f"engine status failed: {exc}")
             return
         self.status_panel.update_status(st)
-        recording = bool(getattr(st, "recording_path", None))
+        recording = bool(st.recording)
         self.saving.record_light.set_on(recording)
         self._set_checked(self.saving.record_button, recording)
         self.saving.record_button.setText("Stop recording" if recording else "Start recording")
-        running = bool(getattr(st, "running", False))
+        for b in (self.saving.snapshot_button, self.saving.timed_button):
+            b.setEnabled(recording)
+        running = bool(st.running)
         self.run_light.set_on(running)
         self._set_checked(self.run_button, not running)
         self.run_button.setText("Stop acquisition" if running else "Start acquisition")
-        timed = bool(getattr(st, "timed_saving", False))
+        timed = bool(st.timed_save_active)
         self.saving.timed_light.set_on(timed)
         self._set_checked(self.saving.timed_button, timed)
-        step = bool(getattr(st, "speed_step_saving", False))
-        self.saving.step_light.set_on(step)
+        self.saving.timed_button.setText("Stop timed save" if timed else "Start timed save")
+        step = bool(getattr(self.engine, "speed_step_saving", False))
+        self.saving.step_light.set_on(step and recording)
         self._set_checked(self.saving.step_button, step)
-        saving_now = bool(getattr(st, "saving_snapshot", False))
-        self.saving.snapshot_light.set_on(
-            saving_now or time.monotonic() < self._snapshot_light_until, OK_COLOUR
-        )
+        self.saving.snapshot_light.set_on(time.monotonic() < self._snapshot_light_until)
         err = getattr(st, "last_error", "")
         if err:
             self.statusBar().showMessage(err)
@@ -400,24 +402,31 @@ class MainWindow(QtWidgets.QMainWindow):
         else:
             self.start_acquisition()
 
-    def start_acquisition(self) -> None:
-        """(Re)start the engine with the current settings and the live model."""
-        if self._restart_engine is not None:
+    def start_acquisition(self, restart: bool = True) -> None:
+        """Start the engine and the live model.
+
+        After a Stop (``restart``), a new engine is built with the current
+        settings, so DAQ changes (rate, lines, block) take effect.
+        """
+        if restart and self._restart_engine is not None and self._has_run:
             try:
                 self.engine.stop()
-                new = self._restart_engine(self.settings)
+                new = self._restart_engine(self.settings.copy())
             except Exception as exc:  # noqa: BLE001 - shown to the operator
                 self.statusBar().showMessage(f"cannot start: {exc}")
                 self.refresh_status()
                 return
-            if new is not None and new is not self.engine:
-                self.engine = new
-                self.live.set_source(new)
+            self.engine = new
+            self.live.set_source(new)
+            self.live.set_channels(None)
+            self.live.reset_history()
         try:
             self.engine.start()
         except Exception as exc:  # noqa: BLE001
             self.statusBar().showMessage(f"cannot start: {exc}")
+        self._has_run = True
         self.backend_label.setText(self._backend_text())
+        self.daq_tab.backend.setText(f"<b>{self._backend_text()}</b>")
         self.live.start()
         self.refresh_status()
 
@@ -459,12 +468,12 @@ class MainWindow(QtWidgets.QMainWindow):
     def save_snapshot(self) -> None:
         """Mark a manual snapshot (with the pre-trigger) in the recording."""
         try:
-            self.engine.save_snapshot(reason="pretrigger" if self.settings.saving.pretrigger_s > 0
-                                      else "manual")
+            self.engine.save_snapshot(reason="manual")  # the engine applies the pre-trigger
         except Exception as exc:  # noqa: BLE001
             self.saving.message.setText(f"Snapshot not saved: {exc}")
             return
-        self._snapshot_light_until = time.monotonic() + max(0.3, self.settings.saving.snapshot_s)
+        # green while the snapshot's samples after the press are still coming in
+        self._snapshot_light_until = time.monotonic() + max(0.5, self.settings.saving.snapshot_s)
         self.saving.snapshot_light.set_on(True)
         self.saving.message.setText("Snapshot marked")
         self.refresh_status()
@@ -529,6 +538,9 @@ class MainWindow(QtWidgets.QMainWindow):
 
     def shutdown(self) -> None:
         """Stop the timer, the live worker, the recording and the engine; save settings."""
+        if self._shut_down:
+            return
+        self._shut_down = True
         self.timer.stop()
         try:
             self.live.stop()

@@ -433,7 +433,7 @@ class TachTab(QtWidgets.QWidget):
             self.fields[name] = f
             form.addRow(label + ":", f)
         self.method = QtWidgets.QLabel("speed method: —")
-        form.addRow(self.method)
+        self.method.setWordWrap(True)
         help_text = QtWidgets.QLabel(
             "The raw tach is shifted by Offset so the untriggered level is ~0 V, compared "
             "with Threshold (± hysteresis) and re-created as a pulse train of height Scale.\n"
@@ -441,9 +441,15 @@ class TachTab(QtWidgets.QWidget):
             "Scale 5 → 5 / 0."
         )
         help_text.setWordWrap(True)
-        help_text.setMaximumWidth(320)
-        form.addRow(help_text)
-        top.addLayout(form)
+        column = QtWidgets.QWidget()
+        column.setFixedWidth(340)
+        cbox = QtWidgets.QVBoxLayout(column)
+        cbox.setContentsMargins(0, 0, 0, 0)
+        cbox.addLayout(form)
+        cbox.addWidget(self.method)
+        cbox.addWidget(help_text)
+        cbox.addStretch(1)
+        top.addWidget(column)
         self.plot_widget = pg.PlotWidget()
         self.plot = setup_plot(
             self.plot_widget.getPlotItem(), title="Tachometer", x="time before now (ms)",
@@ -472,8 +478,8 @@ class TachTab(QtWidgets.QWidget):
         self.shifted_curve.setData(t, state.tach_shifted_v)
         self.pulse_curve.setData(t, state.trace_pulse)
         self.method.setText(
-            f"speed method: <b>{state.speed_method}</b> "
-            "(pulse above ~20 Hz, tone from the FFT below)"
+            f"Speed method: <b>{state.speed_method}</b> (pulse periods above ~20 Hz, "
+            "FFT tone below)"
         )
 
 

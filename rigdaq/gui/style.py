@@ -60,7 +60,10 @@ def setup_plot(
     for name in ("bottom", "left"):
         plot.getAxis(name).enableAutoSIPrefix(False)
     if legend:
-        plot.addLegend(offset=(-5, 5), labelTextSize="9pt")
+        plot.addLegend(
+            offset=(-5, 5), labelTextSize="9pt", brush=pg.mkBrush(255, 255, 255, 200),
+            pen=pg.mkPen("#bbb"),
+        )
     return plot
 
 

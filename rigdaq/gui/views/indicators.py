@@ -193,9 +193,16 @@ class RecordingStatusPanel(QtWidgets.QGroupBox):
         fs = getattr(st, "sample_rate_hz", math.nan)
         v["rate"].setText(f"{fs:,.1f} Hz" if fs and math.isfinite(fs) else "—")
         path = getattr(st, "recording_path", None)
-        v["file"].setText(str(path) if path else "not recording")
+        recording = bool(getattr(st, "recording", False))
+        if path:
+            v["file"].setText(str(path) + ("" if recording else "  (closed)"))
+        else:
+            v["file"].setText("not recording")
         v["duration"].setText(_fmt_duration(getattr(st, "recording_s", 0.0) or 0.0) if path else "—")
-        v["samples"].setText(f"{int(getattr(st, 'samples_acquired', 0)):,}")
+        v["samples"].setText(
+            f"{int(getattr(st, 'samples_acquired', 0)):,} acquired, "
+            f"{int(getattr(st, 'recorded_samples', 0)):,} recorded"
+        )
         gaps = getattr(st, "gaps", 0)
         n_gaps = len(gaps) if isinstance(gaps, list | tuple) else int(gaps or 0)
         lost = getattr(st, "lost_samples", None)

@@ -21,7 +21,7 @@ from rigdaq.gui.style import (
     pen,
     setup_plot,
 )
-from rigdaq.live import CASCADE_ORDERS, PLANES, LiveState
+from rigdaq.live import CASCADE_FLOOR_DB, CASCADE_ORDERS, PLANES, LiveState
 
 _EMPTY = np.zeros(0)
 
@@ -50,16 +50,17 @@ class TimeTraceView(_LayoutView):
         self.sampled = setup_plot(
             lw.addPlot(row=0, col=0),
             title="Sampled — newest revolutions",
-            y="displacement (µm)",
+            y="displacement about mean (µm)",
             legend=True,
         )
+        self.sampled.legend.setColumnCount(4)
         self.sampled_tach = setup_plot(
             lw.addPlot(row=1, col=0), x="time before now (ms)", y="tach pulse"
         )
         self.triggered = setup_plot(
             lw.addPlot(row=0, col=1),
             title="Triggered — two revolutions from a tach rising edge",
-            y="displacement (µm)",
+            y="displacement about mean (µm)",
         )
         self.triggered_tach = setup_plot(
             lw.addPlot(row=1, col=1), x="time after tach rising edge (ms)", y="tach pulse"
@@ -118,7 +119,7 @@ class SpectrumView(_LayoutView):
                     movable=False,
                     pen=pg.mkPen("#888", width=1, style=QtCore.Qt.PenStyle.DashLine),
                     label=f"{order:g}X",
-                    labelOpts={"position": 0.93, "color": "#555"},
+                    labelOpts={"position": 0.95 - 0.07 * len(lines), "color": "#555"},
                 )
                 line.setVisible(False)
                 p.addItem(line, ignoreBounds=True)
@@ -127,8 +128,16 @@ class SpectrumView(_LayoutView):
         for p in list(self.plots.values())[1:]:
             p.setXLink(self.plots["FH"])
 
+        self._span_hz = 0.0
+
     def update_state(self, state: LiveState) -> None:
         have_speed = math.isfinite(state.speed_hz)
+        if have_speed:
+            # show up to 6.5X (the turbine's 6X) — re-ranged only when it moved by 10 %
+            span = min(6.5 * state.speed_hz, float(state.freq_hz[-1]) if state.freq_hz.size else 1.0)
+            if abs(span - self._span_hz) > 0.1 * max(self._span_hz, 1.0):
+                self._span_hz = span
+                self.plots["FH"].setXRange(0.0, span, padding=0.02)
         for r, c in self.curves.items():
             if r in state.spectrum_um:
                 c.setData(state.freq_hz, state.spectrum_um[r])
@@ -150,6 +159,7 @@ class OrbitView(_LayoutView):
         self.rev: dict[str, pg.PlotItem] = {}
         self.sampled_curves: dict[str, pg.PlotDataItem] = {}
         self.rev_curves: dict[str, pg.PlotDataItem] = {}
+        self.avg_curves: dict[str, pg.PlotDataItem] = {}
         self.keyphasors: dict[str, pg.ScatterPlotItem] = {}
         self.arrows: dict[str, list[pg.ArrowItem]] = {}
         self.labels: dict[str, pg.TextItem] = {}
@@ -159,12 +169,12 @@ class OrbitView(_LayoutView):
             s = setup_plot(
                 lw.addPlot(row=0, col=col),
                 title=f"<span style='color:{colour}'>{plane} orbit — sampled</span>",
-                x=f"{hx}: X horizontal (µm)",
+                x=f"{hx}: X horizontal about mean (µm)",
                 y=f"{vy}: Y vertical (µm)",
             )
             t = setup_plot(
                 lw.addPlot(row=1, col=col),
-                title=f"<span style='color:{colour}'>{plane} — one triggered revolution</span>",
+                title=f"<span style='color:{colour}'>{plane} — triggered revolution</span>",
                 x=f"{hx}: X horizontal (µm)",
                 y=f"{vy}: Y vertical (µm)",
             )
@@ -172,7 +182,8 @@ class OrbitView(_LayoutView):
                 p.setAspectLocked(True)
             self.sampled[plane], self.rev[plane] = s, t
             self.sampled_curves[plane] = s.plot(pen=pen(colour, width=1.0))
-            self.rev_curves[plane] = t.plot(pen=pen(colour, width=2.0))
+            self.rev_curves[plane] = t.plot(pen=pg.mkPen(colour + "70", width=1.0))
+            self.avg_curves[plane] = t.plot(pen=pen(colour, width=2.5))
             kp = pg.ScatterPlotItem(size=12, brush=pg.mkBrush("k"), pen=pg.mkPen("w", width=1))
             t.addItem(kp)
             self.keyphasors[plane] = kp
@@ -196,6 +207,7 @@ class OrbitView(_LayoutView):
             if orb is None:
                 self.sampled_curves[plane].setData(_EMPTY, _EMPTY)
                 self.rev_curves[plane].setData(_EMPTY, _EMPTY)
+                self.avg_curves[plane].setData(_EMPTY, _EMPTY)
                 self.keyphasors[plane].setData([], [])
                 for a in self.arrows[plane]:
                     a.setVisible(False)
@@ -203,6 +215,7 @@ class OrbitView(_LayoutView):
                 continue
             self.sampled_curves[plane].setData(orb.x_um, orb.y_um)
             self.rev_curves[plane].setData(orb.rev_x_um, orb.rev_y_um)
+            self.avg_curves[plane].setData(orb.avg_x_um, orb.avg_y_um)
             kx, ky = orb.keyphasor_um
             if math.isfinite(kx) and math.isfinite(ky):
                 self.keyphasors[plane].setData([kx], [ky])
@@ -222,7 +235,7 @@ class OrbitView(_LayoutView):
                 whirl = "forward" if orb.forward else "backward"
                 text = (
                     f"1X ellipse: major {orb.major_um:.1f} µm, minor {orb.minor_um:.1f} µm, "
-                    f"{whirl}   ● = tach"
+                    f"{whirl}\n● tach edge; thick: mean of {orb.n_avg_revs} revs, thin: last rev"
                 )
             else:
                 text = "● = tach rising edge"
@@ -251,7 +264,7 @@ class BodeView(QtWidgets.QWidget):
             y="1X phase vs imbalance (deg, − = lag)",
         )
         self.phase.setXLink(self.amp)
-        self.phase.setYRange(-360, 0)
+        self.phase.setYRange(-330, 30)
         self.amp_curves = {
             r: self.amp.plot(pen=pen(r), name=r, symbol="o", symbolSize=3,
                              symbolBrush=ROLE_COLOURS[r], symbolPen=None)
@@ -317,13 +330,15 @@ class CascadeView(QtWidgets.QWidget):
         self.plot.addItem(self.image)
         cmap = pg.colormap.get("viridis")
         self.colorbar = pg.ColorBarItem(
-            values=(0, 10), colorMap=cmap, label="amplitude 0-pk (µm)", interactive=False
+            values=(CASCADE_FLOOR_DB, 30.0), colorMap=cmap,
+            label="amplitude 0-pk (dB re 1 µm: 0 dB = 1 µm, −20 dB = 0.1 µm)",
+            interactive=False,
         )
         self.colorbar.setImageItem(self.image, insert_in=self.plot)
         self.order_lines: list[pg.PlotDataItem] = []
         for _ in CASCADE_ORDERS:
             line = self.plot.plot(
-                pen=pg.mkPen("w", width=1.2, style=QtCore.Qt.PenStyle.DashLine)
+                pen=pg.mkPen((255, 255, 255, 140), width=1, style=QtCore.Qt.PenStyle.DashLine)
             )
             self.order_lines.append(line)
         self.order_labels = [
@@ -352,7 +367,7 @@ class CascadeView(QtWidgets.QWidget):
     def update_state(self, state: LiveState) -> None:
         h = state.history
         role = self.role.currentText()
-        img = h.cascade_amp_um.get(role)
+        img = h.cascade_db.get(role)
         if h.cascade_freq_hz.size:
             fmax = float(h.cascade_freq_hz[-1] + 0.5 * (h.cascade_freq_hz[1] - h.cascade_freq_hz[0]))
             smax = float(h.cascade_speed_krpm[-1] + 0.5 * h.cascade_step_krpm)
@@ -361,10 +376,9 @@ class CascadeView(QtWidgets.QWidget):
         key = (role, id(img))
         if img is not None and key != self._last_key:
             self._last_key = key
-            top = float(img.max()) if img.size else 0.0
             self.image.setImage(img, autoLevels=False)
             self.image.setRect(QtCore.QRectF(0.0, 0.0, fmax, smax))
-            self.colorbar.setLevels((0.0, max(top, 1e-3)))
+            self.colorbar.setLevels((CASCADE_FLOOR_DB, 30.0))
         for order, line, label in zip(CASCADE_ORDERS, self.order_lines, self.order_labels,
                                       strict=True):
             # f = n · speed: the line from (0, 0) to where it leaves the plot

@@ -75,17 +75,22 @@ def test_orbits___forward_circle___ellipse_keyphasor_and_arrows_follow_travel(ma
     assert front.minor_um == pytest.approx(10.0, rel=1e-2)
     assert front.forward is True
     assert rear.forward is False
-    # keyphasor dot = position at the tach edge (θ = 0): Re(P) plus the DC of the gap volts
-    dc_x = front.rev_x_um.mean()
-    dc_y = front.rev_y_um.mean()
+    # keyphasor dot = position at the tach edge (θ = 0) about the mean: Re(P); the mean
+    # of a 0.2 s window holds < 0.1 µm of 1X residue (partial revolution), hence 0.2 µm
     kx, ky = front.keyphasor_um
-    assert kx - dc_x == pytest.approx(10.0 * math.cos(math.radians(-40.0)), abs=0.2)
-    assert ky - dc_y == pytest.approx(10.0 * math.cos(math.radians(-130.0)), abs=0.2)
+    assert kx == pytest.approx(10.0 * math.cos(math.radians(-40.0)), abs=0.2)
+    assert ky == pytest.approx(10.0 * math.cos(math.radians(-130.0)), abs=0.2)
+    # the synchronous average is a closed 1X circle of radius 10 µm through the dot
+    np.testing.assert_allclose(np.hypot(front.avg_x_um, front.avg_y_um), 10.0, rtol=2e-2)
+    assert front.avg_x_um[0] == pytest.approx(kx) and front.n_avg_revs >= 90
+    # traces and orbits are shown about their mean
+    assert abs(front.x_um.mean()) < 1.0
+    assert abs(st.trace_um["FV"].mean()) < 1.0
     # one revolution at 500 Hz and 100 kHz: 200 samples (+ the interpolated dot)
     assert 199 <= front.rev_x_um.size <= 202
     # travel direction: counter-clockwise (forward) in front, clockwise in rear
     for orb, sign in ((front, 1.0), (rear, -1.0)):
-        cx, cy = orb.rev_x_um.mean(), orb.rev_y_um.mean()
+        cx, cy = orb.avg_x_um.mean(), orb.avg_y_um.mean()
         assert orb.arrows.shape == (3, 3)
         for x, y, ang in orb.arrows:
             cross = (x - cx) * math.sin(math.radians(ang)) - (y - cy) * math.cos(math.radians(ang))
@@ -113,6 +118,12 @@ def test_history___coastdown___bode_and_cascade_grow_with_falling_speed(make_sou
     assert h.cascade_rows >= 5
     filled = np.flatnonzero(h.cascade_amp_um["FH"].max(axis=1) > 0)
     assert filled.size == h.cascade_rows
+    # the dB image is 20·log10(µm) floored at −40 dB (0.01 µm), and the floor where empty
+    amp = h.cascade_amp_um["FH"][filled]
+    np.testing.assert_allclose(
+        h.cascade_db["FH"][filled], np.maximum(20 * np.log10(np.maximum(amp, 1e-12)), -40.0)
+    )
+    assert np.all(np.delete(h.cascade_db["FH"], filled, axis=0) == -40.0)
     # every filled row peaks at its own 1X (bin of 10 Hz)
     for b in filled:
         row = h.cascade_amp_um["FH"][b]

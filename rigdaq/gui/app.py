@@ -1,0 +1,140 @@
+"""Build the world of the ``rigdaq`` GUI and run it.
+
+Here — and only here — the settings are loaded, the backend is chosen (the NI
+card when its driver and device are present, else the simulated rig running
+the coast-down), and the engine, the live model and the calibration store are
+made and handed to :class:`rigdaq.gui.main_window.MainWindow`.
+
+::
+
+    rigdaq                                   # NI card if present, else simulated rig
+    rigdaq gui --backend mock --scenario dwell
+    rigdaq gui --backend replay --replay run_0001.h5
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from rigdaq.settings import AppSettings, SettingsError, default_config_path
+
+
+@dataclass
+class World:
+    """Everything the window is given (returned by :func:`build_world`)."""
+
+    settings: AppSettings
+    settings_path: Path | None
+    engine: Any
+    live: Any
+    calibration_store: Any
+    make_engine: Any
+    notice: str = ""
+
+
+def parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="rigdaq gui", description="The live acquisition window.")
+    p.add_argument("--backend", choices=("mock", "nidaqmx", "replay"), default=None,
+                   help="sample source (default: nidaqmx if the NI driver and device are "
+                        "present, else the simulated rig running 'coastdown')")
+    p.add_argument("--scenario", default="coastdown", help="mock: scenario of the simulated rig")
+    p.add_argument("--replay", type=Path, default=None, help="replay: recording to play back")
+    p.add_argument("--fast", action="store_true", help="mock/replay: as fast as possible")
+    p.add_argument("--speed", type=float, default=None,
+                   help="mock/replay: speed factor (1 = real time)")
+    p.add_argument("--config", type=Path, default=None, help="settings file")
+    return p
+
+
+def build_world(
+    args: argparse.Namespace, *, settings: AppSettings | None = None, live_kwargs: dict | None = None
+) -> World:
+    """Load settings, choose and build the backend, engine, live model, calibration store."""
+    from rigdaq.backends import default_backend_name, open_backend
+    from rigdaq.engine import AcquisitionEngine
+    from rigdaq.live import LiveModel
+
+    notice = ""
+    path = args.config if args.config is not None else default_config_path()
+    if settings is None:
+        try:
+            settings = AppSettings.load(path)
+        except SettingsError as exc:
+            notice = f"settings not loaded ({exc}); using the defaults"
+            settings = AppSettings()
+    problems = settings.validate()
+    if problems:
+        notice = "settings invalid (" + "; ".join(f"{f}: {m}" for f, m in problems) + \
+            "); using the defaults"
+        settings = AppSettings()
+    name = args.backend
+    if name is None:
+        name, why = default_backend_name(settings)
+        if name == "mock":
+            notice = (notice + "; " if notice else "") + f"no NI device ({why}): simulated rig"
+
+    def make_engine(s: AppSettings) -> Any:
+        backend = open_backend(
+            name, s, scenario=args.scenario, replay=args.replay, fast=args.fast,
+            speed=args.speed,
+        )
+        return AcquisitionEngine(backend, s)
+
+    engine = make_engine(settings)
+    live = LiveModel(
+        engine,
+        settings.tach,
+        max_speed_krpm=max(10.0, math.ceil(settings.target_speed_krpm * 1.1)),
+        **(live_kwargs or {}),
+    )
+    try:
+        from calibration.records import CalibrationStore
+
+        store = CalibrationStore()
+    except Exception:  # noqa: BLE001 - the GUI runs without calibration records
+        store = None
+    return World(settings, path, engine, live, store, make_engine, notice)
+
+
+def make_window(world: World, **kwargs: Any) -> Any:
+    """The main window over ``world`` (acquisition not started)."""
+    from rigdaq.gui.main_window import MainWindow
+
+    window = MainWindow(
+        world.engine,
+        world.live,
+        world.settings,
+        settings_path=world.settings_path,
+        calibration_store=world.calibration_store,
+        restart_engine=world.make_engine,
+        **kwargs,
+    )
+    if world.notice:
+        window.statusBar().showMessage(world.notice)
+    return window
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the GUI until its window is closed; returns the exit code."""
+    args = parser().parse_args(list(argv) if argv is not None else None)
+    from PySide6 import QtWidgets
+
+    app = QtWidgets.QApplication.instance() or QtWidgets.QApplication(sys.argv[:1])
+    world = build_world(args)
+    window = make_window(world)
+    window.start_acquisition(restart=False)
+    window.show()
+    try:
+        return int(app.exec())
+    finally:
+        window.shutdown()
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
