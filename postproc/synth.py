@@ -18,12 +18,15 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
+from dataclasses import dataclass
 
 import numpy as np
 from scipy.special import ndtr, ndtri
 
 __all__ = [
     "THESIS_TEST1",
+    "SynthSnapshot",
+    "snapshot",
     "angle",
     "edge_times",
     "tach_signal",
@@ -155,3 +158,52 @@ def thesis_mix(amp_1x: float = 1.0, phase_1x_deg: float = -90.0) -> dict[float, 
     mix = dict(THESIS_TEST1)
     mix[1.0] = _p(amp_1x, phase_1x_deg)
     return mix
+
+
+@dataclass(frozen=True)
+class SynthSnapshot:
+    """One synthetic window: a probe signal, the raw tach and the truth.
+
+    Attributes
+    ----------
+    x
+        Probe signal (arbitrary units).
+    tach_v
+        Raw tach voltage (VI levels: −4.78 V idle, 0 V on the target).
+    edges_s
+        True tach rising-edge times (s from the first sample).
+    theta_rad
+        True rotor angle at every sample (0 at each rising edge; the first
+        edge in the window is revolution 0).
+    phasors
+        True phasors ``{order: P}`` of ``x``.
+    f_centre_hz
+        Speed at the window centre.
+    """
+
+    x: np.ndarray
+    tach_v: np.ndarray
+    edges_s: np.ndarray
+    theta_rad: np.ndarray
+    phasors: dict[float, complex]
+    f_centre_hz: float
+
+
+def snapshot(f_centre_hz: float, phasors: Mapping[float, complex], *, tau_s: float = math.inf,
+             noise: float = 0.0, seed: int = 0, n: int = 20_000, fs: float = 100_000.0,
+             rise_sigma_s: float = 10e-6, tach_noise_v: float = 0.002) -> SynthSnapshot:
+    """A window of ``n`` samples at speed ``f_centre_hz`` at its centre.
+
+    The start angle is random in (−2π, 0) (from ``seed``) so edges fall at
+    arbitrary sub-sample positions; the speed decays as ``exp(−t/τ)``.
+    """
+    rng = np.random.default_rng(seed)
+    t_mid = 0.5 * (n - 1) / fs
+    f0 = f_centre_hz * (math.exp(t_mid / tau_s) if math.isfinite(tau_s) else 1.0)
+    theta0 = -float(rng.uniform(0.05, 2 * np.pi - 0.05))
+    t = np.arange(n) / fs
+    theta = angle(t, f0, tau_s, theta0)
+    tach, edges = tach_signal(n, fs, f0, tau_s, theta0, rise_sigma_s=rise_sigma_s,
+                              noise_v=tach_noise_v, rng=rng)
+    x = order_signal(theta, phasors, noise=noise, rng=rng)
+    return SynthSnapshot(x, tach, edges, theta, dict(phasors), f_centre_hz)
