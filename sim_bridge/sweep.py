@@ -320,54 +320,133 @@ class _RunInfo:
     status: str
     min_film_um: float
     growth_um: float
+    speed_rpm: float = math.nan
 
 
 def summarize_recording(path: str | Path) -> list[dict[str, Any]]:
     """One summary row per speed of a simulated recording, computed through postproc.
 
-    The 1X phasors come from postproc's tach edge detection and synchronous
-    estimator on the recorded probe and tach signals, the ellipse from
-    :func:`postproc.orbit.ellipse`, the compensated phase from
-    :func:`postproc.phase.compensate_phase_deg`, and the sub-synchronous
-    amplitude and whirl ratio from the amplitude spectrum of the probes
-    (largest peak below 1X, :func:`postproc.spectra.subsync_peak`) — exactly
-    what a measured recording goes through.  ``min_film_um``, ``growth_um``
-    and ``status`` are the simulator's own (stored in the recording settings).
-    Speeds that have no snapshot (failed runs) get a row with NaNs.
+    The recording is processed by :func:`postproc.pipeline.process_recording`
+    with default options — what ``postproc process`` does to a measured
+    recording — and the rows are read off its result by :func:`summary_rows`.
     """
+    from postproc.compare import process_for_compare
     from postproc.recording import open_recording
 
-    rows: list[dict[str, Any]] = []
+    result, _ = process_for_compare(path)
     with open_recording(path) as rec:
         runs_info = rec.settings.get("simulation", {}).get("runs", [])
-        info_by_speed = {
-            float(r["speed_rpm"]): _RunInfo(
-                str(r.get("status", "")),
-                _um(r.get("min_film_m")),
-                _um(r.get("growth_m")),
-            )
-            for r in runs_info
-        }
-        done_speeds: set[float] = set()
-        zeta_x = rec.channel("FH").sensor_angle_deg
-        zeta_y = rec.channel("FV").sensor_angle_deg
-        for i, snap in enumerate(rec.snapshots):
-            data = rec.read_snapshot(i)
-            speed_rpm = snap.sync_hz * 60.0
-            info = _closest_info(info_by_speed, speed_rpm)
-            row = _snapshot_row(data, speed_rpm, zeta_x, zeta_y)
-            row.update(_info_cols(info))
-            rows.append(row)
-            done_speeds.add(round(speed_rpm, 6))
-        for speed_rpm, info in info_by_speed.items():
-            if round(speed_rpm, 6) in done_speeds:
-                continue
-            row = {c: math.nan for c in SUMMARY_COLUMNS}
-            row.update(speed_rpm=speed_rpm, speed_krpm=speed_rpm / 1000.0, forward="")
-            row.update(_info_cols(info))
-            rows.append(row)
+    return summary_rows(result, runs_info)
+
+
+def summary_rows(result: Any, runs_info: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Summary rows from a processed simulated recording.
+
+    Parameters
+    ----------
+    result
+        :class:`postproc.pipeline.ProcessResult` of the recording: its tach
+        edges, 1X phasors (:func:`postproc.sync.sync_response`), sensor-angle
+        compensation (:func:`postproc.phase.compensate_phase_deg`) and
+        sub-synchronous spectral peaks (:func:`postproc.spectra.subsync_peak`).
+        The major axis is :func:`postproc.orbit.ellipse_from_phasors` of FH/FV.
+    runs_info
+        ``settings["simulation"]["runs"]`` of the recording: the simulator's
+        own ``status``, ``min_film_m`` and ``growth_m`` per speed.
+
+    Notes
+    -----
+    X is FH and Y is FV (the rear plane is identical).  ``amp_subsync_um`` is
+    the largest sub-synchronous peak of the two probes and ``whirl_ratio`` its
+    frequency ratio, reported only when the peak reaches
+    :data:`MIN_WHIRL_AMP_UM` (below that it is leakage of numerical
+    round-off).  Speeds that have no snapshot (failed runs) get a row with
+    NaNs and their status.
+    """
+    from postproc.compare import bode_from_result
+
+    bode = bode_from_result(result, "predicted")
+    info_by_speed = {
+        float(r["speed_rpm"]): _RunInfo(
+            str(r.get("status", "")),
+            _um(r.get("min_film_m")),
+            _um(r.get("growth_m")),
+            float(r["speed_rpm"]),
+        )
+        for r in runs_info
+    }
+    means = {
+        round(w.speed_hz * 60.0, 3): (w.channels["FH"].mean_m, w.channels["FV"].mean_m)
+        for w in result.windows
+        if math.isfinite(w.speed_hz)
+    }
+    win_by_speed = {
+        round(w.speed_hz * 60.0, 3): w for w in result.windows if math.isfinite(w.speed_hz)
+    }
+    rows: list[dict[str, Any]] = []
+    done: set[float] = set()
+    for i, speed_rpm in enumerate(bode.speed_rpm):
+        key = round(float(speed_rpm), 3)
+        info = _closest_info(info_by_speed, float(speed_rpm))
+        if info is not None:
+            done.add(info.speed_rpm)
+        w = win_by_speed[key]
+        best = max(
+            (w.channels[r] for r in ("FH", "FV") if math.isfinite(w.channels[r].subsync_amp_m)),
+            key=lambda c: c.subsync_amp_m,
+            default=None,
+        )
+        sub_um = best.subsync_amp_m * 1e6 if best is not None else math.nan
+        whirl = best is not None and sub_um >= MIN_WHIRL_AMP_UM
+        px, py = bode.phasor_m["FH"][i], bode.phasor_m["FV"][i]
+        ell = _ellipse(px, py)
+        rows.append({
+            "speed_rpm": info.speed_rpm if info is not None else float(speed_rpm),
+            "speed_krpm": float(speed_rpm) / 1000.0,
+            "amp_1x_x_um": abs(px) * 1e6,
+            "phase_1x_x_deg": _phase_deg(px),
+            "phase_comp_1x_x_deg": float(bode.phase_comp_deg["FH"][i]),
+            "amp_1x_y_um": abs(py) * 1e6,
+            "phase_1x_y_deg": _phase_deg(py),
+            "phase_comp_1x_y_deg": float(bode.phase_comp_deg["FV"][i]),
+            "major_1x_um": ell[0] * 1e6,
+            "minor_1x_um": ell[1] * 1e6,
+            "forward": ell[2],
+            "amp_subsync_um": sub_um,
+            "subsync_hz": best.subsync_hz if whirl else math.nan,
+            "whirl_ratio": best.whirl_ratio if whirl else math.nan,
+            "mean_x_um": means[key][0] * 1e6,
+            "mean_y_um": means[key][1] * 1e6,
+            **_info_cols(info),
+        })
+    for speed_rpm, info in info_by_speed.items():
+        if speed_rpm in done:
+            continue
+        row: dict[str, Any] = {c: math.nan for c in SUMMARY_COLUMNS}
+        row.update(speed_rpm=speed_rpm, speed_krpm=speed_rpm / 1000.0, forward="")
+        row.update(_info_cols(info))
+        rows.append(row)
     rows.sort(key=lambda r: r["speed_rpm"])
     return rows
+
+
+MIN_WHIRL_AMP_UM = 0.01
+"""Smallest sub-synchronous peak (µm 0-pk) whose frequency is reported as a whirl ratio."""
+
+
+def _ellipse(px: complex, py: complex) -> tuple[float, float, Any]:
+    from postproc.orbit import ellipse_from_phasors
+
+    if not all(math.isfinite(v) for v in (px.real, px.imag, py.real, py.imag)):
+        return math.nan, math.nan, ""
+    e = ellipse_from_phasors(px, py)
+    return e.major, e.minor, bool(e.forward)
+
+
+def _phase_deg(p: complex) -> float:
+    if not (math.isfinite(p.real) and math.isfinite(p.imag)):
+        return math.nan
+    return float(-np.mod(-math.degrees(math.atan2(p.imag, p.real)), 360.0)) + 0.0
 
 
 def _um(value: Any) -> float:
@@ -378,57 +457,14 @@ def _closest_info(info: dict[float, _RunInfo], speed_rpm: float) -> _RunInfo | N
     if not info:
         return None
     key = min(info, key=lambda s: abs(s - speed_rpm))
-    return info[key] if abs(key - speed_rpm) < 1e-3 else None
+    # The tach-measured speed of a simulated run is exact to ~1e-9 relative.
+    return info[key] if abs(key - speed_rpm) <= 1e-6 * key + 1e-6 else None
 
 
 def _info_cols(info: _RunInfo | None) -> dict[str, Any]:
     if info is None:
         return {"min_film_um": math.nan, "growth_um": math.nan, "status": ""}
     return {"min_film_um": info.min_film_um, "growth_um": info.growth_um, "status": info.status}
-
-
-def _snapshot_row(data: Any, speed_rpm: float, zeta_x: float, zeta_y: float) -> dict[str, Any]:
-    from postproc.sync import sync_response
-
-    from postproc.orbit import ellipse
-    from postproc.phase import compensate_phase_deg
-    from postproc.spectra import amplitude_spectrum, subsync_peak
-    from postproc.tach import TachSettings, find_edges
-
-    fs = data.sample_rate_hz
-    edges = find_edges(data.tach, fs, TachSettings())
-    x = data.probes_m["FH"]
-    y = data.probes_m["FV"]
-    sx = sync_response(x, fs, edges.times_s, orders=(1,))
-    sy = sync_response(y, fs, edges.times_s, orders=(1,))
-    px, py = sx.phasors[1], sy.phasors[1]
-    ell = ellipse(px.amp, px.phase_rad, py.amp, py.phase_rad)
-    sub_amp, sub_hz = 0.0, math.nan
-    for sig in (x, y):
-        freq, amp = amplitude_spectrum(sig - np.mean(sig), fs)
-        peak_hz, peak_amp, _ = subsync_peak(freq, amp, speed_rpm / 60.0)
-        if math.isfinite(peak_amp) and peak_amp > sub_amp:
-            sub_amp, sub_hz = float(peak_amp), float(peak_hz)
-    phase_x_deg = math.degrees(px.phase_rad)
-    phase_y_deg = math.degrees(py.phase_rad)
-    return {
-        "speed_rpm": speed_rpm,
-        "speed_krpm": speed_rpm / 1000.0,
-        "amp_1x_x_um": px.amp * 1e6,
-        "phase_1x_x_deg": phase_x_deg,
-        "phase_comp_1x_x_deg": float(compensate_phase_deg(phase_x_deg, zeta_x)),
-        "amp_1x_y_um": py.amp * 1e6,
-        "phase_1x_y_deg": phase_y_deg,
-        "phase_comp_1x_y_deg": float(compensate_phase_deg(phase_y_deg, zeta_y)),
-        "major_1x_um": ell.major * 1e6,
-        "minor_1x_um": ell.minor * 1e6,
-        "forward": bool(ell.forward),
-        "amp_subsync_um": sub_amp * 1e6,
-        "subsync_hz": sub_hz,
-        "whirl_ratio": sub_hz / (speed_rpm / 60.0),
-        "mean_x_um": float(np.mean(x)) * 1e6,
-        "mean_y_um": float(np.mean(y)) * 1e6,
-    }
 
 
 def write_summary_csv(rows: Sequence[dict[str, Any]], path: str | Path) -> Path:
@@ -582,10 +618,26 @@ def write_sweep_outputs(
         metadata=_metadata(params),
         settings={"simulation": sim_settings},
     )
-    rows = summarize_recording(rec_path)
+    from postproc.compare import process_for_compare
+
+    result, cascade = process_for_compare(rec_path)
+    runs_info = [
+        {"speed_rpm": float(r.speed_rpm), "status": str(r.status),
+         "min_film_m": _finite_or_none(r.min_film_m), "growth_m": _finite_or_none(r.growth_m)}
+        for r in runs
+    ]
+    rows = summary_rows(result, runs_info)
     written = [rec_path, write_summary_csv(rows, out / "summary.csv")]
-    written += _figures(rec_path, rows, out)
+    written += _figures(result, cascade, out)
     return written
+
+
+def _finite_or_none(value: Any) -> float | None:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        return None
+    return v if math.isfinite(v) else None
 
 
 def _params_dict(params: Any) -> dict[str, Any]:
@@ -617,6 +669,7 @@ def _metadata(params: Any) -> Any:
         return RigMetadata(test_id="orbit simulation", rig="orbit simulator (sim_bridge)")
     return RigMetadata(
         test_id=f"orbit simulation {params.name}".strip(),
+        extra={"config": params.name},
         rig="orbit simulator (sim_bridge)",
         clearance_m=float(params.bearing.clearance),
         shim_m=float(params.bearing.shim),
@@ -625,6 +678,28 @@ def _metadata(params: Any) -> Any:
     )
 
 
-def _figures(rec_path: Path, rows: Sequence[dict[str, Any]], out: Path) -> list[Path]:
-    """Bode and cascade figures through postproc.plots (filled in below)."""
-    return []
+def _name(result: Any) -> str:
+    name = str(result.metadata.get("extra", {}).get("config", ""))
+    return f" ({name})" if name else ""
+
+
+def _figures(result: Any, cascade: Any, out: Path) -> list[Path]:
+    """Bode and cascade figures through :mod:`postproc.plots` (PNG)."""
+    from postproc import plots
+
+    written = []
+    for order in (1.0, 2.0):
+        fig = plots.bode_figure(result, order)
+        tag = f"{order:g}X"
+        fig.suptitle(f"Orbit simulation{_name(result)}: predicted Bode plot {tag}")
+        path = out / f"bode_{tag}.png"
+        fig.savefig(path, dpi=110)
+        written.append(path)
+    for role in ("FH", "FV"):
+        fig = plots.cascade_figure(
+            cascade, role, title=f"Orbit simulation{_name(result)}: predicted cascade, {role}"
+        )
+        path = out / f"cascade_{role}.png"
+        fig.savefig(path, dpi=110)
+        written.append(path)
+    return written
