@@ -51,8 +51,9 @@ EPS_MAX = 1e-3
     P_TACH_EXTRA,
     P_TACH_EXTRA_W,
     P_FAULTS,
+    P_TACH_FALL,
     N_PARAMS,
-) = range(17)
+) = range(18)
 
 # columns of the per-probe constant table
 (
@@ -77,6 +78,7 @@ def pack(model: RotorModel) -> tuple[np.ndarray, np.ndarray]:
     p[P_TACH_SWING] = model.tach_swing
     p[P_TACH_U0] = model.tach_u_ref
     p[P_TACH_EDGE] = model.tach_edge
+    p[P_TACH_FALL] = model.tach_fall
     p[P_TACH_DUTY] = model.tach_duty_rad
     p[P_TACH_EXTRA] = model.tach_extra_rad
     p[P_TACH_EXTRA_W] = model.tach_extra_width_rad
@@ -107,6 +109,20 @@ def _smoothstep(x: float) -> float:
     if x >= 1.0:
         return 1.0
     return x * x * (3.0 - 2.0 * x)
+
+
+@njit(cache=True)
+def _edge(x: float, p: float) -> float:
+    """Scalar twin of :func:`hardware_mock.response.edge_shape`."""
+    if x <= 0.0:
+        return 0.0
+    if x >= 1.0:
+        return 1.0
+    if x < p:
+        lo = x / p
+        return p * lo * lo * (1.5 - 0.5 * lo)
+    hi = (1.0 - x) / (1.0 - p)
+    return 1.0 - (1.0 - p) * hi * hi * (1.5 - 0.5 * hi)
 
 
 @njit(cache=True)
@@ -170,6 +186,7 @@ def _synth_kernel(
     swing = p[P_TACH_SWING]
     u0 = p[P_TACH_U0]
     edge = p[P_TACH_EDGE]
+    fall = p[P_TACH_FALL]
     duty = p[P_TACH_DUTY]
     half_win = math.pi + 0.5 * duty
     xoff = p[P_TACH_EXTRA]
@@ -302,7 +319,8 @@ def _synth_kernel(
             phi = th - two_pi * math.floor(th * inv_two_pi)
             a = phi if phi < half_win else phi - two_pi
             inv = 1.0 / (w * edge)
-            pulse = _smoothstep(a * inv + u0) - _smoothstep((a - duty) * inv + u0)
+            inv_f = 1.0 / (w * fall)
+            pulse = _edge(a * inv + u0, u0) - _edge((a - duty) * inv_f + 0.5, 0.5)
             if faults:
                 krev = int(math.floor((th - a) * inv_two_pi + 0.5))
                 if missing[krev - rev0] != 0:
@@ -310,7 +328,7 @@ def _synth_kernel(
                 kb = int(math.floor(th * inv_two_pi))
                 if double[kb - rev0] != 0:
                     b = phi - xoff
-                    pulse += _smoothstep(b * inv + u0) - _smoothstep((b - xw) * inv + u0)
+                    pulse += _edge(b * inv + u0, u0) - _edge((b - xw) * inv_f + 0.5, 0.5)
         out[4, i] = idle + swing * pulse
     for r in range(5, out.shape[0]):
         for i in range(n):

@@ -152,7 +152,14 @@ class Scenario:
     tach_duty
         Fraction of a revolution the target covers (0.01–0.5).
     tach_edge_s
-        Duration of each band-limited edge (cubic smoothstep), seconds.
+        Duration of the band-limited rising edge (0 → 100 %), seconds.  It is
+        smooth and straight around ``tach_ref_level_v`` (see
+        :func:`hardware_mock.response.edge_shape`), so a linearly interpolated
+        crossing of that level is unbiased.
+    tach_fall_s
+        Duration of the falling edge (centred on the trailing edge of the
+        target).  Rise + fall must stay below the pulse duration
+        (duty / speed) for the pulse to reach ``tach_on_v`` (75 µs at 120 krpm).
     tach_ref_level_v
         Level the rising edge crosses exactly at the true edge time (the rotor
         angle is 0 mod 2π there).  Default −3.3 V = the level the default
@@ -227,7 +234,8 @@ class Scenario:
     tach_idle_v: float = -4.78
     tach_on_v: float = 0.0
     tach_duty: float = 0.15
-    tach_edge_s: float = 20e-6
+    tach_edge_s: float = 40e-6
+    tach_fall_s: float = 15e-6
     tach_ref_level_v: float = -3.3
     tach_noise_v: float = 0.01
     tach_missing_rate: float = 0.0
@@ -277,7 +285,10 @@ class Scenario:
         r("max_speed_rpm", 0.0, 150_000.0, lo_open=True)
         r("dwell_s", 0.0, 24 * 3600.0)
         r("coastdown_tau_s", 1.0, 600.0)
-        r("touchdown_rpm", 0.0, self.max_speed_rpm, lo_open=True)
+        if self.coastdown:
+            r("touchdown_rpm", 0.0, self.max_speed_rpm, lo_open=True)
+        else:
+            r("touchdown_rpm", 0.0, 150_000.0, lo_open=True)
         r("stop_s", 0.0, 60.0, lo_open=True)
         r("post_roll_s", 0.0, 3600.0)
         if self.duration_s is not None:
@@ -317,6 +328,7 @@ class Scenario:
         r("probe_noise_um", 0.0, 100.0)
         r("tach_duty", 0.01, 0.5)
         r("tach_edge_s", 1e-7, 1e-3)
+        r("tach_fall_s", 1e-7, 1e-3)
         if not self.tach_on_v != self.tach_idle_v:
             raise ValueError("Scenario.tach_on_v must differ from tach_idle_v")
         lo, hi = sorted((self.tach_idle_v, self.tach_on_v))
