@@ -11,17 +11,22 @@ is paired with the baseline explicitly (:func:`pair_by_speed`):
 
 1. ``"interpolate"`` (default): when two adjacent baseline points (sorted by
    speed) bracket the test speed and **both** lie within ``tolerance_rpm`` of
-   it, the baseline phasor is interpolated linearly in speed (real and
-   imaginary parts).  Why: a continuously recorded baseline has points every
-   few tens to hundreds of rpm; interpolating removes the bias of a
-   nearest-point mismatch (the phasor turns fastest at the critical speed),
-   while the tolerance on both sides keeps it from bridging a gap in which
-   the response could have done anything.
+   it (so they are at most 2 × tolerance apart), the baseline phasor is
+   interpolated linearly in speed (real and imaginary parts).  Why: a
+   continuously recorded baseline has points every few tens to hundreds of
+   rpm; interpolating removes the bias of a nearest-point mismatch (the
+   phasor turns fastest at the critical speed), while the tolerance on both
+   sides keeps it from bridging a gap in which the response could have done
+   anything.
 2. Otherwise the **nearest** baseline point is used if it lies within
    ``tolerance_rpm`` (``method="nearest"`` makes this the only rule — what
    the old program did, data matched within ~100 rpm).
 3. Otherwise the pair is **refused**: the result is NaN and the reason names
    the test speed, the nearest baseline speed and the tolerance.
+
+The batch command (:mod:`postproc.pipeline`) also pairs run-up points only
+with run-up (or steady) baseline points and coast-down with coast-down,
+judged from the speed change across each window.
 
 ``speed_mismatch_rpm`` is always ``test speed − nearest baseline speed``
 (signed), so a user sees how far apart the two runs were even where the
@@ -45,11 +50,13 @@ import numpy as np
 
 Pairing = Literal["interpolate", "nearest"]
 
-DEFAULT_TOLERANCE_RPM = 250.0
+DEFAULT_TOLERANCE_RPM = 500.0
 """Default pairing tolerance.  The old data matched within ~100 rpm with
 manual snapshots; a continuous baseline split into 0.2 s windows has points
-about 480 rpm apart at 120 krpm (τ ≈ 50 s), so ±250 rpm lets every test speed
-find a bracketing pair there while still refusing real gaps."""
+480–550 rpm apart at 120 krpm (τ = 44–50 s), so ±500 rpm lets every test
+speed find a bracketing pair (spacing ≤ 2 × tolerance) while still refusing
+real gaps.  Near the critical speed the same baseline has points ~80 rpm
+apart, so the mismatch there is small whatever the tolerance."""
 
 
 @dataclass(frozen=True)

@@ -57,7 +57,13 @@ def _window(name: str, n: int) -> np.ndarray:
 
 
 def amplitude_spectrum(
-    x: np.ndarray, fs: float, *, window: Window = "hann", detrend: bool = True, axis: int = -1
+    x: np.ndarray,
+    fs: float,
+    *,
+    window: Window = "hann",
+    detrend: bool = True,
+    axis: int = -1,
+    precision: Literal["double", "single"] = "double",
 ) -> tuple[np.ndarray, np.ndarray]:
     """One-sided amplitude spectrum, 0-peak, in the units of ``x``.
 
@@ -74,6 +80,10 @@ def amplitude_spectrum(
         Remove the mean first (default).
     axis
         Axis of time.
+    precision
+        ``"single"`` runs the FFT in float32 (about 3× faster; relative error
+        ~1e-6 of the largest component, below a 24-bit DAQ's resolution) and
+        returns float32 amplitudes — what the batch cascade uses.
 
     Returns
     -------
@@ -90,17 +100,21 @@ def amplitude_spectrum(
     """
     if not (np.isfinite(fs) and fs > 0):
         raise ValueError(f"fs must be > 0 and finite, got {fs}")
-    x = np.asarray(x, dtype=np.float64)
+    if precision not in ("double", "single"):
+        raise ValueError(f"precision {precision!r} is not one of ('double', 'single')")
+    dtype = np.float64 if precision == "double" else np.float32
+    x = np.asarray(x, dtype=dtype)
     n = x.shape[axis]
     if n < 2:
         raise ValueError(f"amplitude_spectrum needs at least 2 samples along axis {axis}, got {n}")
     if detrend:
         x = x - x.mean(axis=axis, keepdims=True)
-    w = _window(window, n)
+    w = _window(window, n).astype(dtype, copy=False)
     shape = [1] * x.ndim
     shape[axis] = n
     spec = scipy.fft.rfft(x * w.reshape(shape), axis=axis)
-    amp = np.abs(spec) * (2.0 / w.sum())
+    amp = np.abs(spec)
+    amp *= dtype(2.0 / float(w.sum()))
     sl_dc = [slice(None)] * x.ndim
     sl_dc[axis] = slice(0, 1)
     amp[tuple(sl_dc)] *= 0.5
@@ -152,17 +166,21 @@ class SubsyncPeak:
 
 
 def subsync_band(
-    freq_hz: np.ndarray, speed_hz: float, *, min_ratio: float = 0.1, max_ratio: float = 0.9
+    freq_hz: np.ndarray, speed_hz: float, *, min_ratio: float = 0.1, max_ratio: float = 0.9,
+    speed_change_hz: float = 0.0,
 ) -> np.ndarray:
     """Mask of the bins searched for sub-synchronous whirl.
 
-    ``min_ratio·f_sync ≤ f ≤ max_ratio·f_sync``, and at least 4 bins away from
-    DC and from 1X (the Hann main lobe is ±2 bins wide and a coast-down smears
-    1X over about two more).
+    ``min_ratio·f_sync ≤ f ≤ max_ratio·f_sync``, at least 4 bins above DC,
+    and at least 4 bins below the lowest frequency 1X swept through in the
+    window, ``f_sync − |speed_change_hz|/2`` (the Hann main lobe is ±2 bins
+    wide; a fast run-up or coast-down smears 1X over many bins, whose skirts
+    must not be taken for whirl).
     """
     df = float(freq_hz[1] - freq_hz[0])
+    sweep = abs(speed_change_hz) if np.isfinite(speed_change_hz) else 0.0
     lo = max(min_ratio * speed_hz, 4 * df)
-    hi = min(max_ratio * speed_hz, speed_hz - 4 * df)
+    hi = min(max_ratio * speed_hz, speed_hz - 0.5 * sweep - 4 * df)
     return (freq_hz >= lo) & (freq_hz <= hi)
 
 
@@ -173,6 +191,7 @@ def subsync_peak(
     *,
     min_ratio: float = 0.1,
     max_ratio: float = 0.9,
+    speed_change_hz: float = 0.0,
 ) -> tuple[float, float, float]:
     """Largest sub-synchronous peak: (peak_hz, peak_amp, whirl_ratio).
 
@@ -188,11 +207,14 @@ def subsync_peak(
     min_ratio, max_ratio
         Search band as fractions of the synchronous frequency (see
         :func:`subsync_band`).
+    speed_change_hz
+        Speed change across the window (keeps the band clear of the smeared 1X).
     """
     nan3 = (float("nan"),) * 3
     if not (np.isfinite(speed_hz) and speed_hz > 0):
         return nan3
-    band = np.flatnonzero(subsync_band(freq_hz, speed_hz, min_ratio=min_ratio, max_ratio=max_ratio))
+    band = np.flatnonzero(subsync_band(freq_hz, speed_hz, min_ratio=min_ratio, max_ratio=max_ratio,
+                                       speed_change_hz=speed_change_hz))
     if band.size == 0 or not np.all(np.isfinite(amp[band])):
         return nan3
     k = int(band[np.argmax(amp[band])])

@@ -123,3 +123,27 @@ def test_cascade_writer___rows_streamed___read_back_identical(tmp_path):
     assert c.speed_rpm[3] == pytest.approx(60 * 1970.0) and c.time_s[10] == pytest.approx(2.1)
     thin = read_cascade(path, max_freq_hz=1000.0, max_rows=4)
     assert thin.freq_hz[-1] == 1000.0 and thin.amp["FH"].shape[0] == 4
+
+
+def test_amplitude_spectrum___single_precision___matches_double_to_1e_5():
+    x = 5.0 * np.cos(2 * np.pi * 1235.0 * T) + 0.01 * np.cos(2 * np.pi * 700.0 * T)
+    _, a64 = amplitude_spectrum(x, FS)
+    _, a32 = amplitude_spectrum(x, FS, precision="single")
+    assert a32.dtype == np.float32
+    # float32 FFT rounding ~ 1e-7·sqrt(log2 N) of the largest component
+    assert np.max(np.abs(a32 - a64)) < 1e-5 * 5.0
+    assert a32[140] == pytest.approx(0.01, rel=1e-3)
+
+
+def test_subsync_peak___fast_runup_smears_1x___band_stops_below_the_sweep():
+    # 1X sweeping 350 -> 450 Hz in the window (a 2 s run-up to 60 krpm does this)
+    f0, f1 = 350.0, 450.0
+    phase = 2 * np.pi * (f0 * T + 0.5 * (f1 - f0) / T[-1] * T**2)
+    x = 15.0 * np.cos(phase)
+    f, a = amplitude_spectrum(x, FS)
+    speed, change = 400.0, 100.0
+    naive = subsync_peak(f, a, speed)[1]
+    pf, pa, _ = subsync_peak(f, a, speed, speed_change_hz=change)
+    assert naive > 0.3  # the smeared 1X skirt fools the plain band...
+    assert pa < 0.05    # ...not the band that stops 4 bins below 350 Hz
+    assert pf <= 350.0 - 3.5 * 5.0  # band edge 4 bins below, peak interpolation moves ≤ ½ bin

@@ -1,0 +1,479 @@
+"""Figures of a processed recording (matplotlib, no pyplot state, no Qt).
+
+Every function takes result data (:class:`postproc.pipeline.ProcessResult`,
+:class:`postproc.spectra.Cascade`) and returns a
+:class:`matplotlib.figure.Figure`; :func:`write_figures` saves them all as
+PNG (for the report) and SVG (vector, for papers).  The figure code holds no
+computation beyond unit conversion and sorting.
+
+Conventions: speed axes in krpm, amplitudes 0-peak in µm, phases in degrees
+(negative = lag, after the sensor-orientation correction), Front plane blue
+and Rear plane red everywhere; horizontal probes solid, vertical dashed, the
+ellipse major axis dotted.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+from matplotlib.colors import LogNorm
+from matplotlib.figure import Figure
+
+from postproc.centerline import PLANES
+from postproc.orbit import filtered_orbit, raw_orbit
+from postproc.phase import compensate_phase_deg
+from postproc.spectra import Cascade, read_cascade
+
+if TYPE_CHECKING:  # pragma: no cover
+    from postproc.pipeline import ProcessResult
+
+PLANE_COLOUR = {"Front": "#1f5fbf", "Rear": "#c8102e"}
+"""Front blue, Rear red (the rig's colour code), used by every figure."""
+
+ROLE_PLANE = {"FH": "Front", "FV": "Front", "RH": "Rear", "RV": "Rear"}
+ROLE_STYLE = {"FH": "-", "FV": "--", "RH": "-", "RV": "--"}
+ROLE_LABEL = {"FH": "FH (front horizontal)", "FV": "FV (front vertical)",
+              "RH": "RH (rear horizontal)", "RV": "RV (rear vertical)"}
+MAJOR_STYLE = ":"
+
+ORDER_LINES = (0.5, 1.0, 2.0, 3.0, 6.0)
+"""Order lines drawn on cascades and waterfalls (6X: the turbine blades)."""
+
+
+def _order_label(o: float) -> str:
+    return f"{o:g}X"
+
+
+def _finite(*arrays: np.ndarray) -> np.ndarray:
+    ok = np.ones(np.shape(arrays[0]), dtype=bool)
+    for a in arrays:
+        ok &= np.isfinite(a)
+    return ok
+
+
+def _segments(speed: np.ndarray) -> list[tuple[np.ndarray, bool]]:
+    """Split the windows (time order) at the top speed: (indices, is_main) pairs.
+
+    A coast-down test has a short run-up before the top speed and the
+    coast-down after it; joining them with one line draws nonsense, so they
+    are drawn as separate curves, the longer one as the main curve (full
+    colour, in the legend) and the other faint.
+    """
+    idx = np.arange(speed.size)
+    ok = np.isfinite(speed)
+    if not ok.any():
+        return [(idx, True)]
+    top = int(idx[ok][np.argmax(speed[ok])])
+    parts = [idx[: top + 1], idx[top:]]
+    parts = [p for p in parts if p.size >= 2] or [idx]
+    main = max(range(len(parts)), key=lambda i: np.isfinite(speed[parts[i]]).sum())
+    return [(p, i == main) for i, p in enumerate(parts)]
+
+
+def _break_wraps(y: np.ndarray, jump: float = 180.0) -> np.ndarray:
+    """Insert NaN where a phase curve jumps by more than ``jump`` (a wrap)."""
+    out = y.astype(np.float64).copy()
+    fin = np.flatnonzero(np.isfinite(out))
+    if fin.size > 1:
+        big = fin[1:][np.abs(np.diff(out[fin])) > jump]
+        out[big] = np.nan
+    return out
+
+
+def _curve(ax, x: np.ndarray, y: np.ndarray, style: str, colour: str, label: str,
+           speed: np.ndarray, *, wraps: bool = False, **kw) -> None:
+    """Plot y vs x per run (see :func:`_segments`), NaN points dropped, wraps broken."""
+    for part, main in _segments(speed):
+        xs, ys = x[part], y[part]
+        ok = np.isfinite(xs) & np.isfinite(ys)
+        xs, ys = xs[ok], ys[ok]
+        if wraps:
+            ys = _break_wraps(ys)
+        ax.plot(xs, ys, style, color=colour, label=label if main else None,
+                alpha=1.0 if main else 0.3, **kw)
+
+
+def _arrays(result: ProcessResult, role: str, order: float) -> tuple[np.ndarray, ...]:
+    """(speed krpm, amp µm, compensated phase deg) over the windows."""
+    speed = np.array([w.speed_hz for w in result.windows]) * 0.06
+    p = np.array([w.channels[role].phasors[order] for w in result.windows], dtype=np.complex128)
+    amp = np.abs(p) * 1e6
+    ph = np.rad2deg(np.angle(p))
+    comp = compensate_phase_deg(ph, result.zeta_deg[role])
+    return speed, amp, comp
+
+
+def _major(result: ProcessResult, plane: str, order: float) -> tuple[np.ndarray, np.ndarray]:
+    from postproc.orbit import ellipse_from_phasors
+
+    rx, ry = PLANES[plane]
+    speed = np.array([w.speed_hz for w in result.windows]) * 0.06
+    major = np.full(speed.size, np.nan)
+    for i, w in enumerate(result.windows):
+        px, py = w.channels[rx].phasors[order], w.channels[ry].phasors[order]
+        if all(math.isfinite(v) for v in (px.real, px.imag, py.real, py.imag)):
+            major[i] = ellipse_from_phasors(px, py).major * 1e6
+    return speed, major
+
+
+def _title(result: ProcessResult, what: str) -> str:
+    test = result.metadata.get("test_id") or Path(result.source).name
+    return f"{what} — {test} ({result.options.method} estimator)"
+
+
+def _planes(result: ProcessResult) -> list[str]:
+    return [p for p, (x, y) in PLANES.items() if x in result.roles or y in result.roles]
+
+
+# --------------------------------------------------------------------------- Bode / polar
+
+
+def bode_figure(result: ProcessResult, order: float = 1.0) -> Figure:
+    """Amplitude and compensated phase vs speed; FH, FV, major axis; Front and Rear."""
+    planes = _planes(result)
+    fig = Figure(figsize=(6.0 * len(planes) + 1, 7.5), layout="constrained")
+    axes = fig.subplots(2, len(planes), sharex=True, squeeze=False)
+    for col, plane in enumerate(planes):
+        colour = PLANE_COLOUR[plane]
+        ax_a, ax_p = axes[0, col], axes[1, col]
+        for role in PLANES[plane]:
+            if role not in result.roles:
+                continue
+            s, a, ph = _arrays(result, role, order)
+            _curve(ax_a, s, a, ROLE_STYLE[role], colour, ROLE_LABEL[role], s, marker=".", ms=3,
+                   lw=1.2)
+            _curve(ax_p, s, ph, ROLE_STYLE[role], colour, ROLE_LABEL[role], s, wraps=True,
+                   marker=".", ms=3, lw=1.2)
+        if all(r in result.roles for r in PLANES[plane]):
+            s, m = _major(result, plane, order)
+            _curve(ax_a, s, m, MAJOR_STYLE, "black", f"{plane} major axis", s, lw=1.8)
+        ax_a.set_title(f"{plane} plane, {_order_label(order)}")
+        ax_a.set_ylabel(f"{_order_label(order)} amplitude (µm, 0-pk)")
+        ax_p.set_ylabel("phase vs imbalance (deg, − = lag)")
+        ax_p.set_xlabel("speed (krpm)")
+        ax_p.set_ylim(-360, 0)
+        ax_p.set_yticks(np.arange(-360, 1, 90))
+        for ax in (ax_a, ax_p):
+            ax.grid(True, alpha=0.3)
+            ax.legend(loc="best", fontsize=8)
+        ax_a.set_ylim(bottom=0)
+    fig.suptitle(_title(result, f"Bode plot {_order_label(order)}"))
+    return fig
+
+
+def polar_figure(result: ProcessResult, order: float = 1.0) -> Figure:
+    """Polar plot of the compensated phasors per plane with krpm labels."""
+    planes = _planes(result)
+    fig = Figure(figsize=(5.5 * len(planes) + 1, 5.8), layout="constrained")
+    for col, plane in enumerate(planes):
+        ax = fig.add_subplot(1, len(planes), col + 1, projection="polar")
+        ax.set_theta_zero_location("E")
+        ax.set_theta_direction(-1)  # lag grows clockwise
+        colour = PLANE_COLOUR[plane]
+        for role in PLANES[plane]:
+            if role not in result.roles:
+                continue
+            s, a, ph = _arrays(result, role, order)
+            ok = _finite(s, a, ph)
+            # theta_direction=-1 draws +angle clockwise; a lag (negative phase) must go
+            # clockwise, so plot the lag −phase as the angle.
+            th = np.deg2rad(-ph[ok])
+            _curve(ax, np.deg2rad(-ph), a, ROLE_STYLE[role], colour, ROLE_LABEL[role], s,
+                   marker=".", ms=3, lw=1.0)
+            if ok.sum() >= 2:
+                ss = s[ok]
+                marks = np.unique(np.round(np.linspace(ss.min(), ss.max(), 6)))
+                for mk in marks:
+                    j = int(np.argmin(np.abs(ss - mk)))
+                    ax.annotate(f"{ss[j]:.0f}", (th[j], a[ok][j]), fontsize=7, color=colour,
+                                xytext=(3, 3), textcoords="offset points")
+        ax.set_title(f"{plane} plane {_order_label(order)}: µm 0-pk, lag in deg clockwise\n"
+                     "(labels: krpm)", fontsize=9)
+        ax.set_thetagrids(np.arange(0, 360, 45),
+                          [f"−{d}°" if d else "0°" for d in range(0, 360, 45)])
+        ax.legend(loc="lower left", bbox_to_anchor=(-0.1, -0.15), fontsize=8)
+    fig.suptitle(_title(result, f"Polar plot {_order_label(order)}"))
+    return fig
+
+
+# --------------------------------------------------------------------------- cascade / waterfall
+
+
+def _fmax(cascade: Cascade) -> float:
+    s = cascade.speed_hz[np.isfinite(cascade.speed_hz)]
+    top = 7.0 * float(s.max()) if s.size else float(cascade.freq_hz[-1])
+    return min(top, float(cascade.freq_hz[-1]))
+
+
+def _norm(values: np.ndarray) -> LogNorm:
+    v = values[np.isfinite(values) & (values > 0)]
+    vmax = float(v.max()) if v.size else 1.0
+    return LogNorm(vmin=vmax / 1000.0, vmax=vmax)
+
+
+def _edges(v: np.ndarray) -> np.ndarray:
+    if v.size == 1:
+        return np.array([v[0] - 0.5, v[0] + 0.5])
+    mid = 0.5 * (v[1:] + v[:-1])
+    return np.concatenate(([2 * v[0] - mid[0]], mid, [2 * v[-1] - mid[-1]]))
+
+
+def cascade_figure(cascade: Cascade, role: str, *, title: str = "") -> Figure:
+    """Spectra stacked against speed (krpm) for one probe, with order lines."""
+    fig = Figure(figsize=(9.0, 6.5), layout="constrained")
+    ax = fig.subplots()
+    ok = np.isfinite(cascade.speed_hz)
+    order = np.argsort(cascade.speed_hz[ok], kind="stable")
+    spd = cascade.speed_hz[ok][order] * 0.06
+    fmax = _fmax(cascade)
+    m = int(np.searchsorted(cascade.freq_hz, fmax, "right"))
+    amp = cascade.amp[role][ok][order][:, :m].astype(np.float64) * 1e6
+    if spd.size:
+        mesh = ax.pcolormesh(_edges(cascade.freq_hz[:m]), _edges(spd), amp, norm=_norm(amp),
+                             cmap="viridis", shading="flat", rasterized=True)
+        fig.colorbar(mesh, ax=ax, label="amplitude (µm, 0-pk)")
+        line_s = np.linspace(0, spd.max() * 1.02, 50)
+        s_lab = 0.9 * spd.max()
+        for o in ORDER_LINES:
+            ax.plot(o * line_s / 0.06, line_s, "--", color="white", lw=0.9)
+            if o * s_lab / 0.06 < fmax:
+                ax.annotate(_order_label(o), (o * s_lab / 0.06, s_lab), color="white",
+                            fontsize=10, fontweight="bold", ha="right", va="bottom",
+                            xytext=(-3, 0), textcoords="offset points")
+        ax.set_ylim(spd.min(), spd.max())
+    else:
+        ax.text(0.5, 0.5, "no window with a speed", ha="center", transform=ax.transAxes)
+    ax.set_xlim(0, fmax)
+    ax.set_xlabel("frequency (Hz)")
+    ax.set_ylabel("speed (krpm)")
+    ax.set_title(title or f"Cascade {ROLE_LABEL.get(role, role)} ({cascade.window} window)")
+    return fig
+
+
+def waterfall_figure(cascade: Cascade, roles: Sequence[str], *, title: str = "") -> Figure:
+    """Spectra stacked against time for every probe, with order lines from the speed."""
+    n = len(roles)
+    ncol = 2 if n > 1 else 1
+    nrow = int(math.ceil(n / ncol))
+    fig = Figure(figsize=(6.0 * ncol + 1, 4.2 * nrow + 0.6), layout="constrained")
+    axes = np.atleast_1d(fig.subplots(nrow, ncol, squeeze=False).ravel())
+    fmax = _fmax(cascade)
+    m = int(np.searchsorted(cascade.freq_hz, fmax, "right"))
+    t = cascade.time_s
+    all_amp = np.concatenate([cascade.amp[r][:, :m].ravel() for r in roles]) * 1e6
+    norm = _norm(all_amp)
+    mesh = None
+    for ax, role in zip(axes, roles, strict=False):
+        amp = cascade.amp[role][:, :m].astype(np.float64) * 1e6
+        if t.size:
+            mesh = ax.pcolormesh(_edges(cascade.freq_hz[:m]), _edges(t), amp, norm=norm,
+                                 cmap="viridis", shading="flat", rasterized=True)
+            for o in ORDER_LINES:
+                ax.plot(o * cascade.speed_hz, t, "--", color="white", lw=0.8)
+                ok = np.isfinite(cascade.speed_hz) & (o * cascade.speed_hz < fmax)
+                if ok.any():
+                    j = np.flatnonzero(ok)[np.argmax(cascade.speed_hz[ok])]
+                    ax.annotate(_order_label(o), (o * cascade.speed_hz[j], t[j]), color="white",
+                                fontsize=8, xytext=(2, 2), textcoords="offset points")
+            ax.set_ylim(t.min(), t.max())
+        ax.set_xlim(0, fmax)
+        ax.set_title(ROLE_LABEL.get(role, role), color=PLANE_COLOUR[ROLE_PLANE.get(role, "Front")])
+        ax.set_xlabel("frequency (Hz)")
+        ax.set_ylabel("time (s)")
+    for ax in axes[n:]:
+        ax.set_visible(False)
+    if mesh is not None:
+        fig.colorbar(mesh, ax=axes[:n].tolist(), label="amplitude (µm, 0-pk)")
+    fig.suptitle(title or "Waterfall (spectra vs time)")
+    return fig
+
+
+# --------------------------------------------------------------------------- others
+
+
+def subsync_figure(result: ProcessResult) -> Figure:
+    """Sub-synchronous peak amplitude and whirl-frequency ratio vs speed."""
+    fig = Figure(figsize=(9.0, 7.5), layout="constrained")
+    ax_a, ax_r = fig.subplots(2, 1, sharex=True)
+    speed = np.array([w.speed_hz for w in result.windows]) * 0.06
+    thr = result.options.subsync_threshold_um
+    for role in result.roles:
+        colour = PLANE_COLOUR[ROLE_PLANE[role]]
+        amp = np.array([w.channels[role].subsync_amp_m for w in result.windows]) * 1e6
+        wfr = np.array([w.channels[role].whirl_ratio for w in result.windows])
+        ok = _finite(speed, amp)
+        _curve(ax_a, speed, amp, ROLE_STYLE[role], colour, ROLE_LABEL[role], speed, marker=".",
+               ms=3, lw=1.0)
+        on = ok & (amp > thr)
+        ax_r.plot(speed[on], wfr[on], "o" if ROLE_STYLE[role] == "-" else "^", color=colour,
+                  ms=4, ls="none", label=f"{role} (above threshold)")
+        ax_r.plot(speed[ok & ~on], wfr[ok & ~on], ".", color=colour, ms=2, alpha=0.25)
+        for e in result.whirl.get(role, []):
+            for spd, mk in ((e.onset_rpm, ">"), (e.end_rpm, "<")):
+                ax_a.plot([spd / 1000.0], [thr], mk, color=colour, ms=9, mec="black")
+    ax_a.axhline(thr, color="grey", lw=1.0, ls="-.", label=f"threshold {thr:g} µm")
+    ax_a.set_ylabel("sub-synchronous peak (µm, 0-pk)")
+    ax_a.set_title("Sub-synchronous vibration (largest peak between "
+                   f"{result.options.subsync_band[0]:g} and {result.options.subsync_band[1]:g} × "
+                   "running speed); ▶ onset, ◀ end")
+    ax_a.set_ylim(bottom=0)
+    ax_r.set_ylabel("whirl frequency ratio (–)")
+    ax_r.set_xlabel("speed (krpm)")
+    ax_r.set_ylim(0, 1)
+    for ax in (ax_a, ax_r):
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=8, loc="best")
+    fig.suptitle(_title(result, "Sub-synchronous whirl"))
+    return fig
+
+
+def centerline_figure(result: ProcessResult) -> Figure:
+    """Normalised average position: Y vs X per plane, and X, Y vs speed."""
+    cl = result.centerline
+    fig = Figure(figsize=(15.0, 5.2), layout="constrained")
+    ax_xy, ax_x, ax_y = fig.subplots(1, 3)
+    if cl is not None:
+        spd = cl.speed_hz * 0.06
+        for plane, (rx, ry) in PLANES.items():
+            if rx not in cl.normalised_m or ry not in cl.normalised_m:
+                continue
+            colour = PLANE_COLOUR[plane]
+            x = cl.normalised_m[rx] * 1e6
+            y = cl.normalised_m[ry] * 1e6
+            _curve(ax_xy, x, y, "-", colour, plane, spd, marker=".", ms=3, lw=1.0)
+            ok = _finite(spd, x, y)
+            if ok.any():
+                lo, hi = np.flatnonzero(ok)[[np.argmin(spd[ok]), np.argmax(spd[ok])]]
+                ax_xy.annotate(f"{spd[lo]:.0f} krpm", (x[lo], y[lo]), color=colour, fontsize=8)
+                ax_xy.annotate(f"{spd[hi]:.0f} krpm", (x[hi], y[hi]), color=colour, fontsize=8)
+                if cl.reference >= 0:
+                    ax_xy.plot([0], [0], "*", color=colour, ms=11, mec="black")
+            _curve(ax_x, spd, x, "-", colour, f"{plane} X ({rx})", spd, marker=".", ms=3, lw=1.0)
+            _curve(ax_y, spd, y, "--", colour, f"{plane} Y ({ry})", spd, marker=".", ms=3, lw=1.0)
+    ax_xy.set_xlabel("X, horizontal (µm)")
+    ax_xy.set_ylabel("Y, vertical (µm)")
+    ax_xy.set_aspect("equal", adjustable="datalim")
+    ax_xy.set_title("Shaft centerline (★ = reference: highest speed after the first window)",
+                    fontsize=10)
+    ax_x.set_xlabel("speed (krpm)")
+    ax_x.set_ylabel("X position (µm)")
+    ax_y.set_xlabel("speed (krpm)")
+    ax_y.set_ylabel("Y position (µm)")
+    for ax in (ax_xy, ax_x, ax_y):
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.suptitle(_title(result, "Average position"))
+    return fig
+
+
+def coastdown_figure(result: ProcessResult) -> Figure:
+    """Speed vs time with the exponential fit over its range."""
+    fig = Figure(figsize=(9.0, 5.2), layout="constrained")
+    ax = fig.subplots()
+    t = np.array([w.time_s for w in result.windows])
+    s = np.array([w.speed_hz for w in result.windows]) * 0.06
+    ok = _finite(t, s)
+    ax.plot(t[ok], s[ok], ".", color="#333333", ms=3, label="measured (window centres)")
+    fit = result.coastdown
+    if fit is not None and fit.ok:
+        tt = np.linspace(fit.t0_s, fit.t_end_s, 200)
+        ax.plot(tt, fit.speed_hz(tt) * 0.06, "-", color="#d98200", lw=2.0,
+                label=f"N0·exp(−(t−t0)/τ), τ = {fit.tau_s:.2f} ± {fit.tau_std_s:.2f} s (1σ)")
+        ax.axvspan(fit.t0_s, fit.t_end_s, color="#d98200", alpha=0.08, label="fitted range")
+    elif fit is not None:
+        ax.text(0.5, 0.9, f"no fit: {fit.message}", transform=ax.transAxes, ha="center")
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("speed (krpm)")
+    ax.set_ylim(bottom=0)
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=9)
+    fig.suptitle(_title(result, "Coast-down"))
+    return fig
+
+
+def orbit_figure(result: ProcessResult) -> Figure | None:
+    """Raw and filtered (1X, and all orders) orbits of the stored orbit window."""
+    ow = getattr(result, "orbit_window", None)
+    if ow is None:
+        return None
+    planes = [p for p, (x, y) in PLANES.items() if x in ow["probes_m"] and y in ow["probes_m"]]
+    if not planes:
+        return None
+    fig = Figure(figsize=(5.5 * len(planes) + 0.5, 5.6), layout="constrained")
+    axes = fig.subplots(1, len(planes), squeeze=False)[0]
+    for ax, plane in zip(axes, planes, strict=True):
+        rx, ry = PLANES[plane]
+        colour = PLANE_COLOUR[plane]
+        try:
+            raw = raw_orbit(ow["probes_m"][rx], ow["probes_m"][ry], ow["fs"], ow["edges_s"],
+                            revs=min(2, ow["edges_s"].size - 1))
+        except ValueError:
+            raw = None
+        if raw is not None:
+            ax.plot(raw.x * 1e6, raw.y * 1e6, "-", color="#999999", lw=0.8, label="raw, 2 revs")
+        ph = ow["phasors"]
+        orders = tuple(o for o in ph[rx] if math.isfinite(abs(ph[rx][o])) and
+                       math.isfinite(abs(ph[ry][o])))
+        if 1.0 in orders:
+            f1 = filtered_orbit(ph[rx], ph[ry], orders=(1.0,), speed_hz=ow["speed_hz"])
+            ax.plot(f1.x * 1e6, f1.y * 1e6, "-", color=colour, lw=1.8, label="1X filtered")
+            ax.plot(f1.key_x[:1] * 1e6, f1.key_y[:1] * 1e6, "o", color=colour, ms=8, mec="black",
+                    label="keyphasor (tach edge)")
+            # direction of travel: arrow over the first tenth of a revolution
+            ax.annotate("", (f1.x[36] * 1e6, f1.y[36] * 1e6), (f1.x[30] * 1e6, f1.y[30] * 1e6),
+                        arrowprops={"arrowstyle": "->", "color": colour, "lw": 1.5})
+        if len(orders) > 1:
+            fa = filtered_orbit(ph[rx], ph[ry], orders=orders, speed_hz=ow["speed_hz"], revs=2)
+            ax.plot(fa.x * 1e6, fa.y * 1e6, "--", color="black", lw=0.9,
+                    label="+".join(_order_label(o) for o in orders))
+        if raw is not None:
+            ax.plot(raw.key_x * 1e6, raw.key_y * 1e6, "s", color="#555555", ms=5,
+                    label="raw at tach edges")
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.set_xlabel(f"X, horizontal {rx} (µm)")
+        ax.set_ylabel(f"Y, vertical {ry} (µm)")
+        ax.set_title(f"{plane} orbit at {ow['speed_hz'] * 0.06:.1f} krpm (mean removed)")
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=8, loc="upper right")
+    fig.suptitle(_title(result, f"Orbit, window {ow['index']} at {ow['time_s']:.2f} s"))
+    return fig
+
+
+# --------------------------------------------------------------------------- all
+
+
+def save(fig: Figure, out_dir: Path, stem: str, *, dpi: int = 110) -> list[Path]:
+    """Save as ``stem.png`` and ``stem.svg``; returns both paths."""
+    paths = [out_dir / f"{stem}.png", out_dir / f"{stem}.svg"]
+    fig.savefig(paths[0], dpi=dpi)
+    fig.savefig(paths[1])
+    return paths
+
+
+def write_figures(result: ProcessResult, out_dir: str | Path) -> list[Path]:
+    """Draw and save every figure of a processed recording; returns the files."""
+    out = Path(out_dir)
+    files: list[Path] = []
+    figs: list[tuple[str, Figure | None]] = []
+    for o in result.options.orders:
+        tag = f"{o:g}X".replace(".", "p")
+        figs.append((f"bode_{tag}", bode_figure(result, o)))
+        figs.append((f"polar_{tag}", polar_figure(result, o)))
+    spectra = out / "spectra.h5"
+    if spectra.exists():
+        cas = read_cascade(spectra, max_rows=800)
+        for role in result.roles:
+            figs.append((f"cascade_{role}", cascade_figure(cas, role)))
+        figs.append(("waterfall", waterfall_figure(cas, result.roles)))
+    figs.append(("subsync", subsync_figure(result)))
+    figs.append(("centerline", centerline_figure(result)))
+    figs.append(("coastdown", coastdown_figure(result)))
+    figs.append(("orbit", orbit_figure(result)))
+    for stem, fig in figs:
+        if fig is not None:
+            files += save(fig, out, stem)
+    return files

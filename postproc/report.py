@@ -1,0 +1,189 @@
+"""``report.html``: every figure of a processed recording with its metadata and summary.
+
+A single self-contained HTML page (figures referenced as the PNG files next
+to it, so the folder can be zipped or served as is): the run's metadata and
+options, what was processed and what failed (with reasons), the coast-down
+fit, the onset/end speeds of sub-synchronous vibration, every figure, and the
+list of output files.
+"""
+
+from __future__ import annotations
+
+import html
+import math
+from collections.abc import Sequence
+from datetime import UTC, datetime
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:  # pragma: no cover
+    from postproc.pipeline import ProcessResult
+
+_CSS = """
+body { font-family: system-ui, sans-serif; margin: 1.5em auto; max-width: 1300px; color: #222; }
+h1 { font-size: 1.5em; } h2 { border-bottom: 1px solid #ccc; padding-bottom: .2em; }
+table { border-collapse: collapse; margin: .5em 0; font-size: .9em; }
+td, th { border: 1px solid #ccc; padding: .25em .6em; text-align: left; vertical-align: top; }
+th { background: #f2f2f2; }
+.ok { color: #17702f; font-weight: bold; } .bad { color: #b00020; font-weight: bold; }
+figure { margin: 1em 0; } figure img { max-width: 100%; border: 1px solid #ddd; }
+figcaption { font-size: .9em; color: #555; }
+"""
+
+_CAPTIONS = {
+    "bode": "Bode plot: amplitude (µm 0-pk) and phase relative to the imbalance (deg, negative = "
+            "lag, after the sensor-orientation correction) vs speed; horizontal probe solid, "
+            "vertical dashed, ellipse major axis dotted.",
+    "polar": "Polar plot of the compensated phasors (lag clockwise), speed labels in krpm.",
+    "cascade": "Cascade: spectra stacked against speed with order lines.",
+    "waterfall": "Waterfall: spectra stacked against time with order lines.",
+    "subsync": "Sub-synchronous peak amplitude and whirl-frequency ratio vs speed, with the "
+               "threshold and the onset/end speeds.",
+    "centerline": "Shaft average centerline, normalised to the highest-speed window after the "
+                  "first.",
+    "coastdown": "Speed vs time with the exponential coast-down fit.",
+    "orbit": "Orbit of the fastest clean window: raw (2 revolutions), 1X filtered with the "
+             "keyphasor dot and direction of travel, and the sum of all estimated orders.",
+}
+
+
+def _e(v: Any) -> str:
+    if isinstance(v, float):
+        return "—" if not math.isfinite(v) else f"{v:.6g}"
+    return html.escape(str(v))
+
+
+def _table(rows: Sequence[Sequence[Any]], header: Sequence[str] | None = None) -> str:
+    out = ["<table>"]
+    if header:
+        out.append("<tr>" + "".join(f"<th>{_e(h)}</th>" for h in header) + "</tr>")
+    for r in rows:
+        out.append("<tr>" + "".join(f"<td>{_e(c)}</td>" for c in r) + "</tr>")
+    out.append("</table>")
+    return "\n".join(out)
+
+
+def _figure(png: str) -> str:
+    key = png.split("_")[0].removesuffix(".png")
+    cap = _CAPTIONS.get(key, "")
+    return (f'<figure><a href="{html.escape(png)}"><img src="{html.escape(png)}" '
+            f'alt="{html.escape(png)}"></a><figcaption>{html.escape(png)} — {html.escape(cap)}'
+            "</figcaption></figure>")
+
+
+def render_report(result: ProcessResult, pngs: Sequence[str], files: Sequence[str]) -> str:
+    """The HTML text of the report."""
+    from postproc.pipeline import FAIL_FLAGS, summary_dict
+
+    s = summary_dict(result)
+    counts = s["status_counts"]
+    verdict = ('<span class="ok">no failures</span>' if result.ok else
+               f'<span class="bad">{result.n_failed} failure(s)</span>')
+    meta = result.metadata
+    parts = [
+        "<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'>",
+        f"<title>postproc report — {_e(meta.get('test_id') or Path(result.source).name)}</title>",
+        f"<style>{_CSS}</style></head><body>",
+        f"<h1>Rotor rig post-processing report: {_e(meta.get('test_id') or Path(result.source).name)}</h1>",
+        f"<p>Generated {datetime.now(UTC):%Y-%m-%d %H:%M} UTC by <code>postproc process</code>. "
+        f"Result: {verdict}.</p>",
+        "<h2>Recording and settings</h2>",
+        _table([
+            ("input", result.source), ("recording file", result.recording_path),
+            ("source / device", f"{result.rec_source} / {result.device}"),
+            ("sample rate", f"{result.sample_rate_hz:g} Hz"),
+            ("duration", f"{result.duration_s:.3f} s"),
+            ("windows", f"{len(result.windows)} ({result.mode})"),
+            ("estimator", result.options.method),
+            ("orders", ", ".join(f"{o:g}X" for o in result.options.orders)),
+            ("probes", ", ".join(result.roles)),
+            ("sensor angles ζ", ", ".join(f"{k}={v:g}°" for k, v in result.zeta_deg.items())),
+            ("sub-synchronous threshold", f"{result.options.subsync_threshold_um:g} µm 0-pk"),
+            ("processing time", f"{result.elapsed_s:.2f} s"),
+        ]),
+        "<h3>Rig metadata</h3>",
+        _table([(k, v) for k, v in meta.items() if k != "extra"]
+               + [(f"extra.{k}", v) for k, v in (meta.get("extra") or {}).items()]),
+        "<h2>What was processed</h2>",
+        _table([(k, v) for k, v in counts.items()], ("window status", "count")),
+        "<p>ok: all computed; warning: computed with a note (e.g. bridged tach pulses); "
+        "partial: some channels failed; skipped: rotor not turning (start/end of a continuous "
+        "recording); failed: nothing synchronous could be computed.</p>",
+    ]
+    if result.errors:
+        parts.append("<h3 class='bad'>Errors</h3><ul>"
+                     + "".join(f"<li>{_e(e)}</li>" for e in result.errors) + "</ul>")
+    if result.warnings:
+        parts.append("<h3>Warnings</h3><ul>"
+                     + "".join(f"<li>{_e(e)}</li>" for e in result.warnings) + "</ul>")
+    bad = [w for w in result.windows if w.status in ("failed", "partial")]
+    if bad:
+        rows = []
+        for w in bad[:200]:
+            why = [f for f in w.flags if f in FAIL_FLAGS]
+            chans = "; ".join(f"{r}: {','.join(c.flags)} {c.message}".strip()
+                              for r, c in w.channels.items() if c.failed)
+            rows.append((w.index, f"{w.time_s:.3f}", f"{w.speed_rpm:.0f}", w.status,
+                         "; ".join(filter(None, [",".join(why), w.message, chans]))))
+        parts.append("<h3>Failed windows</h3>"
+                     + _table(rows, ("window", "time (s)", "speed (rpm)", "status", "reason")))
+        if len(bad) > 200:
+            parts.append(f"<p>… and {len(bad) - 200} more (summary.json).</p>")
+    refused = [r for r in result.baseline_rows if r["flag"].startswith("no_baseline")]
+    if result.baseline_requested:
+        parts.append(f"<h3>Baseline subtraction</h3><p>{len(result.baseline_rows) - len(refused)} "
+                     f"row(s) subtracted, {len(refused)} refused (outside ±"
+                     f"{result.options.tolerance_rpm:g} rpm of any baseline point; "
+                     f"pairing: {result.options.pairing}).</p>")
+    fit = result.coastdown
+    parts.append("<h2>Coast-down</h2>")
+    if fit is not None and fit.ok:
+        parts.append(_table([
+            ("τ", f"{fit.tau_s:.3f} s ± {fit.tau_std_s:.3f} s (1σ, from the fit covariance)"),
+            ("N0", f"{fit.n0_hz * 60:.0f} rpm at t0 = {fit.t0_s:.2f} s"),
+            ("fitted range", f"{fit.t0_s:.2f}–{fit.t_end_s:.2f} s, {fit.n_points} points"),
+            ("RMS residual", f"{fit.rms_residual_hz * 60:.1f} rpm"),
+        ]))
+    else:
+        parts.append(f"<p>No fit: {_e(fit.message if fit else 'no windows')}</p>")
+    parts.append("<h2>Sub-synchronous vibration</h2>")
+    ev = [(r, f"{e.onset_rpm:.0f}" + (" (already on)" if e.open_start else ""),
+           f"{e.end_rpm:.0f}" + (" (still on)" if e.open_end else ""),
+           f"{e.onset_time_s:.2f}–{e.end_time_s:.2f}", f"{e.peak_amp * 1e6:.2f}")
+          for r, evs in result.whirl.items() for e in evs]
+    parts.append(_table(ev, ("probe", "onset (rpm)", "end (rpm)", "time (s)", "peak (µm)"))
+                 if ev else f"<p>No stretch above {result.options.subsync_threshold_um:g} µm.</p>")
+    parts.append("<h2>Figures</h2>")
+    parts += [_figure(p) for p in pngs]
+    parts.append("<h2>Output files</h2><ul>"
+                 + "".join(f'<li><a href="{html.escape(f)}">{html.escape(f)}</a></li>' for f in files)
+                 + "</ul></body></html>")
+    return "\n".join(parts)
+
+
+def write_report(result: ProcessResult, out_dir: str | Path) -> Path:
+    """Write ``report.html`` showing every PNG in ``out_dir`` that the run wrote."""
+    out = Path(out_dir)
+    files = list(result.outputs)
+    order = ("bode", "polar", "orbit", "cascade", "waterfall", "subsync", "centerline", "coastdown")
+    pngs = sorted((f for f in files if f.endswith(".png")),
+                  key=lambda f: (next((i for i, k in enumerate(order) if f.startswith(k)), 99), f))
+    path = out / "report.html"
+    path.write_text(render_report(result, pngs, [*files, "report.html"]), encoding="utf-8")
+    return path
+
+
+def write_index(results: Sequence[ProcessResult], out_dir: str | Path, names: Sequence[str]) -> Path:
+    """``report.html`` for several inputs: one line each, linking to its own report."""
+    out = Path(out_dir)
+    rows = []
+    for res, name in zip(results, names, strict=False):
+        rows.append((name, res.source, len(res.windows), "yes" if res.ok else f"{res.n_failed} failed"))
+    links = "".join(f'<li><a href="{html.escape(n)}/report.html">{html.escape(n)}</a></li>'
+                    for n in names)
+    text = (f"<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'><title>postproc</title>"
+            f"<style>{_CSS}</style></head><body><h1>postproc process: {len(results)} inputs</h1>"
+            + _table(rows, ("name", "input", "windows", "ok")) + f"<ul>{links}</ul></body></html>")
+    path = out / "report.html"
+    path.write_text(text, encoding="utf-8")
+    return path
