@@ -5,21 +5,22 @@ short:
 
 Linear range
     Given by the user as a gap interval or as points to drop at either end, or
-    found automatically: the **longest run of consecutive points that all lie
-    within a tolerance of their own least-squares line**, where the tolerance
+    found automatically (:func:`auto_range`): take the straight run of
+    ``max(4, n // 3)`` points whose slope is the median of all such runs, and
+    grow it one point at a time while the next point beyond either end lies
+    within a tolerance of the line fitted to the range so far.  The tolerance
     is one micrometer division (5 µm) of gap expressed in volts
     (``0.005 mm × |slope|``, ≈ 55 mV at 11 V/mm) or four times the point
-    noise estimated from the data, whichever is larger.  Ties go to the run
-    with the smallest rms residual.  The near-contact points (below the line)
+    noise, whichever is larger.  The near-contact points (below the line)
     and the saturated points (flattening toward the supply) leave the line by
-    far more than one division and so fall outside; the micrometer cannot set
-    the gap more finely than a division, so smaller departures cannot be told
-    from reading error.
+    more than that and stay out; the micrometer cannot set the gap more
+    finely than a division, so smaller departures cannot be told from
+    reading error.
 
 Acceptance (:class:`Criteria`)
     At least 5 points and 0.5 mm of gap in the range, R² ≥ 0.9998, worst
     residual ≤ 10 µm of gap (two divisions), and no significant bend: the
-    incremental gain of a quadratic fit may change by at most 3 % from one end
+    incremental gain of a quadratic fit may change by at most 5 % from one end
     of the range to the other (or the change must be within 3 standard errors
     of zero).
 
@@ -55,7 +56,6 @@ __all__ = [
     "compare_gain",
     "decide",
     "fit_line",
-    "noise_estimate_v",
     "range_from_drop",
     "range_from_gaps",
 ]
@@ -137,24 +137,6 @@ def fit_line(gap_mm: Sequence[float] | np.ndarray, volts: Sequence[float] | np.n
     sst = float(np.sum((v - vm) ** 2))
     r2 = 1.0 - float(np.sum(res**2)) / sst if sst > 0 else 0.0
     return LineFit(slope, intercept, r2, tuple(float(r) for r in res), int(g.size))
-
-
-def noise_estimate_v(gap_mm: np.ndarray, volts: np.ndarray) -> float:
-    """Robust per-point noise (V) from each point's departure from its neighbours' chord.
-
-    For interior point ``i`` the chord through ``i-1`` and ``i+1`` predicts
-    ``v_i``; with independent noise σ the departure has variance
-    ``σ²(1 + w² + (1-w)²)``.  The median absolute departure (scaled by 1.4826)
-    ignores the few curved points at the ends.  0 when there are under 3 points.
-    """
-    g = np.asarray(gap_mm, dtype=np.float64)
-    v = np.asarray(volts, dtype=np.float64)
-    if g.size < 3:
-        return 0.0
-    w = (g[2:] - g[1:-1]) / (g[2:] - g[:-2])  # weight of the left neighbour
-    pred = w * v[:-2] + (1.0 - w) * v[2:]
-    scaled = np.abs(v[1:-1] - pred) / np.sqrt(1.0 + w**2 + (1.0 - w) ** 2)
-    return float(1.4826 * np.median(scaled))
 
 
 RangeMode = Literal["auto", "gap", "drop"]

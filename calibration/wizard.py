@@ -865,6 +865,10 @@ def run_wizard(*, simulated: bool = False, folder: str | Path | None = None,
     finally:
         if backend_source is not None:
             backend_source.close()
+        # delete the C++ side now: left to Python's cycle collector, pyqtgraph items can
+        # receive Qt calls after their Python state has been cleared
+        wiz.deleteLater()
+        QtCore.QCoreApplication.sendPostedEvents(None, QtCore.QEvent.Type.DeferredDelete)
 
 
 if __name__ == "__main__":  # pragma: no cover

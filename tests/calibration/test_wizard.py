@@ -128,3 +128,25 @@ def test_wizard___range_page_manual_choices___fit_follows(qtbot, tmp_path):
     rp.gmax.setValue(1.2)
     assert rp.isComplete()
     assert wiz.current_result().range.gap_min_mm == pytest.approx(0.3127)
+
+
+@pytest.mark.parametrize("argv,daq", [([], False), (["wizard", "--simulated"], True)])
+def test_rigcal_without_command___opens_the_wizard(qtbot, argv, daq):
+    from PySide6 import QtCore, QtWidgets
+
+    from calibration.cli import main
+
+    seen = []
+
+    def close_it():
+        for w in QtWidgets.QApplication.topLevelWidgets():
+            if isinstance(w, CalibrationWizard) and w.isVisible():
+                seen.append((w.windowTitle(), w.setup_page.daq.isEnabled()))
+                w.close()
+
+    app = QtWidgets.QApplication.instance()
+    QtCore.QTimer.singleShot(300, close_it)
+    QtCore.QTimer.singleShot(10_000, app.quit)  # safety net: never hang the suite
+    assert main(argv) == 0
+    # without an NI device the plain wizard has no DAQ source (multimeter only)
+    assert seen == [("rigcal — probe calibration", daq)]
