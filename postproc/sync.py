@@ -306,7 +306,7 @@ def _angle_fit(t: np.ndarray, r: np.ndarray, n: int, fs: float
 
 def _design(fs: float, n: int, t: np.ndarray, r: np.ndarray, orders: tuple[float, ...],
             model_orders: tuple[float, ...]) -> _Design:
-    key = (float(fs), n, t.tobytes(), r.tobytes(), orders, model_orders)
+    key = (float(fs), n, t.tobytes(), r.tobytes(), tuple(sorted({*orders, *model_orders})))
     with _CACHE_LOCK:
         hit = _CACHE.get(key)
         if hit is not None:
