@@ -64,6 +64,8 @@ __all__ = [
 ]
 
 _ORDER_LINES = (0.5, 1.0, 2.0)
+_RANGE_SLACK_RPM = 1.0
+"""How far outside the predicted speed range a measured point may lie and still be paired."""
 
 
 # --------------------------------------------------------------------------- Bode sets
@@ -411,7 +413,8 @@ def _refuse_outside(match: Any, ms: np.ndarray, ps: np.ndarray) -> Any:
     from dataclasses import replace
 
     lo, hi = float(np.nanmin(ps)) * 60.0, float(np.nanmax(ps)) * 60.0
-    outside = (ms * 60.0 < lo - 1e-6) | (ms * 60.0 > hi + 1e-6)
+    # 1 rpm of slack: a tach-measured speed is not exactly the nominal sweep speed.
+    outside = (ms * 60.0 < lo - _RANGE_SLACK_RPM) | (ms * 60.0 > hi + _RANGE_SLACK_RPM)
     if not np.any(outside):
         return match
     phasor = np.where(outside, np.nan + 0j, match.phasor)
@@ -429,7 +432,8 @@ def _interp_in_range(x: np.ndarray, xp: np.ndarray, fp: np.ndarray) -> np.ndarra
     out = np.full(x.shape, np.nan)
     if xp.size == 0:
         return out
-    inside = (x >= xp[0] - 1e-9) & (x <= xp[-1] + 1e-9)
+    slack = _RANGE_SLACK_RPM / 60.0
+    inside = (x >= xp[0] - slack) & (x <= xp[-1] + slack)
     out[inside] = np.interp(x[inside], xp, fp)
     return out
 
