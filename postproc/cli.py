@@ -10,7 +10,7 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-from postproc import legacy, pipeline
+from postproc import compare, legacy, pipeline
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -22,6 +22,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     legacy.add_subparser(sub)
     pipeline.add_subparser(sub)
+    compare.add_subparser(sub)
     return parser
 
 

@@ -200,3 +200,18 @@ def test_compare___missing_input___file_not_found_naming_it(inputs, tmp_path) ->
     (tmp_path / "empty").mkdir()
     with pytest.raises(FileNotFoundError, match="neither postproc process tables"):
         compare.compare(tmp_path / "empty", inputs / "sim" / "sweep.h5", tmp_path / "o")
+
+
+def test_postproc_cli_compare___recordings___exit_0_and_prints_written_files(
+    inputs, tmp_path, capsys
+) -> None:
+    from postproc.cli import main
+
+    out = tmp_path / "cli"
+    assert main(["compare", str(inputs / "measured.h5"), str(inputs / "sim"), "--out",
+                 str(out)]) == 0
+    assert (out / "compare.csv").exists() and (out / "compare_bode_front.png").exists()
+    assert "compare.csv" in capsys.readouterr().out
+    assert main(["compare", str(tmp_path / "nope.h5"), str(inputs / "sim"), "--out",
+                 str(out)]) == 2
+    assert "postproc compare: error:" in capsys.readouterr().err
