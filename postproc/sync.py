@@ -12,8 +12,9 @@ second edge after it.
 
 ``method="default"`` -- least squares on the revolution angle
     The cleaned, sub-sample tach edges (revolution numbers bridging any
-    missing pulse) are fitted with a smooth polynomial ``k(t)`` (degree 1
-    with < 4 edges, 2 with < 8, else 3; in centred, scaled time), so
+    missing pulse) are fitted with a smooth polynomial ``k(t)`` (Chebyshev
+    series in scaled time; degree 1 with < 4 edges, 2 with < 8, else 3,
+    raised when the edges demand it), so
     ``θ(t) = 2π k(t)`` follows the coast-down's speed change inside the
     window and averages the edge jitter.  The signal is then fitted, by
     linear least squares over every sample, with ``cos nθ`` and ``sin nθ``
@@ -281,25 +282,46 @@ class _Design:
 
 _CACHE: OrderedDict[tuple, _Design] = OrderedDict()
 _CACHE_LOCK = threading.Lock()
-_CACHE_SIZE = 8
+_CACHE_SIZE = 2
+"""Designs kept: the probes of one snapshot share one (each holds a (~17 × n) basis)."""
+
+
+_ANGLE_FIT_RMS_REV = 0.002
+"""Edge-fit RMS residual (revolutions, 0.7°) above which the angle fit's degree is raised."""
+
+_ANGLE_FIT_MAX_DEGREE = 9
 
 
 def _angle_fit(t: np.ndarray, r: np.ndarray, n: int, fs: float
                ) -> tuple[np.ndarray, float, str]:
-    """Revolution count k(t) at every sample from a polynomial fit of revs vs edge time."""
+    """Revolution count k(t) at every sample from a smooth fit of revs vs edge time.
+
+    Chebyshev series in the scaled time ``u ∈ [−1, 1]`` between the first
+    and last edge: degree 1 with < 4 edges, 2 with < 8, else 3 (a 40 s
+    coast-down over 0.2 s leaves < 1e-4 rev of misfit at degree 3).  Should
+    the RMS residual exceed 0.002 rev (a run-up, a long window) the degree
+    is raised, up to 9 and at most a quarter of the edge count.
+    """
     deg = 1 if t.size < 4 else (2 if t.size < 8 else 3)
+    max_deg = max(deg, min(_ANGLE_FIT_MAX_DEGREE, t.size // 4))
     tc = 0.5 * (t[0] + t[-1])
     half = 0.5 * (t[-1] - t[0])
     u = (t - tc) / half
-    coef = np.polynomial.polynomial.polyfit(u, r.astype(np.float64), deg)
-    resid = r - np.polynomial.polynomial.polyval(u, coef)
+    rf = r.astype(np.float64)
+    cheb = np.polynomial.chebyshev
+    while True:
+        coef = cheb.chebfit(u, rf, deg)
+        resid = rf - cheb.chebval(u, coef)
+        rms = float(np.sqrt(np.mean(resid**2)))
+        if rms <= _ANGLE_FIT_RMS_REV or deg >= max_deg:
+            break
+        deg += 1
     note = ""
-    worst = float(np.max(np.abs(resid))) if resid.size else 0.0
-    if worst > 0.01:
-        note = (f"speed not smooth in the window: edge-fit residual {worst * 360:.1f} deg "
+    if rms > _ANGLE_FIT_RMS_REV:
+        note = (f"speed not smooth in the window: edge-fit RMS residual {rms * 360:.2f} deg "
                 f"(degree-{deg} fit)")
     us = (np.arange(n) / fs - tc) / half
-    k = np.polynomial.polynomial.polyval(us, coef)
+    k = cheb.chebval(us, coef)
     speed = float((r[-1] - r[0]) / (t[-1] - t[0]))
     return k, speed, note
 
@@ -431,7 +453,8 @@ def sync_response(x: np.ndarray, fs: float, edges_s: np.ndarray | TachEdges, *,
     -------
     SyncResult
         ``ok=False`` with NaN phasors and a message when there are fewer
-        than two whole revolutions between edges, no edges, or NaN samples.
+        than two whole revolutions between edges, no edges, irregular edges
+        (``TachEdges.irregular``) or NaN samples.
 
     Raises
     ------
@@ -444,6 +467,10 @@ def sync_response(x: np.ndarray, fs: float, edges_s: np.ndarray | TachEdges, *,
     n = arr.size
     if n < 2:
         return _failed(ords, method, f"window too short ({n} samples)")
+    if isinstance(edges_s, TachEdges) and edges_s.irregular:
+        return _failed(ords, method,
+                       f"tach edges irregular ({edges_s.n_missing} missing, "
+                       f"{edges_s.n_extra} extra in {edges_s.n_revs} revolutions)")
     t, r, note = _edges_and_revs(edges_s, (n - 1) / fs)
     if t.size == 0:
         return _failed(ords, method, "no tach edges in the window")
@@ -486,12 +513,15 @@ def subsync_residual(x: np.ndarray, fs: float, edges_s: np.ndarray | TachEdges) 
     -------
     ndarray
         Same shape as ``x``; all NaN when the window has no usable speed
-        (fewer than two revolutions between edges, no edges) or NaN samples.
+        (fewer than two revolutions between edges, no edges, irregular
+        edges) or NaN samples.
     """
     arr, _ = _check_inputs(x, fs, (1.0,), "default")
     n = arr.size
     nan = np.full(n, np.nan)
     if n < 2 or not np.isfinite(arr).all():
+        return nan
+    if isinstance(edges_s, TachEdges) and edges_s.irregular:
         return nan
     t, r, _ = _edges_and_revs(edges_s, (n - 1) / fs)
     if t.size < 2 or int(r[-1] - r[0]) < MIN_REVS:

@@ -47,6 +47,7 @@ import numpy as np
 from postproc._kernels import EDGE_HALF_TAPS, edge_refine
 
 __all__ = [
+    "IRREGULAR_FRACTION",
     "PULSE_MIN_HZ",
     "TachSettings",
     "TachEdges",
@@ -61,6 +62,9 @@ PULSE_MIN_HZ = 20.0
 
 INPUT_SPAN_V = 20.0
 """Span of the DAQ input (±10 V): a hysteresis band this wide could never release."""
+
+IRREGULAR_FRACTION = 0.2
+"""More missing + extra pulses than this fraction of the revolutions: unusable tach."""
 
 _EXTRA_FRACTION = 0.5
 """An edge closer than this fraction of the local period to the previous kept
@@ -186,6 +190,15 @@ class TachEdges:
     def n_revs(self) -> int:
         """Whole revolutions between the first and the last cleaned edge."""
         return int(self.revs[-1] - self.revs[0]) if self.revs.size else 0
+
+    @property
+    def irregular(self) -> bool:
+        """True when more than 20 % of the revolutions had a missing or extra pulse.
+
+        Such a tach (a noisy or misadjusted trigger, a damaged target) gives
+        no trustworthy revolution count; speed and phase are not computed.
+        """
+        return (self.n_missing + self.n_extra) > IRREGULAR_FRACTION * max(self.n_revs, 1)
 
 
 @dataclass(frozen=True)
@@ -595,6 +608,10 @@ def estimate_speed(raw: np.ndarray, fs: float, settings: TachSettings) -> SpeedE
     arr = _check_raw_fs(raw, fs)
     edges = find_edges(arr, fs, settings)
     speed = change = math.nan
+    if edges.irregular:
+        return SpeedEstimate(math.nan, "none", math.nan, edges,
+                             f"no speed: tach edges irregular ({edges.n_missing} missing, "
+                             f"{edges.n_extra} extra in {edges.n_revs} revolutions)")
     if edges.n_edges >= 2:
         speed, change = _pulse_speed(edges)
         if speed >= PULSE_MIN_HZ:

@@ -126,6 +126,18 @@ def test_sync_default___coastdown_without_angle_fit_would_fail___fit_matters():
     assert abs(abs(c) - 1.0) > 0.05
 
 
+def test_sync_default___fast_runup_10pct_in_window___angle_fit_degree_follows():
+    # speed rising ~10 % within the window (τ = −2 s); noise-free, so only the
+    # angle model counts: < 1e-3 % and 0.01°
+    snap = synth.snapshot(300.0, synth.thesis_mix(1.0, -40.0), tau_s=-2.0, seed=3,
+                          tach_noise_v=0.0)
+    r = sync_response(snap.x, FS, find_edges(snap.tach_v, FS, TachSettings()), orders=(1, 2))
+    for order in (1.0, 2.0):
+        a, p = _errors(r, snap.phasors[order], order)
+        assert abs(a) < 1e-3 and abs(p) < 0.01
+    assert r.message == ""
+
+
 # --------------------------------------------------------------------------- thesis method
 
 
@@ -213,6 +225,17 @@ def test_sync___unusable_window___ok_false_with_message_not_exception(method, ca
     expect = {"no_edges": "no tach edges", "one_rev": "too few revolutions",
               "nan": "NaN", "edges_outside": "no tach edges"}[case]
     assert expect in r.message
+
+
+def test_sync___irregular_tach_edges___ok_false():
+    rng = np.random.default_rng(0)
+    raw = np.full(N, -4.78)
+    for i in rng.integers(0, N - 100, 60):
+        raw[i : i + 5] = 0.0
+    e = find_edges(raw, FS, TachSettings())
+    r = sync_response(np.ones(N), FS, e, orders=(1,))
+    assert not r.ok and "irregular" in r.message
+    assert np.isnan(subsync_residual(np.ones(N), FS, e)).all()
 
 
 def test_sync___order_above_nyquist___nan_for_that_order_only():

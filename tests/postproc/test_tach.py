@@ -251,6 +251,16 @@ def test_estimate_speed___no_usable_tach___no_speed_result_not_an_exception(case
     assert s.message.startswith("no speed")
 
 
+def test_estimate_speed___random_glitches_not_a_tach___no_speed_irregular():
+    rng = np.random.default_rng(0)
+    raw = np.full(N, -4.78)
+    for i in rng.integers(0, N - 100, 60):
+        raw[i : i + 5] = 0.0
+    s = estimate_speed(raw, FS, TachSettings())
+    assert s.method == "none" and s.edges.irregular
+    assert "irregular" in s.message
+
+
 def test_estimate_speed___missing_pulse___speed_still_exact():
     raw, true = _tach(800.0, theta0=-0.5)
     i = int(round(true[20] * FS))
