@@ -15,13 +15,17 @@ import numpy as np
 import pytest
 from nidaqmx.constants import AcquisitionType, Coupling, VoltageUnits
 
+from hardware_mock import SimulatedRig
 from hardware_mock.nidaqmx_standin import StandinBoard
 from postproc.recording import open_recording
 from rigdaq.backends import BackendError, NidaqmxBackend, ni_device_available
 from rigdaq.engine import AcquisitionEngine
 from rigdaq.settings import pci4472_coerced_rate
 
-from conftest import make_rig
+
+def make_rig(scenario: str = "coastdown", *, spare_channels: int = 0) -> SimulatedRig:
+    """The mock's simulated rig at 100 kS/s (contract §2), seed 0."""
+    return SimulatedRig(scenario, sample_rate_hz=100_000.0, spare_channels=spare_channels, seed=0)
 
 
 def _backend(board, settings):
