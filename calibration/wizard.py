@@ -18,6 +18,8 @@ Sources built here (imported only when used):
 * :func:`simulated_setup` — the simulated probe stage of ``hardware_mock``.
 * :class:`BackendVoltageSource` — averages blocks of one channel from a
   ``rigdaq`` backend (the NI card through the amplifier).
+* :class:`EngineVoltageSource` — the same from a running acquisition
+  engine's ring buffer (calibrate while ``rigdaq`` acquires).
 """
 
 from __future__ import annotations
@@ -39,6 +41,7 @@ from calibration.session import CalibrationSession, Reading, VoltageSource
 __all__ = [
     "BackendVoltageSource",
     "CalibrationWizard",
+    "EngineVoltageSource",
     "push_gain_to_settings",
     "run_wizard",
     "simulated_setup",
@@ -106,6 +109,48 @@ class BackendVoltageSource:
         if self._opened:
             self.backend.close()
             self._opened = False
+
+
+class EngineVoltageSource:
+    """Average one channel from a running ``rigdaq`` acquisition engine's ring buffer.
+
+    Lets a probe be calibrated while ``rigdaq`` acquires: each measurement
+    waits for ``n_samples`` *new* samples (taken after the call, so after the
+    micrometer moved) and averages them.
+
+    Parameters
+    ----------
+    engine
+        A started ``rigdaq.engine.AcquisitionEngine``.
+    channel
+        Channel name averaged.
+    timeout_s
+        Longest wait for the samples.
+    """
+
+    def __init__(self, engine: Any, channel: str, *, timeout_s: float = 5.0) -> None:
+        self.engine = engine
+        self.channel = channel
+        self.timeout_s = float(timeout_s)
+
+    def describe(self) -> str:
+        return f"rigdaq engine ({self.engine.status().backend_description}), channel {self.channel}"
+
+    def select_channel(self, channel: str) -> None:
+        """Average ``channel`` from now on."""
+        self.channel = channel
+
+    def measure(self, n_samples: int) -> tuple[float, float, int]:
+        names = [c.name for c in self.engine.channels]
+        if self.channel not in names:
+            raise CalibrationInputError(f"channel {self.channel!r} is not acquired; have {names}")
+        ring = self.engine.ring
+        start = ring.end
+        if not ring.wait_for(start + n_samples, self.timeout_s) or ring.end < start + n_samples:
+            raise CalibrationInputError(
+                f"{self.describe()}: {n_samples} samples did not arrive within {self.timeout_s:g} s")
+        x = np.asarray(ring.read(start, n_samples)[names.index(self.channel)], dtype=np.float64)
+        return float(x.mean()), float(x.std(ddof=1)) if x.size > 1 else 0.0, int(x.size)
 
 
 def simulated_setup(seed: int = 0, **stage_kw: Any) -> dict[str, Any]:
@@ -438,6 +483,9 @@ class PointsPage(QtWidgets.QWizardPage):
             self.wiz.on_reading(self.reading.value())
         except ValueError as exc:
             self.error.setText(str(exc))
+            return
+        if self.wiz.meter is not None and self.wiz.session.method == "multimeter":
+            self.volts.setText(f"{self.wiz.meter():.3f}")
 
     # recording ---------------------------------------------------------
     def record_point(self) -> bool:
@@ -760,6 +808,9 @@ class CalibrationWizard(QtWidgets.QWizard):
         Optional hooks called with the shim thickness / each entered
         micrometer reading (the simulation moves its stage with them) / the
         chosen channel (a DAQ source averages that channel).
+    meter
+        Optional multimeter display: its value pre-fills the typed voltage
+        after each reading is entered (the simulation's multimeter).
     pusher
         ``(record, channel) -> message`` that puts an accepted gain into the
         acquisition settings; default :func:`push_gain_to_settings`.
@@ -777,6 +828,7 @@ class CalibrationWizard(QtWidgets.QWizard):
         on_shim: Callable[[float], None] | None = None,
         on_reading: Callable[[float], None] | None = None,
         on_channel: Callable[[str], None] | None = None,
+        meter: Callable[[], float] | None = None,
         pusher: Callable[[CalibrationRecord, str], str] | None = None,
         n_samples: int = 2000,
         session: CalibrationSession | None = None,
@@ -788,6 +840,7 @@ class CalibrationWizard(QtWidgets.QWizard):
         self.on_shim = on_shim
         self.on_reading = on_reading
         self.on_channel = on_channel
+        self.meter = meter
         self.pusher = pusher or push_gain_to_settings
         self.settings_available = pusher is not None or _settings_available()
         self.push_default = True
@@ -845,7 +898,8 @@ def run_wizard(*, simulated: bool = False, folder: str | Path | None = None,
     backend_source: BackendVoltageSource | None = None
     if simulated:
         sim = simulated_setup(seed=seed)
-        kw = {"source": sim["source"], "on_shim": sim["on_shim"], "on_reading": sim["on_reading"]}
+        kw = {"source": sim["source"], "on_shim": sim["on_shim"], "on_reading": sim["on_reading"],
+              "meter": sim["multimeter"]}
     else:
         try:
             from rigdaq.backends import ni_device_available, open_backend

@@ -94,3 +94,26 @@ def test_push_gain___rejected_record___refused(tmp_path) -> None:
     assert not rec.accepted
     with pytest.raises(ValueError, match="was rejected"):
         push_gain_to_settings(rec, "FV", tmp_path / "settings.json")
+
+
+def test_engine_source___running_acquisition_engine___averages_new_samples() -> None:
+    from calibration.wizard import EngineVoltageSource
+    from rigdaq.engine import AcquisitionEngine
+
+    settings = AppSettings()
+    engine = AcquisitionEngine(open_backend("mock", settings, speed=1.0, seed=4), settings,
+                               ring_seconds=2.0)
+    engine.start()
+    try:
+        src = EngineVoltageSource(engine, "RV")
+        assert isinstance(src, VoltageSource)
+        before = engine.ring.end
+        mean, std, n = src.measure(2000)
+        assert n == 2000 and engine.ring.end >= before + 2000  # samples taken after the call
+        assert -6.0 < mean < -4.0 and 0 < std < 0.05  # probe at its ~0.45 mm DC gap
+        src.select_channel("nope")
+        with pytest.raises(CalibrationInputError, match=r"channel 'nope' is not acquired"):
+            src.measure(10)
+    finally:
+        engine.stop()
+    assert not engine.running

@@ -150,3 +150,20 @@ def test_rigcal_without_command___opens_the_wizard(qtbot, argv, daq):
     assert main(argv) == 0
     # without an NI device the plain wizard has no DAQ source (multimeter only)
     assert seen == [("rigcal — probe calibration", daq)]
+
+
+def test_wizard___meter_hook___prefills_typed_voltage_after_reading(qtbot, tmp_path):
+    store = CalibrationStore(tmp_path / "cal")
+    sim = simulated_setup(seed=2)
+    wiz = CalibrationWizard(store, source=sim["source"], on_shim=sim["on_shim"],
+                            on_reading=sim["on_reading"], meter=sim["multimeter"])
+    qtbot.addWidget(wiz)
+    wiz.show()
+    wiz.setup_page.probe.setCurrentText("FH-0421")
+    wiz.next()
+    wiz.next()
+    page = wiz.points_page
+    page.reading.setValue(5.5)
+    page.reading.editingFinished.emit()
+    # the stage moved to 0.51 mm of gap: the meter reads about -(0.8 + 10.8 * 0.51) V
+    assert float(page.volts.text()) == pytest.approx(-(0.8 + 10.8 * 0.5127), abs=0.05)
