@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["hash_normal", "hash_u64", "hash_uniform"]
+__all__ = ["hash_normal", "hash_u64", "hash_u64_scalar", "hash_uniform"]
 
 _M1 = np.uint64(0xBF58476D1CE4E5B9)
 _M2 = np.uint64(0x94D049BB133111EB)
@@ -45,3 +45,19 @@ def hash_normal(seed: int, stream: int, index: np.ndarray | int) -> np.ndarray:
     u1 = hash_uniform(seed, 2 * stream, idx)
     u2 = hash_uniform(seed, 2 * stream + 1, idx)
     return np.sqrt(-2.0 * np.log1p(-u1)) * np.cos(2.0 * np.pi * u2)
+
+
+_MASK = 0xFFFFFFFFFFFFFFFF
+
+
+def _mix_int(z: int) -> int:
+    z = ((z ^ (z >> 30)) * 0xBF58476D1CE4E5B9) & _MASK
+    z = ((z ^ (z >> 27)) * 0x94D049BB133111EB) & _MASK
+    return z ^ (z >> 31)
+
+
+def hash_u64_scalar(seed: int, stream: int, index: int) -> int:
+    """:func:`hash_u64` for one index, in plain Python integers (no array overhead)."""
+    key = _mix_int((seed + 0x9E3779B97F4A7C15) & _MASK)
+    key = _mix_int(key ^ (stream & _MASK))
+    return _mix_int((key + (index & _MASK) * 0x9E3779B97F4A7C15) & _MASK)

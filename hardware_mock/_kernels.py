@@ -32,6 +32,11 @@ ANCHOR = 64
 """Longest run of samples between exact sin/cos evaluations in the kernel."""
 EPS_MAX = 1e-3
 """Largest second-order phase residual the recurrence accepts before re-anchoring."""
+#: float flags for the vectorised probe pass: FMA contraction and reassociation only
+#: (no 'nnan'/'ninf': the results must stay IEEE-correct).
+_FASTMATH = {"contract", "reassoc", "nsz", "arcp"}
+CHUNK = 512
+"""Samples per pass of the kernel (its scratch arrays stay in the L1/L2 cache)."""
 
 # indices into the scalar parameter vector
 (
@@ -102,7 +107,7 @@ def pack(model: RotorModel) -> tuple[np.ndarray, np.ndarray]:
     return p, tab
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _smoothstep(x: float) -> float:
     if x <= 0.0:
         return 0.0
@@ -111,21 +116,22 @@ def _smoothstep(x: float) -> float:
     return x * x * (3.0 - 2.0 * x)
 
 
-@njit(cache=True)
-def _edge(x: float, p: float) -> float:
-    """Scalar twin of :func:`hardware_mock.response.edge_shape`."""
+@njit(cache=True, error_model="numpy")
+def _edge(x: float, p: float, inv_p: float, inv_q: float) -> float:
+    """Scalar twin of :func:`hardware_mock.response.edge_shape` (``inv_p = 1/p``,
+    ``inv_q = 1/(1 − p)``)."""
     if x <= 0.0:
         return 0.0
     if x >= 1.0:
         return 1.0
     if x < p:
-        lo = x / p
+        lo = x * inv_p
         return p * lo * lo * (1.5 - 0.5 * lo)
-    hi = (1.0 - x) / (1.0 - p)
+    hi = (1.0 - x) * inv_q
     return 1.0 - (1.0 - p) * hi * hi * (1.5 - 0.5 * hi)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _bspline3(x: float) -> float:
     a = abs(x)
     if a < 1.0:
@@ -136,7 +142,7 @@ def _bspline3(x: float) -> float:
     return 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _whirl_mod(t: float, knots: np.ndarray, knot0: int, wdt: float) -> float:
     x = t / wdt
     base = math.floor(x)
@@ -147,7 +153,86 @@ def _whirl_mod(t: float, knots: np.ndarray, knot0: int, wdt: float) -> float:
     return mod
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
+def _whirl_cubic(xk: int, knots: np.ndarray, knot0: int) -> tuple[float, float, float, float]:
+    """Φ_mod on knot interval [xk, xk+1) as ``a0 + u(a1 + u(a2 + u a3))``, u = x − xk."""
+    g0 = knots[xk - 1 - knot0]
+    g1 = knots[xk - knot0]
+    g2 = knots[xk + 1 - knot0]
+    g3 = knots[xk + 2 - knot0]
+    # uniform cubic B-spline basis on one interval
+    a0 = (g0 + 4.0 * g1 + g2) / 6.0
+    a1 = (g2 - g0) / 2.0
+    a2 = (g0 - 2.0 * g1 + g2) / 2.0
+    a3 = (g3 - g0 + 3.0 * (g1 - g2)) / 6.0
+    return a0, a1, a2, a3
+
+
+@njit(cache=True, error_model="numpy", fastmath=_FASTMATH)
+def _probe_pass(
+    c0, m, c1, s1, cw, sw, omega, wn_inv, zeta2, wref_inv, tab,
+    c2, s2, c6, s6, hr, hi, sr, sr2, out,
+):  # fmt: skip
+    """Harmonics by multiplication, H(Ω), speed factors, then each probe's volts."""
+    for k in range(m):
+        a = c1[k]
+        b = s1[k]
+        cc2 = a * a - b * b
+        ss2 = 2.0 * a * b
+        cc4 = cc2 * cc2 - ss2 * ss2
+        ss4 = 2.0 * cc2 * ss2
+        c2[k] = cc2
+        s2[k] = ss2
+        c6[k] = cc4 * cc2 - ss4 * ss2
+        s6[k] = cc4 * ss2 + ss4 * cc2
+        w = omega[c0 + k]
+        om = w * wn_inv
+        om2 = om * om
+        dr = 1.0 - om2
+        di = zeta2 * om
+        g = om2 / (dr * dr + di * di)
+        hr[k] = g * dr
+        hi[k] = -g * di
+        q = w * wref_inv
+        sr[k] = q
+        sr2[k] = q * q
+    for r in range(4):
+        k1r = tab[r, C_K1R]
+        k1i = tab[r, C_K1I]
+        r1r = tab[r, C_R1R]
+        r1i = tab[r, C_R1I]
+        k2r = tab[r, C_K2R]
+        k2i = tab[r, C_K2I]
+        r2r = tab[r, C_R2R]
+        r2i = tab[r, C_R2I]
+        k6r = tab[r, C_K6R]
+        k6i = tab[r, C_K6I]
+        wr = tab[r, C_WR]
+        wi = tab[r, C_WI]
+        dc2 = tab[r, C_DC2]
+        dc1 = tab[r, C_DC1]
+        slope = tab[r, C_SLOPE]
+        rest = tab[r, C_REST]
+        row = out[r]
+        for k in range(m):
+            h_r = hr[k]
+            h_i = hi[k]
+            q2 = sr2[k]
+            p1r = k1r * h_r - k1i * h_i + r1r
+            p1i = k1r * h_i + k1i * h_r + r1i
+            p2r = k2r * q2 + r2r
+            p2i = k2i * q2 + r2i
+            disp = (
+                (p1r * c1[k] - p1i * s1[k])
+                + (p2r * c2[k] - p2i * s2[k])
+                + q2 * (k6r * c6[k] - k6i * s6[k])
+                + (wr * cw[k] - wi * sw[k])
+                + (dc2 * q2 + dc1 * sr[k])
+            )
+            row[c0 + k] = rest + slope * disp
+
+
+@njit(cache=True, error_model="numpy")
 def _synth_kernel(
     t: np.ndarray,
     theta: np.ndarray,
@@ -163,13 +248,19 @@ def _synth_kernel(
 ) -> None:
     """Probe and tach volts, sample by sample (see :func:`synthesise`).
 
-    ``e^{iθ}`` and the whirl's ``e^{iΦ}`` come from a recurrence anchored
-    exactly (sin/cos) at most every ``ANCHOR`` samples: with
-    ``δ = θ_{a+1} − θ_a`` and ``ε_j = θ_{a+j} − θ_a − jδ`` (second order),
-    ``e^{iθ_{a+j}} = e^{iθ_a} (e^{iδ})^j e^{iε_j}`` with a 4th-order series for
-    ``e^{iε}``.  Whenever ``|ε| > EPS_MAX`` (a kink in the profile, a low
-    sample rate, a fast spin-up) the recurrence re-anchors at that sample, so
-    the series error stays below ``EPS_MAX⁵/120 ≈ 1e-17``.
+    Work is done in chunks of ``CHUNK`` samples, in passes that keep the
+    arithmetic in straight loops the compiler vectorises:
+
+    1. ``e^{iθ}`` and the whirl's ``e^{iΦ}`` by a recurrence anchored exactly
+       (sin/cos) at most every ``ANCHOR`` samples: with ``δ = θ_{a+1} − θ_a``
+       and ``ε_j = θ_{a+j} − θ_a − jδ`` (second order),
+       ``e^{iθ_{a+j}} = e^{iθ_a} (e^{iδ})^j e^{iε_j}`` with a 4th-order series
+       for ``e^{iε}``.  Whenever ``|ε| > EPS_MAX`` (a kink in the profile, a
+       low sample rate, a fast spin-up) it re-anchors at that sample, so the
+       series error stays below ``EPS_MAX⁵/120 ≈ 1e-17``.
+    2. harmonics ``e^{2iθ}, e^{6iθ}`` by multiplication, the rigid-body
+       response ``H(Ω)``, the speed factors; then each probe's volts.
+    3. the tach.
     """
     n = t.size
     two_pi = 2.0 * math.pi
@@ -181,18 +272,35 @@ def _synth_kernel(
     wlo = p[P_WHIRL_LO]
     whi = p[P_WHIRL_HI]
     wtap_inv = 1.0 / p[P_WHIRL_TAPER]
-    wdt = p[P_WHIRL_DT]
+    wdt_inv = 1.0 / p[P_WHIRL_DT]
     idle = p[P_TACH_IDLE]
     swing = p[P_TACH_SWING]
     u0 = p[P_TACH_U0]
-    edge = p[P_TACH_EDGE]
-    fall = p[P_TACH_FALL]
+    inv_edge = 1.0 / p[P_TACH_EDGE]
+    inv_fall = 1.0 / p[P_TACH_FALL]
+    inv_u0 = 1.0 / u0
+    inv_1u0 = 1.0 / (1.0 - u0)
     duty = p[P_TACH_DUTY]
     half_win = math.pi + 0.5 * duty
     xoff = p[P_TACH_EXTRA]
     xw = p[P_TACH_EXTRA_W]
     faults = p[P_FAULTS] > 0.0
-    # rotor recurrence state
+    w_support_lo = wlo - 0.5 / wtap_inv
+    w_support_hi = whi + 0.5 / wtap_inv
+    c1 = np.empty(CHUNK)
+    s1 = np.empty(CHUNK)
+    cw = np.zeros(CHUNK)
+    sw = np.zeros(CHUNK)
+    ph = np.empty(CHUNK)
+    c2 = np.empty(CHUNK)
+    s2 = np.empty(CHUNK)
+    c6 = np.empty(CHUNK)
+    s6 = np.empty(CHUNK)
+    hr = np.empty(CHUNK)
+    hi = np.empty(CHUNK)
+    sr = np.empty(CHUNK)
+    sr2 = np.empty(CHUNK)
+    # rotor recurrence state (carried across chunks)
     ja = -ANCHOR
     th_a = 0.0
     d1 = 0.0
@@ -213,123 +321,141 @@ def _synth_kernel(
     wqi = 0.0
     wpr = 1.0
     wpi = 0.0
-    for i in range(n):
-        th = theta[i]
-        w = omega[i]
-        # ---- e^{iθ}
-        j = i - ja
-        eps = 0.0
-        if j < ANCHOR:
-            eps = (th - th_a) - j * d1
-        if j >= ANCHOR or abs(eps) > EPS_MAX:
-            ja = i
-            j = 0
+    for c0 in range(0, n, CHUNK):
+        m = min(CHUNK, n - c0)
+        # ---------------- pass 1a: e^{iθ} (serial recurrence)
+        for k in range(m):
+            i = c0 + k
+            th = theta[i]
+            j = i - ja
             eps = 0.0
-            th_a = th
-            zr = math.cos(th)
-            zi = math.sin(th)
-            d1 = theta[i + 1] - th if i + 1 < n else 0.0
-            qr = math.cos(d1)
-            qi = math.sin(d1)
-            pr = 1.0
-            pi_ = 0.0
-        eps2 = eps * eps
-        er = 1.0 - 0.5 * eps2 + eps2 * eps2 / 24.0
-        ei = eps * (1.0 - eps2 / 6.0)
-        tr = pr * er - pi_ * ei
-        ti = pr * ei + pi_ * er
-        c1 = zr * tr - zi * ti
-        s1 = zr * ti + zi * tr
-        npr = pr * qr - pi_ * qi
-        pi_ = pr * qi + pi_ * qr
-        pr = npr
-        c2 = c1 * c1 - s1 * s1
-        s2 = 2.0 * c1 * s1
-        c4 = c2 * c2 - s2 * s2
-        s4 = 2.0 * c2 * s2
-        c6 = c4 * c2 - s4 * s2
-        s6 = c4 * s2 + s4 * c2
-        # ---- rigid-body response H = Ω²/(1 − Ω² + 2iζΩ)
-        om = w * wn_inv
-        om2 = om * om
-        dr = 1.0 - om2
-        di = zeta2 * om
-        g = om2 / (dr * dr + di * di)
-        hr = g * dr
-        hi = -g * di
-        sr = w * wref_inv
-        sr2 = sr * sr
-        # ---- whirl e^{iΦ}, Φ = rθ + Φ_mod(t), inside its speed window only
-        cw = 0.0
-        sw = 0.0
-        env = _smoothstep((w - wlo) * wtap_inv + 0.5) * (
-            1.0 - _smoothstep((w - whi) * wtap_inv + 0.5)
-        )
-        if env > 0.0:
-            ph = ratio * th + _whirl_mod(t[i], knots, knot0, wdt)
-            wj = i - wja
-            weps = 0.0
-            if wactive and wj < ANCHOR:
-                weps = (ph - ph_a) - wj * e1
-            if (not wactive) or wj >= ANCHOR or abs(weps) > EPS_MAX:
-                wactive = True
-                wja = i
-                wj = 0
+            if j < ANCHOR:
+                eps = (th - th_a) - j * d1
+            if j >= ANCHOR or abs(eps) > EPS_MAX:
+                ja = i
+                eps = 0.0
+                th_a = th
+                zr = math.cos(th)
+                zi = math.sin(th)
+                d1 = theta[i + 1] - th if i + 1 < n else 0.0
+                qr = math.cos(d1)
+                qi = math.sin(d1)
+                pr = 1.0
+                pi_ = 0.0
+            eps2 = eps * eps
+            er = 1.0 - 0.5 * eps2 + eps2 * eps2 * (1.0 / 24.0)
+            ei = eps * (1.0 - eps2 * (1.0 / 6.0))
+            tr = pr * er - pi_ * ei
+            ti = pr * ei + pi_ * er
+            c1[k] = zr * tr - zi * ti
+            s1[k] = zr * ti + zi * tr
+            npr = pr * qr - pi_ * qi
+            pi_ = pr * qi + pi_ * qr
+            pr = npr
+        # ---------------- pass 1b: whirl e^{iΦ}·E(ω), only where the speed is in its window
+        wmin = omega[c0]
+        wmax = omega[c0]
+        for k in range(m):
+            wk = omega[c0 + k]
+            wmin = min(wmin, wk)
+            wmax = max(wmax, wk)
+        if wmax > w_support_lo and wmin < w_support_hi:
+            # Φ = rθ + Φ_mod(t); Φ_mod is one cubic per knot interval
+            x_first = t[c0] * wdt_inv
+            x_last = t[c0 + m - 1] * wdt_inv
+            xk = int(math.floor(x_first))
+            if xk == int(math.floor(x_last)):
+                a0, a1, a2, a3 = _whirl_cubic(xk, knots, knot0)
+                for k in range(m):
+                    u = t[c0 + k] * wdt_inv - xk
+                    ph[k] = ratio * theta[c0 + k] + (a0 + u * (a1 + u * (a2 + u * a3)))
+            else:
+                for k in range(m):
+                    x = t[c0 + k] * wdt_inv
+                    xkk = int(math.floor(x))
+                    a0, a1, a2, a3 = _whirl_cubic(xkk, knots, knot0)
+                    u = x - xkk
+                    ph[k] = ratio * theta[c0 + k] + (a0 + u * (a1 + u * (a2 + u * a3)))
+            for k in range(m):
+                i = c0 + k
+                w = omega[i]
+                env = _smoothstep((w - wlo) * wtap_inv + 0.5) * (
+                    1.0 - _smoothstep((w - whi) * wtap_inv + 0.5)
+                )
+                if env <= 0.0:
+                    wactive = False
+                    cw[k] = 0.0
+                    sw[k] = 0.0
+                    continue
+                phk = ph[k]
+                wj = i - wja
                 weps = 0.0
-                ph_a = ph
-                wzr = math.cos(ph)
-                wzi = math.sin(ph)
-                e1 = 0.0
-                if i + 1 < n:
-                    e1 = ratio * theta[i + 1] + _whirl_mod(t[i + 1], knots, knot0, wdt) - ph
-                wqr = math.cos(e1)
-                wqi = math.sin(e1)
-                wpr = 1.0
-                wpi = 0.0
-            weps2 = weps * weps
-            wer = 1.0 - 0.5 * weps2 + weps2 * weps2 / 24.0
-            wei = weps * (1.0 - weps2 / 6.0)
-            tr = wpr * wer - wpi * wei
-            ti = wpr * wei + wpi * wer
-            cw = env * (wzr * tr - wzi * ti)
-            sw = env * (wzr * ti + wzi * tr)
-            nw = wpr * wqr - wpi * wqi
-            wpi = wpr * wqi + wpi * wqr
-            wpr = nw
+                if wactive and wj < ANCHOR:
+                    weps = (phk - ph_a) - wj * e1
+                if (not wactive) or wj >= ANCHOR or abs(weps) > EPS_MAX:
+                    wactive = True
+                    wja = i
+                    weps = 0.0
+                    ph_a = phk
+                    wzr = math.cos(phk)
+                    wzi = math.sin(phk)
+                    e1 = 0.0
+                    if k + 1 < m:
+                        e1 = ph[k + 1] - phk
+                    elif i + 1 < n:
+                        x = t[i + 1] * wdt_inv
+                        xkk = int(math.floor(x))
+                        a0, a1, a2, a3 = _whirl_cubic(xkk, knots, knot0)
+                        u = x - xkk
+                        e1 = ratio * theta[i + 1] + (a0 + u * (a1 + u * (a2 + u * a3))) - phk
+                    wqr = math.cos(e1)
+                    wqi = math.sin(e1)
+                    wpr = 1.0
+                    wpi = 0.0
+                weps2 = weps * weps
+                wer = 1.0 - 0.5 * weps2 + weps2 * weps2 * (1.0 / 24.0)
+                wei = weps * (1.0 - weps2 * (1.0 / 6.0))
+                tr = wpr * wer - wpi * wei
+                ti = wpr * wei + wpi * wer
+                cw[k] = env * (wzr * tr - wzi * ti)
+                sw[k] = env * (wzr * ti + wzi * tr)
+                nw = wpr * wqr - wpi * wqi
+                wpi = wpr * wqi + wpi * wqr
+                wpr = nw
         else:
             wactive = False
-        for r in range(4):
-            k1r = tab[r, C_K1R]
-            k1i = tab[r, C_K1I]
-            p1r = k1r * hr - k1i * hi + tab[r, C_R1R]
-            p1i = k1r * hi + k1i * hr + tab[r, C_R1I]
-            p2r = tab[r, C_K2R] * sr2 + tab[r, C_R2R]
-            p2i = tab[r, C_K2I] * sr2 + tab[r, C_R2I]
-            disp = (
-                (p1r * c1 - p1i * s1)
-                + (p2r * c2 - p2i * s2)
-                + sr2 * (tab[r, C_K6R] * c6 - tab[r, C_K6I] * s6)
-                + (tab[r, C_WR] * cw - tab[r, C_WI] * sw)
-                + (tab[r, C_DC2] * sr2 + tab[r, C_DC1] * sr)
-            )
-            out[r, i] = tab[r, C_REST] + tab[r, C_SLOPE] * disp
-        # ---- tach: band-limited edges at θ ≡ 0 and θ ≡ 2π·duty
-        pulse = 0.0
-        if w > 0.0:
-            phi = th - two_pi * math.floor(th * inv_two_pi)
-            a = phi if phi < half_win else phi - two_pi
-            inv = 1.0 / (w * edge)
-            inv_f = 1.0 / (w * fall)
-            pulse = _edge(a * inv + u0, u0) - _edge((a - duty) * inv_f + 0.5, 0.5)
-            if faults:
-                krev = int(math.floor((th - a) * inv_two_pi + 0.5))
-                if missing[krev - rev0] != 0:
-                    pulse = 0.0
-                kb = int(math.floor(th * inv_two_pi))
-                if double[kb - rev0] != 0:
-                    b = phi - xoff
-                    pulse += _edge(b * inv + u0, u0) - _edge((b - xw) * inv_f + 0.5, 0.5)
-        out[4, i] = idle + swing * pulse
+            for k in range(m):
+                cw[k] = 0.0
+                sw[k] = 0.0
+        # ---------------- pass 2: harmonics, response, probe volts (vectorised)
+        _probe_pass(c0, m, c1, s1, cw, sw, omega, wn_inv, zeta2, wref_inv, tab,
+                    c2, s2, c6, s6, hr, hi, sr, sr2, out)
+        # ---------------- pass 3: tach, band-limited edges at θ ≡ 0 and θ ≡ 2π·duty
+        for k in range(m):
+            i = c0 + k
+            w = omega[i]
+            pulse = 0.0
+            if w > 0.0:
+                th = theta[i]
+                phi = th - two_pi * math.floor(th * inv_two_pi)
+                a = phi if phi < half_win else phi - two_pi
+                inv_w = 1.0 / w
+                inv = inv_w * inv_edge
+                inv_f = inv_w * inv_fall
+                pulse = _edge(a * inv + u0, u0, inv_u0, inv_1u0) - _edge(
+                    (a - duty) * inv_f + 0.5, 0.5, 2.0, 2.0
+                )
+                if faults:
+                    krev = int(math.floor((th - a) * inv_two_pi + 0.5))
+                    if missing[krev - rev0] != 0:
+                        pulse = 0.0
+                    kb = int(math.floor(th * inv_two_pi))
+                    if double[kb - rev0] != 0:
+                        b = phi - xoff
+                        pulse += _edge(b * inv + u0, u0, inv_u0, inv_1u0) - _edge(
+                            (b - xw) * inv_f + 0.5, 0.5, 2.0, 2.0
+                        )
+            out[4, i] = idle + swing * pulse
     for r in range(5, out.shape[0]):
         for i in range(n):
             out[r, i] = 0.0
@@ -386,7 +512,7 @@ def synthesise_reference(
     out[5:] = 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _add_bank_noise(
     out: np.ndarray, bank: np.ndarray, o1: np.ndarray, o2: np.ndarray, sigma: np.ndarray
 ) -> None:

@@ -199,6 +199,7 @@ class SpeedProfile:
         self.final_angle: float = th
         self._t0 = np.array([s.t0 for s in segs] or [0.0])
         self._w_max = w_max
+        self._q_cache: dict[tuple[int, float, float], np.ndarray] = {}
 
     # ------------------------------------------------------------ evaluation
     def _index(self, t: np.ndarray) -> np.ndarray:
@@ -236,6 +237,34 @@ class SpeedProfile:
                 theta[m] = _angle(seg, t[m])
                 omega[m] = _speed(seg, t[m])
         return theta, omega
+
+    def angle_speed_grid(
+        self, i0: int, n: int, fs: float
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Times ``(i0 + arange(n)) / fs`` with their angle and speed (fast path).
+
+        Same values as :meth:`angle_speed` to ~1e-10 rad; inside a coast-down
+        segment ``e^{−t/τ}`` comes from a cached geometric sequence instead of
+        one exponential per sample.
+        """
+        t = (i0 + np.arange(n)) / fs
+        if n and self.segments:
+            i_a = int(np.searchsorted(self._t0, t[0], side="right")) - 1
+            i_b = int(np.searchsorted(self._t0, t[-1], side="right")) - 1
+            seg = self.segments[i_a] if i_a >= 0 else None
+            if seg is not None and i_a == i_b and seg.kind == "coast" and t[-1] < self.end_s:
+                tau = seg.param
+                key = (n, fs, tau)
+                q = self._q_cache.get(key)
+                if q is None:
+                    q = np.exp(-np.arange(n) / (fs * tau))
+                    self._q_cache.clear()
+                    self._q_cache[key] = q
+                e = math.exp(-(i0 / fs - seg.t0) / tau) * q
+                theta = seg.theta0 + (seg.omega0 * tau) * (1.0 - e)
+                return t, theta, seg.omega0 * e
+        theta, omega = self.angle_speed(t)
+        return t, theta, omega
 
     def speed(self, t_s: np.ndarray) -> np.ndarray:
         """Speed ω (rad/s) at times ``t_s``."""

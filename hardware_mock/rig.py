@@ -39,7 +39,7 @@ from typing import Literal
 import numpy as np
 
 from hardware_mock import _kernels
-from hardware_mock._hashing import hash_u64
+from hardware_mock._hashing import hash_u64_scalar
 from hardware_mock.profile import SpeedProfile
 from hardware_mock.response import ORDERS, STREAM_NOISE, TWO_PI, RotorModel
 from hardware_mock.scenario import SCENARIOS, Scenario
@@ -424,16 +424,15 @@ class SimulatedRig:
             with self._lock:
                 if self._bank is None:
                     self._bank = bank
-        h = hash_u64(self.seed, STREAM_NOISE, m * 16 + np.arange(out.shape[0]))
-        mask = np.uint64((1 << _BANK_BITS) - 1)
-        o1 = (h & mask).astype(np.int64)
-        o2 = ((h >> np.uint64(_BANK_BITS)) & mask).astype(np.int64)
-        _kernels.add_bank_noise(out, self._bank, o1, o2, sigma)
+        mask = (1 << _BANK_BITS) - 1
+        hs = [hash_u64_scalar(self.seed, STREAM_NOISE, m * 16 + c) for c in range(out.shape[0])]
+        offsets = np.array([[h & mask for h in hs], [(h >> _BANK_BITS) & mask for h in hs]])
+        # offsets < 2**20 and the bank holds 2**20 + TILE numbers: always in range
+        _kernels._add_bank_noise(out, self._bank, offsets[0], offsets[1], sigma)
 
     def _synth_tile(self, m: int) -> np.ndarray:
         """All channels of tile ``m`` (volts, unclipped, with noise)."""
-        t = self._tile_times(m)
-        theta, omega = self.profile.angle_speed(t)
+        t, theta, omega = self.profile.angle_speed_grid(m * TILE, TILE, self.sample_rate_hz)
         out = np.empty((self.n_channels, TILE))
         if self.use_kernel:
             _kernels.synthesise(self.model, t, theta, omega, out)
