@@ -1,0 +1,72 @@
+"""Golden-master reference results of the simulator (``reference.json``).
+
+Regenerate for review (then inspect ``git diff sim_bridge/golden/reference.json``)::
+
+    python -m sim_bridge.golden --regenerate
+
+The cases are small and deterministic: plain-journal loads, the static
+equilibrium of the ``rig`` bearing at 60 krpm and a 90 krpm orbit's 1X phasors.
+tests/sim_bridge/test_golden.py recomputes them and compares.
+"""
+
+from __future__ import annotations
+
+import json
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+__all__ = ["REFERENCE", "compute", "load"]
+
+REFERENCE = Path(__file__).with_name("reference.json")
+
+JOURNAL_CASES = [(0.5, 0.3), (1.0, 0.6), (3.0, 0.6), (10.0, 0.8)]  # (Λ, ε) at L/D = 1
+
+
+def compute() -> dict[str, Any]:
+    """Recompute every golden quantity (SI units unless the key says otherwise)."""
+    import numpy as np
+
+    from sim_bridge.journal import plain_journal
+    from sim_bridge.orbit import simulate_speed, static_state
+    from sim_bridge.outputs import phasor_1x
+    from sim_bridge.params import load_config
+
+    out: dict[str, Any] = {"journal_ld1": []}
+    for lam, eps in JOURNAL_CASES:
+        r = plain_journal(lam, eps, 1.0)
+        out["journal_ld1"].append({"bearing_number": lam, "eccentricity": eps, "load": r.load,
+                                   "attitude_deg": r.attitude_deg})
+    rig = load_config("rig")
+    st = static_state(rig, 60_000.0)
+    out["rig_static_60krpm"] = {"q": [float(v) for v in st.q],
+                                "pad_load_n": [float(v) for v in st.pad_load_n]}
+    run = simulate_speed(rig, 90_000.0, revs=40, keep_revs=10)
+    X, Y = phasor_1x(run)
+    out["rig_orbit_90krpm_40revs"] = {
+        "status": run.status, "x_1x_re": X.real, "x_1x_im": X.imag, "y_1x_re": Y.real,
+        "y_1x_im": Y.imag, "min_film_m": run.min_film_m,
+        "mean_x_m": float(np.mean(run.rotor_x_m)), "mean_y_m": float(np.mean(run.rotor_y_m))}
+    return out
+
+
+def load() -> dict[str, Any]:
+    return json.loads((resources.files("sim_bridge") / "golden" / "reference.json").read_text())
+
+
+def main(argv: list[str] | None = None) -> int:
+    import argparse
+
+    ap = argparse.ArgumentParser(prog="python -m sim_bridge.golden",
+                                 description="Recompute the simulator's golden master.")
+    ap.add_argument("--regenerate", action="store_true",
+                    help=f"overwrite {REFERENCE} (review the diff before committing)")
+    args = ap.parse_args(argv)
+    data = compute()
+    text = json.dumps(data, indent=2, sort_keys=True) + "\n"
+    if args.regenerate:
+        REFERENCE.write_text(text)
+        print(f"wrote {REFERENCE}")
+    else:
+        print(text)
+    return 0

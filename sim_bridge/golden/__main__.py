@@ -1,0 +1,3 @@
+from sim_bridge.golden import main
+
+raise SystemExit(main())
