@@ -317,6 +317,11 @@ def auto_range(
     cores = [(i, *line(i, i + core_len - 1)) for i in range(n - core_len + 1)]
     steepest = max(abs(c[1]) for c in cores)
     candidates = [c for c in cores if abs(c[1]) >= 0.5 * steepest and c[1] != 0]
+    if not candidates:
+        raise CalibrationInputError(
+            f"the voltage does not change with the gap ({points[0].label} to "
+            f"{points[-1].label} all read {v[0]:+.3f} V): is the probe connected?"
+        )
     dof = math.sqrt(core_len / (core_len - 2)) if core_len > 2 else 1.0
     noise = float(np.median([c[4] for c in candidates])) * dof
 

@@ -172,3 +172,19 @@ def test_calibrate___previous_given___comparison_in_result() -> None:
     res = calibrate(_points(seed=2), previous=("FH-old", "2026-01-01T00:00:00+00:00", 10.0))
     assert res.comparison is not None
     assert res.comparison.change_pct == pytest.approx(100 * (res.fit.gain_v_per_mm - 10) / 10)
+
+
+def test_auto_range___flat_voltages___refused_as_no_response() -> None:
+    with pytest.raises(CalibrationInputError, match=r"the voltage does not change with the gap "
+                                                    r"\(point 1 to point 4 all read \+1\.000 V\)"):
+        calibrate(points_from_gaps([0.1, 0.2, 0.3, 0.4], [1.0, 1.0, 1.0, 1.0]))
+
+
+def test_acceptance___mistyped_middle_point___never_accepted() -> None:
+    for seed in range(10):
+        pts = _points(seed=seed)
+        bad = list(pts)
+        p = pts[9]
+        bad[9] = type(p)(p.index, p.gap_mm, p.volts + 0.5, p.micrometer_mm)  # 46 µm of gap off
+        res = calibrate(bad)
+        assert not res.decision.accepted, seed
