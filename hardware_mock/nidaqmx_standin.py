@@ -72,7 +72,7 @@ class RealClock:
 
 @dataclass(frozen=True)
 class Segment:
-    """Samples ``[first, ...)`` of what the program read come from source index ``source_start``."""
+    """Read samples ``[first, ...)`` come from source index ``source_start`` on."""
 
     first: int
     source_start: int

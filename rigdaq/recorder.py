@@ -109,6 +109,7 @@ class Recorder:
         self.disk_free_bytes = math.nan
         self.speed_hz = math.nan
         self.closed = False
+        self._write_failed = False
         self._lost_in_file = 0  # stream samples never stored (recorder overrun)
         self._n_gaps_seen = len(ring.gaps)
         self._old_gaps = [g for g in ring.gaps if g.index > self.r0]
@@ -117,7 +118,9 @@ class Recorder:
     # ------------------------------------------------------------ control
     def start(self) -> None:
         """Start the thread."""
-        self._check_disk()
+        if not self._check_disk():
+            self._close()  # refuse to start on a (nearly) full disk; the file is empty, valid
+            return
         self._thread.start()
 
     def request(self, req: SnapshotRequest) -> None:
@@ -171,7 +174,7 @@ class Recorder:
     # ----------------------------------------------------------- the loop
     def _run(self) -> None:
         last_disk = time.monotonic()
-        last_speed = self.cursor
+        last_speed = self.cursor  # stream index of the last speed check
         chunk = max(1, round(0.1 * self.fs))
         try:
             while True:
@@ -184,9 +187,10 @@ class Recorder:
                     continue
                 end = min(self.ring.end, target, self.cursor + 10 * chunk)
                 self._write_until(end)
-                if self._speed is not None and self.cursor - last_speed >= chunk:
-                    last_speed = self.cursor
-                    self._speed_check()
+                # Speed steps are checked every 0.1 s of signal, also when catching up.
+                while self._speed is not None and self.cursor - last_speed >= chunk:
+                    last_speed += chunk
+                    self._speed_check(last_speed)
                 if self._timed is not None:
                     for r in self._timed.due(self.cursor):
                         self._pending.append(r)
@@ -197,6 +201,7 @@ class Recorder:
                     if not self._check_disk():
                         break
         except Exception as exc:
+            self._write_failed = True
             self.last_error = f"recording stopped: {self.path}: {type(exc).__name__}: {exc}"
             log.error("%s", self.last_error)
             self._on_event("error", self.last_error)
@@ -266,12 +271,13 @@ class Recorder:
     def _add_gap(self, lost: int, reason: str) -> None:
         self.gaps.append(self.writer.add_gap(lost, reason))
 
-    def _speed_check(self) -> None:
-        n = min(self.snap_n, self.cursor - self.r0)
+    def _speed_check(self, end: int) -> None:
+        """Speed on the snapshot-long tach window ending at stream index ``end``."""
+        n = min(self.snap_n, end - self.r0)
         if n < self.snap_n or self.tach_row is None or self._speed is None:
             return
         try:
-            raw = self.ring.read(self.cursor - n, n)[self.tach_row].astype(np.float64)
+            raw = self.ring.read(end - n, n)[self.tach_row].astype(np.float64)
         except LookupError:
             return
         est = estimate_speed(raw, self.fs, self.tach)
@@ -279,7 +285,10 @@ class Recorder:
         if not self._speed_step_on:
             self._speed.reference_hz = math.nan  # mark afresh when switched on again
             return
-        req = self._speed.update(self.cursor, est.speed_hz)
+        if est.message:
+            # Missing/extra pulses or a stuck tach: not a speed to mark a Bode point at.
+            return
+        req = self._speed.update(end, est.speed_hz)
         if req is not None:
             self._pending.append(req)
 
@@ -290,7 +299,9 @@ class Recorder:
                 start = max(0, self._file_index(r.start))
                 stop = min(self._file_index(r.stop), self.writer.n_samples)
                 if stop > start:
-                    label = r.label if r.stop <= self.cursor else (r.label + " (truncated)").strip()
+                    label = r.label
+                    if r.stop > self.cursor:
+                        label = (label + " (truncated)").strip()
                     self.writer.add_snapshot(start, stop, r.reason, label, r.sync_hz)
                     self.snapshots.append(Snapshot(start, stop, r.reason, label, r.sync_hz))
             else:
@@ -319,7 +330,7 @@ class Recorder:
                 self._flush_pending(final=True)
         except Exception as exc:  # the snapshots are lost, the data are not
             self.last_error = self.last_error or f"recording: marking snapshots failed: {exc}"
-        failed = bool(self.last_error)
+        failed = self._write_failed
         try:
             if failed and hasattr(self.writer, "abort"):
                 # After a write failure: close without another write; the file

@@ -46,27 +46,7 @@ from pathlib import Path
 from typing import Any
 
 from postproc.model import RIG_ZETA_DEG, ChannelInfo, RigMetadata
-
-try:  # the dsp engineer's class; same fields until it lands
-    from postproc.tach import TachSettings
-except ImportError:  # pragma: no cover - removed once postproc.tach exists
-
-    @dataclass(frozen=True)
-    class TachSettings:  # type: ignore[no-redef]
-        """Stand-in with the fields of ``postproc.tach.TachSettings`` (contract §3)."""
-
-        offset_v: float = 4.8
-        threshold_v: float = 1.5
-        scale: float = 5.0
-        hysteresis_v: float = 0.3
-        min_pulse_s: float = 20e-6
-
-        def __post_init__(self) -> None:
-            for key in ("offset_v", "threshold_v", "scale", "hysteresis_v", "min_pulse_s"):
-                if not math.isfinite(getattr(self, key)):
-                    raise ValueError(f"tach.{key} must be finite")
-            if self.hysteresis_v < 0 or self.min_pulse_s < 0:
-                raise ValueError("tach.hysteresis_v and tach.min_pulse_s must be >= 0")
+from postproc.tach import TachSettings
 
 __all__ = [
     "AI_LINES",

@@ -152,7 +152,8 @@ class NidaqmxBackend:
                 )
                 chan.ai_coupling = Coupling.DC
             # Continuous mode: samps_per_chan sizes the input buffer.
-            want_buffer = max(round(d.buffer_s * self._requested), 4 * self._block_for(self._requested))
+            want_buffer = max(round(d.buffer_s * self._requested),
+                              4 * self._block_for(self._requested))
             self._task.timing.cfg_samp_clk_timing(
                 self._requested,
                 sample_mode=AcquisitionType.CONTINUOUS,

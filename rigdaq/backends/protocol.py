@@ -115,7 +115,9 @@ class Pacer:
         sleep: Callable[[float], None] = time.sleep,
     ) -> None:
         if not speed > 0:
-            raise ValueError(f"speed must be > 0 (1 = real time, inf = as fast as possible), got {speed}")
+            raise ValueError(
+                f"speed must be > 0 (1 = real time, inf = as fast as possible), got {speed}"
+            )
         self.rate = float(sample_rate_hz) * float(speed)
         self._clock = clock
         self._sleep = sleep

@@ -1,4 +1,4 @@
-"""Acquisition engine on the mock and replay backends: continuous recording, snapshots, failures."""
+"""Acquisition engine on the mock and replay backends: recording, snapshots, failures."""
 
 from __future__ import annotations
 
