@@ -42,8 +42,10 @@ REFERENCE_SPEED_RPM = 120_000.0
 
 def _pair(name: str, value: Any, n: int = 2) -> tuple[float, ...]:
     try:
+        if isinstance(value, str):
+            raise TypeError
         out = tuple(float(v) for v in value)
-    except TypeError:
+    except (TypeError, ValueError):
         raise ValueError(f"Scenario.{name} must be a sequence of {n} numbers, got {value!r}") from None
     if len(out) != n:
         raise ValueError(f"Scenario.{name} must have {n} values, got {len(out)}: {value!r}")
@@ -264,6 +266,12 @@ class Scenario:
             object.__setattr__(self, name, _pair(name, getattr(self, name), n))
         for f in fields(self):
             v = getattr(self, f.name)
+            numeric = isinstance(f.default, float) or f.name == "duration_s"
+            if numeric and v is not None:
+                if isinstance(v, bool) or not isinstance(v, (int, float)):
+                    raise ValueError(f"Scenario.{f.name} must be a number, got {v!r}")
+                v = float(v)
+                object.__setattr__(self, f.name, v)
             if isinstance(v, float) and not math.isfinite(v):
                 raise ValueError(f"Scenario.{f.name} must be finite, got {v}")
         self._check()

@@ -1,0 +1,158 @@
+"""SimulatedRig's interface: channels, read/stream arguments, real-time pacing, noise."""
+
+from __future__ import annotations
+
+import dataclasses
+import threading
+import time
+
+import numpy as np
+import pytest
+
+from hardware_mock import SCENARIOS, TILE, SimulatedRig
+from postproc.model import RIG_ZETA_DEG
+
+
+def test_channels___rig_channel_map_with_the_mocks_gains_and_inversion():
+    rig = SimulatedRig("coastdown", spare_channels=2)
+    names = [c.name for c in rig.channels]
+    assert names == ["FH", "FV", "RH", "RV", "TACH", "AI5", "AI6"]
+    assert rig.n_channels == 7
+    sc = rig.scenario
+    for r, ch in enumerate(rig.channels[:4]):
+        assert ch.inverted == ch.role.endswith("H")
+        assert ch.probe_gain_v_per_m == pytest.approx(sc.probe_gain_v_per_mm[r] * 1e3)
+        assert ch.sensor_angle_deg == RIG_ZETA_DEG[ch.role]
+        assert ch.physical_channel == f"Dev1/ai{r}"
+
+
+def test_channels___at_rest___volts_give_the_gap_and_zero_displacement():
+    sc = dataclasses.replace(SCENARIOS["coastdown"], probe_noise_um=0.0, runout_1x_um=(0.0, 0.0),
+                             runout_2x_um=(0.0, 0.0))
+    rig = SimulatedRig(sc)
+    v = rig.read(0, 100)  # pre-roll: at rest
+    for r, ch in enumerate(rig.channels[:4]):
+        # a negative proximitor voltage proportional to the gap (~ -4.9 V at 0.45 mm)
+        assert np.allclose(v[r], -sc.probe_gap_mm[r] * sc.probe_gain_v_per_mm[r], atol=1e-12)
+        assert np.allclose(ch.gap_m(v[r]), sc.probe_gap_mm[r] * 1e-3, rtol=1e-12)
+        assert np.allclose(ch.to_displacement_m(v[r]), 0.0, atol=1e-15)
+
+
+def test_channels___horizontal_volts_fall_and_vertical_rise_with_plus_x_plus_y():
+    rig = SimulatedRig("dwell")
+    pc = rig.model.probes
+    dx = 1e-6
+    assert rig.model.probe_volts(np.array([dx]), 0)[0] - pc[0].rest_v < 0  # FH at −X: gap grows
+    assert rig.model.probe_volts(np.array([dx]), 1)[0] - pc[1].rest_v > 0  # FV at +Y: gap shrinks
+    for r, ch in enumerate(rig.channels[:4]):
+        v = rig.model.probe_volts(np.array([dx]), r)
+        assert ch.to_displacement_m(v)[0] == pytest.approx(dx, rel=1e-9)
+
+
+def test_spare_channels___white_noise_of_the_stated_rms_only():
+    rig = SimulatedRig("dwell", spare_channels=3)
+    v = rig.read(100_000, 50_000)
+    for row in v[5:]:
+        assert abs(row.mean()) < 5 * 1e-3 / np.sqrt(row.size)
+        assert row.std() == pytest.approx(1e-3, rel=0.03)
+    assert not np.array_equal(v[5], v[6])
+
+
+@pytest.mark.parametrize(("start", "n", "match"), [(-1, 10, "start"), (0, -1, "n"),
+                                                    (1.5, 10, "start"), (True, 10, "start")])
+def test_read___bad_arguments___raise_naming_them(start, n, match):
+    rig = SimulatedRig("dwell")
+    with pytest.raises(ValueError, match=rf"read\(\): {match} must be an int >= 0"):
+        rig.read(start, n)
+
+
+def test_read___zero_samples_and_beyond_the_end___shapes_and_rest():
+    rig = SimulatedRig("coastdown_short")
+    assert rig.read(5, 0).shape == (5, 0)
+    far = rig.read(rig.n_samples * 3, 10)
+    assert far.shape == (5, 10) and np.all(np.abs(far[4] + 4.78) < 0.1)
+
+
+def test_stream___blocks_cover_the_range_with_a_short_last_block():
+    rig = SimulatedRig("coastdown_short")
+    blocks = list(rig.stream(30_000, start=10, stop=100_010))
+    assert [b[0] for b in blocks] == [10, 30_010, 60_010, 90_010]
+    assert [b[1].shape[1] for b in blocks] == [30_000, 30_000, 30_000, 10_000]
+    whole = np.concatenate([b for _, b in blocks], axis=1)
+    assert np.array_equal(whole, rig.read(10, 100_000))
+    full = list(SimulatedRig("coastdown_short").stream(1_000_000))
+    assert sum(b.shape[1] for _, b in full) == rig.n_samples
+    with pytest.raises(ValueError, match="block_samples must be > 0"):
+        next(rig.stream(0))
+    with pytest.raises(ValueError, match="need 0 <= start <= stop"):
+        next(rig.stream(10, start=50, stop=20))
+
+
+def test_stream_realtime___released_on_schedule_without_drift():
+    rig = SimulatedRig("coastdown_short")
+    fs = rig.sample_rate_hz
+    block = 2_000  # 20 ms
+    t0 = time.monotonic()
+    lateness = []
+    for start, blk in rig.stream(block, realtime=True, stop=40 * block):  # 0.8 s
+        due = t0 + (start + blk.shape[1]) / fs
+        now = time.monotonic()
+        assert now >= due - 1e-3  # never early (1 ms for the reference taken before)
+        lateness.append(now - due)
+    # no drift: the last block is no later than a scheduling hiccup, whatever happened before
+    # (a loaded 2-core machine can delay a single wake-up by tens of ms)
+    assert lateness[-1] < 0.1
+    assert time.monotonic() - t0 == pytest.approx(0.8, abs=0.15)
+
+
+def test_read___concurrent_threads___same_values_as_a_single_reader():
+    rig = SimulatedRig("coastdown")
+    starts = [int(s) for s in np.linspace(0, 3_000_000, 12)]
+    ref = {s: SimulatedRig("coastdown").read(s, 3 * TILE + 17) for s in starts}
+    got: dict[int, np.ndarray] = {}
+
+    def work(ss):
+        for s in ss:
+            got[s] = rig.read(s, 3 * TILE + 17)
+
+    threads = [threading.Thread(target=work, args=(starts[k::3],)) for k in range(3)]
+    for th in threads:
+        th.start()
+    for th in threads:
+        th.join()
+    for s in starts:
+        assert np.array_equal(got[s], ref[s])
+
+
+@pytest.mark.parametrize("mode", ["bank", "independent"])
+def test_noise___gaussian_white_unit_and_independent_between_channels_and_tiles(mode):
+    rig = SimulatedRig("dwell", noise=mode, spare_channels=1)
+    tiles = [rig._noise_tile(m, c) for m in range(40) for c in range(6)]
+    x = np.concatenate(tiles)
+    n = x.size  # ~2e6
+    assert abs(x.mean()) < 5 / np.sqrt(n)
+    assert x.std() == pytest.approx(1.0, abs=5 * np.sqrt(2 / n))
+    kurt = np.mean(x**4) / np.mean(x**2) ** 2
+    assert kurt == pytest.approx(3.0, abs=5 * np.sqrt(96 / n))  # Gaussian, not uniform/sum
+    for lag in (1, 2, 3, 100):
+        assert abs(np.corrcoef(x[:-lag], x[lag:])[0, 1]) < 5 / np.sqrt(n)
+    # zero-lag correlation between channels of the same tile and between neighbouring tiles
+    a = np.array(tiles).reshape(40, 6, TILE)
+    for c1, c2 in ((0, 1), (0, 4), (2, 5)):
+        rho = np.corrcoef(a[:, c1].ravel(), a[:, c2].ravel())[0, 1]
+        assert abs(rho) < 5 / np.sqrt(40 * TILE)
+    rho_t = np.corrcoef(a[:-1, 0].ravel(), a[1:, 0].ravel())[0, 1]
+    assert abs(rho_t) < 5 / np.sqrt(39 * TILE)
+
+
+def test_noise___same_seed_same_noise_whatever_the_mode_instance():
+    a = SimulatedRig("dwell", seed=7)._noise_tile(5, 2)
+    b = SimulatedRig("dwell", seed=7)._noise_tile(5, 2)
+    c = SimulatedRig("dwell", seed=8)._noise_tile(5, 2)
+    assert np.array_equal(a, b) and not np.array_equal(a, c)
+
+
+def test_numpy_reference_path___same_volts_as_the_kernel_path():
+    a = SimulatedRig("coastdown_faults", seed=2).read(3_000_000, 10_000)
+    b = SimulatedRig("coastdown_faults", seed=2, use_kernel=False).read(3_000_000, 10_000)
+    assert np.max(np.abs(a - b)) < 1e-9
