@@ -176,3 +176,44 @@ def test_probe_gains___store_has_records___gains_and_ids_set():
     assert s.channel("FV").probe_gain_v_per_m == 11_000.0
     assert "no accepted calibration" in report["FV"]
     assert "no probe id" in report["RH"]
+
+
+def test_probe_gains___real_calibration_store___gain_and_record_id_from_latest_accepted(
+    tmp_path,
+):
+    import calibration
+
+    if not hasattr(calibration, "CalibrationStore"):
+        pytest.skip(f"'import calibration' finds {calibration.__file__}: the test package "
+                    "tests/calibration/__init__.py shadows the real calibration package "
+                    "(pytest puts tests/ on sys.path for tests/conftest.py)")
+    from calibration import CalibrationStore
+    from calibration.fit import calibrate
+    from calibration.points import points_from_micrometer
+    from calibration.records import CalibrationRecord
+    from hardware_mock.probe_stage import ProbeCurve, ProbeStage
+
+    stage = ProbeStage(ProbeCurve(gain_v_per_mm=10.7), seed=3)
+    stage.set_shim(0.0127)
+    readings, volts = [], []
+    for k in range(22):
+        if k:
+            stage.step(0.1)
+        readings.append(round(stage.reading_mm, 4))
+        volts.append(stage.multimeter_v())
+    pts = points_from_micrometer(readings, volts, initial_gap_mm=0.0127)
+    rec = CalibrationRecord.from_result(calibrate(pts), probe_id="FV-77", channel="FV")
+    store = CalibrationStore(tmp_path)
+    store.save(rec)
+    accepted = store.latest_accepted("FV-77")
+    assert accepted is not None  # the default probe curve passes the acceptance rules
+
+    s = AppSettings()
+    s.channel("FV").probe_id = "FV-77"
+    report = dict(probe_gains_from_calibration(s, store))
+    assert s.channel("FV").probe_gain_v_per_m == pytest.approx(accepted.gain_v_per_m)
+    # the fit recovers the simulated probe's 10.7 V/mm within 1 %
+    assert s.channel("FV").probe_gain_v_per_m == pytest.approx(10_700.0, rel=0.01)
+    assert s.channel("FV").calibration_id == accepted.id
+    assert accepted.id in report["FV"]
+    assert s.channel_infos()[1].calibration_id == accepted.id
