@@ -58,6 +58,7 @@ __all__ = [
     "fit_line",
     "range_from_drop",
     "range_from_gaps",
+    "suspect_points",
 ]
 
 VERNIER_MM = 0.005
@@ -431,6 +432,36 @@ def _gain_change(g: np.ndarray, v: np.ndarray, slope: float) -> tuple[float, flo
     return float(change / scale), float(se / abs(scale)) if math.isfinite(se) else math.inf
 
 
+def suspect_points(points: Sequence[CalPoint], gain_v_per_mm: float, *,
+                   resolution_mm: float = VERNIER_MM) -> list[tuple[CalPoint, float]]:
+    """Points that stick out from both neighbours like a mistyped entry.
+
+    Each interior point is compared with the chord through its neighbours.
+    A spike departs by ``e`` while both neighbours depart the other way (by
+    about ``e/2``); curvature (near contact, saturation) moves neighbours the
+    same way.  Flagged: both neighbours depart the other way by at least
+    ``|e|/4``, and ``|e|`` is above both 4 vernier divisions (20 µm of gap)
+    and 6 × the robust scale of all departures.  The first two and last two
+    points are not judged (their neighbours lack a chord).
+
+    Returns ``(point, departure_v)`` pairs.
+    """
+    if len(points) < 4:
+        return []
+    g = np.array([p.gap_mm for p in points])
+    v = np.array([p.volts for p in points])
+    w = (g[2:] - g[1:-1]) / (g[2:] - g[:-2])
+    e = v[1:-1] - (w * v[:-2] + (1.0 - w) * v[2:])
+    scale = 1.4826 * float(np.median(np.abs(e))) / math.sqrt(1.5)
+    limit = max(4 * resolution_mm * gain_v_per_mm, 6.0 * scale)
+    out = []
+    for k in range(1, e.size - 1):  # points 3 … n-2: both neighbours have a chord too
+        spike = all(-e[j] * np.sign(e[k]) >= 0.25 * abs(e[k]) for j in (k - 1, k + 1))
+        if abs(e[k]) > limit and spike:
+            out.append((points[k + 1], float(e[k])))
+    return out
+
+
 def decide(points: Sequence[CalPoint], rng: RangeChoice, fit: LineFit,
            criteria: Criteria = Criteria()) -> Decision:
     """Apply the acceptance :class:`Criteria` to a fitted range."""
@@ -471,6 +502,9 @@ def decide(points: Sequence[CalPoint], rng: RangeChoice, fit: LineFit,
         reason = "rejected: " + "; ".join(c.text for c in failed)
     else:
         reason = "accepted: " + "; ".join(c.text for c in checks)
+    for p, dep in suspect_points(points, gain):
+        reason += (f"; note: {p.label} departs from its neighbours by {dep:+.3f} V "
+                   f"({abs(dep) / gain * 1e3:.0f} µm of gap): mistyped or misread?")
     return Decision(not failed, reason, checks)
 
 

@@ -731,6 +731,10 @@ class ResultPage(QtWidgets.QWizardPage):
             item = QtWidgets.QListWidgetItem(("✔ " if c["passed"] else "✘ ") + c["text"])
             item.setForeground(QtGui.QColor("#2e7d32" if c["passed"] else "#c62828"))
             self.checks.addItem(item)
+        for note in self.record.reason.split("; note: ")[1:]:
+            item = QtWidgets.QListWidgetItem("⚠ " + note)
+            item.setForeground(QtGui.QColor("#b26a00"))
+            self.checks.addItem(item)
         prev = self.record.previous
         self.comparison.setText("Previous calibration: " + (
             prev["text"] if prev else "none accepted for this probe"))

@@ -188,3 +188,14 @@ def test_acceptance___mistyped_middle_point___never_accepted() -> None:
         bad[9] = type(p)(p.index, p.gap_mm, p.volts + 0.5, p.micrometer_mm)  # 46 µm of gap off
         res = calibrate(bad)
         assert not res.decision.accepted, seed
+        assert "note: point 10 departs from its neighbours by +0." in res.decision.reason
+        assert res.decision.reason.count("note:") == 1
+
+
+def test_suspect_points___clean_and_bent_probes___none_flagged() -> None:
+    # curvature (droop, knee, bend) moves neighbours the same way: never a spike
+    for curve in (ProbeCurve(), ProbeCurve(bend_per_mm=0.15)):
+        for plan in PLANS:
+            for seed in range(10):
+                res = calibrate_stage(curve, seed=seed, method=plan[0], step_mm=plan[1], n=plan[2])
+                assert "note:" not in res.decision.reason, (curve, plan, seed)

@@ -167,3 +167,22 @@ def test_wizard___meter_hook___prefills_typed_voltage_after_reading(qtbot, tmp_p
     page.reading.editingFinished.emit()
     # the stage moved to 0.51 mm of gap: the meter reads about -(0.8 + 10.8 * 0.51) V
     assert float(page.volts.text()) == pytest.approx(-(0.8 + 10.8 * 0.5127), abs=0.05)
+
+
+def test_wizard___mistyped_voltage___verdict_lists_the_suspect_point(qtbot, tmp_path):
+    wiz, sim, store, _ = _wizard(qtbot, tmp_path)
+    wiz.setup_page.probe.setCurrentText("FH-0421")
+    wiz.next()
+    wiz.next()
+    page = wiz.points_page
+    for k in range(20):
+        page.reading.setValue(5.0 + 0.1 * k)
+        sim["on_reading"](page.reading.value())
+        v = sim["multimeter"]() + (0.5 if k == 9 else 0.0)  # point 10 typed 0.5 V off
+        page.volts.setText(f"{v:.3f}")
+        assert page.record_point(), page.error.text()
+    wiz.next()
+    wiz.next()
+    items = [wiz.result_page.checks.item(i).text() for i in range(wiz.result_page.checks.count())]
+    assert wiz.result_page.verdict.text() == "REJECTED"
+    assert any(t.startswith("⚠ point 10 departs from its neighbours") for t in items)
