@@ -106,6 +106,7 @@ def main(argv: list[str] | None = None) -> int:
         window.live.stop()  # freeze the views at this speed; the recording goes on
         _wait(app, 0.3)
         window.refresh_status()
+        window._status_every = 10**9  # and freeze the status panel at the same moment
         args.out.mkdir(parents=True, exist_ok=True)
         for stem, view in SHOTS.items():
             window.show_view(view)

@@ -172,6 +172,7 @@ class DaqTab(QtWidgets.QWidget):
         self.controller = controller
         s = controller.settings
         form = QtWidgets.QFormLayout(self)
+        form.setFieldGrowthPolicy(QtWidgets.QFormLayout.FieldGrowthPolicy.FieldsStayAtSizeHint)
         self.backend = QtWidgets.QLabel(f"<b>{backend_text}</b>")
         form.addRow("Backend in use:", self.backend)
         self.device = QtWidgets.QLineEdit(s.daq.device)
@@ -441,19 +442,26 @@ class TachTab(QtWidgets.QWidget):
             "Scale 5 → 5 / 0."
         )
         help_text.setWordWrap(True)
+        key = QtWidgets.QLabel(
+            f"<span style='color:#999999'>━ raw tach (V)</span><br>"
+            f"<span style='color:{TACH_COLOUR}'>━ raw + offset (V)</span><br>"
+            f"<span style='color:{OK_COLOUR}'>━ re-created pulse train</span><br>"
+            f"<span style='color:{ALARM_COLOUR}'>╌ threshold (V)</span>"
+        )
         column = QtWidgets.QWidget()
         column.setFixedWidth(340)
         cbox = QtWidgets.QVBoxLayout(column)
         cbox.setContentsMargins(0, 0, 0, 0)
         cbox.addLayout(form)
         cbox.addWidget(self.method)
+        cbox.addWidget(key)
         cbox.addWidget(help_text)
         cbox.addStretch(1)
         top.addWidget(column)
         self.plot_widget = pg.PlotWidget()
         self.plot = setup_plot(
             self.plot_widget.getPlotItem(), title="Tachometer", x="time before now (ms)",
-            y="volts (V) / pulse", legend=True,
+            y="volts (V) / pulse",
         )
         self.raw_curve = self.plot.plot(pen=pen("#999999"), name="raw tach (V)")
         self.shifted_curve = self.plot.plot(pen=pen(TACH_COLOUR), name="raw + offset (V)")

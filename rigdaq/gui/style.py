@@ -39,16 +39,26 @@ def configure_pyqtgraph() -> None:
         _configured = True
 
 
-def pen(role_or_colour: str, width: float = 1.5, **kwargs) -> object:
-    """A cosmetic pen in a role's colour (or any colour string)."""
+def pen(role_or_colour: str, width: float = 1.0, **kwargs) -> object:
+    """A cosmetic pen in a role's colour; 1 px by default (Qt draws 1-px lines fastest)."""
     colour = ROLE_COLOURS.get(role_or_colour, PLANE_COLOURS.get(role_or_colour, role_or_colour))
     return pg.mkPen(colour, width=width, **kwargs)
 
 
 def setup_plot(
-    plot: pg.PlotItem, *, title: str = "", x: str = "", y: str = "", legend: bool = False
+    plot: pg.PlotItem,
+    *,
+    title: str = "",
+    x: str = "",
+    y: str = "",
+    legend: bool = False,
+    legend_offset: tuple[float, float] = (-5, 5),
 ) -> pg.PlotItem:
-    """Label a plot (units in the label text, never pyqtgraph's SI prefixes)."""
+    """Label a plot (units in the label text, never pyqtgraph's SI prefixes).
+
+    ``legend_offset``: pyqtgraph's anchor convention, (−, +) = top right,
+    (−, −) = bottom right, (+, +) = top left.
+    """
     if title:
         plot.setTitle(title, size="11pt")
     font_style = {"font-size": "10pt"}
@@ -61,7 +71,7 @@ def setup_plot(
         plot.getAxis(name).enableAutoSIPrefix(False)
     if legend:
         plot.addLegend(
-            offset=(-5, 5), labelTextSize="9pt", brush=pg.mkBrush(255, 255, 255, 200),
+            offset=legend_offset, labelTextSize="9pt", brush=pg.mkBrush(255, 255, 255, 200),
             pen=pg.mkPen("#bbb"),
         )
     return plot

@@ -111,7 +111,7 @@ class SpectrumView(_LayoutView):
                 y="amplitude 0-pk (µm)",
             )
             self.plots[r] = p
-            self.curves[r] = p.plot(pen=pen(r, width=1.2))
+            self.curves[r] = p.plot(pen=pen(r))
             lines = []
             for order in self.ORDERS:
                 line = pg.InfiniteLine(
@@ -189,8 +189,10 @@ class OrbitView(_LayoutView):
             self.keyphasors[plane] = kp
             arrows = []
             for _ in range(3):
+                # with a tail, so the direction reads at a glance
                 a = pg.ArrowItem(
-                    angle=0, headLen=14, tipAngle=35, brush=pg.mkBrush(colour), pen=pg.mkPen(colour)
+                    angle=0, headLen=13, tipAngle=40, tailLen=12, tailWidth=3,
+                    brush=pg.mkBrush("k"), pen=pg.mkPen("k"),
                 )
                 a.setVisible(False)
                 t.addItem(a)
@@ -408,24 +410,25 @@ class CenterlineView(_LayoutView):
         )
         self.xy.setAspectLocked(True)
         self.xy_curves = {
-            plane: self.xy.plot(pen=pen(plane, width=1.5), name=plane, symbol="o",
+            plane: self.xy.plot(pen=pen(plane, width=2.0), name=plane, symbol="o",
                                 symbolSize=4, symbolBrush=PLANE_COLOURS[plane], symbolPen=None)
             for plane in PLANES
         }
         self.vs_speed = setup_plot(
             lw.addPlot(row=0, col=1),
-            title="Average position vs speed",
+            title="Average position vs speed (0 at the highest speed)",
             y="position (µm)",
             legend=True,
+            legend_offset=(-5, -5),
         )
         self.vs_speed_curves = {
             r: self.vs_speed.plot(pen=pen(r), name=r) for r in PROBE_ROLES
         }
         self.speed_t = setup_plot(
-            lw.addPlot(row=1, col=1), x="speed (krpm)", y="time (s)", title="Speed history"
+            lw.addPlot(row=1, col=1), x="time (s)", y="speed (krpm)",
+            title="Coast-down: speed vs time",
         )
-        self.speed_curve = self.speed_t.plot(pen=pen(TACH_COLOUR))
-        self.speed_t.setXLink(self.vs_speed)
+        self.speed_curve = self.speed_t.plot(pen=pen(TACH_COLOUR, width=2))
 
     def update_state(self, state: LiveState) -> None:
         h = state.history
@@ -439,4 +442,4 @@ class CenterlineView(_LayoutView):
                 c.setData(h.speed_krpm, h.centerline_um[r])
             else:
                 c.setData(_EMPTY, _EMPTY)
-        self.speed_curve.setData(h.speed_krpm, h.t_s)
+        self.speed_curve.setData(h.t_s, h.speed_krpm)
