@@ -10,10 +10,13 @@ Rules for this module
 * Every kernel ``name`` has a plain-Python/NumPy twin ``name_py`` computing
   the same thing the slow, obvious way; ``tests/postproc/test_tach.py``
   checks one against the other.
-* A kernel is here only because profiling showed it pays: per 0.2 s window
-  at 2 kHz, the vectorised NumPy :func:`edge_refine` cost ~2 ms (kernel:
-  0.3 ms); the order basis and its Gram matrix ~8 ms with a multi-threaded
-  BLAS on a loaded machine (kernels: ~1.5 ms).
+* A kernel is here only because profiling showed it pays (per 0.2 s window
+  at 100 kHz, 2 kHz speed, one core): the vectorised NumPy
+  :func:`edge_refine` cost ~2 ms (kernel 0.3 ms); the NumPy Schmitt trigger
+  and pulse-width clean-up ~0.4 ms (:func:`trigger_rises` 0.04 ms); the
+  design matrix with per-sample trig ~4.6 ms (:func:`design_basis` 0.45 ms);
+  its Gram matrix and projections with a multi-threaded BLAS on the loaded
+  machine up to 10x slower than one core (:func:`gram`, :func:`project`).
 """
 
 from __future__ import annotations
@@ -25,12 +28,14 @@ from numba import njit
 
 __all__ = [
     "EDGE_HALF_TAPS",
+    "design_basis",
+    "design_basis_py",
+    "trigger_rises",
+    "trigger_rises_py",
     "edge_refine",
     "edge_refine_py",
     "gram",
     "gram_py",
-    "order_basis",
-    "order_basis_py",
     "project",
     "project_py",
 ]
@@ -188,44 +193,7 @@ def edge_refine_py(y: np.ndarray, k: np.ndarray, s0: np.ndarray, threshold: floa
     return out
 
 
-# --------------------------------------------------------------------------- order basis
-
-
-@njit(cache=True)
-def order_basis(k: np.ndarray, steps: np.ndarray, q: int, out: np.ndarray, row0: int) -> None:
-    """Fill ``out[row0 + 2i]``, ``out[row0 + 2i + 1]`` with cos, sin of ``2π k · steps[i] / q``.
-
-    ``k`` is the revolution count at every sample (float64), ``steps`` the
-    orders times ``q`` (int64, ascending, > 0).  Per sample one sine and one
-    cosine are evaluated; the harmonics follow by the angle-sum recurrence
-    (rounding error grows as ``steps[-1] · 1e-16``).
-    """
-    n = k.size
-    n_ord = steps.size
-    top = steps[n_ord - 1]
-    for s in range(n):
-        phi = 2.0 * math.pi * k[s] / q
-        c1 = math.cos(phi)
-        s1 = math.sin(phi)
-        c = 1.0
-        si = 0.0
-        i = 0
-        for m in range(1, top + 1):
-            c, si = c * c1 - si * s1, si * c1 + c * s1
-            if m == steps[i]:
-                out[row0 + 2 * i, s] = c
-                out[row0 + 2 * i + 1, s] = si
-                i += 1
-                if i == n_ord:
-                    break
-
-
-def order_basis_py(k: np.ndarray, steps: np.ndarray, q: int, out: np.ndarray, row0: int) -> None:
-    """Plain-NumPy twin of :func:`order_basis` (direct cos/sin)."""
-    for i, m in enumerate(steps):
-        ang = 2.0 * np.pi * k * (int(m) / q)
-        out[row0 + 2 * i] = np.cos(ang)
-        out[row0 + 2 * i + 1] = np.sin(ang)
+# --------------------------------------------------------------------------- least squares
 
 
 @njit(cache=True, fastmath=True)
@@ -270,3 +238,204 @@ def project(basis: np.ndarray, x: np.ndarray) -> np.ndarray:
 def project_py(basis: np.ndarray, x: np.ndarray) -> np.ndarray:
     """Plain-NumPy twin of :func:`project`."""
     return basis @ x
+
+
+# --------------------------------------------------------------------------- full design
+
+
+_ROT_BLOCK = 16
+"""Samples between exact re-evaluations of the rotor-angle phasor in :func:`design_basis`
+(the neglected third difference of a 40 s coast-down costs < 1e-11 rad per block)."""
+
+
+@njit(cache=True)
+def _cheb(coef: np.ndarray, u: float) -> float:
+    """Chebyshev series ``Σ c_j T_j(u)`` by Clenshaw's recurrence."""
+    b1 = 0.0
+    b2 = 0.0
+    for j in range(coef.size - 1, 0, -1):
+        b1, b2 = 2.0 * u * b1 - b2 + coef[j], b1
+    return u * b1 - b2 + coef[0]
+
+
+@njit(cache=True)
+def design_basis(coef: np.ndarray, tc: float, half: float, dt: float, steps: np.ndarray,
+                 q: int, out: np.ndarray) -> None:
+    """Fill the least-squares design (rows × samples) of the default sync estimator.
+
+    Rows 0–2: Legendre P0, P1, P2 of the scaled sample index (drift of the
+    mean).  Rows ``3 + 2i``, ``4 + 2i``: ``cos, sin(steps[i] · θ / q)`` where
+    the rotor angle ``θ = 2π k(t)`` and ``k`` is the Chebyshev series
+    ``coef`` in ``u = (t − tc) / half``, ``t = s · dt``.
+
+    The phasor ``exp(iθ/q)`` is evaluated exactly every 16 samples and
+    advanced in between by a rotation that is itself rotated by the second
+    difference of the angle (exact for a quadratic angle; the cubic and
+    higher terms of a coast-down contribute < 1e-11 rad over a block), so
+    there are no per-sample trig calls; the harmonics follow by complex
+    multiplication, one row at a time.
+    """
+    n = out.shape[1]
+    scale = 2.0 / (n - 1) if n > 1 else 0.0
+    for s in range(n):
+        u = s * scale - 1.0
+        out[0, s] = 1.0
+        out[1, s] = u
+        out[2, s] = 1.5 * u * u - 0.5
+    if steps.size == 0:
+        return
+    w = 2.0 * math.pi / q
+    zr = np.empty(n)
+    zi = np.empty(n)
+    for s0 in range(0, n, _ROT_BLOCK):
+        p0 = w * _cheb(coef, (s0 * dt - tc) / half)
+        p1 = w * _cheb(coef, ((s0 + 1) * dt - tc) / half)
+        p2 = w * _cheb(coef, ((s0 + 2) * dt - tc) / half)
+        d1 = p1 - p0
+        d2 = p2 - 2.0 * p1 + p0
+        cr = math.cos(p0)
+        ci = math.sin(p0)
+        rr = math.cos(d1)
+        ri = math.sin(d1)
+        vr = math.cos(d2)
+        vi = math.sin(d2)
+        for s in range(s0, min(s0 + _ROT_BLOCK, n)):
+            zr[s] = cr
+            zi[s] = ci
+            cr, ci = cr * rr - ci * ri, cr * ri + ci * rr
+            rr, ri = rr * vr - ri * vi, rr * vi + ri * vr
+    pr = np.ones(n)
+    pi = np.zeros(n)
+    m_done = 0
+    for i in range(steps.size):
+        while m_done < steps[i]:
+            for s in range(n):
+                a = pr[s]
+                b = pi[s]
+                pr[s] = a * zr[s] - b * zi[s]
+                pi[s] = a * zi[s] + b * zr[s]
+            m_done += 1
+        row = 3 + 2 * i
+        for s in range(n):
+            out[row, s] = pr[s]
+            out[row + 1, s] = pi[s]
+
+
+def design_basis_py(coef: np.ndarray, tc: float, half: float, dt: float, steps: np.ndarray,
+                    q: int, out: np.ndarray) -> None:
+    """Plain-NumPy twin of :func:`design_basis` (direct evaluation, per-sample trig)."""
+    n = out.shape[1]
+    u = np.linspace(-1.0, 1.0, n)
+    out[0] = 1.0
+    out[1] = u
+    out[2] = 1.5 * u * u - 0.5
+    k = np.polynomial.chebyshev.chebval((np.arange(n) * dt - tc) / half, coef)
+    for i, m in enumerate(steps):
+        ang = 2.0 * np.pi * k * (int(m) / q)
+        out[3 + 2 * i] = np.cos(ang)
+        out[4 + 2 * i] = np.sin(ang)
+
+
+# --------------------------------------------------------------------------- tach trigger
+
+
+@njit(cache=True)
+def trigger_rises(y: np.ndarray, threshold: float, hysteresis: float, min_samples: float
+                  ) -> tuple[np.ndarray, int, int, int]:
+    """Schmitt trigger, minimum pulse width and rising edges in one pass.
+
+    Same rules as :func:`trigger_rises_py`: the state goes high when
+    ``y > threshold`` and low when ``y <= threshold − hysteresis`` (NaN
+    holds it; low before the first decision); interior high runs shorter
+    than ``min_samples`` are dropped, then interior low gaps shorter than it
+    between the remaining runs are bridged.
+
+    Returns
+    -------
+    rises, n_runs, first_state, first_stop
+        Indices ``k >= 1`` where the cleaned state goes high (``y[k-1]`` is
+        the last low sample), the number of high runs after cleaning, the
+        cleaned state at sample 0 (1 = high) and the end (exclusive) of the
+        first high run (-1 if there is none).
+    """
+    n = y.size
+    starts = np.empty(n // 2 + 1, dtype=np.int64)
+    stops = np.empty(n // 2 + 1, dtype=np.int64)
+    nr = 0
+    state = False
+    lo_level = threshold - hysteresis
+    for s in range(n):
+        v = y[s]
+        if v > threshold:
+            if not state:
+                starts[nr] = s
+                state = True
+        elif v <= lo_level:
+            if state:
+                stops[nr] = s
+                nr += 1
+                state = False
+    if state:
+        stops[nr] = n
+        nr += 1
+    # drop short interior high runs
+    keep = 0
+    for j in range(nr):
+        a = starts[j]
+        b = stops[j]
+        if min_samples > 0 and a > 0 and b < n and (b - a) < min_samples:
+            continue
+        starts[keep] = a
+        stops[keep] = b
+        keep += 1
+    nr = keep
+    # bridge short interior low gaps
+    if min_samples > 0 and nr > 1:
+        keep = 0
+        for j in range(1, nr):
+            if starts[j] - stops[keep] < min_samples:
+                stops[keep] = stops[j]
+            else:
+                keep += 1
+                starts[keep] = starts[j]
+                stops[keep] = stops[j]
+        nr = keep + 1
+    first = 1 if (nr > 0 and starts[0] == 0) else 0
+    count = nr - first
+    rises = np.empty(count, dtype=np.int64)
+    for j in range(count):
+        rises[j] = starts[j + first]
+    stop0 = stops[0] if nr > 0 else -1
+    return rises, nr, first, stop0
+
+
+def trigger_rises_py(y: np.ndarray, threshold: float, hysteresis: float, min_samples: float
+                     ) -> tuple[np.ndarray, int, int, int]:
+    """Plain-NumPy twin of :func:`trigger_rises` (state array, then run surgery)."""
+    n = y.size
+    hi = y > threshold
+    lo = y <= threshold - hysteresis
+    idx = np.where(hi | lo, np.arange(n), -1)
+    np.maximum.accumulate(idx, out=idx)
+    state = np.zeros(n, dtype=bool)
+    state[idx >= 0] = hi[idx[idx >= 0]]
+    d = np.diff(state.astype(np.int8))
+    starts = list(np.flatnonzero(d == 1) + 1)
+    stops = list(np.flatnonzero(d == -1) + 1)
+    if n and state[0]:
+        starts.insert(0, 0)
+    if n and state[-1]:
+        stops.append(n)
+    runs = [(a, b) for a, b in zip(starts, stops, strict=True)
+            if not (min_samples > 0 and a > 0 and b < n and (b - a) < min_samples)]
+    if min_samples > 0 and len(runs) > 1:
+        merged = [runs[0]]
+        for a, b in runs[1:]:
+            if a - merged[-1][1] < min_samples:
+                merged[-1] = (merged[-1][0], b)
+            else:
+                merged.append((a, b))
+        runs = merged
+    first = 1 if runs and runs[0][0] == 0 else 0
+    rises = np.array([a for a, _ in runs[first:]], dtype=np.int64)
+    return rises, len(runs), first, (int(runs[0][1]) if runs else -1)

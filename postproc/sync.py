@@ -75,9 +75,9 @@ from fractions import Fraction
 from typing import Literal
 
 import numpy as np
-from scipy import linalg, signal
+from scipy import signal
 
-from postproc._kernels import gram, order_basis, project
+from postproc._kernels import design_basis, gram, project
 from postproc.tach import TachEdges
 
 __all__ = [
@@ -139,7 +139,7 @@ class OrderPhasor:
         """Phasor from its complex value (phase wrapped to (−2π, 0])."""
         if not (math.isfinite(p.real) and math.isfinite(p.imag)):
             return _NAN_PHASOR
-        phase = wrap_phase(math.atan2(p.imag, p.real))
+        phase = float(wrap_phase(math.atan2(p.imag, p.real)))
         amp = abs(p)
         return cls(amp, phase, complex(amp * math.cos(phase), amp * math.sin(phase)))
 
@@ -177,8 +177,12 @@ class SyncResult:
     message: str = ""
 
 
+_TWO_PI = 2.0 * math.pi
+_WRAP_EPS = 1e-12
+
+
 def wrap_phase(phase_rad: float | np.ndarray) -> float | np.ndarray:
-    """Wrap a phase to (−2π, 0].
+    """Wrap a phase to (−2π, 0] (lags within 1e-12 rad of a full turn give 0).
 
     Examples
     --------
@@ -187,8 +191,14 @@ def wrap_phase(phase_rad: float | np.ndarray) -> float | np.ndarray:
     >>> wrap_phase(0.0)
     0.0
     """
-    lag = np.mod(-np.asarray(phase_rad, dtype=np.float64), 2 * np.pi)
-    out = np.where(lag >= 2 * np.pi, 0.0, -lag) + 0.0  # + 0.0 turns −0.0 into 0.0
+    if isinstance(phase_rad, float | int):
+        lag = math.fmod(-float(phase_rad), _TWO_PI)
+        if lag < 0.0:
+            lag += _TWO_PI
+        # a lag within rounding of a full turn is no lag: 0, not −2π
+        return 0.0 if (lag >= _TWO_PI - _WRAP_EPS or lag == 0.0) else -lag
+    lag = np.mod(-np.asarray(phase_rad, dtype=np.float64), _TWO_PI)
+    out = np.where(lag >= _TWO_PI - _WRAP_EPS, 0.0, -lag) + 0.0  # + 0.0 turns −0.0 into 0.0
     return float(out) if np.ndim(out) == 0 else out
 
 
@@ -268,7 +278,7 @@ def _failed(orders: tuple[float, ...], method: str, message: str, speed_hz: floa
 @dataclass(frozen=True)
 class _Design:
     basis: np.ndarray           # (n_columns, n_samples) design matrix, transposed
-    chol: tuple                 # Cholesky factor of basis @ basis.T
+    ginv: np.ndarray            # inverse of basis @ basis.T
     orders: tuple[float, ...]   # order of each (cos, sin) column pair, after the drift terms
     n_drift: int
     speed_hz: float
@@ -277,7 +287,7 @@ class _Design:
 
     def solve(self, x: np.ndarray) -> np.ndarray:
         """Least-squares coefficients of the basis for the samples ``x``."""
-        return linalg.cho_solve(self.chol, project(self.basis, x))
+        return self.ginv @ project(self.basis, x)
 
 
 _CACHE: OrderedDict[tuple, _Design] = OrderedDict()
@@ -292,9 +302,22 @@ _ANGLE_FIT_RMS_REV = 0.002
 _ANGLE_FIT_MAX_DEGREE = 9
 
 
-def _angle_fit(t: np.ndarray, r: np.ndarray, n: int, fs: float
-               ) -> tuple[np.ndarray, float, str]:
-    """Revolution count k(t) at every sample from a smooth fit of revs vs edge time.
+@dataclass(frozen=True)
+class _AngleFit:
+    coef: np.ndarray   # Chebyshev series of the revolution count in u = (t − tc) / half
+    tc: float
+    half: float
+    degree: int
+    speed_hz: float
+    note: str
+
+    def revs_at(self, t_s: np.ndarray) -> np.ndarray:
+        """Fitted revolution count at times ``t_s``."""
+        return np.polynomial.chebyshev.chebval((t_s - self.tc) / self.half, self.coef)
+
+
+def _angle_fit(t: np.ndarray, r: np.ndarray) -> _AngleFit:
+    """Smooth fit of revolution number vs edge time.
 
     Chebyshev series in the scaled time ``u ∈ [−1, 1]`` between the first
     and last edge: degree 1 with < 4 edges, 2 with < 8, else 3 (a 40 s
@@ -310,8 +333,9 @@ def _angle_fit(t: np.ndarray, r: np.ndarray, n: int, fs: float
     rf = r.astype(np.float64)
     cheb = np.polynomial.chebyshev
     while True:
-        coef = cheb.chebfit(u, rf, deg)
-        resid = rf - cheb.chebval(u, coef)
+        vander = cheb.chebvander(u, deg)
+        coef = np.linalg.solve(vander.T @ vander, vander.T @ rf)
+        resid = rf - vander @ coef
         rms = float(np.sqrt(np.mean(resid**2)))
         if rms <= _ANGLE_FIT_RMS_REV or deg >= max_deg:
             break
@@ -320,10 +344,8 @@ def _angle_fit(t: np.ndarray, r: np.ndarray, n: int, fs: float
     if rms > _ANGLE_FIT_RMS_REV:
         note = (f"speed not smooth in the window: edge-fit RMS residual {rms * 360:.2f} deg "
                 f"(degree-{deg} fit)")
-    us = (np.arange(n) / fs - tc) / half
-    k = cheb.chebval(us, coef)
     speed = float((r[-1] - r[0]) / (t[-1] - t[0]))
-    return k, speed, note
+    return _AngleFit(coef, float(tc), float(half), deg, speed, note)
 
 
 def _design(fs: float, n: int, t: np.ndarray, r: np.ndarray, orders: tuple[float, ...],
@@ -334,7 +356,8 @@ def _design(fs: float, n: int, t: np.ndarray, r: np.ndarray, orders: tuple[float
         if hit is not None:
             _CACHE.move_to_end(key)
             return hit
-    k, speed, note = _angle_fit(t, r, n, fs)
+    fit = _angle_fit(t, r)
+    speed, note = fit.speed_hz, fit.note
     f_max = speed * 1.05
     fit_orders = tuple(sorted({*orders, *model_orders}))
     fit_orders = tuple(o for o in fit_orders if o * f_max < NYQUIST_FRACTION * fs)
@@ -344,17 +367,12 @@ def _design(fs: float, n: int, t: np.ndarray, r: np.ndarray, orders: tuple[float
     # Legendre P0, P1, P2 of the scaled sample time, then cos, sin per order
     n_drift = 3
     basis = np.empty((n_drift + 2 * steps.size, n))
-    u = np.linspace(-1.0, 1.0, n)
-    basis[0] = 1.0
-    basis[1] = u
-    basis[2] = 1.5 * u * u - 0.5
-    if steps.size:
-        order_basis(k, steps, q, basis, n_drift)
+    design_basis(fit.coef, fit.tc, fit.half, 1.0 / fs, steps, q, basis)
     # normal equations: the columns are near-orthogonal (cond(G) ~ 10 even
-    # with 4 revolutions), so G = B Bᵀ loses nothing against QR and is cheaper
-    chol = linalg.cho_factor(gram(basis))
+    # with 4 revolutions), so G = B Bᵀ and its inverse lose nothing against QR
+    ginv = np.linalg.inv(gram(basis))
     revs = int(r[-1] - r[0])
-    design = _Design(basis, chol, fit_orders, n_drift, speed, revs, note)
+    design = _Design(basis, ginv, fit_orders, n_drift, speed, revs, note)
     with _CACHE_LOCK:
         _CACHE[key] = design
         while len(_CACHE) > _CACHE_SIZE:

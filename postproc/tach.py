@@ -44,7 +44,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from postproc._kernels import EDGE_HALF_TAPS, edge_refine
+from postproc._kernels import EDGE_HALF_TAPS, edge_refine, trigger_rises
 
 __all__ = [
     "IRREGULAR_FRACTION",
@@ -485,13 +485,15 @@ def find_edges(raw: np.ndarray, fs: float, settings: TachSettings) -> TachEdges:
     if y.size < 2:
         return TachEdges(empty, np.zeros(0, dtype=np.int64), stuck=False, raw_times_s=empty,
                          message=f"window too short ({y.size} samples) for tach edges")
-    state = _schmitt_state(y, settings.threshold_v, settings.hysteresis_v)
-    state = _clean_state(state, settings.min_pulse_s * fs)
-    rises = np.flatnonzero(~state[:-1] & state[1:]) + 1
+    # Schmitt trigger + minimum pulse width + rising edges in one compiled
+    # pass (twin: _kernels.trigger_rises_py, the same as pulse_train's rules)
+    rises, n_runs, first_high, stop0 = trigger_rises(
+        y, float(settings.threshold_v), float(settings.hysteresis_v),
+        float(settings.min_pulse_s * fs))
     if rises.size == 0:
-        changed = bool(state.any() != state.all())
+        changed = n_runs > 1 or (n_runs == 1 and not (first_high and stop0 == y.size))
         if not changed:
-            level = "high" if state[0] else "low"
+            level = "high" if n_runs else "low"
             msg = (f"no tach transitions in the window (tach stuck {level}, "
                    "or rotor at standstill)")
             return TachEdges(empty, np.zeros(0, dtype=np.int64), stuck=True,

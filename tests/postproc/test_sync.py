@@ -294,17 +294,18 @@ def test_subsync_residual___no_speed___all_nan():
 # --------------------------------------------------------------------------- kernel twins
 
 
-def test_order_basis_and_gram_kernels___match_plain_python_twins():
-    k = np.linspace(0.0, 37.3, 5000) ** 1.01
-    steps = np.array([1, 2, 4, 6, 12], dtype=np.int64)
-    fast = np.zeros((13, k.size))
-    slow = np.zeros((13, k.size))
-    _kernels.order_basis(k, steps, 2, fast, 3)
-    _kernels.order_basis_py(k, steps, 2, slow, 3)
-    np.testing.assert_allclose(fast, slow, atol=1e-11)
-    fast[:3] = slow[:3] = np.vstack([np.ones(k.size), k, k**2]) / 40.0
+def test_design_gram_project_kernels___match_plain_python_twins():
+    # a strongly curved angle (cubic term 0.01 rev) and 0.5X…6X at 2 kHz-like rates
+    coef = np.array([200.0, 199.5, -0.3, 0.01])
+    steps = np.array([1, 2, 4, 6, 8, 10, 12], dtype=np.int64)
+    fast = np.empty((17, N))
+    slow = np.empty((17, N))
+    _kernels.design_basis(coef, 0.1, 0.1, 1 / FS, steps, 2, fast)
+    _kernels.design_basis_py(coef, 0.1, 0.1, 1 / FS, steps, 2, slow)
+    # the block rotation neglects the third difference of the angle: < 1e-8 here
+    np.testing.assert_allclose(fast, slow, atol=1e-8)
     g = _kernels.gram(fast)
-    np.testing.assert_allclose(g, _kernels.gram_py(fast), rtol=1e-12, atol=1e-9)
-    x = np.sin(k)
+    np.testing.assert_allclose(g, _kernels.gram_py(fast), rtol=1e-12, atol=1e-8)
+    x = np.sin(np.arange(N) * 0.01)
     np.testing.assert_allclose(_kernels.project(fast, x), _kernels.project_py(fast, x),
-                               rtol=1e-12, atol=1e-9)
+                               rtol=1e-12, atol=1e-8)

@@ -285,3 +285,23 @@ def test_edge_refine_kernel___matches_its_plain_python_twin():
     np.testing.assert_allclose(fast, slow, atol=1e-9)
     assert fast[0] == s0[0] and fast[5] == s0[5]
     assert np.any(np.abs(fast - s0) > 1e-3)   # the refinement did something
+
+
+def test_trigger_rises_kernel___matches_its_twin_and_the_pulse_train_rules():
+    rng = np.random.default_rng(7)
+    for trial in range(150):
+        n = int(rng.integers(1, 400))
+        y = np.cumsum(rng.normal(0.0, 0.5, n))
+        if trial % 3 == 0:
+            y[rng.integers(0, n, 3)] = np.nan
+        thr = float(rng.normal())
+        hyst = float(abs(rng.normal(0.0, 0.5))) * (trial % 2)
+        min_s = float(rng.integers(0, 6))
+        fast = _kernels.trigger_rises(y, thr, hyst, min_s)
+        slow = _kernels.trigger_rises_py(y, thr, hyst, min_s)
+        np.testing.assert_array_equal(fast[0], slow[0])
+        assert tuple(fast[1:]) == tuple(slow[1:])
+        # and the rising edges of pulse_train's pulse train are the same samples
+        p = pulse_train(y, TachSettings(offset_v=0.0, threshold_v=thr, hysteresis_v=hyst,
+                                        min_pulse_s=min_s / FS), fs=FS)
+        np.testing.assert_array_equal(np.flatnonzero(np.diff(p) > 0) + 1, fast[0])
