@@ -3,7 +3,7 @@
 ::
 
     rigdaq                                   # the GUI (NI card if present, else simulated rig)
-    rigdaq gui --backend mock --scenario dwell
+    rigdaq gui --backend mock --scenario dwell   # also: rigdaq --backend mock ...
     rigdaq record --backend mock --scenario coastdown --duration 30 --out run.h5 --fast
     rigdaq record --backend replay --replay run.h5 --duration 10 --out copy.h5
     rigdaq record --backend nidaqmx --duration 600 --out coast_0001.h5
@@ -21,6 +21,7 @@ import sys
 import time
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TextIO
 
 from rigdaq.settings import AppSettings, SettingsError
 
@@ -37,6 +38,8 @@ def _add_backend_args(p: argparse.ArgumentParser) -> None:
                    help="replay backend: recording (.h5) to play back")
     p.add_argument("--fast", action="store_true",
                    help="mock/replay: as fast as possible instead of real time")
+    p.add_argument("--speed", type=float, default=None,
+                   help="mock/replay: speed factor (1 = real time; overrides --fast)")
     p.add_argument("--config", type=Path, default=None,
                    help="settings file (default $RIGDAQ_CONFIG_DIR/settings.json or "
                         "~/.config/rigdaq/settings.json)")
@@ -73,8 +76,9 @@ def _load_settings(path: Path | None) -> AppSettings:
     return s
 
 
-def record(args: argparse.Namespace, out=sys.stdout) -> int:
+def record(args: argparse.Namespace, out: TextIO | None = None) -> int:
     """Run ``rigdaq record``; returns the exit code."""
+    out = sys.stdout if out is None else out
     from rigdaq.backends import default_backend_name, open_backend
     from rigdaq.engine import AcquisitionEngine
 
@@ -90,7 +94,7 @@ def record(args: argparse.Namespace, out=sys.stdout) -> int:
     if name == "replay" and args.replay is None:
         raise ValueError("--backend replay needs --replay FILE")
     backend = open_backend(name, settings, scenario=args.scenario, replay=args.replay,
-                           fast=args.fast,
+                           fast=args.fast, speed=args.speed,
                            duration_s=args.duration if name == "mock" else None,
                            seed=args.seed)
     eng = AcquisitionEngine(backend, settings)
@@ -136,12 +140,13 @@ def record(args: argparse.Namespace, out=sys.stdout) -> int:
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``rigdaq`` command."""
     argv = list(sys.argv[1:] if argv is None else argv)
-    args = _parser().parse_args(argv)
-    if args.command in (None, "gui"):
+    if not argv or argv[0] == "gui" or (argv[0].startswith("-") and argv[0] not in
+                                          ("-h", "--help")):
+        # `rigdaq`, `rigdaq gui ...` and `rigdaq --backend mock ...`: the GUI parses the rest.
         from rigdaq.gui.app import main as gui_main
 
-        gui_argv = argv[1:] if args.command == "gui" else argv
-        return int(gui_main(gui_argv) or 0)
+        return int(gui_main(argv[1:] if argv and argv[0] == "gui" else argv) or 0)
+    args = _parser().parse_args(argv)
     try:
         return record(args)
     except (ValueError, FileExistsError, OSError) as exc:

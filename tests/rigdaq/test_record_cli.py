@@ -62,3 +62,11 @@ def test_record___existing_output___refused(tmp_path, capsys):
     out.write_bytes(b"")
     assert cli.main(["record", "--backend", "mock", "--duration", "1", "--out", str(out)]) == 2
     assert "file exists" in capsys.readouterr().err
+
+
+def test_gui_subcommand___help___routed_to_the_gui_parser(capsys):
+    with pytest.raises(SystemExit) as exc:
+        cli.main(["gui", "--help"])
+    assert exc.value.code == 0
+    out = capsys.readouterr().out
+    assert "--backend" in out and "--scenario" in out and "--replay" in out
