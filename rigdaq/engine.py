@@ -393,7 +393,7 @@ class AcquisitionEngine:
         return rec
 
     def update_settings(self, settings: AppSettings) -> None:
-        """Use new settings: tach and saving apply to the next recording and snapshot.
+        """Use new settings: tach and speed step at once, saving from the next snapshot.
 
         DAQ and channel settings take effect when the engine is started again
         with a new backend.
@@ -401,7 +401,7 @@ class AcquisitionEngine:
         self._settings = settings.copy()
         rec = self._recorder
         if rec is not None and rec.alive:
-            rec.tach = self._settings.tach
+            rec.configure(self._settings.tach, self._settings.saving.speed_step_rpm)
 
     # ----------------------------------------------------------------- status
     def _event(self, level: str, text: str) -> None:

@@ -137,6 +137,17 @@ class Recorder:
         """Switch timed saving off (thread-safe)."""
         self._requests.put("stop_timed")
 
+    def configure(self, tach: TachSettings, speed_step_rpm: float) -> None:
+        """New tach settings and speed step for the next checks (thread-safe enough:
+        the loop reads each attribute once per check)."""
+        self.tach = tach
+        if self.tach_row is None:
+            return
+        if speed_step_rpm <= 0:
+            self._speed = None
+        elif self._speed is None or abs(self._speed.step_hz * 60 - speed_step_rpm) > 1e-9:
+            self._speed = SpeedStepTrigger(speed_step_rpm / 60.0, self.snap_n)
+
     def set_speed_step(self, on: bool) -> None:
         """Speed-step snapshots on/off (thread-safe: a flag read by the loop)."""
         self._speed_step_on = bool(on)
@@ -273,8 +284,9 @@ class Recorder:
 
     def _speed_check(self, end: int) -> None:
         """Speed on the snapshot-long tach window ending at stream index ``end``."""
+        trig = self._speed  # read once: configure() may swap it from another thread
         n = min(self.snap_n, end - self.r0)
-        if n < self.snap_n or self.tach_row is None or self._speed is None:
+        if n < self.snap_n or self.tach_row is None or trig is None:
             return
         try:
             raw = self.ring.read(end - n, n)[self.tach_row].astype(np.float64)
@@ -283,12 +295,12 @@ class Recorder:
         est = estimate_speed(raw, self.fs, self.tach)
         self.speed_hz = est.speed_hz
         if not self._speed_step_on:
-            self._speed.reference_hz = math.nan  # mark afresh when switched on again
+            trig.reference_hz = math.nan  # mark afresh when switched on again
             return
         if est.message:
             # Missing/extra pulses or a stuck tach: not a speed to mark a Bode point at.
             return
-        req = self._speed.update(end, est.speed_hz)
+        req = trig.update(end, est.speed_hz)
         if req is not None:
             self._pending.append(req)
 

@@ -301,3 +301,21 @@ def test_engine___snapshot_without_recording___clear_error(settings):
             eng.save_snapshot()
     finally:
         eng.stop()
+
+
+def test_speed_step_saving___switched_off___no_speed_step_snapshots(settings, tmp_path):
+    settings.saving.speed_step_rpm = 1000.0
+    rig = make_rig("coastdown")
+    eng = AcquisitionEngine(MockBackend(settings, speed=math.inf, duration_s=4.0, rig=rig),
+                            settings)
+    eng.set_speed_step_saving(False)
+    eng.start()
+    try:
+        eng.start_recording(tmp_path / "off.h5")
+        eng.wait(timeout=60)
+    finally:
+        eng.stop()
+    st = eng.status()
+    assert not eng.speed_step_saving
+    assert [s for s in st.snapshots if s.reason == "speed_step"] == []
+    assert math.isnan(st.speed_hz) and st.last_error == ""
