@@ -28,6 +28,8 @@ from numba import njit
 
 __all__ = [
     "EDGE_HALF_TAPS",
+    "edge_start",
+    "edge_start_py",
     "design_basis",
     "design_basis_py",
     "trigger_rises",
@@ -93,6 +95,69 @@ def _interp(yw: np.ndarray, s: float, half: int, cmv: np.ndarray, smv: np.ndarra
     p = swy / sw
     dp = (sdwy * sw - swy * sdw) / (sw * sw)
     return p, dp
+
+
+@njit(cache=True)
+def edge_start(y: np.ndarray, k: np.ndarray, threshold: float) -> np.ndarray:
+    """First estimates of threshold crossings between samples ``k - 1`` and ``k``.
+
+    Linear interpolation, then four Newton steps on the 4-point Lagrange
+    cubic through ``y[k-2] … y[k+1]``; the linear value is kept where the
+    neighbours are missing or NaN or the cubic leaves ``[0, 1]``.  Positions
+    are in samples after ``k - 1``.
+    """
+    n = y.size
+    out = np.empty(k.size)
+    for e in range(k.size):
+        i = k[e]
+        y0 = y[i - 1]
+        y1 = y[i]
+        s_lin = (threshold - y0) / (y1 - y0) if y1 != y0 else 1.0
+        if not math.isfinite(s_lin):
+            s_lin = 1.0
+        s_lin = min(max(s_lin, 0.0), 1.0)
+        out[e] = s_lin
+        if i < 2 or i + 1 >= n:
+            continue
+        ym = y[i - 2]
+        yp = y[i + 1]
+        c0 = y0
+        c1 = -ym / 3.0 - y0 / 2.0 + y1 - yp / 6.0
+        c2 = ym / 2.0 - y0 + y1 / 2.0
+        c3 = -ym / 6.0 + y0 / 2.0 - y1 / 2.0 + yp / 6.0
+        s = s_lin
+        for _ in range(4):
+            p = ((c3 * s + c2) * s + c1) * s + c0 - threshold
+            dp = (3.0 * c3 * s + 2.0 * c2) * s + c1
+            s = s - p / dp if dp != 0.0 else math.nan
+        if math.isfinite(s) and 0.0 <= s <= 1.0:
+            out[e] = s
+    return out
+
+
+def edge_start_py(y: np.ndarray, k: np.ndarray, threshold: float) -> np.ndarray:
+    """Plain-NumPy twin of :func:`edge_start` (vectorised over edges)."""
+    n = y.size
+    y0 = y[k - 1]
+    y1 = y[k]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        s_lin = np.where(y1 != y0, (threshold - y0) / np.where(y1 != y0, y1 - y0, 1.0), 1.0)
+    s_lin = np.where(np.isfinite(s_lin), np.clip(s_lin, 0.0, 1.0), 1.0)
+    has4 = (k >= 2) & (k + 1 < n)
+    ym = y[np.where(has4, k - 2, 0)]
+    yp = y[np.where(has4, k + 1, 0)]
+    c0 = y0
+    c1 = -ym / 3.0 - y0 / 2.0 + y1 - yp / 6.0
+    c2 = ym / 2.0 - y0 + y1 / 2.0
+    c3 = -ym / 6.0 + y0 / 2.0 - y1 / 2.0 + yp / 6.0
+    s = s_lin.copy()
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+        for _ in range(4):
+            p = ((c3 * s + c2) * s + c1) * s + c0 - threshold
+            dp = (3.0 * c3 * s + 2.0 * c2) * s + c1
+            s = np.where(dp != 0.0, s - p / np.where(dp != 0.0, dp, 1.0), np.nan)
+        good = has4 & np.isfinite(s) & (s >= 0.0) & (s <= 1.0)
+    return np.where(good, s, s_lin)
 
 
 @njit(cache=True)

@@ -44,7 +44,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from postproc._kernels import EDGE_HALF_TAPS, edge_refine, trigger_rises
+from postproc._kernels import EDGE_HALF_TAPS, edge_refine, edge_start, trigger_rises
 
 __all__ = [
     "IRREGULAR_FRACTION",
@@ -327,32 +327,10 @@ def _subsample_crossings(y: np.ndarray, k: np.ndarray, threshold: float) -> np.n
     Where taps are missing (window boundary) or NaN, or an iteration leaves
     the sample interval, the previous stage is kept.
     """
-    n = y.size
-    y0 = y[k - 1]
-    y1 = y[k]
-    with np.errstate(invalid="ignore", divide="ignore"):
-        s_lin = (threshold - y0) / (y1 - y0)
-    s_lin = np.where(np.isfinite(s_lin), np.clip(s_lin, 0.0, 1.0), 1.0)
-    has4 = (k >= 2) & (k + 1 < n)
-    km = np.where(has4, k - 2, 0)
-    kp = np.where(has4, k + 1, 0)
-    ym = y[km]
-    yp = y[kp]
-    # Lagrange cubic on nodes -1, 0, 1, 2 (s from sample k-1), in power form.
-    c0 = y0
-    c1 = -ym / 3.0 - y0 / 2.0 + y1 - yp / 6.0
-    c2 = ym / 2.0 - y0 + y1 / 2.0
-    c3 = -ym / 6.0 + y0 / 2.0 - y1 / 2.0 + yp / 6.0
-    s = s_lin.copy()
-    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
-        for _ in range(4):
-            p = ((c3 * s + c2) * s + c1) * s + c0 - threshold
-            dp = (3.0 * c3 * s + 2.0 * c2) * s + c1
-            s = s - p / dp
-        good = has4 & np.isfinite(s) & (s >= 0.0) & (s <= 1.0)
-    s = np.where(good, s, s_lin)
-    # band-limited refinement (compiled kernel; plain-Python twin in _kernels)
-    return edge_refine(y, k.astype(np.int64), s, float(threshold), EDGE_HALF_TAPS)
+    kk = k.astype(np.int64)
+    thr = float(threshold)
+    # compiled kernels; plain-Python twins in postproc._kernels
+    return edge_refine(y, kk, edge_start(y, kk, thr), thr, EDGE_HALF_TAPS)
 
 
 def _clean_edges(times: np.ndarray) -> tuple[np.ndarray, np.ndarray, int, int, float]:
@@ -523,12 +501,13 @@ def _pulse_speed(edges: TachEdges) -> tuple[float, float]:
     speed = (r[-1] - r[0]) / span if span > 0 else math.nan
     change = math.nan
     if t.size >= 3 and span > 0:
-        # t(k) = c0 + c1 k + c2 k², speed = 1 / (dt/dk); fit in centred units.
-        rc = (r - r.mean()) / max(r[-1] - r[0], 1.0)
-        c = np.polynomial.polynomial.polyfit(rc, t, 2)
-        scale = max(r[-1] - r[0], 1.0)
-        dtdk0 = (c[1] + 2 * c[2] * rc[0]) / scale
-        dtdk1 = (c[1] + 2 * c[2] * rc[-1]) / scale
+        # t(k) = c0 + c1 v + c2 v², v = (k − k_mid) / k_span; speed = 1 / (dt/dk)
+        k_span = max(r[-1] - r[0], 1.0)
+        v = (r - 0.5 * (r[0] + r[-1])) / k_span
+        vander = np.stack((np.ones_like(v), v, v * v), axis=1)
+        c = np.linalg.solve(vander.T @ vander, vander.T @ (t - t[0]))
+        dtdk0 = (c[1] + 2 * c[2] * v[0]) / k_span
+        dtdk1 = (c[1] + 2 * c[2] * v[-1]) / k_span
         change = 1.0 / dtdk1 - 1.0 / dtdk0
     return float(speed), float(change)
 

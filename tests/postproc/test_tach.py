@@ -287,6 +287,18 @@ def test_edge_refine_kernel___matches_its_plain_python_twin():
     assert np.any(np.abs(fast - s0) > 1e-3)   # the refinement did something
 
 
+def test_edge_start_kernel___matches_its_plain_python_twin():
+    raw, _ = _tach(777.7, noise_v=0.005, rng=np.random.default_rng(2))
+    y = raw + 4.8
+    k = (np.flatnonzero((y[:-1] <= 1.5) & (y[1:] > 1.5)) + 1).astype(np.int64)
+    k = np.concatenate(([1], k, [y.size - 1]))   # no cubic neighbours at the ends
+    y[k[4] + 1] = np.nan                           # cubic impossible for one edge
+    fast = _kernels.edge_start(y, k, 1.5)
+    slow = _kernels.edge_start_py(y, k, 1.5)
+    np.testing.assert_allclose(fast, slow, atol=1e-12)
+    assert np.all((fast >= 0) & (fast <= 1))
+
+
 def test_trigger_rises_kernel___matches_its_twin_and_the_pulse_train_rules():
     rng = np.random.default_rng(7)
     for trial in range(150):
