@@ -13,8 +13,7 @@ import pytest
 from postproc.legacy import LegacyFileError, import_legacy_folder, read_tsig
 from postproc.recording import open_recording
 
-sys.path.insert(0, str(Path(__file__).parent))
-from legacy_files import FS, fft_table, tsig_table, write_table  # noqa: E402
+from .legacy_files import FS, fft_table, tsig_table, write_table
 
 ROOT = Path(__file__).resolve().parents[2]
 

@@ -19,10 +19,10 @@ import pytest
 from postproc.model import ChannelInfo, FormatError, RigMetadata, rig_channels
 from postproc.recording import SCHEMA_VERSION, RecordingWriter, open_recording
 
+from .writer_process import expected
+
 HERE = Path(__file__).parent
 WRITER = HERE / "writer_process.py"
-sys.path.insert(0, str(HERE))
-from writer_process import expected  # noqa: E402
 
 
 def _write_demo(path: Path, n_blocks: int = 3, block: int = 20_000) -> np.ndarray:
