@@ -12,9 +12,10 @@ Rules (as in every ``_kernels`` module of this project):
   the ground truth.  Tests check all three agree to rounding.
 
 The kernel exists because profiling showed the vectorised numpy synthesis at
-~35× real time for 5 channels at 100 kS/s (temporaries of ~20 complex array
-operations per sample); fused into one loop with one sin/cos pair per sample
-(harmonics by complex multiplication) it runs several times faster.
+~17× real time per CPU second for 5 channels at 100 kS/s (temporaries of ~20
+complex array operations and two complex exponentials per sample); with
+sin/cos only at recurrence anchors, harmonics by complex multiplication and
+vectorisable passes it reaches ~140× (``benchmarks/bench_mock.py``).
 """
 
 from __future__ import annotations
@@ -280,6 +281,9 @@ def _synth_kernel(
     inv_fall = 1.0 / p[P_TACH_FALL]
     inv_u0 = 1.0 / u0
     inv_1u0 = 1.0 / (1.0 - u0)
+    max_edge_s = max(u0 * p[P_TACH_EDGE], 0.5 * p[P_TACH_FALL])  # edge reach before/after
+    cos_mid = math.cos(0.5 * p[P_TACH_DUTY])
+    sin_mid = math.sin(0.5 * p[P_TACH_DUTY])
     duty = p[P_TACH_DUTY]
     half_win = math.pi + 0.5 * duty
     xoff = p[P_TACH_EXTRA]
@@ -431,10 +435,19 @@ def _synth_kernel(
         _probe_pass(c0, m, c1, s1, cw, sw, omega, wn_inv, zeta2, wref_inv, tab,
                     c2, s2, c6, s6, hr, hi, sr, sr2, out)
         # ---------------- pass 3: tach, band-limited edges at θ ≡ 0 and θ ≡ 2π·duty
+        # Quick reject: the pulse is exactly 0 unless θ is within half_pulse of the
+        # target's centre (cos test on the e^{iθ} of pass 1); the margin of 0.05 rad
+        # covers the recurrence's error by orders of magnitude.
+        half_pulse = 0.5 * duty + wmax * max_edge_s + 0.05
+        reject = (not faults) and half_pulse < 3.0
+        cos_half = math.cos(half_pulse)
         for k in range(m):
             i = c0 + k
             w = omega[i]
             pulse = 0.0
+            if reject and c1[k] * cos_mid + s1[k] * sin_mid < cos_half:
+                out[4, i] = idle
+                continue
             if w > 0.0:
                 th = theta[i]
                 phi = th - two_pi * math.floor(th * inv_two_pi)
@@ -514,24 +527,39 @@ def synthesise_reference(
 
 @njit(cache=True, error_model="numpy")
 def _add_bank_noise(
-    out: np.ndarray, bank: np.ndarray, o1: np.ndarray, o2: np.ndarray, sigma: np.ndarray
+    out: np.ndarray,
+    bank: np.ndarray,
+    o1: np.ndarray,
+    o2: np.ndarray,
+    sigma: np.ndarray,
+    clip: float,
 ) -> None:
-    """``out[c, j] += σ_c (bank[o1_c + j] + bank[o2_c + n − 1 − j]) / √2`` (one pass)."""
+    """``out[c, j] = clamp(out[c, j] + σ_c (bank[o1_c + j] + bank[o2_c + n − 1 − j]) / √2)``.
+
+    ``clamp`` limits to ±clip (the board's range); ``clip = inf`` disables it.
+    """
     n = out.shape[1]
     for c in range(out.shape[0]):
         s = sigma[c] * math.sqrt(0.5)
-        if s == 0.0:
-            continue
         a = o1[c]
         last = o2[c] + n - 1
         for j in range(n):
-            out[c, j] += s * (bank[a + j] + bank[last - j])
+            v = out[c, j] + s * (bank[a + j] + bank[last - j])
+            out[c, j] = min(max(v, -clip), clip)
 
 
 def add_bank_noise(
-    out: np.ndarray, bank: np.ndarray, o1: np.ndarray, o2: np.ndarray, sigma: np.ndarray
+    out: np.ndarray,
+    bank: np.ndarray,
+    o1: np.ndarray,
+    o2: np.ndarray,
+    sigma: np.ndarray,
+    clip: float = math.inf,
 ) -> None:
-    """Add one tile of bank noise to every row of ``out`` in place (see :mod:`hardware_mock.rig`)."""
+    """Add one tile of bank noise to every row of ``out`` in place, then clip to ±clip.
+
+    See :mod:`hardware_mock.rig` for how the windows ``o1``, ``o2`` are chosen.
+    """
     o1 = np.asarray(o1, dtype=np.int64)
     o2 = np.asarray(o2, dtype=np.int64)
     sigma = np.asarray(sigma, dtype=np.float64)
@@ -540,4 +568,4 @@ def add_bank_noise(
         raise ValueError(f"o1, o2, sigma must have shape ({out.shape[0]},)")
     if np.any(o1 < 0) or np.any(o2 < 0) or max(o1.max(), o2.max()) + n > bank.size:
         raise ValueError(f"noise windows + {n} samples fall outside the bank ({bank.size})")
-    _add_bank_noise(out, bank, o1, o2, sigma)
+    _add_bank_noise(out, bank, o1, o2, sigma, float(clip))

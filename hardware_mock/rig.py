@@ -328,7 +328,7 @@ class SimulatedRig:
         Deterministic: the same indices give the same values whatever the
         block sizes.  Indices beyond :attr:`n_samples` read the rig at rest.
         ``clip=False`` returns what the board would see without its ±clip_v
-        saturation (for tests).
+        saturation (for tests; not cached, slower).
         """
         if isinstance(start, bool) or not isinstance(start, (int, np.integer)) or start < 0:
             raise ValueError(f"read(): start must be an int >= 0, got {start!r}")
@@ -340,14 +340,11 @@ class SimulatedRig:
         end = start + n
         while pos < end:
             m = pos // TILE
-            tile = self._tile(m)
+            tile = self._tile(m) if clip else self._synth_tile(m, clip=False)
             a = pos - m * TILE
             b = min(end - m * TILE, TILE)
             out[:, pos - start : pos - start + (b - a)] = tile[:, a:b]
             pos += b - a
-        if clip:
-            c = self.scenario.clip_v
-            np.clip(out, -c, c, out=out)
         return out
 
     def stream(
@@ -409,14 +406,18 @@ class SimulatedRig:
         self._add_noise(out, m, sigma)
         return out[ch]
 
-    def _add_noise(self, out: np.ndarray, m: int, sigma: np.ndarray) -> None:
-        """Add ``sigma[c]`` × the noise of tile ``m``, channel ``c`` to ``out[c]`` in place."""
+    def _add_noise(
+        self, out: np.ndarray, m: int, sigma: np.ndarray, clip: float = math.inf
+    ) -> None:
+        """Add ``sigma[c]`` × the noise of tile ``m``, channel ``c`` to ``out[c]``, clip to ±clip."""
         if self.noise == "independent":
             for c in range(out.shape[0]):
                 if sigma[c] > 0:
                     ss = np.random.SeedSequence([self.seed, STREAM_NOISE, m, c])
                     gen = np.random.Generator(np.random.PCG64(ss))
                     out[c] += sigma[c] * gen.standard_normal(TILE)
+            if math.isfinite(clip):
+                np.clip(out, -clip, clip, out=out)
             return
         if self._bank is None:
             ss = np.random.SeedSequence([self.seed, STREAM_NOISE])
@@ -428,15 +429,15 @@ class SimulatedRig:
         hs = [hash_u64_scalar(self.seed, STREAM_NOISE, m * 16 + c) for c in range(out.shape[0])]
         offsets = np.array([[h & mask for h in hs], [(h >> _BANK_BITS) & mask for h in hs]])
         # offsets < 2**20 and the bank holds 2**20 + TILE numbers: always in range
-        _kernels._add_bank_noise(out, self._bank, offsets[0], offsets[1], sigma)
+        _kernels._add_bank_noise(out, self._bank, offsets[0], offsets[1], sigma, float(clip))
 
-    def _synth_tile(self, m: int) -> np.ndarray:
-        """All channels of tile ``m`` (volts, unclipped, with noise)."""
+    def _synth_tile(self, m: int, *, clip: bool = True) -> np.ndarray:
+        """All channels of tile ``m`` (volts with noise, clipped to the board's range)."""
         t, theta, omega = self.profile.angle_speed_grid(m * TILE, TILE, self.sample_rate_hz)
         out = np.empty((self.n_channels, TILE))
         if self.use_kernel:
             _kernels.synthesise(self.model, t, theta, omega, out)
         else:
             _kernels.synthesise_reference(self.model, t, theta, omega, out)
-        self._add_noise(out, m, self._noise_sigma)
+        self._add_noise(out, m, self._noise_sigma, self.scenario.clip_v if clip else math.inf)
         return out

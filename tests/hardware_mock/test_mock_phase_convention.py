@@ -13,10 +13,11 @@ import dataclasses
 
 import numpy as np
 import pytest
-from mock_helpers import fit_orders, rising_crossings, window
 
 from hardware_mock import SCENARIOS, SimulatedRig
 from postproc.model import RIG_ZETA_DEG
+
+from .mock_helpers import fit_orders, rising_crossings, window
 
 CRIT_RPM = 20_000.0
 

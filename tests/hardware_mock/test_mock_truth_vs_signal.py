@@ -11,9 +11,10 @@ import dataclasses
 
 import numpy as np
 import pytest
-from mock_helpers import fit_orders, rising_crossings, window
 
 from hardware_mock import SCENARIOS, SimulatedRig
+
+from .mock_helpers import fit_orders, rising_crossings, window
 
 SIGMA_M = 0.15e-6
 
@@ -238,3 +239,40 @@ def test_faults___missing_and_double_pulses___appear_in_the_signal_where_the_tru
     for tm in missing:
         sel = (t > tm - 20e-6) & (t < tm + 200e-6)
         assert np.max(v[4][sel]) < -4.5
+
+
+def test_whirl___speed_window_ratio_and_narrow_band___as_the_scenario_says():
+    rig = SimulatedRig("coastdown")
+    sc = rig.scenario
+    t = np.linspace(0.0, rig.duration_s, 200_001)
+    tr = rig.truth(t)
+    n = tr.speed_rpm
+    amp = tr.whirl_amp_m["FH"]
+    full = sc.whirl_amp_um * 1e-6 * sc.plane_gain[0] * sc.ellipse_xy[0]
+    half = sc.whirl_taper_rpm / 2
+    assert np.all(amp[(n < sc.whirl_start_rpm - half) | (n > sc.whirl_end_rpm + half)] == 0)
+    inside = (n > sc.whirl_start_rpm + half) & (n < sc.whirl_end_rpm - half)
+    assert inside.sum() > 1000 and np.allclose(amp[inside], full, rtol=1e-12)
+    assert np.allclose(tr.whirl_amp_m["FV"][inside], full * sc.ellipse_xy[1], rtol=1e-12)
+    # whirl_hz is the derivative of the whirl phase (central difference, h = 10 µs)
+    ts = np.linspace(20.0, 60.0, 401)
+    h = 1e-5
+    dphi = rig.truth(ts + h).whirl_phase_rad - rig.truth(ts - h).whirl_phase_rad
+    f_num = dphi / (2 * h) / (2 * np.pi)
+    assert np.max(np.abs(f_num - rig.truth(ts).whirl_hz)) < 1e-5  # Hz
+    # ratio ~0.42 with a narrow-band (1 Hz rms) frequency jitter
+    dev = tr.whirl_hz[inside] - sc.whirl_ratio * tr.speed_hz[inside]
+    assert 0.5 < dev.std() < 1.5  # ~160 correlation times: rms estimate good to ~15 %
+    assert np.max(np.abs(tr.whirl_ratio[inside] - sc.whirl_ratio)) < 0.01
+
+
+def test_dc_position___moves_with_speed___lift_and_shift_from_rest():
+    rig = SimulatedRig("coastdown")
+    sc = rig.scenario
+    tr = rig.truth(np.array([0.1, 11.0, 60.0]))  # rest, 120 krpm, ~70 krpm
+    assert tr.dc_m["FH"][0] == 0.0 and tr.dc_m["FV"][0] == 0.0
+    assert tr.dc_m["FH"][1] == pytest.approx(sc.dc_shift_x_um[0] * 1e-6)
+    assert tr.dc_m["RV"][1] == pytest.approx(sc.dc_lift_y_um[1] * 1e-6)
+    s = tr.speed_rpm[2] / 120_000
+    assert tr.dc_m["FH"][2] == pytest.approx(sc.dc_shift_x_um[0] * 1e-6 * s**2)
+    assert tr.dc_m["FV"][2] == pytest.approx(sc.dc_lift_y_um[0] * 1e-6 * s)
