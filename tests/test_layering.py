@@ -71,7 +71,8 @@ def test_layering___rigdaq_runtime___imports_hardware_mock_only_inside_functions
                 mods = [a.name for a in node.names]
             elif isinstance(node, ast.ImportFrom) and node.module:
                 mods = [node.module]
-            offenders += [f"{path.relative_to(ROOT)}: {m}" for m in mods if m.split(".")[0] == "hardware_mock"]
+            offenders += [f"{path.relative_to(ROOT)}: {m}" for m in mods
+                          if m.split(".")[0] == "hardware_mock"]
     assert offenders == []
 
 
@@ -81,7 +82,8 @@ def test_layering___importing_pure_packages___loads_no_qt_or_nidaqmx() -> None:
         "for pkg in ('postproc', 'sim_bridge', 'hardware_mock'):\n"
         "    mod = importlib.import_module(pkg)\n"
         "    for info in pkgutil.walk_packages(mod.__path__, pkg + '.'):\n"
-        "        importlib.import_module(info.name)\n"
+        "        if not info.name.endswith('__main__'):  # entry points run on import\n"
+        "            importlib.import_module(info.name)\n"
         f"bad = sorted(m for m in sys.modules if m.split('.')[0] in {QT_AND_DRIVER!r})\n"
         "print(','.join(bad))\n"
     )
