@@ -278,7 +278,9 @@ class Snapshot:
         if self.reason not in SNAPSHOT_REASONS:
             raise ValueError(f"snapshot reason {self.reason!r} is not one of {SNAPSHOT_REASONS}")
         if not 0 <= self.start < self.stop:
-            raise ValueError(f"snapshot range must satisfy 0 <= start < stop, got [{self.start}, {self.stop})")
+            raise ValueError(
+                f"snapshot range must satisfy 0 <= start < stop, got [{self.start}, {self.stop})"
+            )
 
     @property
     def n_samples(self) -> int:
