@@ -28,6 +28,7 @@ from numba import njit
 
 __all__ = [
     "EDGE_HALF_TAPS",
+    "STRAIGHT_EDGE",
     "edge_start",
     "edge_start_py",
     "design_basis",
@@ -44,6 +45,10 @@ __all__ = [
 
 EDGE_HALF_TAPS = 8
 """Half-length of the windowed-sinc edge interpolator (16 taps)."""
+
+STRAIGHT_EDGE = 0.02
+"""An edge whose second differences around the crossing are below this fraction
+of the sample step is straight: its crossing is left to the linear/cubic estimate."""
 
 
 @njit(cache=True)
@@ -183,7 +188,8 @@ def edge_refine(y: np.ndarray, k: np.ndarray, s0: np.ndarray, threshold: float,
     -------
     ndarray
         Refined positions (samples after ``k - 1``); ``s0`` where the taps
-        leave the signal, contain NaN, or Newton leaves ``[-0.5, 1.5]``.
+        leave the signal, contain NaN, the edge is straight around the
+        crossing (:data:`STRAIGHT_EDGE`), or Newton leaves ``[-0.5, 1.5]``.
     """
     n = y.size
     out = s0.copy()
@@ -206,6 +212,14 @@ def edge_refine(y: np.ndarray, k: np.ndarray, s0: np.ndarray, threshold: float,
                 break
             yw[j] = v
         if not finite:
+            continue
+        # a straight edge (second differences of the 4 samples around the
+        # crossing below 2 % of the step) is already located exactly by the
+        # start estimate; reconstruction would only add the corners' ripple
+        slope = abs(yw[half] - yw[half - 1])
+        bend = max(abs(yw[half + 1] - 2.0 * yw[half] + yw[half - 1]),
+                   abs(yw[half] - 2.0 * yw[half - 1] + yw[half - 2]))
+        if bend < STRAIGHT_EDGE * slope:
             continue
         s = s0[e]
         good = True
@@ -244,6 +258,9 @@ def edge_refine_py(y: np.ndarray, k: np.ndarray, s0: np.ndarray, threshold: floa
             continue
         yw = np.asarray(y[lo : lo + 2 * half], dtype=np.float64)
         if not np.isfinite(yw).all():
+            continue
+        second = np.diff(yw[half - 2 : half + 2], 2)
+        if np.max(np.abs(second)) < STRAIGHT_EDGE * abs(yw[half] - yw[half - 1]):
             continue
         s = float(s0[e])
         good = True

@@ -322,7 +322,10 @@ def _subsample_crossings(y: np.ndarray, k: np.ndarray, threshold: float) -> np.n
        normalised to sum 1), i.e. band-limited reconstruction of the edge.
        On a Gaussian-smoothed edge of 10 µs σ sampled at 100 kHz (26 µs
        rise) it locates a crossing at 31 % of the swing within 0.02 µs
-       (linear interpolation: 0.7 µs, cubic: 0.24 µs).
+       (linear interpolation: 0.7 µs, cubic: 0.24 µs).  It is skipped on a
+       straight edge (a linear ramp through the 4 samples around the
+       crossing: second differences < 2 % of the step), where stage 2 is
+       exact and the ramp's corners would only bias a reconstruction.
 
     Where taps are missing (window boundary) or NaN, or an iteration leaves
     the sample interval, the previous stage is kept.
