@@ -24,7 +24,6 @@ import sys
 import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
-from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, TextIO
 
@@ -315,14 +314,6 @@ SUMMARY_COLUMNS: tuple[str, ...] = (
 """Columns of ``summary.csv`` (front plane; the rear plane is identical)."""
 
 
-@dataclass(frozen=True)
-class _RunInfo:
-    status: str
-    min_film_um: float
-    growth_um: float
-    speed_rpm: float = math.nan
-
-
 def summarize_recording(path: str | Path) -> list[dict[str, Any]]:
     """One summary row per speed of a simulated recording, computed through postproc.
 
@@ -345,87 +336,69 @@ def summary_rows(result: Any, runs_info: Sequence[dict[str, Any]]) -> list[dict[
     Parameters
     ----------
     result
-        :class:`postproc.pipeline.ProcessResult` of the recording: its tach
-        edges, 1X phasors (:func:`postproc.sync.sync_response`), sensor-angle
-        compensation (:func:`postproc.phase.compensate_phase_deg`) and
-        sub-synchronous spectral peaks (:func:`postproc.spectra.subsync_peak`).
-        The major axis is :func:`postproc.orbit.ellipse_from_phasors` of FH/FV.
+        :class:`postproc.pipeline.ProcessResult` of the recording (windows =
+        its snapshots): its tach edges, 1X phasors
+        (:func:`postproc.sync.sync_response`) and sub-synchronous spectral
+        peaks (:func:`postproc.spectra.subsync_peak`); the compensated phase is
+        :func:`postproc.phase.compensate_phase_deg` and the major axis
+        :func:`postproc.orbit.ellipse_from_phasors` of FH/FV.
     runs_info
-        ``settings["simulation"]["runs"]`` of the recording: the simulator's
-        own ``status``, ``min_film_m`` and ``growth_m`` per speed.
+        ``settings["simulation"]["runs"]`` of the recording, in run order: the
+        simulator's own ``speed_rpm``, ``status``, ``min_film_m``,
+        ``growth_m`` and whether the run was ``written`` (snapshot k is the
+        k-th written run).
 
     Notes
     -----
-    X is FH and Y is FV (the rear plane is identical).  ``amp_subsync_um`` is
-    the largest sub-synchronous peak of the two probes and ``whirl_ratio`` its
-    frequency ratio, reported only when the peak reaches
-    :data:`MIN_WHIRL_AMP_UM` (below that it is leakage of numerical
-    round-off).  Speeds that have no snapshot (failed runs) get a row with
-    NaNs and their status.
+    X is FH and Y is FV (the rear plane is identical).  ``speed_rpm`` is the
+    simulated speed (the tach-measured one agrees to ~1e-6).
+    ``amp_subsync_um`` is the largest sub-synchronous peak of the two probes
+    and ``whirl_ratio`` its frequency ratio, reported only when the peak
+    reaches :data:`MIN_WHIRL_AMP_UM` (below that it is leakage and round-off).
+    Runs without a snapshot (failed) get a row with NaNs and their status.
     """
-    from postproc.compare import bode_from_result
+    from postproc.phase import compensate_phase_deg
 
-    bode = bode_from_result(result, "predicted")
-    info_by_speed = {
-        float(r["speed_rpm"]): _RunInfo(
-            str(r.get("status", "")),
-            _um(r.get("min_film_m")),
-            _um(r.get("growth_m")),
-            float(r["speed_rpm"]),
-        )
-        for r in runs_info
-    }
-    means = {
-        round(w.speed_hz * 60.0, 3): (w.channels["FH"].mean_m, w.channels["FV"].mean_m)
-        for w in result.windows
-        if math.isfinite(w.speed_hz)
-    }
-    win_by_speed = {
-        round(w.speed_hz * 60.0, 3): w for w in result.windows if math.isfinite(w.speed_hz)
-    }
+    by_snapshot = {w.index: w for w in result.windows}
     rows: list[dict[str, Any]] = []
-    done: set[float] = set()
-    for i, speed_rpm in enumerate(bode.speed_rpm):
-        key = round(float(speed_rpm), 3)
-        info = _closest_info(info_by_speed, float(speed_rpm))
-        if info is not None:
-            done.add(info.speed_rpm)
-        w = win_by_speed[key]
-        best = max(
-            (w.channels[r] for r in ("FH", "FV") if math.isfinite(w.channels[r].subsync_amp_m)),
-            key=lambda c: c.subsync_amp_m,
-            default=None,
-        )
+    snapshot = -1
+    for info in runs_info:
+        speed_rpm = float(info["speed_rpm"])
+        row: dict[str, Any] = {c: math.nan for c in SUMMARY_COLUMNS}
+        row.update(speed_rpm=speed_rpm, speed_krpm=speed_rpm / 1000.0, forward="",
+                   status=str(info.get("status", "")), min_film_um=_um(info.get("min_film_m")),
+                   growth_um=_um(info.get("growth_m")))
+        rows.append(row)
+        if not info.get("written", True):
+            continue
+        snapshot += 1
+        w = by_snapshot.get(snapshot)
+        if w is None or "FH" not in w.channels or "FV" not in w.channels:
+            continue
+        cx, cy = w.channels["FH"], w.channels["FV"]
+        px, py = cx.phasors.get(1.0, complex(math.nan)), cy.phasors.get(1.0, complex(math.nan))
+        ell = _ellipse(px, py)
+        best = max((c for c in (cx, cy) if math.isfinite(c.subsync_amp_m)),
+                   key=lambda c: c.subsync_amp_m, default=None)
         sub_um = best.subsync_amp_m * 1e6 if best is not None else math.nan
         whirl = best is not None and sub_um >= MIN_WHIRL_AMP_UM
-        px, py = bode.phasor_m["FH"][i], bode.phasor_m["FV"][i]
-        ell = _ellipse(px, py)
-        rows.append({
-            "speed_rpm": info.speed_rpm if info is not None else float(speed_rpm),
-            "speed_krpm": float(speed_rpm) / 1000.0,
+        ph_x, ph_y = _phase_deg(px), _phase_deg(py)
+        row.update({
             "amp_1x_x_um": abs(px) * 1e6,
-            "phase_1x_x_deg": _phase_deg(px),
-            "phase_comp_1x_x_deg": float(bode.phase_comp_deg["FH"][i]),
+            "phase_1x_x_deg": ph_x,
+            "phase_comp_1x_x_deg": float(compensate_phase_deg(ph_x, result.zeta_deg["FH"])),
             "amp_1x_y_um": abs(py) * 1e6,
-            "phase_1x_y_deg": _phase_deg(py),
-            "phase_comp_1x_y_deg": float(bode.phase_comp_deg["FV"][i]),
+            "phase_1x_y_deg": ph_y,
+            "phase_comp_1x_y_deg": float(compensate_phase_deg(ph_y, result.zeta_deg["FV"])),
             "major_1x_um": ell[0] * 1e6,
             "minor_1x_um": ell[1] * 1e6,
             "forward": ell[2],
             "amp_subsync_um": sub_um,
             "subsync_hz": best.subsync_hz if whirl else math.nan,
             "whirl_ratio": best.whirl_ratio if whirl else math.nan,
-            "mean_x_um": means[key][0] * 1e6,
-            "mean_y_um": means[key][1] * 1e6,
-            **_info_cols(info),
+            "mean_x_um": cx.mean_m * 1e6,
+            "mean_y_um": cy.mean_m * 1e6,
         })
-    for speed_rpm, info in info_by_speed.items():
-        if speed_rpm in done:
-            continue
-        row: dict[str, Any] = {c: math.nan for c in SUMMARY_COLUMNS}
-        row.update(speed_rpm=speed_rpm, speed_krpm=speed_rpm / 1000.0, forward="")
-        row.update(_info_cols(info))
-        rows.append(row)
     rows.sort(key=lambda r: r["speed_rpm"])
     return rows
 
@@ -451,20 +424,6 @@ def _phase_deg(p: complex) -> float:
 
 def _um(value: Any) -> float:
     return math.nan if value is None else float(value) * 1e6
-
-
-def _closest_info(info: dict[float, _RunInfo], speed_rpm: float) -> _RunInfo | None:
-    if not info:
-        return None
-    key = min(info, key=lambda s: abs(s - speed_rpm))
-    # The tach-measured speed of a simulated run is exact to ~1e-9 relative.
-    return info[key] if abs(key - speed_rpm) <= 1e-6 * key + 1e-6 else None
-
-
-def _info_cols(info: _RunInfo | None) -> dict[str, Any]:
-    if info is None:
-        return {"min_film_um": math.nan, "growth_um": math.nan, "status": ""}
-    return {"min_film_um": info.min_film_um, "growth_um": info.growth_um, "status": info.status}
 
 
 def write_summary_csv(rows: Sequence[dict[str, Any]], path: str | Path) -> Path:
@@ -567,15 +526,19 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     out: Path = args.out
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.monotonic()
-    runs = run_sweep(
-        params,
-        speeds,
-        revs=args.revs,
-        keep_revs=args.keep_revs,
-        workers=args.workers,
-        scheduler=args.scheduler,
-        progress=not args.no_progress,
-    )
+    try:
+        runs = run_sweep(
+            params,
+            speeds,
+            revs=args.revs,
+            keep_revs=args.keep_revs,
+            workers=args.workers,
+            scheduler=args.scheduler,
+            progress=not args.no_progress,
+        )
+    except ConnectionError as exc:
+        print(f"rigsim sweep: error: {exc}", file=sys.stderr)
+        return 2
     elapsed = time.monotonic() - t0
     written = write_sweep_outputs(
         runs,
@@ -619,25 +582,15 @@ def write_sweep_outputs(
         settings={"simulation": sim_settings},
     )
     from postproc.compare import process_for_compare
+    from postproc.recording import open_recording
 
     result, cascade = process_for_compare(rec_path)
-    runs_info = [
-        {"speed_rpm": float(r.speed_rpm), "status": str(r.status),
-         "min_film_m": _finite_or_none(r.min_film_m), "growth_m": _finite_or_none(r.growth_m)}
-        for r in runs
-    ]
+    with open_recording(rec_path) as rec:
+        runs_info = rec.settings["simulation"]["runs"]
     rows = summary_rows(result, runs_info)
     written = [rec_path, write_summary_csv(rows, out / "summary.csv")]
     written += _figures(result, cascade, out)
     return written
-
-
-def _finite_or_none(value: Any) -> float | None:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        return None
-    return v if math.isfinite(v) else None
 
 
 def _params_dict(params: Any) -> dict[str, Any]:

@@ -1,0 +1,161 @@
+"""``rigsim sweep`` end to end with the real solver (short sweep, small grid, few revs).
+
+Checks, each against an independent computation:
+
+* summary.csv's 1X amplitudes equal a direct least-squares fit of the
+  simulator's own model-frame rotor motion (X_rig = ỹ, Y_rig = −x̃);
+* ``postproc process`` reads the sweep recording unchanged (every window ok) and
+  its sync.csv agrees with summary.csv;
+* a real Dask ``LocalCluster`` on loopback returns the same runs, bit for bit,
+  as the local run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import math
+
+import numpy as np
+import pytest
+
+from sim_bridge import sweep
+from sim_bridge.params import apply_overrides, load_config
+
+# A small, fast case: 7 × 4 grid per half pad, 40 revolutions.  Whether a speed
+# whirls or touches down is the solver's business (tested in its own files); these
+# tests check what the sweep makes of whatever the runs are, against the runs.
+SMALL = ["grid.n_theta=7", "grid.n_z=4"]
+SPEEDS = [20_000.0, 120_000.0, 140_000.0]
+
+
+def run_cli(argv: list[str]) -> int:
+    try:
+        from sim_bridge.cli import main
+    except ImportError:  # simcore's cli not there yet: the same subparser on its own
+        parser = argparse.ArgumentParser(prog="rigsim")
+        sweep.add_subparser(parser.add_subparsers(dest="command", required=True))
+        args = parser.parse_args(argv)
+        return int(args.func(args) or 0)
+    return int(main(argv) or 0)
+
+
+@pytest.fixture(scope="module")
+def sweep_out(tmp_path_factory):
+    out = tmp_path_factory.mktemp("sweep")
+    argv = ["sweep", "rig", "--speeds-krpm", "20,120,140", "--out", str(out), "--revs", "40",
+            "--keep-revs", "12", "--workers", "1", "--no-progress"]
+    for s in SMALL:
+        argv += ["--set", s]
+    assert run_cli(argv) == 0
+    with (out / "summary.csv").open(encoding="utf-8") as fh:
+        rows = list(csv.DictReader(fh))
+    return out, rows
+
+
+def _lsq_1x(t: np.ndarray, x: np.ndarray, omega: float) -> float:
+    """0-pk amplitude of the ω component of x by least squares on the model-frame samples.
+
+    Same signal model as postproc's default estimator (orders 0.5X…6X and a
+    quadratic drift, so a residual transient does not leak into 1X), but an
+    independent implementation: the simulator's own time base and samples, no
+    tach, no resampling, no rig frame, no float32 storage.
+    """
+    tc = (t - t.mean()) / (t.max() - t.min())
+    cols = [np.ones_like(t), tc, tc * tc]
+    for n in (0.5, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0):
+        cols += [np.cos(n * omega * t), np.sin(n * omega * t)]
+    c, *_ = np.linalg.lstsq(np.column_stack(cols), x, rcond=None)
+    return float(math.hypot(c[5], c[6]))
+
+
+def test_rigsim_sweep___outputs___recording_summary_and_figures(sweep_out) -> None:
+    out, rows = sweep_out
+    for name in ("bode_1X.png", "cascade_FH.png", "cascade_FV.png"):
+        assert (out / name).stat().st_size > 20_000, name  # a drawn figure
+    assert (out / "sweep.h5").exists()
+    for col in ("speed_rpm", "amp_1x_x_um", "amp_1x_y_um", "major_1x_um", "amp_subsync_um",
+                "whirl_ratio", "min_film_um", "status"):
+        assert col in rows[0]
+    assert [float(r["speed_rpm"]) for r in rows] == SPEEDS
+    assert {r["status"] for r in rows} <= {"ok", "contact", "unstable"}
+    for r in rows:
+        if r["status"] != "ok":
+            continue
+        assert 0 < float(r["min_film_um"]) < 33.0  # inside the clearance
+        # The 1X orbit of this loaded bearing is an ellipse: major ≥ each axis.
+        assert float(r["major_1x_um"]) >= max(float(r["amp_1x_x_um"]),
+                                              float(r["amp_1x_y_um"])) * (1 - 1e-6)
+
+
+def test_rigsim_sweep___summary_1x___matches_direct_fit_of_the_model_frame_run(sweep_out) -> None:
+    from sim_bridge.orbit import simulate_speed
+
+    _, rows = sweep_out
+    params = apply_overrides(load_config("rig"), SMALL)
+    n_ok = 0
+    for r in rows:
+        speed = float(r["speed_rpm"])
+        run = simulate_speed(params, speed, revs=40, keep_revs=12)
+        assert r["status"] == run.status, speed  # passed through from the run
+        assert float(r["min_film_um"]) == pytest.approx(run.min_film_m * 1e6, rel=1e-5)
+        if run.status != "ok":  # a growing or truncated orbit has no steady 1X
+            continue
+        n_ok += 1
+        omega = 2 * math.pi * speed / 60.0
+        amp_x = _lsq_1x(run.t_s, run.rotor_y_m, omega) * 1e6  # X_rig = ỹ
+        amp_y = _lsq_1x(run.t_s, run.rotor_x_m, omega) * 1e6  # Y_rig = −x̃
+        # Differences: the estimator fits between the first and last tach edge of the
+        # resampled window (the direct fit uses every kept sample) -- 0.5 % covers it.
+        assert float(r["amp_1x_x_um"]) == pytest.approx(amp_x, rel=0.005), speed
+        assert float(r["amp_1x_y_um"]) == pytest.approx(amp_y, rel=0.005), speed
+        # Mean position, Y_rig = −x̃ (x̃ along gravity).  The kept span ends a sample
+        # short of 12 whole revolutions, sampled differently (100 samples/rev vs
+        # 100 kHz): the means may differ by the 1X average over a fraction of a
+        # sample period, below amp / (12 revs × 50).
+        assert float(r["mean_y_um"]) == pytest.approx(-np.mean(run.rotor_x_m) * 1e6,
+                                                      abs=amp_y / 600)
+    assert n_ok >= 1  # at least the 20 krpm run (gas bearings are stable at low speed)
+
+
+def test_postproc_process___sweep_recording___every_window_ok_and_same_1x(sweep_out) -> None:
+    from postproc.pipeline import ProcessOptions, process_inputs
+
+    out, rows = sweep_out
+    status, results = process_inputs([out / "sweep.h5"], out / "processed",
+                                     ProcessOptions(figures=False), progress_bar=False)
+    assert status == 0
+    assert [w.status for w in results[0].windows] == ["ok"] * len(rows)
+    with (out / "processed" / "sync.csv").open(encoding="utf-8") as fh:
+        sync = [s for s in csv.DictReader(fh) if s["channel"] == "FH" and float(s["order"]) == 1]
+    np.testing.assert_allclose([float(s["amp_um"]) for s in sync],
+                               [float(r["amp_1x_x_um"]) for r in rows], rtol=1e-5)
+
+
+@pytest.fixture(scope="module")
+def dask_cluster():
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  host="127.0.0.1", dashboard_address=None) as cluster:
+        yield cluster
+
+
+def test_run_sweep___real_solver_on_dask_localcluster___bitwise_equal_to_local_run(
+    dask_cluster,
+) -> None:
+    params = apply_overrides(load_config("rig"), SMALL)
+    speeds = [30_000.0, 110_000.0]
+    kw = {"revs": 20, "keep_revs": 5, "progress": False}
+    # In-process local run: the process pool itself is compared bitwise with in-process
+    # runs in test_sweep.py; spawning two more numba processes here would only cost time.
+    local = sweep.run_sweep(params, speeds, workers=1, **kw)
+    remote = sweep.run_sweep(params, speeds, scheduler=dask_cluster.scheduler_address, **kw)
+    for a, b in zip(local, remote, strict=True):
+        # Same compiled code, same inputs, same machine: a deterministic integrator
+        # must give the same bits whichever process runs it.
+        assert a.speed_rpm == b.speed_rpm and a.status == b.status
+        np.testing.assert_array_equal(a.t_s, b.t_s)
+        np.testing.assert_array_equal(a.rotor_x_m, b.rotor_x_m)
+        np.testing.assert_array_equal(a.rotor_y_m, b.rotor_y_m)
+        np.testing.assert_array_equal(a.pad_tilt_rad, b.pad_tilt_rad)
+        assert a.min_film_m == b.min_film_m
