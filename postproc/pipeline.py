@@ -61,6 +61,7 @@ read, else 0.
 from __future__ import annotations
 
 import argparse
+import cmath
 import csv
 import json
 import math
@@ -87,7 +88,13 @@ from postproc.model import PROBE_ROLES
 from postproc.orbit import ellipse_from_phasors
 from postproc.phase import compensate_phase_deg, zeta_from_text
 from postproc.recording import Recording, open_recording
-from postproc.spectra import CascadeWriter, WhirlEvent, amplitude_spectrum, subsync_peak, whirl_events
+from postproc.spectra import (
+    CascadeWriter,
+    WhirlEvent,
+    amplitude_spectrum,
+    subsync_peaks,
+    whirl_events,
+)
 from postproc.sync import sync_response
 from postproc.tach import TachSettings, estimate_speed
 
@@ -371,20 +378,19 @@ def analyse_window(
         x = data.probes_m[role]
         cflags: list[str] = []
         cmsg = ""
-        n_nan = int(np.count_nonzero(np.isnan(x)))
-        if n_nan:
+        mean = float(x.mean())  # NaN if any sample is NaN: one pass for both
+        if not math.isfinite(mean):
+            n_nan = int(np.count_nonzero(np.isnan(x)))
             cflags.append("nan_samples")
             cmsg = f"{n_nan} NaN sample(s)"
             nan_rows[k] = True
+            mean = math.nan
         raw = data.raw_v.get(role)
-        if raw is not None:
+        if raw is not None and (raw.max() >= options.clip_v or raw.min() <= -options.clip_v):
             n_clip = int(np.count_nonzero(np.abs(raw) >= options.clip_v))
-            if n_clip:
-                cflags.append("clipped")
-                rail = f"{n_clip} sample(s) at the ±{options.clip_v:g} V rail"
-                cmsg = "; ".join(filter(None, [cmsg, rail]))
-        mean = float(np.mean(x)) if not n_nan else math.nan
-        if "clipped" in cflags:
+            cflags.append("clipped")
+            rail = f"{n_clip} sample(s) at the ±{options.clip_v:g} V rail"
+            cmsg = "; ".join(filter(None, [cmsg, rail]))
             mean = math.nan  # a clipped signal's mean is not the rotor position
         phasors = {o: complex(math.nan, math.nan) for o in options.orders}
         if can_sync and not cflags:
@@ -404,14 +410,13 @@ def analyse_window(
         freq, amp = amplitude_spectrum(stack, fs, window="hann", precision="single")
         if nan_rows.any():
             amp[nan_rows] = np.nan
-        spectra = {}
+        spectra = {role: amp[k] for k, role in enumerate(roles)}
+        peaks = subsync_peaks(freq, amp, speed, min_ratio=options.subsync_band[0],
+                              max_ratio=options.subsync_band[1], speed_change_hz=change)
         for k, role in enumerate(roles):
-            spectra[role] = amp[k]
-            c = chans[role]
             if not nan_rows[k]:
-                c.subsync_hz, c.subsync_amp_m, c.whirl_ratio = subsync_peak(
-                    freq, amp[k], speed, min_ratio=options.subsync_band[0],
-                    max_ratio=options.subsync_band[1], speed_change_hz=change)
+                c = chans[role]
+                c.subsync_hz, c.subsync_amp_m, c.whirl_ratio = peaks[k]
     win_res = WindowResult(
         index=win.index, start=win.start, stop=win.stop, label=win.label, time_s=time_s,
         speed_hz=speed, speed_change_hz=change, speed_method=method, n_revs=n_revs,
@@ -437,10 +442,11 @@ def _finalise_status(windows: list[WindowResult], mode: str, min_revs: int,
 
     In a continuous recording a window that only lacks speed or revolutions is
     ``skipped`` when it lies before the first or after the last rotating
-    window *and* the rotor was too slow for ``min_revs`` revolutions in it
-    (no speed, or speed × window length < ``min_revs``); otherwise -- the tach
-    lost its pulses while the rotor turned -- it is ``failed``.
+    window (the rotor was not turning yet / any more).  If no window rotates
+    at all, a window with a measured speed is ``failed`` (e.g. windows too
+    short for ``min_revs`` revolutions at a constant speed).
     """
+    del min_revs, fs  # kept in the signature for callers; the rule needs neither
     not_turning = {"no_speed", "stuck_tach", "too_few_revs"}
     rotating = [i for i, w in enumerate(windows) if not set(w.flags) & not_turning
                 and math.isfinite(w.speed_hz)]
@@ -449,10 +455,8 @@ def _finalise_status(windows: list[WindowResult], mode: str, min_revs: int,
     for i, w in enumerate(windows):
         window_fail = [f for f in w.flags if f in FAIL_FLAGS]
         if window_fail:
-            slow = (not math.isfinite(w.speed_hz)
-                    or w.speed_hz * (w.stop - w.start) / fs < min_revs + 1)
-            if (mode == "continuous" and set(window_fail) <= not_turning and slow
-                    and (i < first or i > last)):
+            outside = (i < first or i > last) and (rotating or not math.isfinite(w.speed_hz))
+            if mode == "continuous" and set(window_fail) <= not_turning and outside:
                 w.status = "skipped"
             else:
                 w.status = "failed"
@@ -468,10 +472,11 @@ def _finalise_status(windows: list[WindowResult], mode: str, min_revs: int,
 
 
 def _fmt(v: Any) -> Any:
-    if isinstance(v, bool):
+    t = type(v)
+    if t is float or t is np.float64 or t is np.float32:
+        return f"{v:.10g}" if math.isfinite(v) else "nan"
+    if t is bool or t is np.bool_:
         return int(v)
-    if isinstance(v, float | np.floating):
-        return "nan" if not math.isfinite(v) else f"{float(v):.10g}"
     return v
 
 
@@ -496,9 +501,20 @@ def _flag_text(flags: Iterable[str], message: str) -> str:
 
 
 def _phase_deg(p: complex) -> float:
+    """Phase of a phasor in degrees, in (−360, 0] (NaN for a NaN phasor)."""
     if not (math.isfinite(p.real) and math.isfinite(p.imag)):
         return math.nan
-    return float(np.rad2deg(np.angle(p)) % -360.0) + 0.0  # (−360, 0]
+    return (math.degrees(cmath.phase(p)) % -360.0) + 0.0
+
+
+def _fill_comp(rows: list[dict[str, Any]], zeta: Mapping[str, float]) -> None:
+    """Set ``phase_comp_deg`` of every row from its ``phase_deg`` (vectorised)."""
+    if not rows:
+        return
+    ph = np.array([r["phase_deg"] for r in rows], dtype=np.float64)
+    z = np.array([zeta[r["channel"]] for r in rows], dtype=np.float64)
+    for r, c in zip(rows, compensate_phase_deg(ph, z).tolist(), strict=True):
+        r["phase_comp_deg"] = c
 
 
 def sync_rows(result: ProcessResult) -> list[dict[str, Any]]:
@@ -514,10 +530,11 @@ def sync_rows(result: ProcessResult) -> list[dict[str, Any]]:
                 rows.append({
                     "snapshot": w.index, "time_s": w.time_s, "speed_rpm": w.speed_rpm,
                     "channel": role, "order": o, "amp_um": abs(p) * 1e6, "phase_deg": ph,
-                    "phase_comp_deg": float(compensate_phase_deg(ph, result.zeta_deg[role])),
+                    "phase_comp_deg": math.nan,
                     "method": result.options.method, "n_revs": w.n_revs, "status": w.status,
                     "flag": flag,
                 })
+    _fill_comp(rows, result.zeta_deg)
     return rows
 
 
@@ -692,12 +709,13 @@ def apply_baseline(result: ProcessResult, baseline: ProcessResult) -> None:
             rows.append({
                 "snapshot": w.index, "time_s": w.time_s, "speed_rpm": w.speed_rpm, "channel": role,
                 "order": o, "amp_um": abs(diff[i]) * 1e6, "phase_deg": ph,
-                "phase_comp_deg": float(compensate_phase_deg(ph, result.zeta_deg[role])),
+                "phase_comp_deg": math.nan,
                 "method": result.options.method, "n_revs": w.n_revs, "status": w.status,
                 "flag": _flag_text(flags, msg), "speed_mismatch_rpm": m.mismatch_rpm[i],
                 "baseline_speed_rpm": m.base_speed_rpm[i], "pairing": m.method[i],
             })
     rows.sort(key=lambda r: (r["snapshot"], r["channel"], r["order"]))
+    _fill_comp(rows, result.zeta_deg)
     result.baseline_rows = rows
 
 
@@ -718,13 +736,14 @@ def apply_slow_roll(result: ProcessResult) -> None:
             rows.append({
                 "snapshot": w.index, "time_s": w.time_s, "speed_rpm": w.speed_rpm, "channel": role,
                 "order": o, "amp_um": abs(p) * 1e6, "phase_deg": ph,
-                "phase_comp_deg": float(compensate_phase_deg(ph, result.zeta_deg[role])),
+                "phase_comp_deg": math.nan,
                 "method": result.options.method, "n_revs": w.n_revs, "status": w.status,
                 "flag": _flag_text(flags, "; ".join(filter(None, [w.message, c.message]))),
                 "slow_roll_amp_um": abs(sr) * 1e6, "slow_roll_phase_deg": _phase_deg(sr),
                 "slow_roll_points": n,
             })
     rows.sort(key=lambda r: (r["snapshot"], r["channel"], r["order"]))
+    _fill_comp(rows, result.zeta_deg)
     result.slow_roll_rows = rows
 
 

@@ -125,6 +125,14 @@ def _title(result: ProcessResult, what: str) -> str:
     return f"{what} — {test} ({result.options.method} estimator)"
 
 
+def _note_runs(fig: Figure, result: ProcessResult) -> None:
+    """Say which curves are faint when the data hold a run-up and a coast-down."""
+    speed = np.array([w.speed_hz for w in result.windows])
+    if len(_segments(speed)) > 1:
+        fig.text(0.005, 0.005, "faint curves: the other run (run-up before / coast-down after the "
+                 "top speed)", fontsize=8, color="#555555")
+
+
 def _planes(result: ProcessResult) -> list[str]:
     return [p for p, (x, y) in PLANES.items() if x in result.roles or y in result.roles]
 
@@ -162,6 +170,7 @@ def bode_figure(result: ProcessResult, order: float = 1.0) -> Figure:
             ax.legend(loc="best", fontsize=8)
         ax_a.set_ylim(bottom=0)
     fig.suptitle(_title(result, f"Bode plot {_order_label(order)}"))
+    _note_runs(fig, result)
     return fig
 
 
@@ -197,6 +206,7 @@ def polar_figure(result: ProcessResult, order: float = 1.0) -> Figure:
                           [f"−{d}°" if d else "0°" for d in range(0, 360, 45)])
         ax.legend(loc="lower left", bbox_to_anchor=(-0.1, -0.15), fontsize=8)
     fig.suptitle(_title(result, f"Polar plot {_order_label(order)}"))
+    _note_runs(fig, result)
     return fig
 
 
@@ -328,6 +338,7 @@ def subsync_figure(result: ProcessResult) -> Figure:
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=8, loc="best")
     fig.suptitle(_title(result, "Sub-synchronous whirl"))
+    _note_runs(fig, result)
     return fig
 
 
@@ -367,6 +378,7 @@ def centerline_figure(result: ProcessResult) -> Figure:
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=8)
     fig.suptitle(_title(result, "Average position"))
+    _note_runs(fig, result)
     return fig
 
 
@@ -382,7 +394,7 @@ def coastdown_figure(result: ProcessResult) -> Figure:
     if fit is not None and fit.ok:
         tt = np.linspace(fit.t0_s, fit.t_end_s, 200)
         ax.plot(tt, fit.speed_hz(tt) * 0.06, "-", color="#d98200", lw=2.0,
-                label=f"N0·exp(−(t−t0)/τ), τ = {fit.tau_s:.2f} ± {fit.tau_std_s:.2f} s (1σ)")
+                label=f"N0·exp(−(t−t0)/τ), τ = {fit.tau_s:.3f} ± {fit.tau_std_s:.2g} s (1σ)")
         ax.axvspan(fit.t0_s, fit.t_end_s, color="#d98200", alpha=0.08, label="fitted range")
     elif fit is not None:
         ax.text(0.5, 0.9, f"no fit: {fit.message}", transform=ax.transAxes, ha="center")
@@ -450,6 +462,9 @@ def save(fig: Figure, out_dir: Path, stem: str, *, dpi: int = 110) -> list[Path]
     """Save as ``stem.png`` and ``stem.svg``; returns both paths."""
     paths = [out_dir / f"{stem}.png", out_dir / f"{stem}.svg"]
     fig.savefig(paths[0], dpi=dpi)
+    # the constrained layout is solved by the first save; keep it for the SVG
+    # instead of solving it again (the layout is most of the saving time)
+    fig.set_layout_engine("none")
     fig.savefig(paths[1])
     return paths
 

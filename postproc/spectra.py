@@ -25,6 +25,7 @@ file (``spectra.h5``) so memory does not grow with the recording.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -54,6 +55,23 @@ def _window(name: str, n: int) -> np.ndarray:
             _window_cache.clear()
         _window_cache[key] = w
     return w
+
+
+_wspec_cache: dict[tuple[str, int], tuple[np.ndarray, np.ndarray]] = {}
+
+
+def _window_spectrum(name: str, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Bins where FFT(window) is not negligible (< 1e-12 of its peak) and its values."""
+    key = (name, n)
+    hit = _wspec_cache.get(key)
+    if hit is None:
+        ws = scipy.fft.rfft(_window(name, n))
+        k = np.flatnonzero(np.abs(ws) > 1e-12 * np.abs(ws).max())
+        hit = (k, ws[k])
+        if len(_wspec_cache) > 16:
+            _wspec_cache.clear()
+        _wspec_cache[key] = hit
+    return hit
 
 
 def amplitude_spectrum(
@@ -107,12 +125,21 @@ def amplitude_spectrum(
     n = x.shape[axis]
     if n < 2:
         raise ValueError(f"amplitude_spectrum needs at least 2 samples along axis {axis}, got {n}")
-    if detrend:
-        x = x - x.mean(axis=axis, keepdims=True)
     w = _window(window, n).astype(dtype, copy=False)
     shape = [1] * x.ndim
     shape[axis] = n
-    spec = scipy.fft.rfft(x * w.reshape(shape), axis=axis)
+    spec = scipy.fft.rfft(x * w.reshape(shape), axis=axis, overwrite_x=True)
+    if detrend:
+        # Removing the mean before windowing = subtracting mean·FFT(w) after it
+        # (linearity); FFT(w) of a cosine-sum window is non-zero in a few bins only,
+        # so this saves a full pass over the samples.
+        wk, wspec = _window_spectrum(window, n)
+        mean = x.mean(axis=axis, keepdims=True)
+        sl = [slice(None)] * x.ndim
+        sl[axis] = wk
+        wshape = [1] * x.ndim
+        wshape[axis] = wk.size
+        spec[tuple(sl)] -= mean * wspec.reshape(wshape).astype(spec.dtype)
     amp = np.abs(spec)
     amp *= dtype(2.0 / float(w.sum()))
     sl_dc = [slice(None)] * x.ndim
@@ -150,9 +177,10 @@ def interpolate_peak(freq_hz: np.ndarray, amp: np.ndarray, k: int) -> tuple[floa
     else:
         alpha = left / amp[k]
         delta = -(2 * alpha - 1) / (alpha + 1)
-    delta = float(np.clip(delta, -0.5, 0.5))  # a second tone nearby can push it out
+    delta = min(max(float(delta), -0.5), 0.5)  # a second tone nearby can push it out
     df = float(freq_hz[1] - freq_hz[0])
-    gain = np.sinc(delta) / (1.0 - delta * delta)
+    sinc = math.sin(math.pi * delta) / (math.pi * delta) if delta != 0.0 else 1.0
+    gain = sinc / (1.0 - delta * delta)
     return float(freq_hz[k] + delta * df), float(amp[k] / gain)
 
 
@@ -220,6 +248,36 @@ def subsync_peak(
     k = int(band[np.argmax(amp[band])])
     f, a = interpolate_peak(freq_hz, amp, k)
     return f, a, f / speed_hz
+
+
+def subsync_peaks(
+    freq_hz: np.ndarray,
+    amp: np.ndarray,
+    speed_hz: float,
+    *,
+    min_ratio: float = 0.1,
+    max_ratio: float = 0.9,
+    speed_change_hz: float = 0.0,
+) -> list[tuple[float, float, float]]:
+    """:func:`subsync_peak` for each row of a 2-D ``amp`` (one band, one pass)."""
+    nan3 = (float("nan"),) * 3
+    rows = np.atleast_2d(amp)
+    if not (np.isfinite(speed_hz) and speed_hz > 0):
+        return [nan3] * rows.shape[0]
+    band = np.flatnonzero(subsync_band(freq_hz, speed_hz, min_ratio=min_ratio, max_ratio=max_ratio,
+                                       speed_change_hz=speed_change_hz))
+    if band.size == 0:
+        return [nan3] * rows.shape[0]
+    a, b = int(band[0]), int(band[-1]) + 1
+    ks = a + np.argmax(rows[:, a:b], axis=1)
+    out = []
+    for row, k in zip(rows, ks, strict=True):
+        if not np.isfinite(row[k]):
+            out.append(nan3)
+            continue
+        f, v = interpolate_peak(freq_hz, row, int(k))
+        out.append((f, v, f / speed_hz))
+    return out
 
 
 def order_lines(speed_hz: np.ndarray, orders: Sequence[float]) -> dict[float, np.ndarray]:

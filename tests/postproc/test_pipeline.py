@@ -24,7 +24,8 @@ from postproc.pipeline import ProcessOptions, process_inputs, read_csv
 from postproc.recording import RecordingWriter
 
 FS = 100_000.0
-SHORT = SCENARIOS["coastdown_short"]  # 2 s spin-up to 60 krpm, τ = 6 s coast-down, ~19 s
+# spin-up to 60 krpm in 5 s (the rig's 200 Hz/s: 120 krpm in ~10 s), τ = 6 s coast-down, ~22 s
+SHORT = replace(SCENARIOS["coastdown_short"], spinup_s=5.0)
 
 
 def record(path: Path, scenario, *, fs: float = FS, seed: int = 1, snapshots=(),
@@ -67,13 +68,14 @@ def test_process___continuous_coastdown___windows_of_0p2s_and_clean_exit(short_r
     rig, out, status, res = short_run
     assert status == 0 and res.ok
     assert res.mode == "continuous"
-    # 18.83 s in consecutive 20,000-sample windows, the partial last one dropped
+    # consecutive 20,000-sample windows, the partial last one dropped
     assert len(res.windows) == int(rig.duration_s * FS) // 20_000
     counts = {s: res.count(s) for s in ("ok", "warning", "partial", "skipped", "failed")}
     assert counts["failed"] == counts["partial"] == 0
-    # the rotor is at rest for the first 0.5 s and after touchdown: only those are skipped
+    # only the rest before the spin-up (0.5 s), the first ~0.3 s of it (speed 0 -> 100 Hz in
+    # one window: too few or too irregular revolutions) and the stop after touchdown are skipped
     skipped = [w for w in res.windows if w.status == "skipped"]
-    assert skipped and all(w.time_s < 0.5 or w.time_s > 17.0 for w in skipped)
+    assert skipped and all(w.time_s < 1.0 or w.time_s > 20.0 for w in skipped)
     for name in ("sync.csv", "major_axis.csv", "centerline.csv", "subsync.csv", "coastdown.csv",
                  "coastdown_fit.csv", "subsync_events.csv", "spectra.h5", "summary.json"):
         assert (out / name).is_file(), name
@@ -88,7 +90,7 @@ def test_process___coastdown___1x_amplitude_and_phase_match_ground_truth(short_r
         assert col in head
     for role in ("FH", "FV", "RH", "RV"):
         rows = [r for r in _rows(out / "sync.csv", channel=role, order="1")
-                if float(r["time_s"]) > 3.6 and float(r["speed_rpm"]) > 30_000]
+                if float(r["time_s"]) > 6.6 and float(r["speed_rpm"]) > 30_000]
         assert len(rows) >= 15
         t = _f(rows, "time_s")
         truth = rig.truth(t)
@@ -106,7 +108,7 @@ def test_process___coastdown___1x_amplitude_and_phase_match_ground_truth(short_r
 def test_process___coastdown___compensated_phase_is_minus_response_lag(short_run):
     """With the runout removed, phase_comp is −(lag behind the imbalance), → −180° at speed."""
     rig, _, _, res = short_run
-    coast = [w for w in res.windows if w.time_s > 3.6 and w.speed_rpm > 8_000 and w.status == "ok"]
+    coast = [w for w in res.windows if w.time_s > 6.6 and w.speed_rpm > 8_000 and w.status == "ok"]
     t = np.array([w.time_s for w in coast])
     truth = rig.truth(t)
     for role in ("FH", "FV", "RH", "RV"):
@@ -125,7 +127,7 @@ def test_process___coastdown___major_axis_and_centerline_match_ground_truth(shor
     from postproc.orbit import ellipse_from_phasors
 
     rows = [r for r in _rows(out / "major_axis.csv", plane="Front", order="1")
-            if float(r["time_s"]) > 3.6 and float(r["speed_rpm"]) > 30_000]
+            if float(r["time_s"]) > 6.6 and float(r["speed_rpm"]) > 30_000]
     truth = rig.truth(_f(rows, "time_s"))
     major = np.array([ellipse_from_phasors(px, py).major for px, py in
                       zip(truth.phasor_m["FH"][1], truth.phasor_m["FV"][1], strict=True)]) * 1e6
@@ -163,7 +165,7 @@ def test_process___coastdown___tau_fit_and_whirl_onset_end(short_run):
     for key in ("onset_rpm", "end_rpm"):
         assert 41_000 < float(ev[0][key]) < 49_000
     # the first event starts during the run-up (time order)
-    assert float(ev[0]["onset_time_s"]) < 3.0 < float(ev[0]["end_time_s"])
+    assert float(ev[0]["onset_time_s"]) < 6.0 < float(ev[0]["end_time_s"])
 
 
 def test_process___spectra_h5___one_row_per_window_in_metres(short_run):
@@ -274,8 +276,8 @@ def test_process___missing_input___reported_and_others_still_processed(tmp_path)
 def baseline_pair(tmp_path_factory):
     """Baseline (imbalance e = 4 µm) and test (e = 8 µm) coast-downs, slightly different τ."""
     d = tmp_path_factory.mktemp("base")
-    base = replace(SHORT, duration_s=14.0)
-    test = replace(SHORT, duration_s=14.0, imbalance_response_um=8.0, coastdown_tau_s=6.3)
+    base = replace(SHORT, duration_s=17.0)
+    test = replace(SHORT, duration_s=17.0, imbalance_response_um=8.0, coastdown_tau_s=6.3)
     record(d / "base.h5", base, seed=2)
     rig = record(d / "test.h5", test, seed=3)
     return d, rig
@@ -292,7 +294,7 @@ def test_baseline___vector_subtraction___leaves_the_added_imbalance_response(bas
     rows = read_csv(d / "o" / "sync_minus_baseline.csv")
     for col in ("speed_mismatch_rpm", "baseline_speed_rpm", "pairing", "phase_comp_deg"):
         assert col in rows[0]
-    coast = [r for r in rows if r["order"] == "1" and float(r["time_s"]) > 3.8
+    coast = [r for r in rows if r["order"] == "1" and float(r["time_s"]) > 6.8
              and 10_000 < float(r["speed_rpm"]) < 55_000 and r["pairing"] != "refused"]
     assert len(coast) > 100
     t = _f(coast, "time_s")
@@ -317,7 +319,7 @@ def test_baseline___vector_subtraction___leaves_the_added_imbalance_response(bas
 
 def test_baseline___not_covering_test_speeds___refused_rows_and_exit_1(baseline_pair, tmp_path):
     d, _ = baseline_pair
-    low = replace(SHORT, max_speed_rpm=40_000.0, duration_s=10.0)
+    low = replace(SHORT, max_speed_rpm=40_000.0, duration_s=13.0)
     record(tmp_path / "low.h5", low, seed=4)
     status, (res,) = process_inputs([d / "test.h5"], tmp_path / "o", ProcessOptions(figures=False),
                                     baseline=tmp_path / "low.h5", stream=io.StringIO())
@@ -329,13 +331,13 @@ def test_baseline___not_covering_test_speeds___refused_rows_and_exit_1(baseline_
     assert all(float(r["speed_mismatch_rpm"]) > 0 for r in high)
     # coast-down points inside the baseline's range pair (run-up windows 6 krpm apart do not)
     mid = [r for r in rows if 15_000 < float(r["speed_rpm"]) < 35_000 and r["status"] == "ok"
-           and float(r["time_s"]) > 3.6]
+           and float(r["time_s"]) > 6.6]
     assert mid and all(r["pairing"] != "refused" for r in mid)
 
 
 def test_baseline___different_sample_rate___subtracted_and_flagged(baseline_pair, tmp_path):
     d, _ = baseline_pair
-    record(tmp_path / "b50k.h5", replace(SHORT, duration_s=14.0), fs=50_000.0, seed=2)
+    record(tmp_path / "b50k.h5", replace(SHORT, duration_s=17.0), fs=50_000.0, seed=2)
     status, (res,) = process_inputs([d / "test.h5"], tmp_path / "o", ProcessOptions(figures=False),
                                     baseline=tmp_path / "b50k.h5", stream=io.StringIO())
     rows = [r for r in read_csv(tmp_path / "o" / "sync_minus_baseline.csv")
