@@ -106,6 +106,24 @@ def test_find_edges___band_limited_edges___sub_sample_accuracy_below_0p05us():
     assert np.max(np.abs(lin - true)) > 10 * np.max(np.abs(e.times_s - true))
 
 
+def test_find_edges___straight_ramp_edges___exact_crossing():
+    # linear 100 µs ramps from the idle level: the 4 samples around each
+    # crossing lie on the ramp, so the crossing is exact (no reconstruction
+    # ripple from the ramp's corners)
+    t = np.arange(N) / FS
+    true = np.arange(0.0013, 0.2 - 1e-3, 1 / 733.3)
+    p = (1.5 - 0.02) / 4.78                       # trigger at 31 % of the swing
+    level = np.zeros(N)
+    for te in true:
+        near = np.abs(t - te) < 300e-6
+        rise = np.clip((t[near] - te) / 100e-6 + p, 0.0, 1.0)
+        level[near] = np.maximum(level[near], np.where(t[near] < te + 250e-6, rise, 0.0))
+    raw = -4.78 + 4.78 * level
+    e = find_edges(raw, FS, TachSettings())
+    assert e.n_edges == true.size
+    np.testing.assert_allclose(e.times_s, true, atol=1e-11)
+
+
 def test_find_edges___noisy_tach___edge_jitter_matches_noise_over_slope():
     # 10 mV noise on an edge of slope ~0.17 V/µs at the trigger: ~0.06 µs rms
     raw, true = _tach(517.3, noise_v=0.010, rng=np.random.default_rng(5))
