@@ -4,8 +4,9 @@ The real window (offscreen) runs on the mock backend at real time, recording
 the coast-down to a temporary HDF5 file with speed-step snapshots on.  Each main
 view is brought to the front in turn and measured for ``--seconds``:
 
-* **fps** — repaints of the view's plot canvas per second (each one renders
-  curves updated from a new LiveState; the window's timer runs at 40 ms);
+* **fps** — repaints of the view's plot canvas per second, each one showing
+  new data (the sampled traces scroll at the live worker's 25 Hz; spectra,
+  Bode, cascade and centerline change when a new DAQ block has been analysed);
 * **states/s** — new LiveStates copied into the view per second;
 * **GUI ms** — CPU time of the GUI thread per frame (copy + render), and the
   frame rate it would sustain with a core to itself ("sustain" = 1000 / GUI ms;
@@ -46,13 +47,10 @@ def measure(
     views: list[str] | None = None,
     *,
     block_s: float | None = None,
-    capacity: bool = False,
-    refresh_ms: int = 40,
+    refresh_ms: int = 30,
 ) -> dict:
     """Run the window recording the mock coast-down; return fps/CPU per view.
 
-    ``capacity``: redraw the view on every timer tick even without a new state
-    (the frame rate the GUI sustains); otherwise only new states are drawn.
     ``block_s``: DAQ block length (the number of new windows per second is
     bounded by the reads per second, 1 / block_s).
     """
@@ -75,7 +73,7 @@ def measure(
         settings=settings,
     )
     world.settings_path = None
-    window = make_window(world, refresh_ms=refresh_ms, redraw_every_tick=capacity)
+    window = make_window(world, refresh_ms=refresh_ms)
     window.resize(1400, 860)
     window.show()
     window.start_acquisition(restart=False)
@@ -97,7 +95,10 @@ def measure(
             time.sleep(0.001)
 
     proc = psutil.Process()
-    pump(1.5)  # ring has a window, first states published
+    # warm up: the first blocks can take a while (numba compiles the rig's kernel once)
+    deadline = time.monotonic() + 120.0
+    while window.live.n_computed < 10 and time.monotonic() < deadline:
+        pump(0.1)
     path = window.start_recording()
     results = {"file": str(path), "views": {}}
     try:
@@ -175,15 +176,12 @@ def main(argv: list[str] | None = None) -> int:
     args = p.parse_args(argv)
     print(f"rigdaq GUI while recording the simulated coast-down at {args.speed:g}× real time "
           f"({os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.1f})")
-    cap = measure(args.seconds, args.speed, capacity=True, refresh_ms=20)
-    worst_cap = _report("1) frame rate the GUI sustains (redraw every 20 ms tick, "
-                        "default 0.1 s DAQ blocks):", cap)
     data = measure(args.seconds, args.speed)
-    _report("2) new data on screen, default settings (0.1 s DAQ blocks = 10 reads/s, "
-            "40 ms timer; bounded by the reads):", data)
+    worst = _report("1) default settings (0.1 s DAQ blocks = 10 reads/s; live worker every "
+                    "40 ms, GUI timer 30 ms):", data)
     fast = measure(args.seconds, args.speed, block_s=0.04)
-    worst_fast = _report("3) new data on screen with 0.04 s DAQ blocks (25 reads/s):", fast)
-    return 0 if min(worst_cap, worst_fast) >= TARGET_FPS else 1
+    worst_fast = _report("2) 0.04 s DAQ blocks (25 reads/s):", fast)
+    return 0 if min(worst, worst_fast) >= TARGET_FPS else 1
 
 
 if __name__ == "__main__":

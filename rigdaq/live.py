@@ -27,7 +27,7 @@ import math
 import threading
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any, Protocol
 
 import numpy as np
@@ -189,6 +189,10 @@ class LiveState:
     history: LiveHistory
     compute_s: float
     message: str = ""
+    #: end (stream index) of the sampled traces (-1: the end of the analysed window)
+    trace_end_index: int = -1
+    #: samples covered by the sampled traces
+    trace_n: int = 0
 
     @property
     def speed_krpm(self) -> float:
@@ -353,7 +357,7 @@ class LiveModel:
         source: LiveSource,
         tach: TachSettings,
         *,
-        period_s: float = 0.05,
+        period_s: float = 0.04,
         window_s: float = 0.2,
         max_speed_krpm: float = 132.0,
         cascade_step_krpm: float = 1.0,
@@ -403,6 +407,14 @@ class LiveModel:
         self._history = self._new_history()
         self._last_bode_krpm = math.nan
         self._last_end = -1
+        self._heavy: LiveState | None = None
+        self._heavy_channels: tuple[ChannelInfo, ...] = ()
+        self._arrival: tuple[int, float] | None = None
+        self._rate: float | None = None
+        self._block: float | None = None
+        self._cursor = 0.0
+        self._cursor_t: float | None = None
+        self._last_cursor = -1
         self.last_error = ""
         self.n_computed = 0
 
@@ -419,6 +431,8 @@ class LiveModel:
         """Read from another engine from the next computation on (after a restart)."""
         self._source = source
         self._last_end = -1
+        self._heavy = None
+        self._arrival = self._rate = self._block = self._cursor_t = None
 
     def set_channels(self, channels: Sequence[ChannelInfo] | None) -> None:
         """Convert with this channel map (gains, inversion, offsets) from now on."""
@@ -471,11 +485,17 @@ class LiveModel:
 
     # -------------------------------------------------------------- computation
     def compute_once(self, *, force: bool = False) -> LiveState | None:
-        """Compute one state from the newest window and publish it.
+        """Compute one state and publish it.
+
+        The analysis (speed, phasors, spectra, levels, history) runs when new
+        samples arrived; the *sampled* traces and orbits are cut at a display
+        cursor that advances smoothly at the rate the data come in, about one
+        DAQ block behind the newest sample — so the traces scroll at the
+        worker's rate (``1 / period_s``) instead of jumping once per block.
 
         Returns ``None`` (and publishes nothing) when the ring holds fewer than
-        a window of samples or no new samples arrived since the last call
-        (unless ``force``).
+        a window of samples, or nothing moved since the last call (unless
+        ``force``).
         """
         t_start = self._clock()
         if self._reset.is_set():
@@ -487,29 +507,109 @@ class LiveModel:
             return None
         n = int(round(self.window_s * fs))
         try:
-            start, block = self._source.ring.latest(n)
+            ring = self._source.ring
+            ring_end = getattr(ring, "end", None)
+            fresh = ring_end is None or int(ring_end) != self._last_end
+            if fresh or force or self._heavy is None:
+                start, block = ring.latest(n)
+                block = np.asarray(block)
+                if block.ndim != 2 or block.shape[1] < n:
+                    return None
+                end = int(start) + block.shape[1]
+                fresh = end != self._last_end
         except (ValueError, LookupError, RuntimeError):
             # not started yet (EngineError), or fewer samples than a window so far
             return None
-        block = np.asarray(block)
-        if block.ndim != 2 or block.shape[1] < n:
-            return None
-        end = int(start) + block.shape[1]
-        if end == self._last_end and not force:
-            return None
-        self._last_end = end
-        channels = self._channels if self._channels is not None else tuple(self._source.channels)
-        if len(channels) != block.shape[0]:
-            raise ValueError(
-                f"LiveModel: channel map has {len(channels)} channels, ring block has "
-                f"{block.shape[0]}"
+        if fresh or force or self._heavy is None:
+            channels = (
+                self._channels if self._channels is not None else tuple(self._source.channels)
             )
-        state = self._compute(block, fs, end, channels)
-        state = _replace_compute_time(state, self._clock() - t_start)
+            if len(channels) != block.shape[0]:
+                raise ValueError(
+                    f"LiveModel: channel map has {len(channels)} channels, ring block has "
+                    f"{block.shape[0]}"
+                )
+            self._note_arrival(end, t_start)
+            self._last_end = end
+            self._heavy = self._compute(block, fs, end, channels)
+            self._heavy_channels = channels
+            self.n_computed += 1
+        cursor = self._advance_cursor(t_start, fs)
+        if cursor == self._last_cursor and not (fresh or force):
+            return None
+        self._last_cursor = cursor
+        state = self._paced(self._heavy, cursor, fs)
+        self._seq += 1
+        state = replace(state, seq=self._seq, compute_s=float(self._clock() - t_start))
         with self._lock:
             self._state = state
-        self.n_computed += 1
         return state
+
+    # ------------------------------------------------------------ display cursor
+    def _note_arrival(self, end: int, now: float) -> None:
+        """Track the data rate (samples per second of wall time) and the block size."""
+        if self._arrival is not None:
+            prev_end, prev_t = self._arrival
+            dt, dn = now - prev_t, end - prev_end
+            if dt > 0 and dn > 0:
+                rate = dn / dt
+                self._rate = rate if self._rate is None else 0.7 * self._rate + 0.3 * rate
+                self._block = dn if self._block is None else 0.7 * self._block + 0.3 * dn
+        self._arrival = (end, now)
+
+    def _advance_cursor(self, now: float, fs: float) -> int:
+        """End index of the displayed traces (see :meth:`compute_once`)."""
+        end = self._last_end
+        if self._rate is None or self._block is None or self._cursor_t is None:
+            cursor = float(end)
+        else:
+            cursor = self._cursor + self._rate * (now - self._cursor_t)
+            lag = self._block  # stay about one block behind the newest sample
+            cursor = min(cursor, float(end))
+            if cursor < end - 3 * lag:  # fell behind (faster source, a stall): catch up
+                cursor = end - lag
+        self._cursor, self._cursor_t = cursor, now
+        return int(cursor)
+
+    def _paced(self, heavy: LiveState, cursor: int, fs: float) -> LiveState:
+        """``heavy`` with the sampled traces and orbits cut to end at ``cursor``."""
+        if cursor >= heavy.end_index or not heavy.trace_t_ms.size:
+            return heavy
+        n_disp = heavy.trace_n
+        try:
+            block = np.asarray(self._source.ring.read(cursor - n_disp, n_disp))
+        except (ValueError, LookupError, RuntimeError):
+            return heavy
+        channels = self._heavy_channels
+        stride = max(1, int(math.ceil(n_disp / self.max_trace_points)))
+        trace_um: dict[str, np.ndarray] = {}
+        for i, ch in enumerate(channels):
+            if ch.is_probe and ch.role in heavy.levels:
+                x = ch.to_displacement_m(block[i, ::stride]) * 1e6
+                trace_um[ch.role] = _frozen(x - heavy.levels[ch.role].position_um)
+        tach_idx = next((i for i, ch in enumerate(channels) if ch.role == "tach"), None)
+        if tach_idx is not None:
+            raw = block[tach_idx].astype(np.float64)
+            pulse = pulse_train(raw, self._tach)[::stride]
+            raw = raw[::stride]
+        else:
+            raw = pulse = np.zeros(trace_um[next(iter(trace_um))].size if trace_um else 0)
+        t_ms = _frozen((np.arange(0, n_disp, stride) - n_disp) / fs * 1e3)
+        orbits = {
+            plane: replace(orb, x_um=trace_um[PLANES[plane][0]], y_um=trace_um[PLANES[plane][1]])
+            for plane, orb in heavy.orbits.items()
+            if PLANES[plane][0] in trace_um and PLANES[plane][1] in trace_um
+        }
+        return replace(
+            heavy,
+            trace_end_index=int(cursor),
+            trace_t_ms=t_ms,
+            trace_um=trace_um,
+            trace_pulse=_frozen(pulse),
+            tach_raw_v=_frozen(raw),
+            tach_shifted_v=_frozen(raw + self._tach.offset_v),
+            orbits={**heavy.orbits, **orbits},
+        )
 
     def _compute(
         self, block: np.ndarray, fs: float, end: int, channels: Sequence[ChannelInfo]
@@ -695,9 +795,8 @@ class LiveModel:
                     },
                 )
 
-        self._seq += 1
         return LiveState(
-            seq=self._seq,
+            seq=0,
             end_index=end,
             sample_rate_hz=fs,
             window_s=n / fs,
@@ -725,6 +824,8 @@ class LiveModel:
             history=hist.snapshot(roles),
             compute_s=0.0,
             message="; ".join(messages),
+            trace_end_index=end,
+            trace_n=n_disp,
         )
 
 
@@ -759,8 +860,3 @@ def _arrows(x: np.ndarray, y: np.ndarray, fractions: Sequence[float] = (0.2, 0.4
     out.setflags(write=False)
     return out
 
-
-def _replace_compute_time(state: LiveState, compute_s: float) -> LiveState:
-    from dataclasses import replace
-
-    return replace(state, compute_s=float(compute_s))

@@ -165,9 +165,6 @@ class MainWindow(QtWidgets.QMainWindow):
         GUI refresh period.
     status_every
         Engine status is copied every this many ticks.
-    redraw_every_tick
-        Copy the state into the visible view on every tick even when no new
-        state arrived (to measure the frame rate the GUI can sustain).
     """
 
     def __init__(
@@ -179,9 +176,8 @@ class MainWindow(QtWidgets.QMainWindow):
         settings_path: str | Path | None = None,
         calibration_store: Any = None,
         restart_engine: Callable[[AppSettings], Any] | None = None,
-        refresh_ms: int = 40,
+        refresh_ms: int = 30,
         status_every: int = 5,
-        redraw_every_tick: bool = False,
     ) -> None:
         super().__init__()
         configure_pyqtgraph()
@@ -197,7 +193,6 @@ class MainWindow(QtWidgets.QMainWindow):
         self._state: LiveState | None = None
         self._ticks = 0
         self._status_every = max(1, int(status_every))
-        self.redraw_every_tick = bool(redraw_every_tick)
         self._snapshot_light_until = 0.0
         self._has_run = False
         self._shut_down = False
@@ -338,7 +333,7 @@ class MainWindow(QtWidgets.QMainWindow):
     def tick(self) -> None:
         """Copy the newest live state and (every few ticks) the engine status."""
         self._ticks += 1
-        self._refresh_view(force=self.redraw_every_tick)
+        self._refresh_view()
         if self._ticks % self._status_every == 0:
             self.refresh_status()
 

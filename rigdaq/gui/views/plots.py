@@ -76,6 +76,7 @@ class TimeTraceView(_LayoutView):
         self.triggered_curves = {r: self.triggered.plot(pen=pen(r)) for r in PROBE_ROLES}
         self.sampled_pulse = self.sampled_tach.plot(pen=pen(TACH_COLOUR))
         self.triggered_pulse = self.triggered_tach.plot(pen=pen(TACH_COLOUR))
+        self._shown_trig: object = None
 
     def update_state(self, state: LiveState) -> None:
         for r, c in self.sampled_curves.items():
@@ -84,6 +85,9 @@ class TimeTraceView(_LayoutView):
             else:
                 c.setData(_EMPTY, _EMPTY)
         self.sampled_pulse.setData(state.trace_t_ms, state.trace_pulse)
+        if state.trig_um is self._shown_trig:
+            return
+        self._shown_trig = state.trig_um
         for r, c in self.triggered_curves.items():
             if r in state.trig_um:
                 c.setData(state.trig_t_ms, state.trig_um[r])
@@ -129,8 +133,12 @@ class SpectrumView(_LayoutView):
             p.setXLink(self.plots["FH"])
 
         self._span_hz = 0.0
+        self._shown: object = None
 
     def update_state(self, state: LiveState) -> None:
+        if state.spectrum_um is self._shown:
+            return  # same analysis as the last frame (only the traces moved)
+        self._shown = state.spectrum_um
         have_speed = math.isfinite(state.speed_hz)
         if have_speed:
             # show up to 6.5X (the turbine's 6X) — re-ranged only when it moved by 10 %
@@ -294,8 +302,12 @@ class BodeView(QtWidgets.QWidget):
         caption = QtWidgets.QLabel("Live nX phasors (measured phase, 0 = tach rising edge)")
         box.addWidget(caption)
         box.addWidget(self.table)
+        self._shown: object = None
 
     def update_state(self, state: LiveState) -> None:
+        if state.phasors is self._shown:
+            return  # same analysis as the last frame
+        self._shown = state.phasors
         h = state.history
         for r in PROBE_ROLES:
             if r in h.amp1x_um:
@@ -429,9 +441,13 @@ class CenterlineView(_LayoutView):
             title="Coast-down: speed vs time",
         )
         self.speed_curve = self.speed_t.plot(pen=pen(TACH_COLOUR, width=2))
+        self._shown: object = None
 
     def update_state(self, state: LiveState) -> None:
         h = state.history
+        if h is self._shown:
+            return
+        self._shown = h
         for plane, (rx, ry) in PLANES.items():
             if rx in h.centre_um and ry in h.centre_um:
                 self.xy_curves[plane].setData(h.centerline_um[rx], h.centerline_um[ry])

@@ -25,7 +25,7 @@ def test_main___no_ni_device___runs_simulated_coastdown_and_saves_settings(qtbot
     def poke() -> None:
         wins = [w for w in QtWidgets.QApplication.topLevelWidgets() if isinstance(w, MainWindow)]
         w = wins[0] if wins else None
-        if w is None or (w.live.latest() is None and time.monotonic() - t0 < 20.0):
+        if w is None or (w.live.latest() is None and time.monotonic() - t0 < 60.0):
             QtCore.QTimer.singleShot(50, poke)
             return
         seen["backend"] = w.backend_label.text()

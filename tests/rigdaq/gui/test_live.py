@@ -180,3 +180,40 @@ def test_constructor___nonpositive_window___raises_naming_parameter(make_source)
     src = make_source(800.0)
     with pytest.raises(ValueError, match="window_s must be > 0"):
         LiveModel(src, TachSettings(), window_s=0.0)
+
+
+def test_paced_traces___0p1s_blocks_polled_every_40ms___traces_scroll_between_blocks(make_source):
+    # a manual clock: blocks of 0.1 s arrive every 0.1 s, the worker runs every 40 ms
+    now = [0.0]
+    src = make_source(1000.0, phasors=PHASORS)
+    model = LiveModel(src, TachSettings(), clock=lambda: now[0])
+    ends, heavy_ends = [], []
+    src.feed(0.2)
+    for _ in range(6):  # 0.6 s of data
+        src.feed(0.1)
+        for _ in range(5):  # five polls per block, 20 ms apart
+            st = model.compute_once()
+            if st is not None:
+                ends.append(st.trace_end_index)
+                heavy_ends.append(st.end_index)
+                # the trace shown is exactly the ring's data ending at the cursor
+                raw = src.ring.read(st.trace_end_index - st.trace_n, st.trace_n)
+                ch = src.channels[1]  # FV
+                x_um = ch.to_displacement_m(raw[1][:: max(1, st.trace_n // 2000)]) * 1e6
+                np.testing.assert_allclose(
+                    st.trace_um["FV"], x_um - st.levels["FV"].position_um, atol=1e-9
+                )
+                np.testing.assert_array_equal(st.orbits["Front"].y_um, st.trace_um["FV"])
+            now[0] += 0.02
+    ends = np.array(ends)
+    heavy_ends = np.array(heavy_ends)
+    # never ahead of the data, never more than ~3 blocks behind, and it moves on
+    # most polls (not only once per block)
+    assert np.all(ends <= heavy_ends)
+    assert np.all(heavy_ends - ends <= 30_000)
+    assert np.all(np.diff(ends) >= 0)
+    assert np.count_nonzero(np.diff(ends) > 0) >= 0.6 * (len(ends) - 1)
+    # after the first blocks the data rate is learnt: the cursor advances by about
+    # 20 ms of samples per 20 ms poll (100 kHz → 2000 samples)
+    steps = np.diff(ends)[-10:]
+    assert np.median(steps[steps > 0]) == pytest.approx(2000, rel=0.3)
