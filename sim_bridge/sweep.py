@@ -511,6 +511,8 @@ def add_subparser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     p.add_argument(
         "--scheduler", default=None, metavar="ADDRESS", help="Dask scheduler, e.g. tcp://host:8786"
     )
+    p.add_argument("--scheduler-timeout-s", type=float, default=10.0,
+                   help="how long to try reaching --scheduler (default 10 s)")
     p.add_argument("--no-progress", action="store_true", help="do not draw the progress bar")
     p.set_defaults(func=_cmd_sweep)
     return p
@@ -535,6 +537,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
             workers=args.workers,
             scheduler=args.scheduler,
             progress=not args.no_progress,
+            connect_timeout_s=args.scheduler_timeout_s,
         )
     except ConnectionError as exc:
         print(f"rigsim sweep: error: {exc}", file=sys.stderr)

@@ -159,3 +159,21 @@ def test_run_sweep___real_solver_on_dask_localcluster___bitwise_equal_to_local_r
         np.testing.assert_array_equal(a.rotor_y_m, b.rotor_y_m)
         np.testing.assert_array_equal(a.pad_tilt_rad, b.pad_tilt_rad)
         assert a.min_film_m == b.min_film_m
+
+
+@pytest.mark.parametrize(
+    ("extra", "message"),
+    [
+        (["--speeds-krpm", "50:10:5"], "--speeds-krpm '50:10:5'"),
+        (["--speeds-krpm", "10", "--set", "bearing.nonsense_um=3"], "unknown key"),
+        (["--speeds-krpm", "10", "--scheduler", "tcp://127.0.0.1:9", "--scheduler-timeout-s",
+          "1"], "Dask scheduler"),
+    ],
+)
+def test_rigsim_sweep___bad_input___exit_2_with_one_line_message(
+    tmp_path, capsys, extra, message
+) -> None:
+    assert run_cli(["sweep", "rig", "--out", str(tmp_path / "o"), "--no-progress", *extra]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("rigsim sweep: error:") and message in err
+    assert "Traceback" not in err
