@@ -51,15 +51,18 @@ CHUNK = 512
     P_WHIRL_DT,
     P_TACH_IDLE,
     P_TACH_SWING,
-    P_TACH_U0,
-    P_TACH_EDGE,
+    P_RISE_P,
+    P_RISE_SLOPE,
     P_TACH_DUTY,
     P_TACH_EXTRA,
     P_TACH_EXTRA_W,
     P_FAULTS,
     P_TACH_FALL,
+    P_RISE_CORE,
+    P_RISE_TLOW,
+    P_RISE_THIGH,
     N_PARAMS,
-) = range(18)
+) = range(21)
 
 # columns of the per-probe constant table
 (
@@ -82,8 +85,12 @@ def pack(model: RotorModel) -> tuple[np.ndarray, np.ndarray]:
     p[P_WHIRL_DT] = model.whirl_dt
     p[P_TACH_IDLE] = model.tach_idle
     p[P_TACH_SWING] = model.tach_swing
-    p[P_TACH_U0] = model.tach_u_ref
-    p[P_TACH_EDGE] = model.tach_edge
+    rise = model.tach_rise
+    p[P_RISE_P] = rise.p
+    p[P_RISE_SLOPE] = rise.slope
+    p[P_RISE_CORE] = rise.core
+    p[P_RISE_TLOW] = rise.t_low
+    p[P_RISE_THIGH] = rise.t_high
     p[P_TACH_FALL] = model.tach_fall
     p[P_TACH_DUTY] = model.tach_duty_rad
     p[P_TACH_EXTRA] = model.tach_extra_rad
@@ -118,8 +125,20 @@ def _smoothstep(x: float) -> float:
 
 
 @njit(cache=True, error_model="numpy")
+def _rise(tau: float, p: float, slope: float, core: float, t_low: float, t_high: float) -> float:
+    """Scalar twin of :func:`hardware_mock.shapes.rise_shape`."""
+    if tau <= -core:
+        lo = tau + (core + t_low)
+        return (0.5 * slope / t_low) * lo * lo if lo > 0.0 else 0.0
+    if tau < core:
+        return p + slope * tau
+    hi = (core + t_high) - tau
+    return 1.0 - (0.5 * slope / t_high) * hi * hi if hi > 0.0 else 1.0
+
+
+@njit(cache=True, error_model="numpy")
 def _edge(x: float, p: float, inv_p: float, inv_q: float) -> float:
-    """Scalar twin of :func:`hardware_mock.response.edge_shape` (``inv_p = 1/p``,
+    """Scalar twin of :func:`hardware_mock.shapes.edge_shape` (``inv_p = 1/p``,
     ``inv_q = 1/(1 − p)``)."""
     if x <= 0.0:
         return 0.0
@@ -276,12 +295,13 @@ def _synth_kernel(
     wdt_inv = 1.0 / p[P_WHIRL_DT]
     idle = p[P_TACH_IDLE]
     swing = p[P_TACH_SWING]
-    u0 = p[P_TACH_U0]
-    inv_edge = 1.0 / p[P_TACH_EDGE]
+    rp = p[P_RISE_P]
+    rslope = p[P_RISE_SLOPE]
+    rcore = p[P_RISE_CORE]
+    rlow = p[P_RISE_TLOW]
+    rhigh = p[P_RISE_THIGH]
     inv_fall = 1.0 / p[P_TACH_FALL]
-    inv_u0 = 1.0 / u0
-    inv_1u0 = 1.0 / (1.0 - u0)
-    max_edge_s = max(u0 * p[P_TACH_EDGE], 0.5 * p[P_TACH_FALL])  # edge reach before/after
+    max_edge_s = max(rcore + rlow, 0.5 * p[P_TACH_FALL])  # edge reach before/after
     cos_mid = math.cos(0.5 * p[P_TACH_DUTY])
     sin_mid = math.sin(0.5 * p[P_TACH_DUTY])
     duty = p[P_TACH_DUTY]
@@ -453,9 +473,8 @@ def _synth_kernel(
                 phi = th - two_pi * math.floor(th * inv_two_pi)
                 a = phi if phi < half_win else phi - two_pi
                 inv_w = 1.0 / w
-                inv = inv_w * inv_edge
                 inv_f = inv_w * inv_fall
-                pulse = _edge(a * inv + u0, u0, inv_u0, inv_1u0) - _edge(
+                pulse = _rise(a * inv_w, rp, rslope, rcore, rlow, rhigh) - _edge(
                     (a - duty) * inv_f + 0.5, 0.5, 2.0, 2.0
                 )
                 if faults:
@@ -465,7 +484,7 @@ def _synth_kernel(
                     kb = int(math.floor(th * inv_two_pi))
                     if double[kb - rev0] != 0:
                         b = phi - xoff
-                        pulse += _edge(b * inv + u0, u0, inv_u0, inv_1u0) - _edge(
+                        pulse += _rise(b * inv_w, rp, rslope, rcore, rlow, rhigh) - _edge(
                             (b - xw) * inv_f + 0.5, 0.5, 2.0, 2.0
                         )
             out[4, i] = idle + swing * pulse

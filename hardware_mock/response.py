@@ -51,10 +51,13 @@ Geometry and sign conventions
   :meth:`postproc.model.ChannelInfo.to_displacement_m` read +X/+Y
   displacement, 0 at rest.  The board clips at ±clip_v.
 * Tach: idle level, the on level while the target (duty × 360° from the mark
-  against the rotation, i.e. θ ∈ [0, 2π·duty)) passes; each edge lasts
-  ``tach_edge_s`` (:func:`edge_shape`, smooth, straight around the reference
-  level) and is placed so the rising edge crosses ``tach_ref_level_v``
-  exactly at θ ≡ 0.  At zero speed the tach idles.
+  against the rotation, i.e. θ ∈ [0, 2π·duty)) passes.  The rising edge
+  (:func:`rise_shape`, ``tach_edge_s`` long) is straight within
+  ±``tach_edge_linear_s`` of the instant it crosses ``tach_ref_level_v``,
+  and that instant is θ ≡ 0 exactly; so at ≥ 95 kS/s a linearly
+  interpolated crossing of that level is exact but for noise.  The falling
+  edge (:func:`edge_shape`, ``tach_fall_s``) is centred on θ ≡ 2π·duty.
+  At zero speed the tach idles.
 """
 
 from __future__ import annotations
@@ -66,8 +69,9 @@ import numpy as np
 
 from hardware_mock._hashing import hash_normal, hash_uniform
 from hardware_mock.scenario import REFERENCE_SPEED_RPM, Scenario
+from hardware_mock.shapes import RiseShape, edge_shape, rise_shape, smoothstep
 
-__all__ = ["ORDERS", "PROBE_ROLES", "RotorModel", "edge_shape", "smoothstep"]
+__all__ = ["ORDERS", "PROBE_ROLES", "RotorModel"]
 
 PROBE_ROLES: tuple[str, str, str, str] = ("FH", "FV", "RH", "RV")
 ORDERS: tuple[int, int, int] = (1, 2, 6)
@@ -84,31 +88,6 @@ _CHUNK = 8192  # pattern values are hashed and cached in chunks of this many ind
 
 #: mean over x of Σ_k B3'(x − k)² for the cubic B-spline B3 (= ∫B3'² dx)
 _BSPLINE_DERIV_POWER = 2.0 / 3.0
-
-
-def smoothstep(x: np.ndarray) -> np.ndarray:
-    """Cubic smoothstep ``3x² − 2x³`` on [0, 1], clamped outside."""
-    x = np.clip(x, 0.0, 1.0)
-    return x * x * (3.0 - 2.0 * x)
-
-
-def edge_shape(x: np.ndarray, p: float) -> np.ndarray:
-    """Tach edge from 0 to 1 over ``x`` in [0, 1], crossing ``p`` at ``x = p``.
-
-    Two cubic halves, ``p·q(x/p)`` below and ``1 − (1−p)·q((1−x)/(1−p))``
-    above, with ``q(y) = 1.5y² − 0.5y³``: zero slope at both ends, the same
-    slope (1.5) on both sides of ``x = p`` and zero curvature there.  So the
-    edge is straight to second order around the reference level: a linearly
-    interpolated threshold crossing at that level is unbiased to third order.
-    """
-    x = np.clip(np.asarray(x, dtype=np.float64), 0.0, 1.0)
-    lo = x / p
-    hi = (1.0 - x) / (1.0 - p)
-    return np.where(
-        x < p,
-        p * lo * lo * (1.5 - 0.5 * lo),
-        1.0 - (1.0 - p) * hi * hi * (1.5 - 0.5 * hi),
-    )
 
 
 def _bspline3(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -223,8 +202,7 @@ class RotorModel:
         self.tach_idle = sc.tach_idle_v
         self.tach_swing = sc.tach_on_v - sc.tach_idle_v
         p = (sc.tach_ref_level_v - sc.tach_idle_v) / self.tach_swing
-        self.tach_u_ref = p  # edge fraction at the true edge (see edge_shape)
-        self.tach_edge = sc.tach_edge_s
+        self.tach_rise = RiseShape.make(p, sc.tach_edge_s, sc.tach_edge_linear_s)
         self.tach_fall = sc.tach_fall_s
         self.tach_duty_rad = TWO_PI * sc.tach_duty
         self.tach_extra_rad = TWO_PI * sc.tach_double_offset_rev
@@ -372,10 +350,10 @@ class RotorModel:
         krev = np.floor((theta - a) * (1.0 / TWO_PI) + 0.5).astype(np.int64)
         moving = omega > 0.0
         with np.errstate(divide="ignore", invalid="ignore"):
-            inv = np.where(moving, 1.0 / (omega * self.tach_edge), 0.0)
-            inv_f = np.where(moving, 1.0 / (omega * self.tach_fall), 0.0)
-        u0 = self.tach_u_ref
-        pulse = edge_shape(a * inv + u0, u0) - edge_shape((a - d) * inv_f + 0.5, 0.5)
+            inv_w = np.where(moving, 1.0 / omega, 0.0)
+        inv_f = inv_w / self.tach_fall
+        rise = self.tach_rise
+        pulse = rise_shape(a * inv_w, rise) - edge_shape((a - d) * inv_f + 0.5, 0.5)
         sc = self.scenario
         if sc.tach_missing_rate > 0.0 or sc.tach_double_rate > 0.0:
             kb = np.floor(theta * (1.0 / TWO_PI)).astype(np.int64)  # rev index counted from the mark
@@ -385,7 +363,7 @@ class RotorModel:
             pulse = np.where(missing[krev - k0], 0.0, pulse)
             b = phi - self.tach_extra_rad
             bw = b - self.tach_extra_width_rad
-            extra = edge_shape(b * inv + u0, u0) - edge_shape(bw * inv_f + 0.5, 0.5)
+            extra = rise_shape(b * inv_w, rise) - edge_shape(bw * inv_f + 0.5, 0.5)
             pulse = pulse + np.where(double[kb - k0], extra, 0.0)
         pulse = np.where(moving, pulse, 0.0)
         return self.tach_idle + self.tach_swing * pulse

@@ -34,6 +34,8 @@ import math
 from dataclasses import dataclass, fields, replace
 from typing import Any
 
+from hardware_mock.shapes import RiseShape
+
 __all__ = ["SCENARIOS", "Scenario"]
 
 REFERENCE_SPEED_RPM = 120_000.0
@@ -154,10 +156,13 @@ class Scenario:
     tach_duty
         Fraction of a revolution the target covers (0.01–0.5).
     tach_edge_s
-        Duration of the band-limited rising edge (0 → 100 %), seconds.  It is
-        smooth and straight around ``tach_ref_level_v`` (see
-        :func:`hardware_mock.response.edge_shape`), so a linearly interpolated
-        crossing of that level is unbiased.
+        Duration of the band-limited rising edge (0 → 100 %), seconds
+        (:func:`hardware_mock.response.rise_shape`: slope-continuous).
+    tach_edge_linear_s
+        Half-width of the straight part of the rising edge around the instant
+        it crosses ``tach_ref_level_v``.  With the default 10.5 µs the two
+        samples bracketing that crossing are both on it at ≥ 95.2 kS/s, so a
+        linearly interpolated crossing is exact but for noise.
     tach_fall_s
         Duration of the falling edge (centred on the trailing edge of the
         target).  Rise + fall must stay below the pulse duration
@@ -236,7 +241,8 @@ class Scenario:
     tach_idle_v: float = -4.78
     tach_on_v: float = 0.0
     tach_duty: float = 0.15
-    tach_edge_s: float = 40e-6
+    tach_edge_s: float = 50e-6
+    tach_edge_linear_s: float = 10.5e-6
     tach_fall_s: float = 15e-6
     tach_ref_level_v: float = -3.3
     tach_noise_v: float = 0.01
@@ -337,6 +343,7 @@ class Scenario:
         r("tach_duty", 0.01, 0.5)
         r("tach_edge_s", 1e-7, 1e-3)
         r("tach_fall_s", 1e-7, 1e-3)
+        r("tach_edge_linear_s", 1e-8, 1e-3)
         if not self.tach_on_v != self.tach_idle_v:
             raise ValueError("Scenario.tach_on_v must differ from tach_idle_v")
         lo, hi = sorted((self.tach_idle_v, self.tach_on_v))
@@ -345,6 +352,11 @@ class Scenario:
                 f"Scenario.tach_ref_level_v = {self.tach_ref_level_v} must lie strictly between "
                 f"tach_idle_v ({self.tach_idle_v}) and tach_on_v ({self.tach_on_v})"
             )
+        RiseShape.make(
+            (self.tach_ref_level_v - self.tach_idle_v) / (self.tach_on_v - self.tach_idle_v),
+            self.tach_edge_s,
+            self.tach_edge_linear_s,
+        )
         r("tach_noise_v", 0.0, 5.0)
         r("tach_missing_rate", 0.0, 0.5)
         r("tach_double_rate", 0.0, 0.5)

@@ -166,3 +166,26 @@ def test_profile___runup_and_dwell___speeds_as_named():
     assert w[2] == pytest.approx(120_000 * RPM)
     dwell = SpeedProfile(SCENARIOS["dwell"])
     assert np.allclose(dwell.speed(np.linspace(0, 19.99, 9)), 60_000 * RPM, rtol=1e-15)
+
+
+# --------------------------------------------------------------- tach shapes
+def test_rise_shape___default_edge___crosses_p_at_zero_straight_core_slope_continuous():
+    from hardware_mock.shapes import RiseShape, rise_shape
+
+    sc = SCENARIOS["coastdown"]
+    p = (sc.tach_ref_level_v - sc.tach_idle_v) / (sc.tach_on_v - sc.tach_idle_v)
+    r = RiseShape.make(p, sc.tach_edge_s, sc.tach_edge_linear_s)
+    assert r.before_s + r.after_s == pytest.approx(sc.tach_edge_s)
+    assert float(rise_shape(np.array(0.0), r)) == pytest.approx(p, abs=1e-15)
+    core = np.linspace(-r.core, r.core, 101)
+    assert np.allclose(rise_shape(core, r), p + r.slope * core, atol=1e-14)
+    tau = np.linspace(-r.before_s - 5e-6, r.after_s + 5e-6, 200_001)
+    s = rise_shape(tau, r)
+    assert s[0] == 0.0 and s[-1] == 1.0 and np.all(np.diff(s) >= 0)
+    ds = np.diff(s) / np.diff(tau)
+    assert np.max(np.abs(np.diff(ds))) < r.slope * 2e-2  # no slope jump (C¹)
+
+
+def test_scenario___edge_core_that_cannot_fit___raises_naming_both_fields():
+    with pytest.raises(ValueError, match=r"lengthen tach_edge_s or shorten tach_edge_linear_s"):
+        dataclasses.replace(SCENARIOS["coastdown"], tach_edge_s=20e-6, tach_edge_linear_s=10e-6)

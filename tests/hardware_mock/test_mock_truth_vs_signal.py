@@ -99,12 +99,11 @@ def _nearest(found: np.ndarray, true: np.ndarray) -> np.ndarray:
 
 
 @pytest.mark.parametrize("t0", [5.0, 11.0, 60.0, 150.0])
-def test_tach___threshold_crossings_at_default_level___within_0p5us_of_true_edges(coast_rig, t0):
-    # Default detector level: offset 4.8 V, threshold 1.5 V -> raw -3.3 V, the level the mock
-    # places exactly at the true edge, where the 40 µs edge is straight (zero curvature).
-    # What is left is the curvature within one sample of the crossing (measured ≤ 0.35 µs
-    # per edge, mean ≤ 0.1 µs when the speed locks the sub-sample position, e.g. exactly
-    # 120 krpm = 50 samples/rev) and tach noise: 10 mV on 0.18 V/µs = 0.06 µs rms.
+def test_tach___linear_crossings_at_default_level___unbiased_and_within_0p35us(coast_rig, t0):
+    # Default detector level: offset 4.8 V, threshold 1.5 V -> raw -3.3 V.  The mock's
+    # rising edge crosses it exactly at the true edge, on a straight core of ±10.5 µs, so
+    # both samples around the crossing are on the line (10 µs apart): linear interpolation
+    # is exact but for the tach noise, 10 mV on a slope of 0.135 V/µs -> ≤ 0.075 µs rms.
     rig = coast_rig
     t, v, _ = window(rig, t0, 0.2)
     tc = rising_crossings(t, v[4], -3.3)
@@ -112,8 +111,8 @@ def test_tach___threshold_crossings_at_default_level___within_0p5us_of_true_edge
     tc = tc[(tc >= t[0] + 1e-4) & (tc < t[-1] - 1e-4)]
     assert tc.size == te.size
     err = tc - te
-    assert np.max(np.abs(err)) < 0.5e-6, np.max(np.abs(err))
-    assert abs(np.mean(err)) < 0.15e-6
+    assert np.max(np.abs(err)) < 0.35e-6, np.max(np.abs(err))  # ~4.5 σ over ≤ 400 edges
+    assert abs(np.mean(err)) < 5 * 0.075e-6 / np.sqrt(err.size)  # no bias
     # and within the edge band-limit at any level between idle and on
     for level in (-4.3, -2.4, -0.5):
         e2 = _nearest(rising_crossings(t, v[4], level), te)
@@ -234,7 +233,7 @@ def test_faults___missing_and_double_pulses___appear_in_the_signal_where_the_tru
     tc = rising_crossings(t, v[4], -3.3)
     want = np.sort(np.r_[te_seen, extra])
     assert tc.size == want.size
-    assert np.max(np.abs(tc - want)) < 0.5e-6
+    assert np.max(np.abs(tc - want)) < 0.4e-6  # noise only (see the crossing test)
     # no pulse at all in a revolution with a missing pulse
     for tm in missing:
         sel = (t > tm - 20e-6) & (t < tm + 200e-6)
