@@ -53,7 +53,7 @@ STATUS_UNSTABLE = 2
 STATUS_NEWTON = 3
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=True)
 def assemble_pad(P, H, hist, ct, kt, lam, dth, dz, dH, A, G, band, jps):
     """Residual G, banded Jacobian ∂G/∂P and ∂G/∂s of one half pad.
 
@@ -147,7 +147,7 @@ def assemble_pad(P, H, hist, ct, kt, lam, dth, dz, dH, A, G, band, jps):
                 jps[ka, c] += dfha * dH[i, j, c] + dfhb * dH[i, j + 1, c]
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=True)
 def band_solve(band, rhs):
     """Solve ``A X = rhs`` in place (A banded, no pivoting); A is destroyed.
 
@@ -162,21 +162,20 @@ def band_solve(band, rhs):
         ip = 1.0 / band[k, bw]
         band[k, bw] = ip
         top = min(k + bw + 1, n)
-        rowk = band[k]
+        cnt = top - k - 1
         for r in range(k + 1, top):
-            rowr = band[r]
-            lr = rowr[bw + k - r] * ip
-            if lr != 0.0:
-                for c in range(k + 1, top):
-                    rowr[bw + c - r] -= lr * rowk[bw + c - k]
-                for q in range(m):
-                    rhs[r, q] -= lr * rhs[k, q]
+            o = bw + k - r
+            lr = band[r, o] * ip
+            for c in range(1, cnt + 1):
+                band[r, o + c] -= lr * band[k, bw + c]
+            for q in range(m):
+                rhs[r, q] -= lr * rhs[k, q]
     for k in range(n - 1, -1, -1):
         top = min(k + bw + 1, n)
-        for c in range(k + 1, top):
-            a = band[k, bw + c - k]
+        for c in range(1, top - k):
+            a = band[k, bw + c]
             for q in range(m):
-                rhs[k, q] -= a * rhs[c, q]
+                rhs[k, q] -= a * rhs[k + c, q]
         ip = band[k, bw]
         for q in range(m):
             rhs[k, q] *= ip
@@ -233,7 +232,7 @@ def _film_h(Hb, dH, q, npad, H):
     return hmin
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=True)
 def film_newton_update(P, H, hist, ct, kt, lam, dth, dz, dH, A, Tm, fs, qforce, kfilm, ffilm,
                        x0, x1):
     """Assemble and factor every pad; film forces and tangent stiffness.
@@ -257,6 +256,9 @@ def film_newton_update(P, H, hist, ct, kt, lam, dth, dz, dH, A, Tm, fs, qforce, 
     qloc = np.empty(4)
     kloc = np.empty((4, 4))
     floc = np.empty(4)
+    tix = np.zeros((4, 2), dtype=np.int64)
+    tsg = np.zeros((4, 2))
+    tn = np.zeros(4, dtype=np.int64)
     for p in range(npad):
         assemble_pad(P[p], H[p], hist[p], ct, kt, lam, dth, dz, dH[p], A, G, band, jps)
         for k in range(nu):
@@ -280,19 +282,26 @@ def film_newton_update(P, H, hist, ct, kt, lam, dth, dz, dH, A, Tm, fs, qforce, 
                         kloc[a, c] += ba * rhs[k, 1 + c]
                 for c in range(4):
                     x1[p, k, c] = rhs[k, 1 + c]
-        # map local pad coordinates to the global mechanical unknowns
+        # map local pad coordinates to the global mechanical unknowns through the
+        # (at most two) nonzeros of each row of T_p
         for a in range(4):
+            na = 0
             for r in range(nq):
-                t = Tm[p, a, r]
-                if t != 0.0:
-                    qforce[r] += t * qloc[a]
-                    ffilm[r] += t * floc[a]
-                    for c in range(4):
-                        kc = kloc[a, c]
-                        for col in range(nq):
-                            u = Tm[p, c, col]
-                            if u != 0.0:
-                                kfilm[r, col] += t * kc * u
+                if Tm[p, a, r] != 0.0:
+                    tix[a, na] = r
+                    tsg[a, na] = Tm[p, a, r]
+                    na += 1
+            tn[a] = na
+        for a in range(4):
+            for u in range(tn[a]):
+                r = tix[a, u]
+                t = tsg[a, u]
+                qforce[r] += t * qloc[a]
+                ffilm[r] += t * floc[a]
+                for c in range(4):
+                    tk = t * kloc[a, c]
+                    for w in range(tn[c]):
+                        kfilm[r, tix[c, w]] += tk * tsg[c, w]
 
 
 @njit(cache=True)
@@ -451,7 +460,7 @@ def integrate(Hb, dH, A, shr, shx, shy, P, q, v, M, Cm, K, act, Fc, Tm, imb, ome
     backward Euler). ``F_imb = imb·ω²·(cos ωt, sin ωt)`` on the rotor. Steps from
     ``keep_from`` on are stored in ``out_q`` (rows) and ``out_hmin`` (min H).
 
-    Newton per step starts from a linear extrapolation of the last two steps and
+    Newton per step starts from a quadratic extrapolation of the last three steps and
     stops when the update is below ``tol``, or after ``maxit`` iterations if the
     last update was below 1e-2 (then the remaining error is ~1e-4 of the update by
     quadratic convergence: ``maxit = 1`` is the linearly implicit BDF2 scheme);
@@ -470,7 +479,9 @@ def integrate(Hb, dH, A, shr, shx, shy, P, q, v, M, Cm, K, act, Fc, Tm, imb, ome
     PH = np.empty_like(P)
     PH_prev = np.empty_like(P)
     P_prev = P.copy()
+    P_prev2 = P.copy()
     q_prev = q.copy()
+    q_prev2 = q.copy()
     v_prev = v.copy()
     x0 = np.empty((npad, nu))
     x1 = np.empty((npad, nu, 4))
@@ -506,15 +517,18 @@ def integrate(Hb, dH, A, shr, shx, shy, P, q, v, M, Cm, K, act, Fc, Tm, imb, ome
             Pn[:, :, :] = P
         else:
             g = 2.0 / 3.0
+            # predictor: quadratic extrapolation (linear on the second step)
+            c0, c1, c2 = (3.0, -3.0, 1.0) if n >= 2 else (2.0, -1.0, 0.0)
             for r in range(nq):
                 hq[r] = (4.0 * q[r] - q_prev[r]) / 3.0
                 hv[r] = (4.0 * v[r] - v_prev[r]) / 3.0
-                qn[r] = 2.0 * q[r] - q_prev[r]
+                qn[r] = c0 * q[r] + c1 * q_prev[r] + c2 * q_prev2[r]
             for p in range(npad):
                 for i in range(nt):
                     for j in range(nz):
                         hist[p, i, j] = (4.0 * PH[p, i, j] - PH_prev[p, i, j]) / 3.0
-                        Pn[p, i, j] = 2.0 * P[p, i, j] - P_prev[p, i, j]
+                        Pn[p, i, j] = (c0 * P[p, i, j] + c1 * P_prev[p, i, j]
+                                       + c2 * P_prev2[p, i, j])
         gdt = g * dt
         ct = 1.0 / gdt
         fx = imb * omega * omega * np.cos(omega * t)
@@ -577,6 +591,7 @@ def integrate(Hb, dH, A, shr, shx, shy, P, q, v, M, Cm, K, act, Fc, Tm, imb, ome
             hmin_all = hmin
         # shift the histories
         for r in range(nq):
+            q_prev2[r] = q_prev[r]
             q_prev[r] = q[r]
             v_prev[r] = v[r]
             q[r] = qn[r]
@@ -584,6 +599,7 @@ def integrate(Hb, dH, A, shr, shx, shy, P, q, v, M, Cm, K, act, Fc, Tm, imb, ome
         for p in range(npad):
             for i in range(nt):
                 for j in range(nz):
+                    P_prev2[p, i, j] = P_prev[p, i, j]
                     P_prev[p, i, j] = P[p, i, j]
                     P[p, i, j] = Pn[p, i, j]
                     PH_prev[p, i, j] = PH[p, i, j]

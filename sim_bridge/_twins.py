@@ -140,6 +140,7 @@ def integrate_np(model: Model, P, q, v, dt, nsteps, tol, maxit):
     H = film_h_np(model, q)
     PH = P * H
     PH_prev, P_prev, q_prev, v_prev = PH.copy(), P.copy(), q.copy(), v.copy()
+    P_prev2, q_prev2 = P.copy(), q.copy()
     out = np.zeros((nsteps, model.nq))
     for n in range(nsteps):
         t = (n + 1) * dt
@@ -149,7 +150,9 @@ def integrate_np(model: Model, P, q, v, dt, nsteps, tol, maxit):
             g = 2.0 / 3.0
             hq, hv = (4 * q - q_prev) / 3, (4 * v - v_prev) / 3
             hist = (4 * PH - PH_prev) / 3
-            qn, Pn = 2 * q - q_prev, 2 * P - P_prev
+            c0, c1, c2 = (3.0, -3.0, 1.0) if n >= 2 else (2.0, -1.0, 0.0)
+            qn = c0 * q + c1 * q_prev + c2 * q_prev2
+            Pn = c0 * P + c1 * P_prev + c2 * P_prev2
         ct = 1.0 / (g * dt)
         fimb = np.zeros(model.nq)
         fimb[:2] = model.imb * model.omega**2 * np.array([np.cos(model.omega * t),
@@ -185,10 +188,10 @@ def integrate_np(model: Model, P, q, v, dt, nsteps, tol, maxit):
         H = film_h_np(model, qn)
         if H.min() <= 0.0:
             return 1, out[:n]
-        q_prev, v_prev = q.copy(), v.copy()
+        q_prev2, q_prev, v_prev = q_prev, q.copy(), v.copy()
         v[:] = (qn - hq) * ct
         q[:] = qn
-        P_prev = P.copy()
+        P_prev2, P_prev = P_prev, P.copy()
         P[:] = Pn
         PH_prev, PH = PH, Pn * H
         out[n] = q

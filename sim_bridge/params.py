@@ -288,7 +288,7 @@ SCHEMA: dict[str, dict[str, tuple[str, float, str, Any]]] = {
     },
     "solver": {
         "steps_per_rev": ("steps_per_rev", 1.0, "int", 100),
-        "max_step_us": ("max_step", 1e-6, "float", 50.0),
+        "max_step_us": ("max_step", 1e-6, "float", 150.0),
         "newton_tol": ("newton_tol", 1.0, "float", 1e-6),
         "newton_max_iter": ("newton_max_iter", 1.0, "int", 1),
         "couette_shear": ("couette_shear", 1.0, "bool", True),
