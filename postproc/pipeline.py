@@ -22,7 +22,10 @@ samples are in memory at a time; spectra go straight to ``spectra.h5``):
    ``|v| >= --clip-v``, default 9.95 V of the ±10 V input), NaN check, nX
    phasors (:func:`postproc.sync.sync_response`, ``--method``), the sensor
    orientation correction (:func:`postproc.phase.compensate_phase_deg`, ζ from
-   the recording's channels unless ``--zeta`` overrides), the mean position,
+   the recording's channels unless ``--zeta`` overrides), the mean position
+   (over the whole revolutions between the first and last tach edge when there
+   are any -- a fractional revolution biases the mean by up to A/(π·revs) of
+   the 1X amplitude A -- else over the window),
    the amplitude spectrum (Hann, single precision) and its largest
    sub-synchronous peak.
 4. **Per plane**: the Childs ellipse of each order.
@@ -385,6 +388,13 @@ def analyse_window(
             cmsg = f"{n_nan} NaN sample(s)"
             nan_rows[k] = True
             mean = math.nan
+        elif edges is not None and edges.n_edges >= 2:
+            # mean over whole revolutions: a non-integer number of them biases the mean by up
+            # to A/(π·revs) of the 1X amplitude A (0.1 µm at the critical speed)
+            i0 = int(math.ceil(edges.times_s[0] * fs))
+            i1 = int(math.ceil(edges.times_s[-1] * fs))
+            if i1 - i0 >= 2:
+                mean = float(x[i0:i1].mean())
         raw = data.raw_v.get(role)
         if raw is not None and (raw.max() >= options.clip_v or raw.min() <= -options.clip_v):
             n_clip = int(np.count_nonzero(np.abs(raw) >= options.clip_v))

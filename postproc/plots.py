@@ -129,8 +129,8 @@ def _note_runs(fig: Figure, result: ProcessResult) -> None:
     """Say which curves are faint when the data hold a run-up and a coast-down."""
     speed = np.array([w.speed_hz for w in result.windows])
     if len(_segments(speed)) > 1:
-        fig.text(0.005, 0.005, "faint curves: the other run (run-up before / coast-down after the "
-                 "top speed)", fontsize=8, color="#555555")
+        fig.suptitle(fig.get_suptitle() + "\n(faint curves: the other run, i.e. the run-up "
+                     "before or the coast-down after the top speed)", fontsize=11)
 
 
 def _planes(result: ProcessResult) -> list[str]:
