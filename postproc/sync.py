@@ -51,6 +51,16 @@ second edge after it.
       resolution: 7.2° at 2 kHz (120 krpm) and 100 kHz per sample.
     * ``f`` is the mean speed from the edges.
 
+Measured (``benchmarks/bench_sync_accuracy.py``: the thesis's 0.5X…4X mix,
+100 kHz, 0.2 s windows, 20 Hz–2 kHz, noise σ = 0.1·A₁ₓ, edges found by
+:func:`postproc.tach.find_edges` on a synthetic band-limited tach): the
+default estimator's errors have the spread of the Cramér–Rao bound (0.10 %,
+0.057°) and no measurable bias, at constant speed and during a 40 s
+coast-down; without noise its error is < 4e-4 % and < 0.008°.  The thesis
+method: mean amplitude error > 5 % below ~170 Hz (80 % at 20 Hz), 0.2–1 %
+from 270 Hz up; phase errors 1–9°.  Cost per 0.2 s window, 4 probes, 1X
+and 2X: ~2.3 ms (default, one core) vs ~14 ms (thesis).
+
 Examples
 --------
 >>> import numpy as np

@@ -172,6 +172,27 @@ def test_sync___both_methods_agree_within_thesis_resolution_at_500hz():
         assert t.phasors[order].amp == pytest.approx(d.phasors[order].amp, rel=0.02)
 
 
+@pytest.mark.parametrize(("f_hz", "quantity"), [(50.0, "amp"), (150.0, "amp"),
+                                               (40.0, "phase"), (2000.0, "phase")])
+def test_sync_default___ten_times_better_than_thesis_where_noise_allows(f_hz, quantity):
+    # RMS over 4 windows.  Above ~250 Hz the thesis amplitude error (0.2–1 %)
+    # and at 100–1000 Hz its phase error (1–3°) come within 10x of the noise
+    # limit of any estimator (0.1 %, 0.057°; see the benchmark), so the ratio
+    # is checked where the thesis method's own errors dominate: filter
+    # transients at low speed, whole-sample timing at 2 kHz.
+    d_err, t_err = [], []
+    for i, (amp, phase) in enumerate([(0.2, -90.0), (1.8, -90.0), (1.0, -5.0), (1.0, -185.0)]):
+        snap = synth.snapshot(f_hz, synth.thesis_mix(amp, phase), noise=0.1 * amp,
+                              seed=300 + i + int(f_hz))
+        edges = find_edges(snap.tach_v, FS, TachSettings())
+        k = 0 if quantity == "amp" else 1
+        d_err.append(_errors(sync_response(snap.x, FS, edges, orders=(1,)), snap.phasors[1.0])[k])
+        t_err.append(_errors(sync_response(snap.x, FS, edges, orders=(1,), method="thesis"),
+                             snap.phasors[1.0])[k])
+    rms = lambda v: float(np.sqrt(np.mean(np.square(v))))  # noqa: E731
+    assert rms(t_err) >= 10.0 * rms(d_err)
+
+
 def test_sync_thesis___2khz___phase_quantised_by_whole_samples():
     # at exactly 2 kHz = 50 samples per revolution every edge and peak falls on
     # the same sub-sample position: no dithering, the error stays within one
