@@ -382,3 +382,74 @@ def test_process___legacy_tsig_folder___imported_and_processed(tmp_path):
     assert _f(rows, "phase_deg") == pytest.approx(-math.degrees(1.0), abs=1.0)
     cl = _rows(tmp_path / "o" / "centerline.csv", plane="Front")
     assert _f(cl, "x_um") == pytest.approx(100.0, abs=0.1)
+
+
+# ------------------------------------------------------------------------ options
+
+
+@pytest.fixture(scope="module")
+def dwell(tmp_path_factory):
+    d = tmp_path_factory.mktemp("dwell")
+    rig = record(d / "dwell.h5", replace(SCENARIOS["dwell"], duration_s=1.0))
+    return d / "dwell.h5", rig
+
+
+def test_process___thesis_method___same_columns_and_amplitude_within_5pct(dwell, tmp_path):
+    path, rig = dwell
+    status, (res,) = process_inputs([path], tmp_path / "o",
+                                    ProcessOptions(figures=False, method="thesis", orders=(1.0,)),
+                                    stream=io.StringIO())
+    assert status == 0
+    rows = _rows(tmp_path / "o" / "sync.csv", channel="RH")
+    assert {r["method"] for r in rows} == {"thesis"}
+    truth = rig.truth(_f(rows, "time_s"))
+    # the thesis method: < 5 % amplitude error above 100 Hz (spec §3); 60 krpm = 1 kHz
+    assert _f(rows, "amp_um") == pytest.approx(np.abs(truth.phasor_m["RH"][1]) * 1e6, rel=0.05)
+
+
+def test_process___slow_roll_band___phasor_subtracted_from_every_window(short_run, tmp_path):
+    rig, out, _, res = short_run
+    from postproc.pipeline import apply_slow_roll
+
+    res2 = replace(res, options=replace(res.options, slow_roll_rpm=(9_000.0, 11_000.0)),
+                   slow_roll_rows=[], errors=[])
+    apply_slow_roll(res2)
+    rows = [r for r in res2.slow_roll_rows if r["channel"] == "FH" and r["order"] == 1.0
+            and r["status"] == "ok" and r["time_s"] > 6.6 and r["speed_rpm"] > 30_000]
+    assert rows and not res2.errors
+    assert rows[0]["slow_roll_points"] >= 2
+    truth = rig.truth(np.array([r["time_s"] for r in rows]))
+    band = [w.time_s for w in res.windows if 9_000 <= w.speed_rpm <= 11_000
+            and math.isfinite(abs(w.channels["FH"].phasors[1.0]))]
+    assert len(band) == rows[0]["slow_roll_points"]
+    slow = rig.truth(np.array(band)).phasor_m["FH"][1].mean()
+    expected = (truth.phasor_m["FH"][1] - slow) * 1e6
+    got = np.array([r["amp_um"] * np.exp(1j * np.deg2rad(r["phase_deg"])) for r in rows])
+    # estimator error ≤ 1 % of the ~4–8 µm phasors (see the ground-truth test above)
+    assert np.max(np.abs(got - expected)) < 0.1
+    assert rows[0]["slow_roll_amp_um"] == pytest.approx(abs(slow) * 1e6, rel=0.02)
+
+
+def test_process___every_rpm___thins_continuous_windows(short_run, tmp_path):
+    rig, _, _, res = short_run
+    src = tmp_path / "c.h5"
+    record(src, replace(SHORT, duration_s=12.0))
+    status, (thin,) = process_inputs([src], tmp_path / "o",
+                                     ProcessOptions(figures=False, every_rpm=5_000.0),
+                                     stream=io.StringIO())
+    kept = [w.speed_rpm for w in thin.windows if math.isfinite(w.speed_rpm)]
+    assert 10 < len(kept) < 40
+    assert np.all(np.abs(np.diff(kept)) >= 5_000.0 - 1e-6)
+
+
+def test_progress_bar___updates_and_finishes_on_one_line():
+    from postproc.pipeline import ProgressBar
+
+    s = io.StringIO()
+    bar = ProgressBar(4, "run.h5", stream=s, min_interval_s=0.0, width=8)
+    for k in range(1, 5):
+        bar.update(k)
+    bar.close()
+    text = s.getvalue()
+    assert text.count("\r") == 4 and text.endswith("\n")
+    assert "run.h5 [########] 4/4 100%" in text
