@@ -233,14 +233,15 @@ def _film_h(Hb, dH, q, npad, H):
 
 
 @njit(cache=True, fastmath=True)
-def film_newton_update(P, H, hist, ct, kt, lam, dth, dz, dH, A, Tm, fs, qforce, kfilm, ffilm,
-                       x0, x1):
+def film_newton_update(P, H, hist, ct, kt, lam, dth, dz, dH, A, Tm, mix, fs, qforce, kfilm,
+                       ffilm, x0, x1):
     """Assemble and factor every pad; film forces and tangent stiffness.
 
     Fills ``qforce`` (nq) with the film's generalised forces at (P, H),
     ``kfilm`` (nq, nq) with Σ Tᵀ (B X1) T and ``ffilm`` (nq) with −Σ Tᵀ B X0, and
     stores X0 (npad, nu), X1 (npad, nu, 4) for the pressure update
-    ``ΔP_p = −X0_p − X1_p (T_p Δq)``.
+    ``ΔP_p = −X0_p − X1_p (T_p Δq)``. ``mix[p]`` (2, 2) gives ∂H/∂φ and ∂H/∂δ as
+    combinations of ∂H/∂s0 and ∂H/∂s1 (exact for rigid pads, see dynamics.py).
     """
     npad, nt, nz = P.shape
     bw = nz - 1
@@ -249,7 +250,8 @@ def film_newton_update(P, H, hist, ct, kt, lam, dth, dz, dH, A, Tm, fs, qforce, 
     G = np.empty(nu)
     band = np.empty((nu, 2 * bw + 1))
     jps = np.empty((nu, 4))
-    rhs = np.empty((nu, 5))
+    rhs = np.empty((nu, 3))
+    xs = np.empty(4)
     qforce[:] = 0.0
     kfilm[:, :] = 0.0
     ffilm[:] = 0.0
@@ -261,10 +263,12 @@ def film_newton_update(P, H, hist, ct, kt, lam, dth, dz, dH, A, Tm, fs, qforce, 
     tn = np.zeros(4, dtype=np.int64)
     for p in range(npad):
         assemble_pad(P[p], H[p], hist[p], ct, kt, lam, dth, dz, dH[p], A, G, band, jps)
+        # rigid pad motion is relative rotor motion: ∂H/∂φ and ∂H/∂δ are fixed
+        # combinations (mix) of ∂H/∂x and ∂H/∂y, so two solves give all of X1
         for k in range(nu):
             rhs[k, 0] = G[k]
-            for c in range(4):
-                rhs[k, 1 + c] = jps[k, c]
+            rhs[k, 1] = jps[k, 0]
+            rhs[k, 2] = jps[k, 1]
         band_solve(band, rhs)
         qloc[:] = 0.0
         kloc[:, :] = 0.0
@@ -273,15 +277,19 @@ def film_newton_update(P, H, hist, ct, kt, lam, dth, dz, dH, A, Tm, fs, qforce, 
             for j in range(bw):
                 k = (i - 1) * bw + j
                 x0[p, k] = rhs[k, 0]
+                xs[0] = rhs[k, 1]
+                xs[1] = rhs[k, 2]
+                xs[2] = mix[p, 0, 0] * xs[0] + mix[p, 0, 1] * xs[1]
+                xs[3] = mix[p, 1, 0] * xs[0] + mix[p, 1, 1] * xs[1]
                 w = fs * A[i, j]
                 for a in range(4):
                     ba = w * dH[p, i, j, a]
                     qloc[a] += ba * (P[p, i, j] - 1.0)
                     floc[a] -= ba * rhs[k, 0]
                     for c in range(4):
-                        kloc[a, c] += ba * rhs[k, 1 + c]
+                        kloc[a, c] += ba * xs[c]
                 for c in range(4):
-                    x1[p, k, c] = rhs[k, 1 + c]
+                    x1[p, k, c] = xs[c]
         # map local pad coordinates to the global mechanical unknowns through the
         # (at most two) nonzeros of each row of T_p
         for a in range(4):
@@ -358,7 +366,7 @@ def _pressure_update(P, x0, x1, Tm, dq, alpha, dP):
 
 
 @njit(cache=True)
-def static_equilibrium(Hb, dH, A, shr, shx, shy, P, q, K, act, Fc, Tm, kt, lam, dth, dz,
+def static_equilibrium(Hb, dH, A, shr, shx, shy, P, q, K, act, Fc, Tm, mix, kt, lam, dth, dz,
                        fs, cs, clearance, qscale, tol, maxit, mu0):
     """Steady film + static balance ``K q = Q_film + F`` (in place).
 
@@ -390,7 +398,7 @@ def static_equilibrium(Hb, dH, A, shr, shx, shy, P, q, K, act, Fc, Tm, kt, lam, 
     rprev = 1e300
     hmin = _film_h(Hb, dH, q, npad, H)
     for it in range(maxit):
-        film_newton_update(P, H, hist, 0.0, kt, lam, dth, dz, dH, A, Tm, fs, qforce, kfilm,
+        film_newton_update(P, H, hist, 0.0, kt, lam, dth, dz, dH, A, Tm, mix, fs, qforce, kfilm,
                            ffilm, x0, x1)
         if cs != 0.0:
             _shear(H, shr, shx, shy, cs, npad, qforce)
@@ -450,7 +458,7 @@ def static_equilibrium(Hb, dH, A, shr, shx, shy, P, q, K, act, Fc, Tm, kt, lam, 
 
 
 @njit(cache=True)
-def integrate(Hb, dH, A, shr, shx, shy, P, q, v, M, Cm, K, act, Fc, Tm, imb, omega, dt,
+def integrate(Hb, dH, A, shr, shx, shy, P, q, v, M, Cm, K, act, Fc, Tm, mix, imb, omega, dt,
               nsteps, keep_from, kt, lam, dth, dz, fs, cs, clearance, qscale, tol, maxit,
               out_q, out_hmin):
     """Advance rotor, pads, shell and films by ``nsteps`` implicit BDF2 steps (in place).
@@ -540,7 +548,7 @@ def integrate(Hb, dH, A, shr, shx, shy, P, q, v, M, Cm, K, act, Fc, Tm, imb, ome
             if hmin <= 0.0:
                 contact = True
                 break
-            film_newton_update(Pn, H, hist, ct, kt, lam, dth, dz, dH, A, Tm, fs, qforce, kfilm,
+            film_newton_update(Pn, H, hist, ct, kt, lam, dth, dz, dH, A, Tm, mix, fs, qforce, kfilm,
                                ffilm, x0, x1)
             if cs != 0.0:
                 _shear(H, shr, shx, shy, cs, npad, qforce)

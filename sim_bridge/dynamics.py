@@ -61,6 +61,7 @@ class Model:
     clearance: float
     growth: float  # r_g, m
     qscale: np.ndarray  # (nq,) length per unit of each coordinate (1 m/m, R m/rad)
+    mix: np.ndarray  # (npad, 2, 2): ∂H/∂φ, ∂H/∂δ = mix @ (∂H/∂s0, ∂H/∂s1)
 
     @property
     def nq(self) -> int:
@@ -146,6 +147,11 @@ def build_model(params: SimParams, speed_rpm: float) -> Model:
             K[i, i] = kd[p]
             Cm[i, i] = cd[p]
             Fc[i] = pads.mass * ld.gravity * math.cos(thp[p])
+    # ∂H/∂φ = −R sin(θ−θp)/C = −R sin θp ∂H/∂s0 + R cos θp ∂H/∂s1 and
+    # ∂H/∂δ = cos(θ−θp)/C = −cos θp ∂H/∂s0 − sin θp ∂H/∂s1 (∂H/∂s0 = −cos θ/C, ...)
+    mix = np.empty((npad, 2, 2))
+    mix[:, 0, 0], mix[:, 0, 1] = -R * np.sin(thp), R * np.cos(thp)
+    mix[:, 1, 0], mix[:, 1, 1] = -np.cos(thp), -np.sin(thp)
     qscale = np.ones(nq)
     qscale[iphi] = R
     lam = params.bearing_number(speed_rpm)
@@ -156,4 +162,4 @@ def build_model(params: SimParams, speed_rpm: float) -> Model:
                  shy=np.ascontiguousarray(shy), Tm=Tm, M=M, Cm=Cm, K=K, act=act, Fc=Fc,
                  imb=params.imbalance.moment, omega=omega, lam=lam, kt=kt, dth=dth, dz=dz,
                  fs=2.0 * gas.ambient_pressure * R**2 * C, cs=cs, clearance=C, growth=rg,
-                 qscale=qscale)
+                 qscale=qscale, mix=mix)

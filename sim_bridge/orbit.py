@@ -100,7 +100,7 @@ def static_state(params: SimParams, speed_rpm: float, *, model: Model | None = N
     P = np.ones_like(m.Hb)
     q = np.zeros(m.nq)
     status, its, _hmin = kn.static_equilibrium(
-        m.Hb, m.dH, m.A, m.shr, m.shx, m.shy, P, q, m.K, m.act, m.Fc, m.Tm, m.kt, m.lam,
+        m.Hb, m.dH, m.A, m.shr, m.shx, m.shy, P, q, m.K, m.act, m.Fc, m.Tm, m.mix, m.kt, m.lam,
         m.dth, m.dz, m.fs, m.cs, m.clearance, m.qscale, 1e-11, 400, 30.0)
     idel = 4 + m.npad + np.arange(m.npad)
     # film force along each pad's pivot direction (the pad's radial generalised force)
@@ -188,7 +188,7 @@ def simulate_speed(params: SimParams, speed_rpm: float, *, revs: int = 200, keep
     out_h = np.zeros(nkeep)
     status, done, its, hmin_all = kn.integrate(
         model.Hb, model.dH, model.A, model.shr, model.shx, model.shy, P, q, v, model.M,
-        model.Cm, model.K, model.act, model.Fc, model.Tm, model.imb, model.omega, dt, nsteps,
+        model.Cm, model.K, model.act, model.Fc, model.Tm, model.mix, model.imb, model.omega, dt, nsteps,
         keep_from, model.kt, model.lam, model.dth, model.dz, model.fs, model.cs,
         model.clearance, model.qscale, params.solver.newton_tol, params.solver.newton_max_iter, out_q, out_h)
     C = model.clearance
