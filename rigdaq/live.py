@@ -41,6 +41,8 @@ from postproc.tach import TachSettings, estimate_speed, pulse_train
 
 #: Measurement planes and their (horizontal X, vertical Y) probe roles.
 PLANES: dict[str, tuple[str, str]] = {"Front": ("FH", "FV"), "Rear": ("RH", "RV")}
+#: Durations the sampled traces may span (s).
+TRACE_SPANS_S: tuple[float, ...] = (0.005, 0.01, 0.02, 0.05, 0.1, 0.2)
 #: Orders whose phasors are computed live (1X for Bode, nX for the table).
 LIVE_ORDERS: tuple[float, ...] = (1.0, 2.0, 3.0, 6.0)
 #: Order lines drawn over the cascade.
@@ -146,6 +148,8 @@ class LiveHistory:
     cascade_db: dict[str, np.ndarray] = field(default_factory=dict)
     cascade_step_krpm: float = 1.0
     cascade_rows: int = 0
+    #: (lo, hi) of "speed_krpm", "amp1x_um", "centerline_um", "t_s"
+    extents: dict[str, tuple[float, float]] = field(default_factory=dict)
 
     @property
     def n_points(self) -> int:
@@ -193,6 +197,10 @@ class LiveState:
     trace_end_index: int = -1
     #: samples covered by the sampled traces
     trace_n: int = 0
+    #: data extents (lo, hi) for the views' axis ranges, so no view scans arrays:
+    #: "trace_um", "trace_t_ms", "trig_um", "trig_t_ms", "spectrum_um", "tach_v",
+    #: "orbit_Front", "orbit_Rear"
+    extents: dict[str, tuple[float, float]] = field(default_factory=dict)
 
     @property
     def speed_krpm(self) -> float:
@@ -311,6 +319,13 @@ class _History:
                 cascade_step_krpm=self.step,
                 cascade_rows=self.rows,
             )
+            h = self.snapshot_cache
+            self.snapshot_cache = replace(h, extents={
+                "speed_krpm": _extent(h.speed_krpm),
+                "t_s": _extent(h.t_s),
+                "amp1x_um": _extent(*h.amp1x_um.values()),
+                "centerline_um": _extent(*h.centerline_um.values()),
+            })
         return self.snapshot_cache
 
 
@@ -603,6 +618,11 @@ class LiveModel:
         return replace(
             heavy,
             trace_end_index=int(cursor),
+            extents={
+                **heavy.extents,
+                "trace_um": _extent(*trace_um.values(), symmetric=True),
+                "trace_t_ms": _extent(t_ms),
+            },
             trace_t_ms=t_ms,
             trace_um=trace_um,
             trace_pulse=_frozen(pulse),
@@ -638,12 +658,11 @@ class LiveModel:
             pulse = np.zeros(n)
         have_speed = math.isfinite(speed_hz) and speed_hz > 0
 
-        # --- sampled traces: the last few revolutions (at least 5 ms)
-        if have_speed:
-            n_disp = int(self.trace_revs * fs / speed_hz)
-        else:
-            n_disp = int(0.02 * fs)
-        n_disp = int(np.clip(n_disp, int(0.005 * fs), n))
+        # --- sampled traces: at least ``trace_revs`` revolutions, on a 1-2-5 ms grid so
+        # the time axis keeps still while the speed changes
+        need_s = self.trace_revs / speed_hz if have_speed else 0.02
+        span_s = next((d for d in TRACE_SPANS_S if d >= need_s), TRACE_SPANS_S[-1])
+        n_disp = int(np.clip(round(span_s * fs), 2, n))
         stride = max(1, int(math.ceil(n_disp / self.max_trace_points)))
         sl = slice(n - n_disp, n, stride)
         trace_t_ms = _frozen((np.arange(n - n_disp, n, stride) - n) / fs * 1e3)
@@ -826,7 +845,34 @@ class LiveModel:
             message="; ".join(messages),
             trace_end_index=end,
             trace_n=n_disp,
+            extents={
+                "trace_um": _extent(*trace_um.values(), symmetric=True),
+                "trace_t_ms": _extent(trace_t_ms),
+                "trig_um": _extent(*trig_um.values(), symmetric=True),
+                "trig_t_ms": _extent(trig_t_ms),
+                "spectrum_um": _extent(*spectrum_um.values()),
+                "tach_v": _extent(tach_raw_v, tach_raw_v + tach.offset_v, trace_pulse),
+                "pulse": _extent(trace_pulse, trig_pulse),
+                **{
+                    f"orbit_{p}": _extent(o.x_um, o.y_um, o.rev_x_um, o.rev_y_um,
+                                          symmetric=True)
+                    for p, o in orbits.items()
+                },
+            },
         )
+
+
+def _extent(*arrays: np.ndarray, symmetric: bool = False) -> tuple[float, float]:
+    """(min, max) over arrays (NaN ignored); ``symmetric``: (−m, m), m = max |value|."""
+    vals = [a for a in arrays if a.size]
+    if not vals:
+        return (math.nan, math.nan)
+    lo = min(float(np.nanmin(a)) for a in vals)
+    hi = max(float(np.nanmax(a)) for a in vals)
+    if symmetric:
+        m = max(abs(lo), abs(hi))
+        return (-m, m)
+    return (lo, hi)
 
 
 def _sync_average(

@@ -24,6 +24,7 @@ from rigdaq.gui.style import (
     ROLE_COLOURS,
     TACH_COLOUR,
     WARN_COLOUR,
+    StickyRange,
     configure_pyqtgraph,
     pen,
     setup_plot,
@@ -471,6 +472,8 @@ class TachTab(QtWidgets.QWidget):
             label="threshold", labelOpts={"position": 0.05, "color": ALARM_COLOUR},
         )
         self.plot.addItem(self.threshold_line)
+        self.x_range = StickyRange(self.plot, "x", margin=0.0)
+        self.y_range = StickyRange(self.plot, "y", shrink=0.2)
         top.addWidget(self.plot_widget, 1)
         controller.changed.connect(self._changed)
         self._changed("")
@@ -485,6 +488,8 @@ class TachTab(QtWidgets.QWidget):
         self.raw_curve.setData(t, state.tach_raw_v)
         self.shifted_curve.setData(t, state.tach_shifted_v)
         self.pulse_curve.setData(t, state.trace_pulse)
+        self.x_range.update(state.extents.get("trace_t_ms"))
+        self.y_range.update(state.extents.get("tach_v"))
         self.method.setText(
             f"Speed method: <b>{state.speed_method}</b> (pulse periods above ~20 Hz, "
             "FFT tone below)"

@@ -7,6 +7,8 @@ colour is the darker one of its pair.
 
 from __future__ import annotations
 
+import math
+
 import pyqtgraph as pg
 
 ROLE_COLOURS: dict[str, str] = {
@@ -83,3 +85,48 @@ def light_style(colour: str) -> str:
         f"background-color: {colour}; border: 1px solid #555; border-radius: 8px;"
         "min-width: 16px; max-width: 16px; min-height: 16px; max-height: 16px;"
     )
+
+
+class StickyRange:
+    """An axis range that follows the data with hysteresis.
+
+    pyqtgraph's auto-range re-lays out the axis (ticks, labels) on every frame
+    whose data extent changed — most of the cost of a frame.  This range only
+    moves when the data leave it, or shrink below ``shrink`` of it, and then
+    adds ``margin`` on each side.  The extents come ready-made in the
+    LiveState, so nothing is scanned here.
+    """
+
+    def __init__(
+        self, plot: pg.PlotItem, axis: str, *, margin: float = 0.08, shrink: float = 0.4
+    ) -> None:
+        if axis not in ("x", "y"):
+            raise ValueError(f"axis must be 'x' or 'y', got {axis!r}")
+        self.plot, self.axis, self.margin, self.shrink = plot, axis, margin, shrink
+        self.lo: float | None = None
+        self.hi: float | None = None
+        plot.enableAutoRange(axis=axis, enable=False)
+
+    def update(self, extent: tuple[float, float] | None) -> bool:
+        """Follow ``(lo, hi)``; returns True when the axis range was changed."""
+        if extent is None:
+            return False
+        lo, hi = extent
+        if not (math.isfinite(lo) and math.isfinite(hi)):
+            return False
+        span = hi - lo
+        if span <= 0:
+            span = abs(hi) if hi else 1.0
+            lo, hi = lo - 0.5 * span, hi + 0.5 * span
+            span = hi - lo
+        if self.lo is not None and self.hi is not None:
+            inside = self.lo <= lo and hi <= self.hi
+            if inside and span >= self.shrink * (self.hi - self.lo):
+                return False
+        m = self.margin * span
+        self.lo, self.hi = lo - m, hi + m
+        if self.axis == "x":
+            self.plot.setXRange(self.lo, self.hi, padding=0)
+        else:
+            self.plot.setYRange(self.lo, self.hi, padding=0)
+        return True

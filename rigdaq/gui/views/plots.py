@@ -17,6 +17,7 @@ from rigdaq.gui.style import (
     PLANE_COLOURS,
     ROLE_COLOURS,
     TACH_COLOUR,
+    StickyRange,
     configure_pyqtgraph,
     pen,
     setup_plot,
@@ -77,6 +78,14 @@ class TimeTraceView(_LayoutView):
         self.sampled_pulse = self.sampled_tach.plot(pen=pen(TACH_COLOUR))
         self.triggered_pulse = self.triggered_tach.plot(pen=pen(TACH_COLOUR))
         self._shown_trig: object = None
+        self.ranges = {
+            "sx": StickyRange(self.sampled, "x", margin=0.0),
+            "sy": StickyRange(self.sampled, "y"),
+            "tx": StickyRange(self.triggered, "x", margin=0.0),
+            "ty": StickyRange(self.triggered, "y"),
+            "sp": StickyRange(self.sampled_tach, "y", shrink=0.0),
+            "tp": StickyRange(self.triggered_tach, "y", shrink=0.0),
+        }
 
     def update_state(self, state: LiveState) -> None:
         for r, c in self.sampled_curves.items():
@@ -85,9 +94,16 @@ class TimeTraceView(_LayoutView):
             else:
                 c.setData(_EMPTY, _EMPTY)
         self.sampled_pulse.setData(state.trace_t_ms, state.trace_pulse)
+        ext, rg = state.extents, self.ranges
+        rg["sx"].update(ext.get("trace_t_ms"))
+        rg["sy"].update(ext.get("trace_um"))
+        rg["sp"].update(ext.get("pulse"))
         if state.trig_um is self._shown_trig:
             return
         self._shown_trig = state.trig_um
+        rg["tx"].update(ext.get("trig_t_ms"))
+        rg["ty"].update(ext.get("trig_um"))
+        rg["tp"].update(ext.get("pulse"))
         for r, c in self.triggered_curves.items():
             if r in state.trig_um:
                 c.setData(state.trig_t_ms, state.trig_um[r])
@@ -134,6 +150,9 @@ class SpectrumView(_LayoutView):
 
         self._span_hz = 0.0
         self._shown: object = None
+        self.y_ranges = [StickyRange(p, "y", shrink=0.3) for p in self.plots.values()]
+        for p in self.plots.values():
+            p.enableAutoRange(axis="x", enable=False)
 
     def update_state(self, state: LiveState) -> None:
         if state.spectrum_um is self._shown:
@@ -146,6 +165,10 @@ class SpectrumView(_LayoutView):
             if abs(span - self._span_hz) > 0.1 * max(self._span_hz, 1.0):
                 self._span_hz = span
                 self.plots["FH"].setXRange(0.0, span, padding=0.02)
+        lo_hi = state.extents.get("spectrum_um")
+        if lo_hi is not None:
+            for rg in self.y_ranges:
+                rg.update((0.0, lo_hi[1]))
         for r, c in self.curves.items():
             if r in state.spectrum_um:
                 c.setData(state.freq_hz, state.spectrum_um[r])
@@ -171,6 +194,8 @@ class OrbitView(_LayoutView):
         self.keyphasors: dict[str, pg.ScatterPlotItem] = {}
         self.arrows: dict[str, list[pg.ArrowItem]] = {}
         self.labels: dict[str, pg.TextItem] = {}
+        self.ranges: dict[str, list[tuple[StickyRange, StickyRange]]] = {}
+        self._shown: dict[str, object] = {}
         for col, plane in enumerate(PLANES):
             colour = PLANE_COLOURS[plane]
             hx, vy = PLANES[plane]
@@ -206,6 +231,10 @@ class OrbitView(_LayoutView):
                 t.addItem(a)
                 arrows.append(a)
             self.arrows[plane] = arrows
+            self.ranges[plane] = [
+                (StickyRange(s, "x"), StickyRange(s, "y")),
+                (StickyRange(t, "x"), StickyRange(t, "y")),
+            ]
             label = pg.TextItem(color="k", anchor=(0, 0))
             label.setParentItem(t.vb)
             label.setPos(4, 2)
@@ -215,6 +244,7 @@ class OrbitView(_LayoutView):
         for plane in PLANES:
             orb = state.orbits.get(plane)
             if orb is None:
+                self._shown.pop(plane, None)
                 self.sampled_curves[plane].setData(_EMPTY, _EMPTY)
                 self.rev_curves[plane].setData(_EMPTY, _EMPTY)
                 self.avg_curves[plane].setData(_EMPTY, _EMPTY)
@@ -223,7 +253,14 @@ class OrbitView(_LayoutView):
                     a.setVisible(False)
                 self.labels[plane].setText("")
                 continue
+            ext = state.extents.get(f"orbit_{plane}")
+            for rx_, ry_ in self.ranges[plane]:
+                rx_.update(ext)
+                ry_.update(ext)
             self.sampled_curves[plane].setData(orb.x_um, orb.y_um)
+            if self._shown.get(plane) is orb.avg_x_um:
+                continue  # the triggered revolution did not change (only the traces moved)
+            self._shown[plane] = orb.avg_x_um
             self.rev_curves[plane].setData(orb.rev_x_um, orb.rev_y_um)
             self.avg_curves[plane].setData(orb.avg_x_um, orb.avg_y_um)
             kx, ky = orb.keyphasor_um
@@ -303,12 +340,18 @@ class BodeView(QtWidgets.QWidget):
         box.addWidget(caption)
         box.addWidget(self.table)
         self._shown: object = None
+        self.x_range = StickyRange(self.amp, "x", margin=0.03)
+        self.y_range = StickyRange(self.amp, "y", margin=0.1)
 
     def update_state(self, state: LiveState) -> None:
         if state.phasors is self._shown:
             return  # same analysis as the last frame
         self._shown = state.phasors
         h = state.history
+        self.x_range.update(h.extents.get("speed_krpm"))
+        amp = h.extents.get("amp1x_um")
+        if amp is not None:
+            self.y_range.update((0.0, amp[1]))
         for r in PROBE_ROLES:
             if r in h.amp1x_um:
                 self.amp_curves[r].setData(h.speed_krpm, h.amp1x_um[r])
@@ -442,12 +485,27 @@ class CenterlineView(_LayoutView):
         )
         self.speed_curve = self.speed_t.plot(pen=pen(TACH_COLOUR, width=2))
         self._shown: object = None
+        self.ranges = {
+            "xy_x": StickyRange(self.xy, "x"),
+            "xy_y": StickyRange(self.xy, "y"),
+            "vs_x": StickyRange(self.vs_speed, "x", margin=0.03),
+            "vs_y": StickyRange(self.vs_speed, "y"),
+            "t_x": StickyRange(self.speed_t, "x", margin=0.03),
+            "t_y": StickyRange(self.speed_t, "y"),
+        }
 
     def update_state(self, state: LiveState) -> None:
         h = state.history
         if h is self._shown:
             return
         self._shown = h
+        ext, rg = h.extents, self.ranges
+        rg["xy_x"].update(ext.get("centerline_um"))
+        rg["xy_y"].update(ext.get("centerline_um"))
+        rg["vs_x"].update(ext.get("speed_krpm"))
+        rg["vs_y"].update(ext.get("centerline_um"))
+        rg["t_x"].update(ext.get("t_s"))
+        rg["t_y"].update(ext.get("speed_krpm"))
         for plane, (rx, ry) in PLANES.items():
             if rx in h.centre_um and ry in h.centre_um:
                 self.xy_curves[plane].setData(h.centerline_um[rx], h.centerline_um[ry])
