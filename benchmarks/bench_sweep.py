@@ -12,6 +12,9 @@ Printed, all measured in this run:
 * a serial reference: a few speeds spread over the range simulated one after
   the other in this process (warm), extrapolated to the whole sweep, and the
   parallel speed-up over it (ideal = number of workers);
+* the workers' CPU time (a load-independent figure: on a busy shared machine
+  the wall time measures the other users too) and the idle-machine estimate
+  CPU time / workers;
 * the time to turn the runs into outputs (recording, summary through
   postproc, figures), which ``rigsim sweep`` adds.
 
@@ -24,6 +27,7 @@ Usage::
 from __future__ import annotations
 
 import argparse
+import resource
 import tempfile
 import time
 from pathlib import Path
@@ -55,10 +59,13 @@ def main() -> int:
           f"grid {params.grid.n_theta}x{params.grid.n_z}, "
           f"{params.solver.steps_per_rev} steps/rev")
 
+    cpu0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     runs = sweep.run_sweep(params, speeds, revs=args.revs, keep_revs=args.keep_revs,
                            workers=args.workers, progress=True)
     wall = time.perf_counter() - t0
+    cpu1 = resource.getrusage(resource.RUSAGE_CHILDREN)  # the pool's workers, joined
+    worker_cpu = (cpu1.ru_utime - cpu0.ru_utime) + (cpu1.ru_stime - cpu0.ru_stime)
     statuses = {s: sum(r.status == s for r in runs) for s in sorted({r.status for r in runs})}
     print(f"parallel sweep wall time      {wall:8.1f} s   (target {TARGET_S:.0f} s: "
           f"ratio {wall / TARGET_S:.2f}, {'MET' if wall < TARGET_S else 'NOT MET'})")
@@ -66,19 +73,29 @@ def main() -> int:
     print(f"simulated revolutions / s     {n * args.revs / wall:8.1f}   "
           f"(all workers together)")
     print(f"run status                    {statuses}")
+    print(f"worker CPU time               {worker_cpu:8.1f} s   (busy "
+          f"{worker_cpu / (wall * args.workers):.0%} of wall x workers = "
+          f"{wall * args.workers:.1f} s; the rest: other processes' load, pool start-up)")
+    print(f"CPU-bound estimate, idle {args.workers}-core machine: {worker_cpu / args.workers:.1f} s "
+          f"(ratio to target {worker_cpu / args.workers / TARGET_S:.2f})")
 
     if args.serial_sample > 0:
         k = min(args.serial_sample, n)
         sample = [speeds[round(i * (n - 1) / max(k - 1, 1))] for i in range(k)]
         simulate_speed(params, sample[0], revs=5, keep_revs=2)  # warm: compiled kernels loaded
-        t1 = time.perf_counter()
+        t1, c1 = time.perf_counter(), time.process_time()
         for s in sample:
             simulate_speed(params, s, revs=args.revs, keep_revs=args.keep_revs)
         per_run = (time.perf_counter() - t1) / k
+        per_run_cpu = (time.process_time() - c1) / k
         serial = per_run * n
-        print(f"serial reference ({k} speeds)  {per_run:8.3f} s/run -> {serial:.1f} s for the "
-              f"sweep; parallel speed-up {serial / wall:.2f}x (ideal {args.workers}x)")
-        print(f"single-core revolutions / s   {args.revs / per_run:8.1f}")
+        print(f"serial reference ({k} speeds)  {per_run:8.3f} s/run wall, {per_run_cpu:.3f} s/run "
+              f"CPU -> {serial:.1f} s for the sweep; parallel speed-up {serial / wall:.2f}x "
+              f"(ideal {args.workers}x; both under the same machine load)")
+        print(f"single-core revolutions / s   {args.revs / per_run:8.1f} wall, "
+              f"{args.revs / per_run_cpu:.1f} per CPU-second; pool efficiency "
+              f"{per_run_cpu * n / max(worker_cpu, 1e-9):.0%} (serial CPU / worker CPU: "
+              "process start, imports and IPC cost the rest)")
 
     if not args.no_outputs:
         with tempfile.TemporaryDirectory() as tmp:

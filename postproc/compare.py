@@ -221,7 +221,7 @@ def _compensate(phasor: np.ndarray, zeta_deg: float) -> np.ndarray:
 
 
 def cascade_from_recording(rec: Recording, result: ProcessResult, *,
-                           max_order: float = 7.0) -> Cascade:
+                           max_order: float = 4.0) -> Cascade:
     """Spectra of every processed window on one frequency grid, for cascade plots.
 
     Each window's Hann amplitude spectrum (:func:`postproc.spectra.amplitude_spectrum`,

@@ -567,7 +567,12 @@ def write_sweep_outputs(
     params: SimParams | None = None,
     settings: dict[str, Any] | None = None,
 ) -> list[Path]:
-    """Write the recording, ``summary.csv`` and figures of a finished sweep into ``out``."""
+    """Write the recording, ``summary.csv`` and figures of a finished sweep into ``out``.
+
+    An existing ``sweep.h5`` in ``out`` (an earlier simulation) is replaced.
+    """
+    from postproc.compare import process_for_compare
+    from postproc.recording import open_recording
     from sim_bridge.bridge import write_recording
 
     out = Path(out)
@@ -584,9 +589,6 @@ def write_sweep_outputs(
         metadata=_metadata(params),
         settings={"simulation": sim_settings},
     )
-    from postproc.compare import process_for_compare
-    from postproc.recording import open_recording
-
     result, cascade = process_for_compare(rec_path)
     with open_recording(rec_path) as rec:
         runs_info = rec.settings["simulation"]["runs"]
