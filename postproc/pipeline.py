@@ -630,13 +630,38 @@ def coastdown_rows(result: ProcessResult) -> list[dict[str, Any]]:
     return rows
 
 
+def _formatter(v: Any) -> Callable[[Any], Any]:
+    if isinstance(v, bool | np.bool_):
+        return lambda x: 1 if x else 0
+    if isinstance(v, float | np.floating):
+        return "{:.10g}".format  # nan -> "nan", inf -> "inf"
+    return _fmt
+
+
 def write_csv(path: Path, columns: Sequence[str], rows: Iterable[Mapping[str, Any]]) -> None:
-    """Write rows (dicts) with a fixed column order; NaN as ``nan``."""
+    """Write rows (dicts) with a fixed column order; NaN as ``nan``.
+
+    Each column's formatter is chosen from its first row (the tables are typed
+    by column); a cell of another type falls back to the generic one.
+    """
+    rows = list(rows)
     with open(path, "w", newline="", encoding="utf-8") as fh:
         w = csv.writer(fh)
         w.writerow(columns)
+        if not rows:
+            return
+        fmts = [_formatter(rows[0][c]) for c in columns]
+        out = []
         for r in rows:
-            w.writerow([_fmt(r[c]) for c in columns])
+            line = []
+            for c, f in zip(columns, fmts, strict=True):
+                v = r[c]
+                try:
+                    line.append(f(v))
+                except (TypeError, ValueError):
+                    line.append(_fmt(v))
+            out.append(line)
+        w.writerows(out)
 
 
 def read_csv(path: str | Path) -> list[dict[str, str]]:
