@@ -33,6 +33,34 @@ samples are in memory at a time; spectra go straight to ``spectra.h5``):
    fit, the onset/end speeds of sub-synchronous vibration, baseline
    subtraction / slow-roll compensation, CSV tables, figures, ``report.html``.
 
+Outputs (in ``--out``; one sub-folder per input when there are several)
+----------------------------------------------------------------------
+``sync.csv``
+    one row per window × probe × order: ``snapshot, time_s`` (window centre
+    from the recording start), ``speed_rpm, channel, order, amp_um`` (0-pk),
+    ``phase_deg`` (measured φ = −lag from the tach rising edge, in (−360, 0]),
+    ``phase_comp_deg`` (after the sensor-orientation correction, negative =
+    lag, → −180° well above the critical), ``method, n_revs, status, flag``.
+``major_axis.csv``
+    per window × plane × order: ``major_um, minor_um, precession``
+    (forward/backward/line), ``major_angle_deg`` (from +X toward +Y).
+``centerline.csv``
+    per window × plane: ``x_um, y_um`` (mean position) and ``x_norm_um,
+    y_norm_um`` (minus the reference window's), ``is_reference``.
+``subsync.csv`` / ``subsync_events.csv``
+    per window × probe: largest sub-synchronous peak ``peak_hz, amp_um,
+    whirl_ratio, above_threshold``; and each stretch above the threshold
+    with its ``onset_rpm, end_rpm`` (time order).
+``coastdown.csv`` / ``coastdown_fit.csv``
+    speed of every window with the fitted speed and ``in_fit``; the fit
+    (``n0_rpm, tau_s, tau_std_s, t0_s, t_end_s, ...``).
+``spectra.h5``
+    the cascade/waterfall data (:class:`postproc.spectra.CascadeWriter`).
+``sync_minus_baseline.csv`` (``--baseline``), ``sync_slow_roll.csv`` (``--slow-roll-rpm``)
+    the columns of ``sync.csv`` plus ``speed_mismatch_rpm,
+    baseline_speed_rpm, pairing`` / the slow-roll phasor used.
+``summary.json``, figures (PNG + SVG, :mod:`postproc.plots`), ``report.html``.
+
 Bad input (each reported per window with a reason, flagged in the CSVs)
 -----------------------------------------------------------------------
 =====================  ==========================================================
@@ -51,6 +79,9 @@ flag                   what happens
 ``no_baseline``        ``--baseline``: no baseline point within tolerance (NaN)
 ``baseline_rate``      warning: test and baseline sample rates differ; phasors
                        are physical quantities, so the subtraction is still made
+``no_slow_roll``       ``--slow-roll-rpm``: no valid point in the band (NaN rows)
+``read_error``         the window could not be read (message kept); the batch
+                       goes on (``error``: any other exception in that window)
 =====================  ==========================================================
 
 A window without speed or with too few revolutions **before the first or
@@ -106,7 +137,7 @@ WindowMode = Literal["auto", "snapshots", "continuous"]
 
 FAIL_FLAGS = frozenset(
     {"no_tach_channel", "no_speed", "stuck_tach", "too_few_revs", "gap_in_window", "clipped",
-     "nan_samples", "sync_failed", "no_baseline", "read_error"}
+     "nan_samples", "sync_failed", "no_baseline", "read_error", "error", "no_slow_roll"}
 )
 """Flags that make a row/window a failure (the others are warnings)."""
 
@@ -908,9 +939,10 @@ def process_recording(
                         result.warnings.append(
                             "snapshots of different lengths: spectra.h5 holds those of the "
                             f"first length ({2 * (n_bins - 1)} samples) only")
-            except (ValueError, OSError, KeyError) as err:
+            except Exception as err:  # noqa: BLE001 - one bad window must not stop the batch
+                kind = "read_error" if isinstance(err, OSError | KeyError) else "error"
                 wres = WindowResult(win.index, win.start, win.stop, win.label, math.nan, math.nan,
-                                    math.nan, "none", 0, ["read_error"], str(err),
+                                    math.nan, "none", 0, [kind], f"{type(err).__name__}: {err}",
                                     {r: ChannelResult(r, {o: complex(math.nan, math.nan)
                                                           for o in options.orders}, [], math.nan)
                                      for r in roles})
@@ -1147,11 +1179,16 @@ def process_inputs(
                     print(f"{path}: error: {'; '.join(inp.errors)}", file=stream)
                     failed = True
                     continue
-                res = process_recording(inp.rec, target, options, baseline=base_result,
-                                        source=str(path),
-                                        progress=_bar(progress_bar, inp.rec, path.name))
-                res.errors += inp.errors
-                write_outputs(res, target)
+                try:
+                    res = process_recording(inp.rec, target, options, baseline=base_result,
+                                            source=str(path),
+                                            progress=_bar(progress_bar, inp.rec, path.name))
+                    res.errors += inp.errors
+                    write_outputs(res, target)
+                except Exception as err:  # noqa: BLE001 - report it, go on with the next input
+                    print(f"{path}: error: {type(err).__name__}: {err}", file=stream)
+                    failed = True
+                    continue
                 results.append(res)
                 print(format_summary(res), file=stream)
                 print(f"  wrote {len(res.outputs)} file(s) to {target}", file=stream)
