@@ -186,3 +186,30 @@ def test_real_device___two_seconds___coerced_rate_and_no_gaps(settings, tmp_path
     assert st.sample_rate_hz == pytest.approx(pci4472_coerced_rate(settings.daq.rate_hz))
     with open_recording(tmp_path / "dev.h5") as rec:
         assert rec.sample_rate_hz == st.sample_rate_hz and rec.source == "nidaqmx"
+
+
+def test_stall_shorter_than_buffer___warned_caught_up_with_bigger_reads___no_gap(
+    settings, caplog
+):
+    # 3 s stall, 5 s buffer: the backlog passes half the buffer (warning), the backend
+    # reads 4 blocks at a time until it has caught up, and nothing is lost.
+    rig = make_rig("dwell")
+    board = StandinBoard(rig)
+    board.inject_stall(at_read=11, stall_s=3.0)
+    be = _backend(board, settings)
+    be.open()
+    sizes = []
+    with caplog.at_level(logging.WARNING, logger="rigdaq"):
+        try:
+            while sum(sizes) < 600_000:
+                block = be.read()
+                assert block.gaps == ()
+                np.testing.assert_array_equal(block.data, rig.read(sum(sizes), block.n_samples))
+                sizes.append(block.n_samples)
+        finally:
+            be.close()
+    assert board.overflows == []
+    assert sizes[:10] == [10_000] * 10
+    assert 40_000 in sizes  # catching up: four blocks per read
+    assert sizes[-1] == 10_000  # back to one block per read once caught up
+    assert any("falling behind" in r.getMessage() for r in caplog.records)
