@@ -129,8 +129,8 @@ def record(args: argparse.Namespace, out: TextIO | None = None) -> int:
         print(f"  at {g.index}: {g.lost_samples} samples, {g.reason}", file=out)
     print(f"snapshots:        {len(st.snapshots)}", file=out)
     for i, sn in enumerate(st.snapshots):
-        sync = f", {sn.sync_hz * 60:.0f} rpm" if math.isfinite(sn.sync_hz) else ""
-        print(f"  {i}: [{sn.start}, {sn.stop}) {sn.reason}{sync} {sn.label}".rstrip(), file=out)
+        what = sn.label or (f"{sn.sync_hz * 60:.0f} rpm" if math.isfinite(sn.sync_hz) else "")
+        print(f"  {i}: [{sn.start}, {sn.stop}) {sn.reason} {what}".rstrip(), file=out)
     if st.last_error:
         print(f"error: {st.last_error}", file=out)
         return 1
