@@ -193,7 +193,12 @@ def _probe_pass(
     c0, m, c1, s1, cw, sw, omega, wn_inv, zeta2, wref_inv, tab,
     c2, s2, c6, s6, hr, hi, sr, sr2, out,
 ):  # fmt: skip
-    """Harmonics by multiplication, H(Ω), speed factors, then each probe's volts."""
+    """Harmonics by multiplication, H(Ω), speed factors, then each probe's volts.
+
+    Indexing is on slices starting at 0 so the compiler can prove the indices
+    non-negative and vectorise the loops.
+    """
+    wch = omega[c0 : c0 + m]
     for k in range(m):
         a = c1[k]
         b = s1[k]
@@ -205,7 +210,7 @@ def _probe_pass(
         s2[k] = ss2
         c6[k] = cc4 * cc2 - ss4 * ss2
         s6[k] = cc4 * ss2 + ss4 * cc2
-        w = omega[c0 + k]
+        w = wch[k]
         om = w * wn_inv
         om2 = om * om
         dr = 1.0 - om2
@@ -233,7 +238,7 @@ def _probe_pass(
         dc1 = tab[r, C_DC1]
         slope = tab[r, C_SLOPE]
         rest = tab[r, C_REST]
-        row = out[r]
+        row = out[r, c0 : c0 + m]
         for k in range(m):
             h_r = hr[k]
             h_i = hi[k]
@@ -249,7 +254,7 @@ def _probe_pass(
                 + (wr * cw[k] - wi * sw[k])
                 + (dc2 * q2 + dc1 * sr[k])
             )
-            row[c0 + k] = rest + slope * disp
+            row[k] = rest + slope * disp
 
 
 @njit(cache=True, error_model="numpy")
@@ -311,6 +316,8 @@ def _synth_kernel(
     faults = p[P_FAULTS] > 0.0
     w_support_lo = wlo - 0.5 / wtap_inv
     w_support_hi = whi + 0.5 / wtap_inv
+    w_plateau_lo = wlo + 0.5 / wtap_inv
+    w_plateau_hi = whi - 0.5 / wtap_inv
     c1 = np.empty(CHUNK)
     s1 = np.empty(CHUNK)
     cw = np.zeros(CHUNK)
@@ -400,12 +407,16 @@ def _synth_kernel(
                     a0, a1, a2, a3 = _whirl_cubic(xkk, knots, knot0)
                     u = x - xkk
                     ph[k] = ratio * theta[c0 + k] + (a0 + u * (a1 + u * (a2 + u * a3)))
+            plateau = wmin >= w_plateau_lo and wmax <= w_plateau_hi  # E(ω) = 1 throughout
             for k in range(m):
                 i = c0 + k
                 w = omega[i]
-                env = _smoothstep((w - wlo) * wtap_inv + 0.5) * (
-                    1.0 - _smoothstep((w - whi) * wtap_inv + 0.5)
-                )
+                if plateau:
+                    env = 1.0
+                else:
+                    env = _smoothstep((w - wlo) * wtap_inv + 0.5) * (
+                        1.0 - _smoothstep((w - whi) * wtap_inv + 0.5)
+                    )
                 if env <= 0.0:
                     wactive = False
                     cw[k] = 0.0

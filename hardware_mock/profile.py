@@ -22,6 +22,7 @@ safeguarded Newton iteration to machine precision.
 
 from __future__ import annotations
 
+import bisect
 import math
 from dataclasses import dataclass
 
@@ -200,6 +201,8 @@ class SpeedProfile:
         self._t0 = np.array([s.t0 for s in segs] or [0.0])
         self._w_max = w_max
         self._q_cache: dict[tuple[int, float, float], np.ndarray] = {}
+        self._arange: dict[int, np.ndarray] = {}
+        self._t0_list = [s.t0 for s in segs]
 
     # ------------------------------------------------------------ evaluation
     def _index(self, t: np.ndarray) -> np.ndarray:
@@ -243,28 +246,41 @@ class SpeedProfile:
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Times ``(i0 + arange(n)) / fs`` with their angle and speed (fast path).
 
-        Same values as :meth:`angle_speed` to ~1e-10 rad; inside a coast-down
-        segment ``e^{−t/τ}`` comes from a cached geometric sequence instead of
-        one exponential per sample.
+        Same values as :meth:`angle_speed` to ~1e-10 rad.  When the whole grid
+        lies in one segment the closed form is evaluated directly; inside a
+        coast-down ``e^{−t/τ}`` comes from a cached geometric sequence instead
+        of one exponential per sample.
         """
-        t = (i0 + np.arange(n)) / fs
-        if n and self.segments:
-            i_a = int(np.searchsorted(self._t0, t[0], side="right")) - 1
-            i_b = int(np.searchsorted(self._t0, t[-1], side="right")) - 1
-            seg = self.segments[i_a] if i_a >= 0 else None
-            if seg is not None and i_a == i_b and seg.kind == "coast" and t[-1] < self.end_s:
-                tau = seg.param
-                key = (n, fs, tau)
-                q = self._q_cache.get(key)
-                if q is None:
-                    q = np.exp(-np.arange(n) / (fs * tau))
-                    self._q_cache.clear()
-                    self._q_cache[key] = q
-                e = math.exp(-(i0 / fs - seg.t0) / tau) * q
-                theta = seg.theta0 + (seg.omega0 * tau) * (1.0 - e)
-                return t, theta, seg.omega0 * e
-        theta, omega = self.angle_speed(t)
-        return t, theta, omega
+        ar = self._arange.get(n)
+        if ar is None:
+            ar = np.arange(n, dtype=np.float64)
+            self._arange = {n: ar}
+        t = (i0 + ar) / fs
+        if n == 0 or not self.segments:
+            theta, omega = self.angle_speed(t)
+            return t, theta, omega
+        t_a, t_b = float(t[0]), float(t[-1])
+        i_a = bisect.bisect_right(self._t0_list, t_a) - 1
+        i_b = bisect.bisect_right(self._t0_list, t_b) - 1
+        if i_a != i_b or i_a < 0 or t_b >= self.end_s:
+            theta, omega = self.angle_speed(t)
+            return t, theta, omega
+        seg = self.segments[i_a]
+        k = seg.kind
+        if k == "coast":
+            tau = seg.param
+            key = (n, fs, tau)
+            q = self._q_cache.get(key)
+            if q is None:
+                q = np.exp(-ar / (fs * tau))
+                self._q_cache = {key: q}
+            e = math.exp(-(i0 / fs - seg.t0) / tau) * q
+            return t, seg.theta0 + (seg.omega0 * tau) * (1.0 - e), seg.omega0 * e
+        if k == "dwell":
+            return t, seg.theta0 + seg.omega0 * (t - seg.t0), np.full(n, seg.omega0)
+        if k == "rest":
+            return t, np.full(n, seg.theta0), np.zeros(n)
+        return t, _angle(seg, t), _speed(seg, t)
 
     def speed(self, t_s: np.ndarray) -> np.ndarray:
         """Speed ω (rad/s) at times ``t_s``."""

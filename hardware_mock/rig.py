@@ -47,7 +47,7 @@ from postproc.model import ChannelInfo, rig_channels
 
 __all__ = ["TILE", "GroundTruth", "SimulatedRig"]
 
-TILE = 8192
+TILE = 16384
 """Samples per synthesis tile (the unit of determinism and caching)."""
 
 _BANK_BITS = 20
