@@ -54,7 +54,7 @@ STATUS_NEWTON = 3
 
 
 @njit(cache=True, fastmath=True)
-def assemble_pad(P, H, hist, ct, kt, lam, dth, dz, dH, A, G, band, jps):
+def assemble_pad(P, H, hist, ct, kt, lam, dth, dz, dH, A, G, band, jps, nc=4):
     """Residual G, banded Jacobian ∂G/∂P and ∂G/∂s of one half pad.
 
     Parameters
@@ -73,6 +73,8 @@ def assemble_pad(P, H, hist, ct, kt, lam, dth, dz, dH, A, G, band, jps):
         Control-volume areas (trapezoid weights) in (θ, Z).
     G : (nu,) out, band : (nu, 2·bw+1) out, jps : (nu, 4) out
         bw = nz − 1; ``band[k, bw + (col − k)]`` holds ∂G_k/∂P_col.
+    nc : int
+        Columns of ``jps`` to compute (the first nc pad coordinates).
     """
     nt, nz = P.shape
     bw = nz - 1
@@ -87,7 +89,7 @@ def assemble_pad(P, H, hist, ct, kt, lam, dth, dz, dH, A, G, band, jps):
             G[k] += a * (P[i, j] * H[i, j] - hist[i, j])
             band[k, bw] += a * H[i, j]
             ah = a * P[i, j]
-            for c in range(4):
+            for c in range(nc):
                 jps[k, c] += ah * dH[i, j, c]
     # theta faces between (i, j) and (i+1, j); face length = Z width of row j
     for j in range(nz - 1):
@@ -110,14 +112,14 @@ def assemble_pad(P, H, hist, ct, kt, lam, dth, dz, dH, A, G, band, jps):
                 band[ka, bw] += dfa
                 if i + 1 <= nt - 2:
                     band[ka, bw + bw] += dfb
-                for c in range(4):
+                for c in range(nc):
                     jps[ka, c] += dfha * dH[i, j, c] + dfhb * dH[i + 1, j, c]
             if i + 1 <= nt - 2:
                 G[kb] -= flux
                 band[kb, bw] -= dfb
                 if i >= 1:
                     band[kb, 0] -= dfa
-                for c in range(4):
+                for c in range(nc):
                     jps[kb, c] -= dfha * dH[i, j, c] + dfhb * dH[i + 1, j, c]
     # Z faces between (i, j) and (i, j+1); face length = dth (interior i only)
     for i in range(1, nt - 1):
@@ -141,9 +143,9 @@ def assemble_pad(P, H, hist, ct, kt, lam, dth, dz, dH, A, G, band, jps):
                 G[kb] -= flux
                 band[kb, bw] -= dfb
                 band[kb, bw - 1] -= dfa
-                for c in range(4):
+                for c in range(nc):
                     jps[kb, c] -= dfha * dH[i, j, c] + dfhb * dH[i, j + 1, c]
-            for c in range(4):
+            for c in range(nc):
                 jps[ka, c] += dfha * dH[i, j, c] + dfhb * dH[i, j + 1, c]
 
 
@@ -262,7 +264,7 @@ def film_newton_update(P, H, hist, ct, kt, lam, dth, dz, dH, A, Tm, mix, fs, qfo
     tsg = np.zeros((4, 2))
     tn = np.zeros(4, dtype=np.int64)
     for p in range(npad):
-        assemble_pad(P[p], H[p], hist[p], ct, kt, lam, dth, dz, dH[p], A, G, band, jps)
+        assemble_pad(P[p], H[p], hist[p], ct, kt, lam, dth, dz, dH[p], A, G, band, jps, 2)
         # rigid pad motion is relative rotor motion: ∂H/∂φ and ∂H/∂δ are fixed
         # combinations (mix) of ∂H/∂x and ∂H/∂y, so two solves give all of X1
         for k in range(nu):
