@@ -278,35 +278,50 @@ def edge_refine_py(y: np.ndarray, k: np.ndarray, s0: np.ndarray, threshold: floa
 # --------------------------------------------------------------------------- least squares
 
 
+_GRAM_BLOCK = 256
+"""Samples summed in float32 before the float64 total in :func:`gram`."""
+
+
 @njit(cache=True, fastmath=True)
 def gram(basis: np.ndarray) -> np.ndarray:
-    """``basis @ basis.T`` for a (rows × samples) array, single-threaded.
+    """``basis @ basis.T`` (float64) for a float32 (rows × samples) basis, one core.
 
     Written out because a multi-threaded BLAS on a loaded 2-core machine
-    took ten times longer for this small product than one core does.
-    ``fastmath`` lets the sums vectorise (reassociation: the result differs
-    from the twin by rounding only, ~1e-13 relative).
+    took ten times longer for this small product than one core does.  The
+    products are summed in float32 over blocks of 256 samples (8-wide SIMD;
+    ``fastmath`` lets the sums vectorise) and the block sums in float64:
+    ~1e-9 relative difference from the float64 twin for bases of unit-size
+    cos/sin rows.
     """
     m, n = basis.shape
     g = np.empty((m, m))
     for i in range(m):
         for j in range(i, m):
-            acc = 0.0
-            for s in range(n):
-                acc += basis[i, s] * basis[j, s]
-            g[i, j] = acc
-            g[j, i] = acc
+            tot = 0.0
+            for s0 in range(0, n, _GRAM_BLOCK):
+                s1 = min(s0 + _GRAM_BLOCK, n)
+                acc = np.float32(0.0)
+                for s in range(s0, s1):
+                    acc += basis[i, s] * basis[j, s]
+                tot += acc
+            g[i, j] = tot
+            g[j, i] = tot
     return g
 
 
 def gram_py(basis: np.ndarray) -> np.ndarray:
-    """Plain-NumPy twin of :func:`gram`."""
-    return basis @ basis.T
+    """Plain-NumPy twin of :func:`gram` (float64 throughout)."""
+    b = np.asarray(basis, dtype=np.float64)
+    return b @ b.T
 
 
 @njit(cache=True, fastmath=True)
 def project(basis: np.ndarray, x: np.ndarray) -> np.ndarray:
-    """``basis @ x`` for a (rows × samples) array and one signal, single-threaded."""
+    """``basis @ x`` for a (rows × samples) basis and one float64 signal, one core.
+
+    Accumulated in float64 whatever the basis dtype (float32 here: rounding
+    the unit-size basis to float32 changes the projections by ~1e-8 relative).
+    """
     m, n = basis.shape
     out = np.empty(m)
     for i in range(m):
@@ -318,8 +333,8 @@ def project(basis: np.ndarray, x: np.ndarray) -> np.ndarray:
 
 
 def project_py(basis: np.ndarray, x: np.ndarray) -> np.ndarray:
-    """Plain-NumPy twin of :func:`project`."""
-    return basis @ x
+    """Plain-NumPy twin of :func:`project` (float64 throughout)."""
+    return np.asarray(basis, dtype=np.float64) @ x
 
 
 # --------------------------------------------------------------------------- full design

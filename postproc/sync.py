@@ -259,6 +259,12 @@ def _check_inputs(x: np.ndarray, fs: float, orders: Sequence[float], method: str
     if method not in ("default", "thesis"):
         raise ValueError(f"method must be 'default' or 'thesis', got {method!r}")
     ords = tuple(float(o) for o in orders)
+    return arr, _valid_orders(ords)
+
+
+@functools.lru_cache(maxsize=64)
+def _valid_orders(ords: tuple[float, ...]) -> tuple[float, ...]:
+    """``ords`` if every order is a positive small-integer ratio, else ValueError."""
     if not ords:
         raise ValueError("orders must name at least one order, e.g. (1,)")
     for o in ords:
@@ -269,7 +275,7 @@ def _check_inputs(x: np.ndarray, fs: float, orders: Sequence[float], method: str
             raise ValueError(
                 f"order {o!r} is not a ratio of small integers (denominator <= "
                 f"{_MAX_DENOMINATOR}), e.g. 0.5, 1, 2, 1/3")
-    return arr, ords
+    return ords
 
 
 @functools.lru_cache(maxsize=256)
@@ -287,7 +293,7 @@ def _failed(orders: tuple[float, ...], method: str, message: str, speed_hz: floa
 
 @dataclass(frozen=True)
 class _Design:
-    basis: np.ndarray           # (n_columns, n_samples) design matrix, transposed
+    basis: np.ndarray           # (n_columns, n_samples) design matrix, transposed, float32
     ginv: np.ndarray            # inverse of basis @ basis.T
     orders: tuple[float, ...]   # order of each (cos, sin) column pair, after the drift terms
     n_drift: int
@@ -376,7 +382,9 @@ def _design(fs: float, n: int, t: np.ndarray, r: np.ndarray, orders: tuple[float
     # rows of the design matrix (basis functions x samples): drift as
     # Legendre P0, P1, P2 of the scaled sample time, then cos, sin per order
     n_drift = 3
-    basis = np.empty((n_drift + 2 * steps.size, n))
+    # float32 storage: half the memory traffic of the Gram product and the
+    # projections, ~1e-8 relative effect on the fit (the rounding of the basis)
+    basis = np.empty((n_drift + 2 * steps.size, n), dtype=np.float32)
     design_basis(fit.coef, fit.tc, fit.half, 1.0 / fs, steps, q, basis)
     # normal equations: the columns are near-orthogonal (cond(G) ~ 10 even
     # with 4 revolutions), so G = B Bᵀ and its inverse lose nothing against QR
@@ -507,8 +515,8 @@ def sync_response(x: np.ndarray, fs: float, edges_s: np.ndarray | TachEdges, *,
         return _failed(ords, method,
                        f"too few revolutions: {n_revs} between {t.size} tach edge(s), "
                        f"need at least {MIN_REVS}", n_revs=n_revs)
-    n_nan = int(np.count_nonzero(~np.isfinite(arr)))
     speed = float((r[-1] - r[0]) / (t[-1] - t[0]))
+    n_nan = 0 if math.isfinite(float(np.sum(arr))) else int(np.count_nonzero(~np.isfinite(arr)))
     if n_nan:
         return _failed(ords, method, f"x contains {n_nan} NaN/inf sample(s)", speed, n_revs)
     notes = [note] if note else []
@@ -557,7 +565,7 @@ def subsync_residual(x: np.ndarray, fs: float, edges_s: np.ndarray | TachEdges) 
     d = _design(fs, n, t, r, (1.0,), MODEL_ORDERS)
     coef = d.solve(arr)
     rows = [d.n_drift + 2 * i + j for i, o in enumerate(d.orders) if o >= 1.0 for j in (0, 1)]
-    resid = arr - coef[rows] @ d.basis[rows]
+    resid = arr - coef[rows] @ d.basis[rows].astype(np.float64)
     cutoff = d.speed_hz
     if cutoff >= NYQUIST_FRACTION * fs:
         return resid

@@ -51,7 +51,8 @@ def test_sync___cosine_peaking_quarter_rev_after_edge___phase_is_minus_90deg(met
     # thesis: nearest-sample peak and whole-sample edges, 1.8 deg per sample at 500 Hz
     tol = 1e-6 if method == "default" else 1.8
     assert r.phasors[1].phase_deg == pytest.approx(-90.0, abs=tol)
-    assert r.phasors[1].amp == pytest.approx(3.0, rel=1e-9 if method == "default" else 0.01)
+    # default: the float32 design basis (rounding 6e-8) limits it to ~1e-8
+    assert r.phasors[1].amp == pytest.approx(3.0, rel=1e-7 if method == "default" else 0.01)
 
 
 def test_sync___response_peaking_at_the_edge___phase_is_0_not_minus_360():
@@ -59,7 +60,7 @@ def test_sync___response_peaking_at_the_edge___phase_is_0_not_minus_360():
     edges = np.arange(0.0, 0.2, 1 / f)
     x = np.cos(2 * np.pi * f * np.arange(N) / FS)
     ph = sync_response(x, FS, edges, orders=(1,)).phasors[1].phase_rad
-    assert -2 * np.pi < ph <= 0.0 and abs(ph) < 1e-9
+    assert -2 * np.pi < ph <= 0.0 and abs(ph) < 1e-7
 
 
 def test_wrap_phase___maps_into_minus_2pi_to_0():
@@ -264,7 +265,7 @@ def test_sync___order_above_nyquist___nan_for_that_order_only():
     edges = np.arange(0.0, 0.2, 1 / f)
     x = np.cos(2 * np.pi * f * np.arange(N) / FS)
     r = sync_response(x, FS, edges, orders=(1, 25))
-    assert r.ok and r.phasors[1].amp == pytest.approx(1.0, rel=1e-9)
+    assert r.ok and r.phasors[1].amp == pytest.approx(1.0, rel=1e-7)   # float32 basis
     assert math.isnan(r.phasors[25].amp)
     assert "25X" in r.message
 
@@ -325,8 +326,13 @@ def test_design_gram_project_kernels___match_plain_python_twins():
     _kernels.design_basis_py(coef, 0.1, 0.1, 1 / FS, steps, 2, slow)
     # the block rotation neglects the third difference of the angle: < 1e-8 here
     np.testing.assert_allclose(fast, slow, atol=1e-8)
-    g = _kernels.gram(fast)
-    np.testing.assert_allclose(g, _kernels.gram_py(fast), rtol=1e-12, atol=1e-8)
+    # the production basis is float32 (rounding: 6e-8)
+    f32 = np.empty((17, N), dtype=np.float32)
+    _kernels.design_basis(coef, 0.1, 0.1, 1 / FS, steps, 2, f32)
+    np.testing.assert_allclose(f32, slow, atol=1e-7)
+    # Gram: float32 block sums, float64 total -> ~1e-9 relative to the float64 twin
+    g = _kernels.gram(f32)
+    np.testing.assert_allclose(g, _kernels.gram_py(f32), rtol=0, atol=1e-8 * N)
     x = np.sin(np.arange(N) * 0.01)
-    np.testing.assert_allclose(_kernels.project(fast, x), _kernels.project_py(fast, x),
-                               rtol=1e-12, atol=1e-8)
+    np.testing.assert_allclose(_kernels.project(f32, x), _kernels.project_py(f32, x),
+                               rtol=1e-9, atol=1e-9 * N)
