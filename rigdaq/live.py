@@ -361,6 +361,11 @@ class LiveModel:
     spectrum_max_hz, cascade_max_hz, cascade_bin_hz
         Frequency span of the spectrum plots and of the cascade, and the width
         of the cascade's frequency bins (the largest amplitude in a bin is kept).
+    trace_revs, max_trace_points
+        The sampled traces span at least this many revolutions (on a 1-2-5 ms
+        grid), decimated to at most this many points.
+    paced_spectra
+        Recompute the spectra at every display step (see :meth:`compute_once`).
     channels
         Channel map to convert the raw volts with; ``None`` = ``source.channels``.
     clock
@@ -382,6 +387,7 @@ class LiveModel:
         cascade_bin_hz: float = 10.0,
         trace_revs: float = 8.0,
         max_trace_points: int = 2000,
+        paced_spectra: bool = True,
         channels: Sequence[ChannelInfo] | None = None,
         clock: Callable[[], float] = time.monotonic,
     ) -> None:
@@ -412,6 +418,7 @@ class LiveModel:
         self.cascade_bin_hz = float(cascade_bin_hz)
         self.trace_revs = float(trace_revs)
         self.max_trace_points = int(max_trace_points)
+        self.paced_spectra = bool(paced_spectra)
         self._clock = clock
         self._lock = threading.Lock()
         self._state: LiveState | None = None
@@ -587,21 +594,35 @@ class LiveModel:
         return int(cursor)
 
     def _paced(self, heavy: LiveState, cursor: int, fs: float) -> LiveState:
-        """``heavy`` with the sampled traces and orbits cut to end at ``cursor``."""
+        """``heavy`` with the sampled traces, orbits (and spectra) cut to end at ``cursor``.
+
+        The spectra of the paced window are recomputed when ``paced_spectra``
+        (four FFTs, ~1 ms each at 20 000 samples), so the spectrum plots move at the
+        worker's rate too; phasors, speed and history stay those of the newest block.
+        """
         if cursor >= heavy.end_index or not heavy.trace_t_ms.size:
             return heavy
         n_disp = heavy.trace_n
+        n_win = int(round(heavy.window_s * fs)) if self.paced_spectra else n_disp
         try:
-            block = np.asarray(self._source.ring.read(cursor - n_disp, n_disp))
+            win = np.asarray(self._source.ring.read(cursor - n_win, n_win))
         except (ValueError, LookupError, RuntimeError):
             return heavy
+        block = win[:, n_win - n_disp:]
         channels = self._heavy_channels
         stride = max(1, int(math.ceil(n_disp / self.max_trace_points)))
         trace_um: dict[str, np.ndarray] = {}
+        spectrum_um: dict[str, np.ndarray] = {}
+        keep = heavy.freq_hz.size
         for i, ch in enumerate(channels):
             if ch.is_probe and ch.role in heavy.levels:
                 x = ch.to_displacement_m(block[i, ::stride]) * 1e6
                 trace_um[ch.role] = _frozen(x - heavy.levels[ch.role].position_um)
+                if self.paced_spectra and ch.role in heavy.spectrum_um:
+                    _, a = amplitude_spectrum(ch.to_displacement_m(win[i]), fs)
+                    spectrum_um[ch.role] = _frozen(a[:keep] * 1e6)
+        if not spectrum_um:
+            spectrum_um = heavy.spectrum_um
         tach_idx = next((i for i, ch in enumerate(channels) if ch.role == "tach"), None)
         if tach_idx is not None:
             raw = block[tach_idx].astype(np.float64)
@@ -622,7 +643,9 @@ class LiveModel:
                 **heavy.extents,
                 "trace_um": _extent(*trace_um.values(), symmetric=True),
                 "trace_t_ms": _extent(t_ms),
+                "spectrum_um": _extent(*spectrum_um.values()),
             },
+            spectrum_um=spectrum_um,
             trace_t_ms=t_ms,
             trace_um=trace_um,
             trace_pulse=_frozen(pulse),

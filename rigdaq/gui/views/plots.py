@@ -132,6 +132,9 @@ class SpectrumView(_LayoutView):
             )
             self.plots[r] = p
             self.curves[r] = p.plot(pen=pen(r))
+            # draw at most ~2 points per pixel, keeping each pixel's peak
+            self.curves[r].setDownsampling(auto=True, method="peak")
+            self.curves[r].setClipToView(True)
             lines = []
             for order in self.ORDERS:
                 line = pg.InfiniteLine(
@@ -150,6 +153,7 @@ class SpectrumView(_LayoutView):
 
         self._span_hz = 0.0
         self._shown: object = None
+        self._lines_at = math.nan
         self.y_ranges = [StickyRange(p, "y", shrink=0.3) for p in self.plots.values()]
         for p in self.plots.values():
             p.enableAutoRange(axis="x", enable=False)
@@ -174,10 +178,14 @@ class SpectrumView(_LayoutView):
                 c.setData(state.freq_hz, state.spectrum_um[r])
             else:
                 c.setData(_EMPTY, _EMPTY)
+            if state.speed_hz == self._lines_at:
+                continue
             for order, line in zip(self.ORDERS, self.order_lines[r], strict=True):
                 line.setVisible(have_speed)
                 if have_speed:
                     line.setValue(order * state.speed_hz)
+        if state.speed_hz != self._lines_at:
+            self._lines_at = state.speed_hz
 
 
 class OrbitView(_LayoutView):

@@ -8,6 +8,7 @@ import math
 import numpy as np
 import pytest
 
+from postproc.spectra import amplitude_spectrum
 from postproc.tach import TachSettings
 from rigdaq.live import LiveModel
 
@@ -204,6 +205,13 @@ def test_paced_traces___0p1s_blocks_polled_every_40ms___traces_scroll_between_bl
                     st.trace_um["FV"], x_um - st.levels["FV"].position_um, atol=1e-9
                 )
                 np.testing.assert_array_equal(st.orbits["Front"].y_um, st.trace_um["FV"])
+                # and the spectra are those of the 0.2 s window ending at the cursor
+                win = src.ring.read(st.trace_end_index - 20_000, 20_000)
+                _, a = amplitude_spectrum(ch.to_displacement_m(win[1]), 100_000.0)
+                # (atol: rounding of the −450 µm DC removed before the FFT, ~1e-7 µm)
+                np.testing.assert_allclose(
+                    st.spectrum_um["FV"], a[: st.freq_hz.size] * 1e6, rtol=1e-9, atol=1e-6
+                )
             now[0] += 0.02
     ends = np.array(ends)
     heavy_ends = np.array(heavy_ends)
