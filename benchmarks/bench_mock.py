@@ -67,6 +67,8 @@ def pacing(rig: SimulatedRig, seconds: float, block: int) -> tuple[float, float]
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=float, default=20.0, help="rig seconds per configuration")
+    ap.add_argument("--pacing-seconds", type=float, default=2.0,
+                    help="length of the real-time pacing check")
     args = ap.parse_args(argv)
     sec = args.seconds
     print(f"simulated rig generation rate, {sec:.0f} s of rig time per line, 0.1 s blocks")
@@ -94,8 +96,9 @@ def main(argv: list[str] | None = None) -> int:
     print(f"target >= 100x real time for 5 ch @ 100 kS/s on one core (cpu figure): "
           f"{'MET' if base >= 100 else 'NOT MET'}")
     rig = SimulatedRig("coastdown")
-    worst, final = pacing(rig, 2.0, 5_000)
-    print(f"stream(realtime=True), 2 s in 50 ms blocks: worst lateness {worst * 1e3:.2f} ms, "
+    worst, final = pacing(rig, args.pacing_seconds, 5_000)
+    print(f"stream(realtime=True), {args.pacing_seconds:g} s in 50 ms blocks: "
+          f"worst lateness {worst * 1e3:.2f} ms, "
           f"last block {final * 1e3:.2f} ms late (no drift accumulates)")
     # sanity: what was generated is what the truth says (guards against benchmarking garbage)
     t = (int(30 * 1e5) + np.arange(20_000)) / 1e5

@@ -17,13 +17,16 @@ board clips.
 Noise
 -----
 ``noise="bank"`` (default, fast): each (tile, channel) takes the sum of two
-pseudo-randomly placed, independent windows of a per-seed bank of 2²⁰ standard
-normal numbers (PCG64 seeded through :class:`numpy.random.SeedSequence`), one
-of them read backwards, scaled by 1/√2: exactly Gaussian and white within a
-tile, independent between tiles and channels except with a probability of a
-few ppm.  ``noise="independent"``: a fresh PCG64 stream per (seed, tile,
-channel) — slower (it dominates the generation time), for statistics that must
-never repeat.  Spare channels carry white noise only.
+pseudo-randomly placed windows (offsets hashed from seed, tile and channel) of
+a per-seed bank of 2²⁰ standard normal numbers (PCG64 seeded through
+:class:`numpy.random.SeedSequence`), one of them read backwards, scaled by
+1/√2: exactly Gaussian and white within a tile.  Two tiles/channels never get
+the same noise; they are correlated at zero lag only if two offsets coincide
+(~2e-6 per pair), and one of their two components overlaps at some time lag
+(correlation ≤ 0.5 over the overlap) with ~6 % probability per pair.
+``noise="independent"``: a fresh PCG64 stream per (seed, tile, channel) —
+about 2.5× slower in all (the normal generator then dominates), for
+statistics that must never repeat.  Spare channels carry white noise only.
 """
 
 from __future__ import annotations
@@ -394,9 +397,6 @@ class SimulatedRig:
             while len(self._cache) > _CACHE_TILES:
                 self._cache.popitem(last=False)
         return tile
-
-    def _tile_times(self, m: int) -> np.ndarray:
-        return (m * TILE + np.arange(TILE)) / self.sample_rate_hz
 
     def _noise_tile(self, m: int, ch: int) -> np.ndarray:
         """Unit-variance white Gaussian noise of tile ``m``, channel ``ch`` (for tests)."""

@@ -156,3 +156,19 @@ def test_numpy_reference_path___same_volts_as_the_kernel_path():
     a = SimulatedRig("coastdown_faults", seed=2).read(3_000_000, 10_000)
     b = SimulatedRig("coastdown_faults", seed=2, use_kernel=False).read(3_000_000, 10_000)
     assert np.max(np.abs(a - b)) < 1e-9
+
+
+def test_bench_mock___short_run___prints_rates_and_the_truth_check(capsys):
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[2] / "benchmarks" / "bench_mock.py"
+    spec = importlib.util.spec_from_file_location("bench_mock", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    assert mod.main(["--seconds", "0.5", "--pacing-seconds", "0.2"]) == 0
+    out = capsys.readouterr().out
+    assert "5 ch @ 100 kS/s, compiled kernel, bank noise" in out
+    assert "target >= 100x real time" in out
+    line = next(x for x in out.splitlines() if x.startswith("check:"))
+    assert abs(float(line.split("noise of ")[1].split()[0]) - 0.150) < 0.01
