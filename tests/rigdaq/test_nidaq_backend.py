@@ -16,7 +16,7 @@ import pytest
 from nidaqmx.constants import AcquisitionType, Coupling, VoltageUnits
 
 from hardware_mock import SimulatedRig
-from hardware_mock.nidaqmx_standin import StandinBoard
+from hardware_mock.nidaqmx_standin import RealClock, StandinBoard
 from postproc.recording import open_recording
 from rigdaq.backends import BackendError, NidaqmxBackend, ni_device_available
 from rigdaq.engine import AcquisitionEngine
@@ -213,3 +213,26 @@ def test_stall_shorter_than_buffer___warned_caught_up_with_bigger_reads___no_gap
     assert 40_000 in sizes  # catching up: four blocks per read
     assert sizes[-1] == 10_000  # back to one block per read once caught up
     assert any("falling behind" in r.getMessage() for r in caplog.records)
+
+
+def test_real_time_board___engine_stopped_mid_run___task_closed_file_complete_no_gap(
+    settings, tmp_path
+):
+    # The board's clock is the wall clock: reads block until the samples exist,
+    # about ten reads a second; stop() (the GUI's window close) ends it cleanly.
+    board = StandinBoard(make_rig("dwell"), clock=RealClock())
+    eng = AcquisitionEngine(_backend(board, settings), settings, ring_seconds=5.0)
+    eng.start()
+    try:
+        eng.start_recording(tmp_path / "rt.h5")
+        assert eng.ring.wait_for(150_000, timeout=20)
+    finally:
+        eng.stop()
+    st = eng.status()
+    assert st.gaps == () and st.last_error == "" and not st.running
+    board.tasks[0].close.assert_called_once_with()
+    # one block per read, up to four when the (loaded) PC lags behind the board
+    assert board.n_reads >= 150_000 // 40_000
+    assert st.samples_acquired % 10_000 == 0
+    with open_recording(tmp_path / "rt.h5") as rec:
+        assert rec.complete and rec.n_samples == st.samples_acquired - st.recording_start_index
