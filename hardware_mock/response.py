@@ -40,7 +40,9 @@ Geometry and sign conventions
 * Whirl: forward, ``z_w = A_w g_p E(N) e^{iΦ}`` ellipse-scaled, with
   ``Φ = r θ + Φ_mod(t)`` (``r`` the whirl ratio, ``Φ_mod`` a smooth random
   phase modulation: a cubic B-spline through normal knots every
-  ``whirl_jitter_time_s``) and ``E`` a smooth speed window.
+  ``whirl_jitter_time_s``) and ``E`` a speed window: 1 inside
+  [whirl_start_rpm, whirl_end_rpm], smoothstep ramps of ``whirl_taper_rpm``
+  centred on both ends.
 * DC position: ``x_dc = s_x (N/120 krpm)²``, ``y_dc = l_y (N/120 krpm)`` per
   plane (0 at rest).
 * Probe voltage (proximitor output, negative and proportional to the gap;

@@ -79,13 +79,14 @@ def rise_shape(tau: np.ndarray, r: RiseShape) -> np.ndarray:
 
 
 def edge_shape(x: np.ndarray, p: float) -> np.ndarray:
-    """Tach edge from 0 to 1 over ``x`` in [0, 1], crossing ``p`` at ``x = p``.
+    """Smooth edge from 0 to 1 over ``x`` in [0, 1], crossing ``p`` at ``x = p``.
 
     Two cubic halves, ``p·q(x/p)`` below and ``1 − (1−p)·q((1−x)/(1−p))``
     above, with ``q(y) = 1.5y² − 0.5y³``: zero slope at both ends, the same
-    slope (1.5) on both sides of ``x = p`` and zero curvature there.  So the
-    edge is straight to second order around the reference level: a linearly
-    interpolated threshold crossing at that level is unbiased to third order.
+    slope (1.5) on both sides of ``x = p`` and zero curvature there.  The
+    tach's falling edge uses it with ``p = 0.5`` (a symmetric S-curve); the
+    rising edge, whose crossing instant is the phase reference, uses
+    :func:`rise_shape`.
     """
     x = np.clip(np.asarray(x, dtype=np.float64), 0.0, 1.0)
     lo = x / p
