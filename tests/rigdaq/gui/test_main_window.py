@@ -59,7 +59,8 @@ def _wait_state(qtbot, w, pred=lambda st: math.isfinite(st.speed_hz)):
 
 
 def _curve(item):
-    x, y = item.getData()
+    """The data given to a curve (before pyqtgraph's clipping/downsampling for display)."""
+    x, y = item.xData, item.yData
     return (np.zeros(0) if x is None else x), (np.zeros(0) if y is None else y)
 
 
