@@ -1086,7 +1086,10 @@ def format_summary(result: ProcessResult) -> str:
                      f"({fit.t0_s:.1f}-{fit.t_end_s:.1f} s)")
     for r, evs in result.whirl.items():
         for e in evs:
-            lines.append(f"  sub-synchronous {r}: onset {e.onset_rpm:.0f} rpm, end {e.end_rpm:.0f} rpm")
+            on = " (already on at the start)" if e.open_start else ""
+            end = " (still on at the end)" if e.open_end else ""
+            lines.append(f"  sub-synchronous {r}: onset {e.onset_rpm:.0f} rpm{on}, "
+                         f"end {e.end_rpm:.0f} rpm{end}")
     return "\n".join(lines)
 
 
