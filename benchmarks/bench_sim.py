@@ -41,12 +41,14 @@ def main() -> None:
     assert rig.shell.fixed and (rig.grid.n_theta, rig.grid.n_z) == (13, 8)
     simulate_speed(rig, speed, revs=2, keep_revs=1)  # compile / load the numba cache
 
-    # compiled: full simulate_speed (static equilibrium + transient)
-    best = np.inf
+    # compiled: full simulate_speed (static equilibrium + transient). CPU time of
+    # this process (one core, no threads); wall time printed too (shared machine)
+    best = best_wall = np.inf
     for _ in range(3):
-        t0 = time.process_time()
+        t0, w0 = time.process_time(), time.perf_counter()
         run = simulate_speed(rig, speed, revs=args.revs, keep_revs=20)
         best = min(best, time.process_time() - t0)
+        best_wall = min(best_wall, time.perf_counter() - w0)
     rev_s = args.revs / best
 
     # twin: the same implicit steps in plain numpy, from the same static state
@@ -55,17 +57,19 @@ def main() -> None:
     spr = steps_per_rev(rig, speed)
     dt = 60.0 / speed / spr
     P, q, v = st.pressure.copy(), st.q.copy(), np.zeros(m.nq)
-    t0 = time.process_time()
+    t0, w0 = time.process_time(), time.perf_counter()
     integrate_np(m, P, q, v, dt, args.twin_steps, rig.solver.newton_tol,
                  rig.solver.newton_max_iter)
     twin_rev_s = args.twin_steps / spr / (time.process_time() - t0)
+    twin_wall = args.twin_steps / spr / (time.perf_counter() - w0)
 
     print(f"rig 60 krpm, grid 13x8, fixed shell, {spr} steps/rev, status {run.status}, "
           f"{run.newton_per_step:.2f} Newton iterations/step")
     print(f"compiled : {rev_s:8.1f} simulated rev/s ({args.revs} revs in {best:.3f} s, "
-          f"incl. static equilibrium)   target >= {TARGET_REV_S:.0f}  "
-          f"{'PASS' if rev_s >= TARGET_REV_S else 'MISS'}")
-    print(f"twin     : {twin_rev_s:8.3f} simulated rev/s ({args.twin_steps} steps)")
+          f"CPU, incl. static equilibrium; wall {args.revs / best_wall:.1f} rev/s)   "
+          f"target >= {TARGET_REV_S:.0f}  {'PASS' if rev_s >= TARGET_REV_S else 'MISS'}")
+    print(f"twin     : {twin_rev_s:8.3f} simulated rev/s ({args.twin_steps} steps, CPU; "
+          f"wall {twin_wall:.3f} rev/s)")
     ratio = rev_s / twin_rev_s
     print(f"ratio    : {ratio:8.1f} x   target >= {TARGET_RATIO:.0f}  "
           f"{'PASS' if ratio >= TARGET_RATIO else 'MISS'}")
@@ -75,7 +79,7 @@ def main() -> None:
     costs = []
     for s in speeds:
         t0 = time.process_time()
-        r = simulate_speed(rig, s, revs=200, keep_revs=20)
+        r = simulate_speed(rig, s, revs=200, keep_revs=20)  # CPU s per speed
         costs.append(time.process_time() - t0)
         print(f"  {s / 1e3:6.1f} krpm: {costs[-1]:6.3f} s per 200 revs "
               f"({steps_per_rev(rig, s)} steps/rev, {r.status})")
