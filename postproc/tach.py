@@ -386,10 +386,49 @@ def _clean_edges(times: np.ndarray) -> tuple[np.ndarray, np.ndarray, int, int, f
         recent.append((chosen - last) / step)
     t_out = np.asarray(kept_t)
     r_out = np.asarray(kept_r, dtype=np.int64)
+    t_out, r_out, n_dropped = _drop_misfits(t_out, r_out)
+    n_extra += n_dropped
     n_missing = int(r_out[-1] - r_out[0] - (r_out.size - 1))
     if r_out.size >= 2:
         period = float(np.median(np.diff(t_out) / np.diff(r_out)))
     return t_out, r_out, n_missing, n_extra, period
+
+
+_MISFIT_REV = 0.15
+"""A kept edge further than this (revolutions) from the smooth fit of the others is extra."""
+
+
+def _drop_misfits(t: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
+    """Second pass after the greedy cleaning: drop edges off the smooth time-vs-revolution curve.
+
+    The greedy pass has to trust the first edge; if that one is an extra
+    pulse (e.g. a double pulse just at the window start), it sits a fraction
+    of a revolution off the curve ``t(k)`` through the others.  Up to three
+    times, the worst edge is dropped while it lies more than 0.15 rev from a
+    quadratic fit of the remaining edges (fitted without it).
+    """
+    dropped = 0
+    for _ in range(3):
+        if t.size < 5:
+            break
+        k = r.astype(np.float64)
+        kc = (k - k.mean()) / max(k[-1] - k[0], 1.0)
+        vander = np.stack((np.ones_like(kc), kc, kc * kc), axis=1)
+        c = np.linalg.lstsq(vander, t, rcond=None)[0]
+        period = max(float(np.median(np.diff(t) / np.diff(k))), 1e-300)
+        res = np.abs(t - vander @ c) / period
+        worst = int(np.argmax(res))
+        if res[worst] <= _MISFIT_REV:
+            break
+        others = np.ones(t.size, dtype=bool)
+        others[worst] = False
+        c2 = np.linalg.lstsq(vander[others], t[others], rcond=None)[0]
+        if abs(t[worst] - vander[worst] @ c2) / period <= _MISFIT_REV:
+            break
+        t, r = t[others], r[others]
+        r = r - r[0]
+        dropped += 1
+    return t, r, dropped
 
 
 # --------------------------------------------------------------------------- public API

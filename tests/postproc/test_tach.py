@@ -171,6 +171,18 @@ def test_find_edges___extra_pulses___rejected_and_counted():
     assert e.raw_times_s.size == true.size + 2
 
 
+def test_find_edges___extra_pulse_before_the_first_real_edge___rejected():
+    # a double pulse at the very start of the window (its real edge came
+    # before the window): the greedy pass must trust the first edge, the
+    # smooth-fit pass removes it
+    raw, true = _tach(1700.0, theta0=-2 * np.pi * 0.7)   # first real edge 0.7 rev in
+    raw[5:12] = 0.0
+    e = find_edges(raw, FS, TachSettings())
+    assert e.n_extra == 1 and e.n_missing == 0
+    np.testing.assert_allclose(e.times_s, true, atol=0.1e-6)
+    np.testing.assert_array_equal(e.revs, np.arange(true.size))
+
+
 def test_find_edges___nan_samples___hold_state_and_edges_elsewhere_survive():
     raw, true = _tach(500.0)
     raw[5000:5600] = np.nan
