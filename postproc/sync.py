@@ -24,8 +24,9 @@ second edge after it.
     above 0.45·fs are left out (NaN).  With white noise this is the
     maximum-likelihood estimate; at σ = 0.1·A and 20 000 samples its
     standard error is ≈ 0.1 % in amplitude and 0.06° in phase.  The design
-    matrix's pseudo-inverse is cached per (fs, n, edges), so the four probes
-    of a snapshot pay for it once.
+    matrix (float32, built by a compiled kernel) and the inverse of its Gram
+    matrix are cached per (fs, n, edges, fitted orders), so the four probes
+    of a snapshot pay for them once and each probe costs one projection.
 
 ``method="thesis"`` -- the old MATLAB program, reproduced
     * Butterworth band-pass, pass band ``[0.97, 1.03]·n·f`` (±3 %), prototype
@@ -59,7 +60,7 @@ default estimator's errors have the spread of the Cramér–Rao bound (0.10 %,
 coast-down; without noise its error is < 4e-4 % and < 0.008°.  The thesis
 method: mean amplitude error > 5 % below ~170 Hz (80 % at 20 Hz), 0.2–1 %
 from 270 Hz up; phase errors 1–9°.  Cost per 0.2 s window, 4 probes, 1X
-and 2X: ~2.3 ms (default, one core) vs ~14 ms (thesis).
+and 2X, tach included: ~2.5 ms CPU (default, one core) vs ~14 ms (thesis).
 
 Examples
 --------
