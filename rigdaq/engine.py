@@ -224,8 +224,10 @@ class AcquisitionEngine:
         self._thread.start()
 
     def stop(self, timeout: float = 10.0) -> None:
-        """Stop recording and acquisition; the backend is closed.  Idempotent."""
-        self.stop_recording()
+        """Stop acquisition and recording; the backend is closed.  Idempotent.
+
+        The reader stops first, so the file ends with the last sample acquired.
+        """
         self._stop_evt.set()
         t = self._thread
         if t is not None and t.is_alive() and t is not threading.current_thread():
@@ -235,6 +237,7 @@ class AcquisitionEngine:
         if t is None or not t.is_alive():
             self.backend.close()  # idempotent; covers a reader that never ran
         self._running = False
+        self.stop_recording()
 
     def wait(self, timeout: float | None = None) -> bool:
         """Block until the backend ran out of data or the reader stopped; True if it did."""

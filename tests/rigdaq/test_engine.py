@@ -125,14 +125,14 @@ def test_speed_step___coastdown_every_5000rpm___snapshots_at_steps_match_true_sp
     # (the first step is left out: at the start of the spin-up the estimator reports
     # missing pulses and the recorder rightly skips those windows)
     assert np.all(steps[1:] < 1.02 * (5000.0 + per_check))
-    # each marked speed is the measured speed of its window: within 0.5 % of the true
-    # mean speed over that window (above 5 krpm, where the window holds >= 16 revs)
-    true_rpm = np.array([
-        rig.truth(np.arange(s.start + r0, s.stop + r0, 100) / FS).speed_hz.mean() * 60
-        for s in snaps
-    ])
-    fast = true_rpm > 5000
-    np.testing.assert_allclose(rpm[fast], true_rpm[fast], rtol=0.005)
+    # each marked speed is the measured speed of its window: the true revolutions
+    # between the window's first and last true tach edge over the time between them
+    # (what the pulse method measures), within 0.1 % (sub-sample edge timing)
+    true_rpm = []
+    for s in snaps:
+        edges = rig.tach_edge_times((s.start + r0) / FS, (s.stop + r0) / FS)
+        true_rpm.append((len(edges) - 1) / (edges[-1] - edges[0]) * 60)
+    np.testing.assert_allclose(rpm, true_rpm, rtol=0.001)
 
 
 class _DiskFullWriter:
