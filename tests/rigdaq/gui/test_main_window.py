@@ -138,10 +138,31 @@ def test_record_and_snapshot___buttons___recording_holds_snapshot_and_settings(m
         lambda: "1" in w.status_panel.values["snapshots"].text(), timeout=WAIT_MS
     )
     assert str(path) in w.status_panel.values["file"].text()
+    # timed save: every 0.2 s for 0.5 s -> snapshots at 0, 0.2, 0.4 s; green while active
+    assert w.saving.timed_wait.set_value(0.2) == []
+    assert w.saving.timed_duration.set_value(0.5) == []
+    qtbot.mouseClick(w.saving.timed_button, QtCore.Qt.MouseButton.LeftButton)
+    qtbot.waitUntil(lambda: w.saving.timed_light.is_on, timeout=WAIT_MS)
+    qtbot.waitUntil(lambda: not w.saving.timed_light.is_on, timeout=WAIT_MS)
+    qtbot.waitUntil(
+        lambda: sum(s.reason == "timed" for s in w.engine.status().snapshots) == 3,
+        timeout=WAIT_MS,
+    )
+    # speed-step saving is switched from its button (the dwell has no speed steps)
+    assert w.saving.step_light.is_on and w.engine.speed_step_saving
+    qtbot.mouseClick(w.saving.step_button, QtCore.Qt.MouseButton.LeftButton)
+    assert not w.engine.speed_step_saving and not w.saving.step_light.is_on
     qtbot.mouseClick(w.saving.record_button, QtCore.Qt.MouseButton.LeftButton)
     qtbot.waitUntil(lambda: not w.saving.record_light.is_on, timeout=WAIT_MS)
     with open_recording(path) as rec:
         reasons = [s.reason for s in rec.snapshots]
+        assert reasons.count("timed") == 3
+        timed = [s for s in rec.snapshots if s.reason == "timed"]
+        # 0.2 s apart at 100 kHz, 0.2 s long each
+        assert [b.start - a.start for a, b in zip(timed[:-1], timed[1:], strict=True)] == [
+            20_000, 20_000
+        ]
+        assert all(t.stop - t.start == 20_000 for t in timed)
         assert "pretrigger" in reasons
         snap = rec.snapshots[reasons.index("pretrigger")]
         # pre-trigger 0.5 s + snapshot 0.2 s at 100 kHz
@@ -293,3 +314,31 @@ def test_close___while_recording___file_closed_and_no_thread_left(make, qtbot):
     assert not w.engine.running and not w.live.running
     with open_recording(path) as rec:
         assert rec.complete and rec.n_samples >= 50_000
+
+
+def test_replay___recorded_file___backend_named_and_views_update(make, qtbot, tmp_path):
+    from rigdaq.backends import MockBackend
+    from rigdaq.engine import AcquisitionEngine
+
+    s = AppSettings()
+    eng = AcquisitionEngine(MockBackend(s, scenario="dwell", speed=math.inf, duration_s=3.0), s)
+    eng.start()
+    path = eng.start_recording(tmp_path / "dwell_0001.h5")
+    eng.wait(60)
+    eng.stop()
+    settings = AppSettings()
+    settings.saving.folder = str(tmp_path / "out")
+    world = build_world(
+        parser().parse_args(["--backend", "replay", "--replay", str(path), "--speed", "2"]),
+        settings=settings,
+    )
+    world.settings_path = None
+    w = make_window(world)
+    qtbot.addWidget(w)
+    w.start_acquisition(restart=False)
+    try:
+        assert w.backend_label.text() == "Replay: dwell_0001.h5"
+        st = _wait_state(qtbot, w)
+        assert st.speed_krpm == pytest.approx(60.0, rel=1e-3)
+    finally:
+        w.close()
