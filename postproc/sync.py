@@ -418,6 +418,30 @@ def _default(x: np.ndarray, fs: float, t: np.ndarray, r: np.ndarray,
 # --------------------------------------------------------------------------- thesis estimator
 
 
+def _thesis_bandpass(lo_hz: float, hi_hz: float, fs: float) -> np.ndarray:
+    """The thesis band-pass as one second-order section.
+
+    Identical to ``scipy.signal.butter(1, [lo_hz, hi_hz], "bandpass",
+    output="sos", fs=fs)`` (the bilinear transform of
+    ``H(s) = B s / (s² + B s + ω0²)`` with pre-warped band edges), written out
+    because ``butter``'s general machinery costs ~0.5 ms per call and the
+    band moves with the speed in every window.
+    """
+    if THESIS_PROTOTYPE_ORDER != 1:
+        return signal.butter(THESIS_PROTOTYPE_ORDER, (lo_hz, hi_hz), btype="bandpass",
+                             output="sos", fs=fs)
+    k = 2.0 * fs
+    wl = k * math.tan(math.pi * lo_hz / fs)
+    wh = k * math.tan(math.pi * hi_hz / fs)
+    bw = wh - wl
+    w0sq = wl * wh
+    a0 = k * k + bw * k + w0sq
+    b0 = bw * k / a0
+    a1 = (2.0 * w0sq - 2.0 * k * k) / a0
+    a2 = (k * k - bw * k + w0sq) / a0
+    return np.array([[b0, 0.0, -b0, 1.0, a1, a2]])
+
+
 def _thesis(x: np.ndarray, fs: float, t: np.ndarray, r: np.ndarray, orders: tuple[float, ...]
             ) -> tuple[dict[float, OrderPhasor], float, list[str]]:
     n = x.size
@@ -434,7 +458,7 @@ def _thesis(x: np.ndarray, fs: float, t: np.ndarray, r: np.ndarray, orders: tupl
             notes.append(f"{o:g}X at {fc:.0f} Hz is above {NYQUIST_FRACTION:g}·fs")
             continue
         band = (fc * (1 - THESIS_HALF_BAND), fc * (1 + THESIS_HALF_BAND))
-        sos = signal.butter(THESIS_PROTOTYPE_ORDER, band, btype="bandpass", output="sos", fs=fs)
+        sos = _thesis_bandpass(band[0], band[1], fs)
         a = signal.sosfiltfilt(sos, xc)
         skip = int(round(min(2.0 / (2 * THESIS_HALF_BAND * fc), 0.25 * duration) * fs))
         lo, hi = skip, n - skip

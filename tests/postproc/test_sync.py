@@ -159,6 +159,17 @@ def test_sync_thesis___accuracy_like_the_thesis___large_below_100hz_small_above_
         assert abs(a) < 3.0 and abs(p) < 3.0 + 360 * f_hz / FS
 
 
+@pytest.mark.parametrize("f_hz", [20.0, 517.3, 2000.0, 12_000.0])
+def test_thesis_bandpass___closed_form___equals_scipy_butter(f_hz):
+    from scipy import signal
+
+    from postproc.sync import _thesis_bandpass
+
+    band = (0.97 * f_hz, 1.03 * f_hz)
+    ref = signal.butter(1, band, btype="bandpass", output="sos", fs=FS)
+    np.testing.assert_allclose(_thesis_bandpass(*band, FS), ref, rtol=1e-9, atol=1e-15)
+
+
 def test_sync___both_methods_agree_within_thesis_resolution_at_500hz():
     snap = synth.snapshot(500.0, synth.thesis_mix(1.0, -140.0), noise=0.05, seed=9)
     edges = find_edges(snap.tach_v, FS, TachSettings())
