@@ -59,7 +59,8 @@ class RingBuffer:
             raise ValueError(f"capacity must be >= 2 samples, got {capacity}")
         self.n_channels = int(n_channels)
         self.capacity = int(capacity)
-        self._buf = np.zeros((self.n_channels, self.capacity), dtype=dtype)
+        self._buf = np.empty((self.n_channels, self.capacity), dtype=dtype)
+        self._buf.fill(0)  # touch every page now: memory is committed up front, not while running
         self._end = 0  # stream index one past the newest sample
         self._write_end = 0  # end index of the block being written (>= _end)
         self._lock = threading.Lock()
