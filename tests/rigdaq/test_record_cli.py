@@ -70,3 +70,17 @@ def test_gui_subcommand___help___routed_to_the_gui_parser(capsys):
     assert exc.value.code == 0
     out = capsys.readouterr().out
     assert "--backend" in out and "--scenario" in out and "--replay" in out
+
+
+def test_default_backend___no_ni_driver_or_device___simulated_rig_with_reason(tmp_path, capsys):
+    from rigdaq.backends import default_backend_name, ni_device_available
+    from rigdaq.settings import AppSettings
+
+    ok, why = ni_device_available("Dev1")
+    if ok:
+        pytest.skip("an NI device Dev1 is present; the default is then the NI backend")
+    assert default_backend_name(AppSettings()) == ("mock", why)
+    out = tmp_path / "d.h5"
+    assert cli.main(["record", "--duration", "0.5", "--out", str(out), "--fast"]) == 0
+    text = capsys.readouterr().out
+    assert "backend: mock (" in text and "Simulated rig (coastdown)" in text
