@@ -172,3 +172,15 @@ def test_bench_mock___short_run___prints_rates_and_the_truth_check(capsys):
     assert "target >= 100x real time" in out
     line = next(x for x in out.splitlines() if x.startswith("check:"))
     assert abs(float(line.split("noise of ")[1].split()[0]) - 0.150) < 0.01
+
+
+def test_docstring_examples___of_the_mock_modules___run_and_pass():
+    import doctest
+
+    import hardware_mock
+    import hardware_mock.profile
+    import hardware_mock.rig
+
+    for mod in (hardware_mock, hardware_mock.profile, hardware_mock.rig):
+        res = doctest.testmod(mod)
+        assert res.attempted > 0 and res.failed == 0, mod.__name__
