@@ -460,14 +460,15 @@ def static_equilibrium(Hb, dH, A, shr, shx, shy, P, q, K, act, Fc, Tm, mix, kt, 
 
 
 @njit(cache=True)
-def integrate(Hb, dH, A, shr, shx, shy, P, q, v, M, Cm, K, act, Fc, Tm, mix, imb, omega, dt,
+def integrate(Hb, dH, A, shr, shx, shy, P, q, v, M, Cm, K, act, Fc, Tm, mix, imb, omega, angle0, dt,
               nsteps, keep_from, kt, lam, dth, dz, fs, cs, clearance, qscale, tol, maxit,
               out_q, out_hmin):
     """Advance rotor, pads, shell and films by ``nsteps`` implicit BDF2 steps (in place).
 
     The mechanical system ``M q̈ + Cm q̇ + K q = Q_film(P, q) + Fc + F_imb(t)`` and
     every pad film are solved together by Newton at each step (the first step is
-    backward Euler). ``F_imb = imb·ω²·(cos ωt, sin ωt)`` on the rotor. Steps from
+    backward Euler). ``F_imb = imb·ω²·(cos(α0 + ωt), sin(α0 + ωt))`` on the rotor, t from
+    the start of this call (α0 = ``angle0`` carries the imbalance angle across calls). Steps from
     ``keep_from`` on are stored in ``out_q`` (rows) and ``out_hmin`` (min H).
 
     Newton per step starts from a quadratic extrapolation of the last three steps and
@@ -541,8 +542,8 @@ def integrate(Hb, dH, A, shr, shx, shy, P, q, v, M, Cm, K, act, Fc, Tm, mix, imb
                                        + c2 * P_prev2[p, i, j])
         gdt = g * dt
         ct = 1.0 / gdt
-        fx = imb * omega * omega * np.cos(omega * t)
-        fy = imb * omega * omega * np.sin(omega * t)
+        fx = imb * omega * omega * np.cos(angle0 + omega * t)
+        fy = imb * omega * omega * np.sin(angle0 + omega * t)
         converged = False
         contact = False
         for it in range(maxit + 10):

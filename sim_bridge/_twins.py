@@ -131,7 +131,7 @@ def _film_update_np(model: Model, P, H, hist, ct):
     return qforce, kfilm, ffilm, x0s, x1s, mask
 
 
-def integrate_np(model: Model, P, q, v, dt, nsteps, tol, maxit):
+def integrate_np(model: Model, P, q, v, dt, nsteps, tol, maxit, angle0=0.0):
     """Twin of :func:`sim_bridge._kernels.integrate` (no output buffers).
 
     Advances (P, q, v) in place by ``nsteps`` steps; returns (status, q history).
@@ -155,8 +155,8 @@ def integrate_np(model: Model, P, q, v, dt, nsteps, tol, maxit):
             Pn = c0 * P + c1 * P_prev + c2 * P_prev2
         ct = 1.0 / (g * dt)
         fimb = np.zeros(model.nq)
-        fimb[:2] = model.imb * model.omega**2 * np.array([np.cos(model.omega * t),
-                                                          np.sin(model.omega * t)])
+        ang = angle0 + model.omega * t
+        fimb[:2] = model.imb * model.omega**2 * np.array([np.cos(ang), np.sin(ang)])
         converged = False
         for it in range(maxit + 10):
             H = film_h_np(model, qn)

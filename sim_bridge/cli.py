@@ -8,7 +8,8 @@ Subcommands
 ``rigsim run CONFIG --speed-krpm S [--revs N] [--keep-revs K] [--set KEY=VALUE ...] --out DIR``
     One constant-speed orbit simulation: orbit, pad motion, film thickness and
     pressure fields (``run.npz``, ``orbit.csv``, ``film_midplane.csv``,
-    ``summary.json``) and a PNG figure.
+    ``summary.json``) and a PNG figure. With ``--to-krpm E`` a run-up/coast-down
+    from S to E over N revolutions (``ramp.npz``, ``ramp_1x.csv``, ``ramp.png``).
 ``rigsim sweep ...``
     Speed sweeps (registered by :mod:`sim_bridge.sweep` when that module exists).
 """
@@ -63,6 +64,9 @@ def _add_run(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--revs", type=int, default=200, help="revolutions simulated (default 200)")
     p.add_argument("--keep-revs", type=int, default=20,
                    help="last revolutions kept in the outputs (default 20)")
+    p.add_argument("--to-krpm", type=float, default=None,
+                   help="run-up/coast-down: change the speed linearly from --speed-krpm to "
+                   "this over --revs revolutions (one constant speed per revolution)")
     p.add_argument("--samples-per-rev", type=int, default=None,
                    help="time steps per revolution (default from [solver])")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
@@ -77,6 +81,15 @@ def _cmd_run(args: argparse.Namespace) -> int:
     from sim_bridge.params import apply_overrides, load_config
 
     params = apply_overrides(load_config(args.config), args.overrides)
+    if args.to_krpm is not None:
+        from sim_bridge.orbit import simulate_ramp
+        from sim_bridge.outputs import write_ramp
+
+        ramp = simulate_ramp(params, args.speed_krpm * 1e3, args.to_krpm * 1e3, revs=args.revs,
+                             samples_per_rev=args.samples_per_rev)
+        files = write_ramp(ramp, args.out)
+        print(f"{ramp.status} ({ramp.message}); wrote {', '.join(f.name for f in files)}")
+        return 0 if ramp.status == "ok" else 2
     run = simulate_speed(params, args.speed_krpm * 1e3, revs=args.revs, keep_revs=args.keep_revs,
                          samples_per_rev=args.samples_per_rev)
     files = write_run(run, params, args.out)

@@ -18,7 +18,8 @@ from sim_bridge import _kernels as kn
 from sim_bridge.dynamics import Model, build_model
 from sim_bridge.params import SimParams
 
-__all__ = ["SpeedRun", "StaticState", "simulate_speed", "static_state", "steps_per_rev"]
+__all__ = ["RampRun", "SpeedRun", "StaticState", "simulate_ramp", "simulate_speed", "static_state",
+           "steps_per_rev"]
 
 
 @dataclass(frozen=True)
@@ -126,6 +127,16 @@ def _instability(x: np.ndarray, y: np.ndarray, spr: int, clearance: float) -> st
     return ""
 
 
+def _integrate(model: Model, params: SimParams, P, q, v, dt, nsteps, keep_from, out_q, out_h,
+               angle0: float = 0.0):
+    return kn.integrate(
+        model.Hb, model.dH, model.A, model.shr, model.shx, model.shy, P, q, v, model.M,
+        model.Cm, model.K, model.act, model.Fc, model.Tm, model.mix, model.imb, model.omega,
+        angle0, dt, nsteps, keep_from, model.kt, model.lam, model.dth, model.dz, model.fs,
+        model.cs, model.clearance, model.qscale, params.solver.newton_tol,
+        params.solver.newton_max_iter, out_q, out_h)
+
+
 def simulate_speed(params: SimParams, speed_rpm: float, *, revs: int = 200, keep_revs: int = 20,
                    samples_per_rev: int | None = None) -> SpeedRun:
     """Simulate ``revs`` revolutions at constant speed from static equilibrium.
@@ -186,11 +197,8 @@ def simulate_speed(params: SimParams, speed_rpm: float, *, revs: int = 200, keep
     v = np.zeros(model.nq)
     out_q = np.zeros((nkeep, model.nq))
     out_h = np.zeros(nkeep)
-    status, done, its, hmin_all = kn.integrate(
-        model.Hb, model.dH, model.A, model.shr, model.shx, model.shy, P, q, v, model.M,
-        model.Cm, model.K, model.act, model.Fc, model.Tm, model.mix, model.imb, model.omega, dt, nsteps,
-        keep_from, model.kt, model.lam, model.dth, model.dz, model.fs, model.cs,
-        model.clearance, model.qscale, params.solver.newton_tol, params.solver.newton_max_iter, out_q, out_h)
+    status, done, its, hmin_all = _integrate(model, params, P, q, v, dt, nsteps, keep_from,
+                                             out_q, out_h)
     C = model.clearance
     revs_done = done / spr
     if status == kn.STATUS_CONTACT:
@@ -215,3 +223,77 @@ def simulate_speed(params: SimParams, speed_rpm: float, *, revs: int = 200, keep
                     message=msg or f"{revs} revolutions at {speed_rpm / 1e3:.2f} krpm",
                     revs_done=revs_done, min_film_history_m=out_h * C, pressure=P,
                     film_m=_film_m(model, q), newton_per_step=its / max(done, 1), **base)
+
+
+@dataclass(frozen=True)
+class RampRun:
+    """Run-up or coast-down: the speed changes once per revolution (model frame, SI).
+
+    ``angle_rad`` is the imbalance (rotor) angle at every sample, continuous over
+    the whole run (0 at t = 0 along +x̃), for a tach synthesised from it.
+    """
+
+    t_s: np.ndarray
+    speed_rpm: np.ndarray
+    angle_rad: np.ndarray
+    rotor_x_m: np.ndarray
+    rotor_y_m: np.ndarray
+    shell_x_m: np.ndarray
+    shell_y_m: np.ndarray
+    min_film_m: np.ndarray  # per sample
+    status: str
+    message: str
+
+
+def simulate_ramp(params: SimParams, start_rpm: float, stop_rpm: float, *, revs: int,
+                  samples_per_rev: int | None = None) -> RampRun:
+    """Speed varying linearly from ``start_rpm`` to ``stop_rpm`` over ``revs`` revolutions.
+
+    Each revolution runs at its own constant speed (bearing number, growth,
+    imbalance force and Couette shear updated per revolution; the time step
+    restarts with one backward-Euler step), starting from static equilibrium at
+    ``start_rpm``; the state carries over continuously. Stops at the first
+    contact or Newton failure (status and message say where).
+
+    Raises
+    ------
+    ValueError
+        Bad arguments, or growth closing the clearance at a speed of the ramp.
+    """
+    if int(revs) < 1:
+        raise ValueError(f"revs must be >= 1 (got {revs})")
+    seg_speeds = start_rpm + (stop_rpm - start_rpm) * (np.arange(int(revs)) + 0.5) / int(revs)
+    params.check_speed(start_rpm)
+    params.check_speed(stop_rpm)
+    st = static_state(params, float(start_rpm))
+    if not st.ok:
+        raise ValueError(f"no static equilibrium at the ramp start {start_rpm / 1e3:.2f} krpm")
+    P, q = st.pressure.copy(), st.q.copy()
+    v = np.zeros_like(q)
+    chunks: list[tuple[np.ndarray, ...]] = []
+    t0, angle, status, message = 0.0, 0.0, "ok", ""
+    for s in seg_speeds:
+        model = build_model(params, float(s))
+        spr = steps_per_rev(params, float(s), samples_per_rev)
+        dt = 60.0 / s / spr
+        out_q = np.zeros((spr, model.nq))
+        out_h = np.zeros(spr)
+        code, done, _its, hmin = _integrate(model, params, P, q, v, dt, spr, 0, out_q, out_h,
+                                            angle)
+        k = np.arange(1, done + 1)
+        chunks.append((t0 + k * dt, np.full(done, s), angle + model.omega * k * dt,
+                       out_q[:done, 0], out_q[:done, 1], out_q[:done, 2], out_q[:done, 3],
+                       out_h[:done] * model.clearance))
+        if code != kn.STATUS_OK:
+            status = "contact" if code == kn.STATUS_CONTACT or hmin < 0.05 else "error"
+            message = (f"{status} at {s / 1e3:.2f} krpm "
+                       f"(t = {t0 + done * dt:.4f} s, min film {hmin * model.clearance * 1e6:.2f} um)")
+            break
+        t0 += spr * dt
+        angle = (angle + model.omega * spr * dt) % (2.0 * math.pi)
+    cols = [np.concatenate(c) for c in zip(*chunks, strict=True)]
+    return RampRun(t_s=cols[0], speed_rpm=cols[1], angle_rad=cols[2], rotor_x_m=cols[3],
+                   rotor_y_m=cols[4], shell_x_m=cols[5], shell_y_m=cols[6], min_film_m=cols[7],
+                   status=status,
+                   message=message or f"{revs} revolutions from {start_rpm / 1e3:.2f} to "
+                   f"{stop_rpm / 1e3:.2f} krpm")

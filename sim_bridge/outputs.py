@@ -14,10 +14,10 @@ from pathlib import Path
 import numpy as np
 
 from sim_bridge.dynamics import pad_grid
-from sim_bridge.orbit import SpeedRun
+from sim_bridge.orbit import RampRun, SpeedRun
 from sim_bridge.params import SimParams
 
-__all__ = ["phasor_1x", "write_run", "plot_run"]
+__all__ = ["phasor_1x", "plot_ramp", "plot_run", "ramp_1x", "write_ramp", "write_run"]
 
 
 def phasor_1x(run: SpeedRun) -> tuple[complex, complex]:
@@ -133,6 +133,78 @@ def plot_run(run: SpeedRun, params: SimParams, path: Path) -> None:
     ax.set(xlabel="θ from +x̃ (down) toward +ỹ [deg]", ylabel="p / pa at the mid-plane",
            title="final pressure on the pads")
     ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def ramp_1x(ramp: RampRun) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per-revolution 1X phasors of x̃, ỹ (m) against the imbalance angle.
+
+    Returns (speed_rpm, X, Y), one entry per constant-speed revolution.
+    """
+    if ramp.t_s.size == 0:
+        z = np.zeros(0)
+        return z, z.astype(complex), z.astype(complex)
+    edges = np.flatnonzero(np.diff(ramp.speed_rpm) != 0.0) + 1
+    bounds = np.concatenate([[0], edges, [ramp.t_s.size]])
+    sp, xs, ys = [], [], []
+    for a, b in zip(bounds[:-1], bounds[1:], strict=True):
+        e = np.exp(-1j * ramp.angle_rad[a:b])
+        sp.append(ramp.speed_rpm[a])
+        xs.append(2.0 * np.mean(ramp.rotor_x_m[a:b] * e))
+        ys.append(2.0 * np.mean(ramp.rotor_y_m[a:b] * e))
+    return np.asarray(sp), np.asarray(xs), np.asarray(ys)
+
+
+def write_ramp(ramp: RampRun, out: Path) -> list[Path]:
+    """Write ramp.npz, ramp_1x.csv (per revolution), summary.json and ramp.png."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    npz = out / "ramp.npz"
+    np.savez_compressed(npz, t_s=ramp.t_s, speed_rpm=ramp.speed_rpm, angle_rad=ramp.angle_rad,
+                        rotor_x_m=ramp.rotor_x_m, rotor_y_m=ramp.rotor_y_m,
+                        shell_x_m=ramp.shell_x_m, shell_y_m=ramp.shell_y_m,
+                        min_film_m=ramp.min_film_m)
+    sp, X, Y = ramp_1x(ramp)
+    csv = out / "ramp_1x.csv"
+    np.savetxt(csv, np.column_stack([sp, np.abs(X) * 1e6, np.degrees(np.angle(X)),
+                                     np.abs(Y) * 1e6, np.degrees(np.angle(Y))]),
+               delimiter=",", comments="", fmt="%.9g",
+               header="speed_rpm,amp_1x_x_um,phase_1x_x_deg,amp_1x_y_um,phase_1x_y_deg")
+    summ = out / "summary.json"
+    summ.write_text(json.dumps({"status": ramp.status, "message": ramp.message,
+                                "samples": int(ramp.t_s.size),
+                                "min_film_um": float(ramp.min_film_m.min() * 1e6)
+                                if ramp.t_s.size else None}, indent=2) + "\n")
+    png = out / "ramp.png"
+    plot_ramp(ramp, png)
+    return [npz, csv, summ, png]
+
+
+def plot_ramp(ramp: RampRun, path: Path) -> None:
+    """1X amplitude (rig frame) and minimum film against speed, to PNG."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    sp, X, Y = ramp_1x(ramp)
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4.5), constrained_layout=True)
+    ax = axes[0]
+    ax.plot(sp / 1e3, np.abs(Y) * 1e6, label="X rig (= ỹ), 1X")
+    ax.plot(sp / 1e3, np.abs(X) * 1e6, label="Y rig (= −x̃), 1X")
+    ax.set(xlabel="speed [krpm]", ylabel="1X amplitude, 0-pk [µm] (per-revolution DFT)",
+           title=f"{ramp.message} — {ramp.status}")
+    ax.legend()
+    ax.grid(alpha=0.3)
+    ax = axes[1]
+    if ramp.t_s.size:
+        edges = np.flatnonzero(np.diff(ramp.speed_rpm) != 0.0) + 1
+        hmin = np.minimum.reduceat(ramp.min_film_m, np.concatenate([[0], edges]))
+        ax.plot(sp / 1e3, hmin * 1e6)
+    ax.set(xlabel="speed [krpm]", ylabel="minimum film thickness per revolution [µm]",
+           title="minimum film")
     ax.grid(alpha=0.3)
     fig.savefig(path, dpi=110)
     plt.close(fig)

@@ -61,3 +61,13 @@ def test_run_cli___unknown_override___error_names_key(tmp_path, capsys):
 def test_build_parser___subcommands___plain_journal_and_run_present():
     text = build_parser().format_help()
     assert "plain-journal" in text and "run" in text
+
+
+def test_run_cli___coast_down___writes_ramp_outputs(tmp_path, capsys):
+    out = tmp_path / "ramp"
+    assert main(["run", "rig", "--speed-krpm", "100", "--to-krpm", "90", "--revs", "8",
+                 "--out", str(out)]) == 0
+    assert "8 revolutions from 100.00 to 90.00 krpm" in capsys.readouterr().out
+    rows = np.loadtxt(out / "ramp_1x.csv", delimiter=",", skiprows=1)
+    assert rows.shape == (8, 5) and rows[0, 0] > rows[-1, 0]
+    assert (out / "ramp.png").stat().st_size > 20_000

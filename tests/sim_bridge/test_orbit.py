@@ -167,7 +167,7 @@ def test_integrate___kernel_vs_numpy_twin___same_trajectory(rig, rig_static):
     P2, q2, v2 = rig_static.pressure.copy(), rig_static.q.copy(), np.zeros(m.nq)
     oq, oh = np.zeros((n, m.nq)), np.zeros(n)
     res = kn.integrate(m.Hb, m.dH, m.A, m.shr, m.shx, m.shy, P2, q2, v2, m.M, m.Cm, m.K,
-                       m.act, m.Fc, m.Tm, m.mix, m.imb, m.omega, dt, n, 0, m.kt, m.lam, m.dth, m.dz,
+                       m.act, m.Fc, m.Tm, m.mix, m.imb, m.omega, 0.0, dt, n, 0, m.kt, m.lam, m.dth, m.dz,
                        m.fs, m.cs, m.clearance, m.qscale, args["tol"], args["maxit"], oq, oh)
     assert status == 0 and res[0] == 0
     assert np.abs(oq[:, 0] - q2[0]).max() > 1e-9  # the rotor really moved
@@ -227,3 +227,23 @@ def test_build_model___mass_matrix___reproduces_spec_shell_effective_masses(rig)
     expect = np.array([[mbs + mp * np.sum(np.sin(thp) ** 2), -mp * np.sum(np.sin(thp) * np.cos(thp))],
                        [-mp * np.sum(np.sin(thp) * np.cos(thp)), mbs + mp * np.sum(np.cos(thp) ** 2)]])
     np.testing.assert_allclose(Mss, expect, rtol=1e-12, atol=1e-12)
+
+
+def test_simulate_ramp___slow_coast_through_120krpm___1x_matches_constant_speed(rig):
+    """Speed changing by 2 krpm over 60 revolutions is quasi-steady: the last
+    revolutions' 1X equals the constant-speed 1X; the imbalance angle is continuous."""
+    from sim_bridge.orbit import simulate_ramp
+    from sim_bridge.outputs import ramp_1x
+
+    ramp = simulate_ramp(rig, 122_000.0, 120_000.0, revs=60)
+    assert ramp.status == "ok"
+    assert np.all(np.diff(ramp.speed_rpm) <= 0.0) and np.all(np.diff(ramp.t_s) > 0.0)
+    dang = np.diff(np.unwrap(ramp.angle_rad))
+    np.testing.assert_allclose(dang, 2 * np.pi * ramp.speed_rpm[1:] / 60.0 * np.diff(ramp.t_s),
+                               rtol=1e-9)
+    sp, X, _ = ramp_1x(ramp)
+    assert sp.size == 60
+    const = simulate_speed(rig, float(sp[-1]), revs=60, keep_revs=10)
+    Xc, _ = phasors_1x(const)
+    # the ramp starts from static equilibrium at 122 krpm, as the constant run does
+    assert abs(np.mean(X[-10:])) == pytest.approx(abs(Xc), rel=0.02)
