@@ -62,6 +62,11 @@ def measure(
     from rigdaq.settings import AppSettings
 
     app = QtWidgets.QApplication.instance() or QtWidgets.QApplication([])
+    # compile the simulated rig's kernels before the clock starts: the mock backend
+    # paces itself from when it opens, and would rush through the first seconds
+    from hardware_mock import SimulatedRig
+
+    SimulatedRig("coastdown").read(0, 1000)
     tmp = Path(tempfile.mkdtemp(prefix="rigdaq-bench-"))
     settings = AppSettings()
     settings.saving.folder = str(tmp)

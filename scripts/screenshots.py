@@ -1,8 +1,8 @@
 """Render a screenshot of each main view of ``rigdaq`` into ``docs/images/``.
 
 The real window runs offscreen on the simulated rig (coast-down scenario),
-faster than real time: recording starts at the end of the dwell at 120 krpm
-(which also clears the live history, as an operator would), the rotor coasts
+faster than real time: recording starts near the top of the spin-up (which
+also clears the live history, as an operator would), the rotor coasts
 down through the whirl band (45–90 krpm) and the critical speed (~20 krpm),
 and at ``--until-krpm`` the acquisition is stopped and every view is grabbed.
 
@@ -62,6 +62,11 @@ def main(argv: list[str] | None = None) -> int:
     from rigdaq.settings import AppSettings
 
     app = QtWidgets.QApplication.instance() or QtWidgets.QApplication([])
+    # compile the simulated rig's kernels before the clock starts: the mock backend
+    # paces itself from when it opens, and would rush through the first seconds
+    from hardware_mock import SimulatedRig
+
+    SimulatedRig("coastdown").read(0, 1000)
     tmp = Path(tempfile.mkdtemp(prefix="rigdaq-shots-"))
     settings = AppSettings()
     settings.saving.folder = str(tmp)
@@ -93,8 +98,8 @@ def main(argv: list[str] | None = None) -> int:
                 continue
             krpm = st.speed_krpm
             top = max(top, krpm)
-            if phase == "spin-up" and top > 115.0 and krpm < top - 1.0:
-                window.start_recording()  # coast-down has begun
+            if phase == "spin-up" and krpm > 110.0:
+                window.start_recording()  # near the top: save everything from here on
                 phase = "coast-down"
             elif phase == "coast-down":
                 # a manual snapshot every ~10 krpm, like an operator would
