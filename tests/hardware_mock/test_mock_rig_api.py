@@ -99,10 +99,11 @@ def test_stream_realtime___released_on_schedule_without_drift():
         now = time.monotonic()
         assert now >= due - 1e-3  # never early (1 ms for the reference taken before)
         lateness.append(now - due)
-    # no drift: the last block is no later than a scheduling hiccup, whatever happened before
-    # (a loaded 2-core machine can delay a single wake-up by tens of ms)
-    assert lateness[-1] < 0.1
-    assert time.monotonic() - t0 == pytest.approx(0.8, abs=0.15)
+    # No drift: every due time counts from one reference, so after any scheduling hiccup
+    # (tens of ms on a loaded 2-core machine) the stream catches up; drift would make all
+    # late blocks late.  The best of the last 10 blocks must be on time within 20 ms.
+    assert min(lateness[-10:]) < 0.02, lateness[-10:]
+    assert time.monotonic() - t0 >= 0.8 - 1e-3
 
 
 def test_read___concurrent_threads___same_values_as_a_single_reader():
