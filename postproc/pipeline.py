@@ -177,6 +177,8 @@ class ProcessOptions:
         Speed band (rpm) of the slow-roll phasor; ``None`` = no compensation.
     figures
         Draw the figures and ``report.html``.
+    figure_formats
+        Files written per figure (``png`` always, plus ``svg`` and/or ``pdf``).
     """
 
     method: Method = "default"
@@ -195,6 +197,7 @@ class ProcessOptions:
     pairing: Literal["interpolate", "nearest"] = "interpolate"
     slow_roll_rpm: tuple[float, float] | None = None
     figures: bool = True
+    figure_formats: tuple[str, ...] = ("png", "svg")
 
     def __post_init__(self) -> None:
         if self.method not in ("default", "thesis"):
@@ -218,6 +221,9 @@ class ProcessOptions:
         lo, hi = self.subsync_band
         if not 0 < lo < hi < 1:
             raise ValueError(f"subsync_band must satisfy 0 < low < high < 1, got {self.subsync_band}")
+        bad = [f for f in self.figure_formats if f not in ("png", "svg", "pdf")]
+        if bad:
+            raise ValueError(f"figure formats {bad} are not among ('png', 'svg', 'pdf')")
         if self.slow_roll_rpm is not None and not 0 <= self.slow_roll_rpm[0] < self.slow_roll_rpm[1]:
             raise ValueError(f"slow_roll_rpm must be LOW-HIGH with 0 <= LOW < HIGH, got {self.slow_roll_rpm}")
 
@@ -1286,6 +1292,8 @@ def add_subparser(sub: Any) -> None:
     p.add_argument("--subsync-threshold-um", type=float, default=1.0,
                    help="whirl on/off threshold, 0-pk (default: %(default)s µm)")
     p.add_argument("--no-figures", action="store_true", help="tables only")
+    p.add_argument("--figure-formats", default="png,svg", metavar="png,svg,pdf",
+                   help="files per figure (default: %(default)s; PNG is always written)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=_run)
 
@@ -1298,6 +1306,7 @@ def _run(args: Any) -> int:
         min_revs=args.min_revs, clip_v=args.clip_v, subsync_threshold_um=args.subsync_threshold_um,
         tolerance_rpm=args.tolerance_rpm, pairing=args.pairing, slow_roll_rpm=args.slow_roll_rpm,
         figures=not args.no_figures,
+        figure_formats=tuple(f.strip().lower() for f in args.figure_formats.split(",") if f.strip()),
     )
     status, _ = process_inputs(args.inputs, args.out, options, baseline=args.baseline,
                                progress_bar=False if args.no_progress else None)

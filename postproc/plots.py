@@ -458,19 +458,33 @@ def orbit_figure(result: ProcessResult) -> Figure | None:
 # --------------------------------------------------------------------------- all
 
 
-def save(fig: Figure, out_dir: Path, stem: str, *, dpi: int = 110) -> list[Path]:
-    """Save as ``stem.png`` and ``stem.svg``; returns both paths."""
-    paths = [out_dir / f"{stem}.png", out_dir / f"{stem}.svg"]
-    fig.savefig(paths[0], dpi=dpi)
-    # the constrained layout is solved by the first save; keep it for the SVG
-    # instead of solving it again (the layout is most of the saving time)
-    fig.set_layout_engine("none")
-    fig.savefig(paths[1])
+FIGURE_FORMATS: tuple[str, ...] = ("png", "svg", "pdf")
+"""Formats :func:`save` can write (PNG for the report; SVG/PDF vector for papers)."""
+
+
+def save(fig: Figure, out_dir: Path, stem: str, *, dpi: int = 110,
+         formats: tuple[str, ...] = ("png", "svg")) -> list[Path]:
+    """Save as ``stem.<format>`` for each format (default PNG and SVG); returns the paths."""
+    bad = [f for f in formats if f not in FIGURE_FORMATS]
+    if bad or not formats:
+        raise ValueError(f"figure formats {bad or formats} are not among {FIGURE_FORMATS}")
+    paths = []
+    for k, fmt in enumerate(formats):
+        path = out_dir / f"{stem}.{fmt}"
+        fig.savefig(path, dpi=dpi)
+        if k == 0:
+            # the constrained layout is solved by the first save; keep it for the
+            # others instead of solving it again (the layout is most of the time)
+            fig.set_layout_engine("none")
+        paths.append(path)
     return paths
 
 
 def write_figures(result: ProcessResult, out_dir: str | Path) -> list[Path]:
-    """Draw and save every figure of a processed recording; returns the files."""
+    """Draw and save every figure of a processed recording; returns the files.
+
+    The formats are ``result.options.figure_formats`` (default PNG + SVG).
+    """
     out = Path(out_dir)
     files: list[Path] = []
     figs: list[tuple[str, Figure | None]] = []
@@ -488,7 +502,10 @@ def write_figures(result: ProcessResult, out_dir: str | Path) -> list[Path]:
     figs.append(("centerline", centerline_figure(result)))
     figs.append(("coastdown", coastdown_figure(result)))
     figs.append(("orbit", orbit_figure(result)))
+    formats = tuple(getattr(result.options, "figure_formats", ("png", "svg")))
+    if "png" not in formats:
+        formats = ("png", *formats)  # the report shows the PNGs
     for stem, fig in figs:
         if fig is not None:
-            files += save(fig, out, stem)
+            files += save(fig, out, stem, formats=formats)
     return files

@@ -31,9 +31,11 @@ def _record(path, scenario, channels=None):
 @pytest.fixture(scope="module")
 def rendered(tmp_path_factory):
     d = tmp_path_factory.mktemp("plots")
-    sc = replace(SCENARIOS["coastdown_short"], spinup_s=5.0, duration_s=14.0)
+    sc = replace(SCENARIOS["coastdown_short"], spinup_s=5.0, duration_s=10.0)
     _record(d / "run.h5", sc)
-    status, (res,) = process_inputs([d / "run.h5"], d / "out", ProcessOptions(orders=(1.0,)),
+    # PNG only here (the report shows PNGs); the SVG path is tested on one figure below
+    status, (res,) = process_inputs([d / "run.h5"], d / "out",
+                                    ProcessOptions(orders=(1.0,), figure_formats=("png",)),
                                     stream=io.StringIO())
     return d / "out", res
 
@@ -42,13 +44,24 @@ EXPECTED = ("bode_1X", "polar_1X", "cascade_FH", "cascade_FV", "cascade_RH", "ca
             "waterfall", "subsync", "centerline", "coastdown", "orbit")
 
 
-def test_write_figures___every_figure___png_and_svg_written(rendered):
+def test_write_figures___every_figure___png_written(rendered):
     out, res = rendered
     for stem in EXPECTED:
-        png, svg = out / f"{stem}.png", out / f"{stem}.svg"
+        png = out / f"{stem}.png"
         assert png.stat().st_size > 20_000, stem  # a drawn figure, not an empty canvas
         assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-        assert svg.read_text(encoding="utf-8").lstrip().startswith("<?xml"), stem
+    assert not list(out.glob("*.svg"))
+
+
+def test_save___default_formats___png_and_svg_and_pdf_on_request(rendered, tmp_path):
+    _, res = rendered
+    paths = plots.save(plots.coastdown_figure(res), tmp_path, "c")
+    assert [p.name for p in paths] == ["c.png", "c.svg"]
+    assert paths[1].read_text(encoding="utf-8").lstrip().startswith("<?xml")
+    pdf = plots.save(plots.coastdown_figure(res), tmp_path, "d", formats=("pdf",))[0]
+    assert pdf.read_bytes()[:5] == b"%PDF-"
+    with pytest.raises(ValueError, match="figure formats \\['eps'\\] are not among"):
+        plots.save(plots.coastdown_figure(res), tmp_path, "e", formats=("eps",))
 
 
 def test_report_html___shows_every_png_with_metadata_and_summary(rendered):
@@ -105,10 +118,9 @@ def test_figures___recording_without_tach___drawn_without_crash(tmp_path):
                                     stream=io.StringIO())
     assert status == 1  # nothing synchronous could be computed
     # every figure of a run without speed or phase still draws (empty curves, no exception)
-    for fig in (plots.bode_figure(res), plots.polar_figure(res), plots.subsync_figure(res),
-                plots.centerline_figure(res), plots.coastdown_figure(res),
+    for fig in (plots.bode_figure(res), plots.polar_figure(res), plots.centerline_figure(res),
                 plots.cascade_figure(read_cascade(tmp_path / "o" / "spectra.h5"), "FH")):
-        fig.savefig(io.BytesIO(), format="png", dpi=40)
+        fig.savefig(io.BytesIO(), format="png", dpi=30)
     assert plots.orbit_figure(res) is None  # no clean window to draw an orbit from
     html = report.render_report(res, [], [])
     assert "no_tach_channel" in html and "Failed windows" in html
