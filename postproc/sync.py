@@ -56,8 +56,9 @@ Measured (``benchmarks/bench_sync_accuracy.py``: the thesis's 0.5X…4X mix,
 100 kHz, 0.2 s windows, 20 Hz–2 kHz, noise σ = 0.1·A₁ₓ, edges found by
 :func:`postproc.tach.find_edges` on a synthetic band-limited tach): the
 default estimator's errors have the spread of the Cramér–Rao bound (0.10 %,
-0.057°) and no measurable bias, at constant speed and during a 40 s
-coast-down; without noise its error is < 4e-4 % and < 0.008°.  The thesis
+0.057°) and a mean below 0.02 % and 0.01° over 310 windows, at constant
+speed and during a 40 s coast-down; without noise its error is < 4e-4 %
+and < 0.008°.  The thesis
 method: mean amplitude error > 5 % below ~170 Hz (80 % at 20 Hz), 0.2–1 %
 from 270 Hz up; phase errors 1–9°.  Cost per 0.2 s window, 4 probes, 1X
 and 2X, tach included: ~2.5 ms CPU (default, one core) vs ~14 ms (thesis).
