@@ -109,12 +109,15 @@ def test_rigsim_sweep___summary_1x___matches_direct_fit_of_the_model_frame_run(s
         # resampled window (the direct fit uses every kept sample) -- 0.5 % covers it.
         assert float(r["amp_1x_x_um"]) == pytest.approx(amp_x, rel=0.005), speed
         assert float(r["amp_1x_y_um"]) == pytest.approx(amp_y, rel=0.005), speed
-        # Mean position, Y_rig = −x̃ (x̃ along gravity).  The kept span ends a sample
-        # short of 12 whole revolutions, sampled differently (100 samples/rev vs
-        # 100 kHz): the means may differ by the 1X average over a fraction of a
-        # sample period, below amp / (12 revs × 50).
-        assert float(r["mean_y_um"]) == pytest.approx(-np.mean(run.rotor_x_m) * 1e6,
-                                                      abs=amp_y / 600)
+        # Mean position, Y_rig = −x̃ (x̃ along gravity).  postproc averages over the
+        # whole revolutions between the first and the last tach edge (imbalance at
+        # −X_rig, ωt ≡ 270°); the direct mean takes the same revolutions of the run's
+        # own samples.  amp/600 covers the different sampling of the two (100 per rev
+        # vs 100 kHz) at the window ends.
+        rev = (omega * run.t_s - 1.5 * math.pi) / (2 * math.pi)
+        inside = (rev >= math.ceil(rev[0])) & (rev < math.floor(rev[-1]))
+        assert float(r["mean_y_um"]) == pytest.approx(
+            -np.mean(run.rotor_x_m[inside]) * 1e6, abs=amp_y / 600)
     assert n_ok >= 1  # at least the 20 krpm run (gas bearings are stable at low speed)
 
 
