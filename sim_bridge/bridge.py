@@ -233,16 +233,19 @@ class RigFrameRun:
 def to_rig_frame(run: SpeedRun, sample_rate_hz: float = DEFAULT_SAMPLE_RATE_HZ) -> RigFrameRun:
     """Resample a run onto a uniform clock and rotate it into the rig frame.
 
-    The simulator's kept revolutions are resampled with a cubic spline (the
-    solver stores tens to hundreds of samples per revolution, so the
-    interpolation error is far below the response) and transformed with
-    ``X_rig = ỹ``, ``Y_rig = −x̃``.
+    The simulator's kept revolutions are resampled with a cubic spline and
+    transformed with ``X_rig = ỹ``, ``Y_rig = −x̃``.  The solver stores at
+    least 100 samples per revolution, so the spline's error is ~4e-8 of the
+    1X amplitude and ~5e-5 of a 6X harmonic ((2π/m)⁴/384 at m samples per
+    cycle); going down to 100 kHz at the highest speeds (233 kHz at
+    140 krpm) needs no anti-alias filter because the orbit holds nothing
+    near 21X.  The resampled span never extends past the simulated one.
 
     Raises
     ------
     ValueError
-        If the run has fewer than 4 samples, non-uniform or non-increasing
-        times, or non-finite rotor motion.
+        If the run has fewer than 4 samples, non-increasing times, or
+        non-finite rotor motion.
     """
     if not (math.isfinite(sample_rate_hz) and sample_rate_hz > 0):
         raise ValueError(f"sample_rate_hz must be > 0 and finite, got {sample_rate_hz}")

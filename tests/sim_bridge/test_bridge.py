@@ -10,7 +10,7 @@ compensation — the code path measured data take.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -18,26 +18,9 @@ import pytest
 from postproc.recording import open_recording
 from postproc.tach import TachSettings, find_edges
 from sim_bridge import bridge
+from sim_bridge.orbit import SpeedRun
 
 FS = bridge.DEFAULT_SAMPLE_RATE_HZ
-
-
-@dataclass(frozen=True)
-class FakeRun:
-    """Test double with the fields of contract §6's SpeedRun (the bridge only reads them)."""
-
-    speed_rpm: float
-    t_s: np.ndarray
-    rotor_x_m: np.ndarray
-    rotor_y_m: np.ndarray
-    shell_x_m: np.ndarray
-    shell_y_m: np.ndarray
-    pad_tilt_rad: np.ndarray = field(default_factory=lambda: np.zeros((4, 0)))
-    pad_defl_m: np.ndarray = field(default_factory=lambda: np.zeros((4, 0)))
-    min_film_m: float = 10e-6
-    growth_m: float = 1e-6
-    status: str = "ok"
-    message: str = ""
 
 
 def circular_run(
@@ -50,8 +33,11 @@ def circular_run(
     first_rev: int = 180,
     samples_per_rev: int = 64,
     whirl: tuple[float, float] = (0.0, 0.0),
-) -> FakeRun:
-    """Rotor centre on a forward circle lagging the imbalance (at model angle ωt) by lag.
+) -> SpeedRun:
+    """A SpeedRun whose rotor centre is on a forward circle lagging the imbalance by lag.
+
+    The imbalance is at model angle ωt (contract §6); the motion is synthetic, so
+    the truth is known exactly.
 
     ``whirl`` = (amplitude m, frequency ratio) of an added forward sub-synchronous circle.
     """
@@ -66,7 +52,10 @@ def circular_run(
         x = x + whirl[0] * np.cos(whirl[1] * omega * t + 0.3)
         y = y + whirl[0] * np.sin(whirl[1] * omega * t + 0.3)
     zeros = np.zeros_like(t)
-    return FakeRun(speed_rpm, t, x, y, zeros, zeros)
+    return SpeedRun(speed_rpm=speed_rpm, t_s=t, rotor_x_m=x, rotor_y_m=y, shell_x_m=zeros,
+                    shell_y_m=zeros, pad_tilt_rad=np.zeros((4, t.size)),
+                    pad_defl_m=np.zeros((4, t.size)), min_film_m=10e-6, growth_m=1e-6,
+                    status="ok", message="", samples_per_rev=samples_per_rev)
 
 
 def test_tach_edge_times___imbalance_at_minus_x_rig___edges_at_270deg_of_rotor_angle() -> None:
