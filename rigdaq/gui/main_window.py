@@ -196,6 +196,7 @@ class MainWindow(QtWidgets.QMainWindow):
         self._snapshot_light_until = 0.0
         self._has_run = False
         self._shut_down = False
+        self._started_channels: tuple | None = None
         self.frames = 0  # GUI frames that copied a new LiveState into the visible view
         self.setWindowTitle("rigdaq — rotor rig live acquisition")
 
@@ -427,6 +428,7 @@ class MainWindow(QtWidgets.QMainWindow):
         except Exception as exc:  # noqa: BLE001
             self.statusBar().showMessage(f"cannot start: {exc}")
         self._has_run = True
+        self._started_channels = self._channel_infos()
         self.backend_label.setText(self._backend_text())
         self.daq_tab.backend.setText(f"<b>{self._backend_text()}</b>")
         self.live.start()
@@ -457,10 +459,31 @@ class MainWindow(QtWidgets.QMainWindow):
             self.saving.message.setText(f"Cannot record to {path}: {exc}")
             self.refresh_status()
             return None
-        self.saving.message.setText(f"Recording to {path}")
+        text = f"Recording to {path}"
+        if self.channels_changed():
+            text += (
+                ". Note: amplifier/probe settings were changed after the acquisition "
+                "started; the file stores the channels it was started with (raw volts are "
+                "recorded). Stop and Start the acquisition to record with the new ones."
+            )
+        self.saving.message.setText(text)
         self.live.reset_history()
         self.refresh_status()
         return path
+
+    def _channel_infos(self) -> tuple | None:
+        try:
+            return tuple(self.settings.channel_infos())
+        except ValueError:
+            return None
+
+    def channels_changed(self) -> bool:
+        """Whether the channel settings were edited since the acquisition started.
+
+        (The backend reports the channels it acquires with — for the simulated
+        rig its own calibrated gains — and the recording stores those.)
+        """
+        return self._channel_infos() != self._started_channels
 
     def stop_recording(self) -> None:
         self.engine.stop_recording()

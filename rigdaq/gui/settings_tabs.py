@@ -287,7 +287,9 @@ class AmplifierTab(QtWidgets.QWidget):
             grid.addWidget(combo, i, 3)
         note = QtWidgets.QLabel(
             "Horizontal probes face −X on the rig, so their channels are INV; vertical probes "
-            "face +Y (NOR). Displayed signals are then +X/+Y rotor displacement."
+            "face +Y (NOR). Displayed signals are then +X/+Y rotor displacement.\n"
+            "Changes show at once in the live views; a recording stores the channel "
+            "settings the acquisition was started with (Stop, then Start to apply)."
         )
         note.setWordWrap(True)
         grid.addWidget(note, len(controller.settings.channels) + 1, 0, 1, 4)
@@ -363,7 +365,8 @@ class ProbeTab(QtWidgets.QWidget):
         outer.addWidget(self.load_report)
         note = QtWidgets.QLabel(
             "position = V / (G_amp · G_probe) + DC offset.  The PCI-4472 clips at ±10 V: "
-            "keep the probe gap within about 0.1–0.9 mm."
+            "keep the probe gap within about 0.1–0.9 mm.  Changes show at once in the live "
+            "views; recordings use them after Stop, then Start acquisition."
         )
         note.setWordWrap(True)
         outer.addWidget(note)

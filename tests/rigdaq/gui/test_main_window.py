@@ -206,6 +206,7 @@ def test_settings___valid_tach_and_gain_edits___reach_live_model_and_engine(make
     assert w.settings.tach.threshold_v == 1.0
     assert w.live.tach.threshold_v == 1.0
     assert w.engine.settings.tach.threshold_v == 1.0
+    assert not w.channels_changed()
     # doubling the FV probe gain halves the displayed FV amplitude
     amp0 = st0.phasors["FV"][1.0][0]
     assert w.probe_tab.gain["FV"].set_value(22.0) == []
@@ -213,6 +214,11 @@ def test_settings___valid_tach_and_gain_edits___reach_live_model_and_engine(make
     st = _wait_state(qtbot, w, lambda st: st.seq > seq + 1 and "FV" in st.phasors)
     # the dwell's 1X is steady; 2 % covers noise and window-to-window change
     assert st.phasors["FV"][1.0][0] == pytest.approx(amp0 / 2, rel=2e-2)
+    # the running engine keeps its channels; recording now says so
+    assert w.channels_changed()
+    assert w.start_recording() is not None
+    assert "Stop and Start" in w.saving.message.text()
+    w.stop_recording()
     # the tachometer tab shows the pulse train and the shifted raw signal
     w.show_view("Tachometer")
     qtbot.waitUntil(lambda: _curve(w.tach_tab.pulse_curve)[1].size > 0, timeout=WAIT_MS)
