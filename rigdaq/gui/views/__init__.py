@@ -1,0 +1,1 @@
+"""Plot views and header indicators of the main window."""
