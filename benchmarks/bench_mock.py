@@ -52,16 +52,19 @@ def rate(rig: SimulatedRig, seconds: float, block_s: float = 0.1) -> tuple[float
 
 
 def pacing(rig: SimulatedRig, seconds: float, block: int) -> tuple[float, float]:
-    """Worst and final lateness (s) of ``stream(realtime=True)`` blocks."""
+    """Worst and final lateness (s) of ``stream(realtime=True)`` blocks.
+
+    Lateness is measured against the schedule ``t_ref + (k+1)·block/fs``, with
+    ``t_ref`` estimated as the reference that makes the earliest block exactly
+    on time (the stream takes it when its first block is ready).
+    """
     fs = rig.sample_rate_hz
-    t_start = time.monotonic()
-    worst = 0.0
-    late = 0.0
-    for start, blk in rig.stream(block, realtime=True, start=0, stop=int(seconds * fs)):
-        due = t_start + (start + blk.shape[1]) / fs
-        late = time.monotonic() - due
-        worst = max(worst, late)
-    return worst, late
+    released = np.array(
+        [time.monotonic() for _ in rig.stream(block, realtime=True, stop=int(seconds * fs))]
+    )
+    late = released - block / fs * np.arange(1, released.size + 1)
+    late -= late.min()
+    return float(late.max()), float(late[-1])
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -362,8 +362,8 @@ class SimulatedRig:
 
         With ``realtime=True`` each block is released when its last sample
         would have been acquired, timed against one ``time.monotonic()``
-        reference taken at the first block (no drift accumulates).  The last
-        block may be shorter.
+        reference taken when the first block is ready (no drift accumulates;
+        after a delay the stream catches up).  The last block may be shorter.
         """
         if isinstance(block_samples, bool) or not isinstance(block_samples, (int, np.integer)):
             raise ValueError(f"stream(): block_samples must be an int, got {block_samples!r}")
@@ -372,16 +372,20 @@ class SimulatedRig:
         stop = self.n_samples if stop is None else int(stop)
         if start < 0 or stop < start:
             raise ValueError(f"stream(): need 0 <= start <= stop, got start={start}, stop={stop}")
-        t_ref = time.monotonic()
         pos = int(start)
+        t_ref = 0.0
         while pos < stop:
             n = min(int(block_samples), stop - pos)
+            block = self.read(pos, n)
             if realtime:
-                due = t_ref + (pos + n - start) / self.sample_rate_hz
-                delay = due - time.monotonic()
+                if pos == start:
+                    # the reference is taken once the first block exists, so one-time
+                    # costs (kernel cache load, noise bank) do not start a backlog
+                    t_ref = time.monotonic()
+                delay = t_ref + (pos + n - start) / self.sample_rate_hz - time.monotonic()
                 if delay > 0:
                     time.sleep(delay)
-            yield pos, self.read(pos, n)
+            yield pos, block
             pos += n
 
     # ------------------------------------------------------------- internals

@@ -92,18 +92,33 @@ def test_stream_realtime___released_on_schedule_without_drift():
     rig = SimulatedRig("coastdown_short")
     fs = rig.sample_rate_hz
     block = 2_000  # 20 ms
+    dt = block / fs
+    t_call = time.monotonic()
+    released = np.array([time.monotonic() for _ in rig.stream(block, realtime=True,
+                                                                stop=40 * block)])
+    due_k = dt * np.arange(1, released.size + 1)  # block k is due (k+1)·dt after the reference
+    # never early: the reference is taken after the call, so release_k >= t_call + due_k
+    assert np.all(released - t_call >= due_k - 1e-3)
+    # No drift: all due times count from one reference (estimated as the one that makes
+    # the earliest block exactly on time), so after any scheduling hiccup (tens of ms on a
+    # loaded 2-core machine) the stream catches up; drift would make all later blocks
+    # late.  The best of the last 10 blocks must be on time within 20 ms.
+    late = released - due_k
+    late -= late.min()
+    assert late[-10:].min() < 0.02, late[-10:]
+
+
+def test_stream_realtime___slow_first_block___does_not_start_a_backlog():
+    # a fresh rig pays one-time costs (kernel cache, noise bank) on its first read; the
+    # stream's clock starts when the first block is ready, so no burst follows
+    rig = SimulatedRig("coastdown_short", seed=11)
     t0 = time.monotonic()
-    lateness = []
-    for start, blk in rig.stream(block, realtime=True, stop=40 * block):  # 0.8 s
-        due = t0 + (start + blk.shape[1]) / fs
-        now = time.monotonic()
-        assert now >= due - 1e-3  # never early (1 ms for the reference taken before)
-        lateness.append(now - due)
-    # No drift: every due time counts from one reference, so after any scheduling hiccup
-    # (tens of ms on a loaded 2-core machine) the stream catches up; drift would make all
-    # late blocks late.  The best of the last 10 blocks must be on time within 20 ms.
-    assert min(lateness[-10:]) < 0.02, lateness[-10:]
-    assert time.monotonic() - t0 >= 0.8 - 1e-3
+    released = np.array([time.monotonic() for _ in rig.stream(1_000, realtime=True,
+                                                                stop=5_000)])
+    assert released[0] - t0 >= 0.01 - 1e-3  # block 0 waits its 10 ms after being ready
+    # then ~10 ms apart, not a catch-up burst (median: one late wake-up may shorten the next)
+    assert np.median(np.diff(released)) > 0.008
+    assert released[-1] - t0 >= 0.05 - 1e-3
 
 
 def test_read___concurrent_threads___same_values_as_a_single_reader():
