@@ -217,9 +217,10 @@ class DaqTab(QtWidgets.QWidget):
             lambda s, v: setattr(s, "target_speed_krpm", v), suffix="krpm", decimals=1,
         )
         form.addRow("Target (maximum) speed:", self.target)
+        self.nyquist = QtWidgets.QLabel("")
+        form.addRow("Orders the rate can see:", self.nyquist)
         note = QtWidgets.QLabel(
-            "DAQ changes take effect when acquisition is restarted (Stop, then Start). "
-            "Nyquist rule of the old VI: the nX component at N rpm needs Fs ≥ n·N/30."
+            "DAQ changes take effect when acquisition is restarted (Stop, then Start)."
         )
         note.setWordWrap(True)
         form.addRow(note)
@@ -256,6 +257,12 @@ class DaqTab(QtWidgets.QWidget):
         except ValueError as exc:
             self.coerced.setText(str(exc))
         self.block_samples.setText(f"{d.block_samples():,}")
+        target_hz = self.controller.settings.target_speed_krpm * 1000.0 / 60.0
+        if d.rate_hz > 0 and target_hz > 0:
+            self.nyquist.setText(
+                f"up to {0.5 * d.rate_hz / target_hz:.1f}X at "
+                f"{self.controller.settings.target_speed_krpm:g} krpm (Fs ≥ n·N/30)"
+            )
 
 
 class AmplifierTab(QtWidgets.QWidget):

@@ -31,6 +31,11 @@ def no_dangling_threads():
             break
         time.sleep(0.02)
     assert not extra, f"test left threads running: {[t.name for t in extra]}"
+    # and no Qt worker threads (napari's _dangling_qthreads checks QThreads likewise)
+    from PySide6 import QtCore
+
+    pool = QtCore.QThreadPool.globalInstance()
+    assert pool.activeThreadCount() == 0, f"{pool.activeThreadCount()} QThreadPool threads left"
 
 
 class SyntheticSource:

@@ -225,3 +225,27 @@ def test_paced_traces___0p1s_blocks_polled_every_40ms___traces_scroll_between_bl
     # 20 ms of samples per 20 ms poll (100 kHz → 2000 samples)
     steps = np.diff(ends)[-10:]
     assert np.median(steps[steps > 0]) == pytest.approx(2000, rel=0.3)
+
+
+def test_worker_thread___computation_fails___error_kept_and_thread_survives(make_source):
+    src = make_source(800.0, phasors=PHASORS)
+    src.feed(0.25)
+    model = _model(src, period_s=0.01)
+    model.set_channels(src.channels[:3])  # wrong channel map: every computation fails
+    model.start()
+    try:
+        import time
+
+        deadline = time.monotonic() + 5.0
+        while not model.last_error and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert "channel map has 3 channels, ring block has 5" in model.last_error
+        assert model.running
+        model.set_channels(None)  # fixed: states come again
+        src.feed(0.1)
+        deadline = time.monotonic() + 5.0
+        while model.latest() is None and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert model.latest() is not None
+    finally:
+        model.stop()
