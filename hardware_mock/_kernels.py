@@ -564,18 +564,20 @@ def _add_bank_noise(
     sigma: np.ndarray,
     clip: float,
 ) -> None:
-    """``out[c, j] = clamp(out[c, j] + σ_c (bank[o1_c + j] + bank[o2_c + n − 1 − j]) / √2)``.
+    """``out[c, j] = clamp(out[c, j] + σ_c (bank[o1_c + j] + bank[o2_c + j]) / √2)``.
 
     ``clamp`` limits to ±clip (the board's range); ``clip = inf`` disables it.
+    Slices starting at 0 let the compiler vectorise the loop.
     """
     n = out.shape[1]
     for c in range(out.shape[0]):
         s = sigma[c] * math.sqrt(0.5)
-        a = o1[c]
-        last = o2[c] + n - 1
+        row = out[c]
+        b1 = bank[o1[c] : o1[c] + n]
+        b2 = bank[o2[c] : o2[c] + n]
         for j in range(n):
-            v = out[c, j] + s * (bank[a + j] + bank[last - j])
-            out[c, j] = min(max(v, -clip), clip)
+            v = row[j] + s * (b1[j] + b2[j])
+            row[j] = min(max(v, -clip), clip)
 
 
 def add_bank_noise(

@@ -17,13 +17,13 @@ board clips.
 Noise
 -----
 ``noise="bank"`` (default, fast): each (tile, channel) takes the sum of two
-pseudo-randomly placed windows (offsets hashed from seed, tile and channel) of
-a per-seed bank of 2²⁰ standard normal numbers (PCG64 seeded through
-:class:`numpy.random.SeedSequence`), one of them read backwards, scaled by
-1/√2: exactly Gaussian and white within a tile.  Two tiles/channels never get
-the same noise; they are correlated at zero lag only if two offsets coincide
-(~2e-6 per pair), and one of their two components overlaps at some time lag
-(correlation ≤ 0.5 over the overlap) with ~6 % probability per pair.
+pseudo-randomly placed, non-overlapping windows (offsets hashed from seed,
+tile and channel) of a per-seed bank of 2²⁰ standard normal numbers (PCG64
+seeded through :class:`numpy.random.SeedSequence`, then standardised to mean 0
+and std 1 exactly), scaled by 1/√2: Gaussian and white within a tile.  Two tiles/channels share a component at
+zero lag only if two offsets coincide (~4e-6 per pair); one of their
+components overlaps at some time lag (correlation ≤ 0.5 over the overlap)
+with ~12 % probability per pair, which no spectrum or order analysis sees.
 ``noise="independent"``: a fresh PCG64 stream per (seed, tile, channel) —
 about 2.5× slower in all (the normal generator then dominates), for
 statistics that must never repeat.  Spare channels carry white noise only.
@@ -426,12 +426,23 @@ class SimulatedRig:
         if self._bank is None:
             ss = np.random.SeedSequence([self.seed, STREAM_NOISE])
             bank = np.random.Generator(np.random.PCG64(ss)).standard_normal((1 << _BANK_BITS) + TILE)
+            # standardised exactly (mean 0, std 1): windows reuse the bank's numbers, and a
+            # zero-mean bank keeps long averages shrinking like those of independent noise
+            bank -= bank.mean()
+            bank /= bank.std()
             with self._lock:
                 if self._bank is None:
                     self._bank = bank
-        mask = (1 << _BANK_BITS) - 1
+        size = 1 << _BANK_BITS
         hs = [hash_u64_scalar(self.seed, STREAM_NOISE, m * 16 + c) for c in range(out.shape[0])]
-        offsets = np.array([[h & mask for h in hs], [(h >> _BANK_BITS) & mask for h in hs]])
+        # second window at least TILE away from the first (circularly), so the two
+        # windows of one tile never share a number
+        o1 = [h & (size - 1) for h in hs]
+        o2 = [
+            (a + TILE + ((h >> _BANK_BITS) % (size - 2 * TILE))) % size
+            for a, h in zip(o1, hs, strict=True)
+        ]
+        offsets = np.array([o1, o2], dtype=np.int64)
         # offsets < 2**20 and the bank holds 2**20 + TILE numbers: always in range
         _kernels._add_bank_noise(out, self._bank, offsets[0], offsets[1], sigma, float(clip))
 

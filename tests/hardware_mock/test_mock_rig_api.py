@@ -140,9 +140,10 @@ def test_read___concurrent_threads___same_values_as_a_single_reader():
         assert np.array_equal(got[s], ref[s])
 
 
+@pytest.mark.parametrize("seed", [0, 1])
 @pytest.mark.parametrize("mode", ["bank", "independent"])
-def test_noise___gaussian_white_unit_and_independent_between_channels_and_tiles(mode):
-    rig = SimulatedRig("dwell", noise=mode, spare_channels=1)
+def test_noise___gaussian_white_unit_and_independent_between_channels_and_tiles(mode, seed):
+    rig = SimulatedRig("dwell", noise=mode, spare_channels=1, seed=seed)
     tiles = [rig._noise_tile(m, c) for m in range(40) for c in range(6)]
     x = np.concatenate(tiles)
     n = x.size  # ~2e6
