@@ -15,7 +15,7 @@ The kernel exists because profiling showed the vectorised numpy synthesis at
 ~17× real time per CPU second for 5 channels at 100 kS/s (temporaries of ~20
 complex array operations and two complex exponentials per sample); with
 sin/cos only at recurrence anchors, harmonics by complex multiplication and
-vectorisable passes it reaches ~140× (``benchmarks/bench_mock.py``).
+vectorisable passes it reaches ~190× (``benchmarks/bench_mock.py``).
 """
 
 from __future__ import annotations

@@ -25,7 +25,7 @@ zero lag only if two offsets coincide (~4e-6 per pair); one of their
 components overlaps at some time lag (correlation ≤ 0.5 over the overlap)
 with ~12 % probability per pair, which no spectrum or order analysis sees.
 ``noise="independent"``: a fresh PCG64 stream per (seed, tile, channel) —
-about 2.5× slower in all (the normal generator then dominates), for
+about 3× slower in all (the normal generator then dominates), for
 statistics that must never repeat.  Spare channels carry white noise only.
 """
 
