@@ -37,6 +37,7 @@ SHOTS = {
     "rigdaq_tachometer": "Tachometer",
     "rigdaq_daq": "DAQ",
 }
+#: plus ``rigdaq_spectra_whirl.png``: the spectra inside the whirl band (~65 krpm)
 
 
 def _wait(app, seconds: float) -> None:
@@ -87,6 +88,7 @@ def main(argv: list[str] | None = None) -> int:
     phase = "spin-up"
     top = 0.0
     n_snap = 0
+    whirl_shot = False
     try:
         while True:
             _wait(app, 0.05)
@@ -101,6 +103,19 @@ def main(argv: list[str] | None = None) -> int:
             if phase == "spin-up" and krpm > 110.0:
                 window.start_recording()  # near the top: save everything from here on
                 phase = "coast-down"
+            elif phase == "coast-down" and krpm < 70.0 and not whirl_shot:
+                # inside the whirl band: the sub-synchronous indicator and the 0.42X
+                # peak in the spectra (grabbed on the fly, the run goes on)
+                window.show_view("Spectra")
+                _wait(app, 0.15)
+                path = args.out / "rigdaq_spectra_whirl.png"
+                args.out.mkdir(parents=True, exist_ok=True)
+                window.grab().save(str(path))
+                shown = window._state.speed_krpm if window._state is not None else krpm
+                print(f"{path.relative_to(ROOT)}  {path.stat().st_size / 1000:.0f} kB "
+                      f"at {shown:.1f} krpm")
+                window.show_view("Time traces")
+                whirl_shot = True
             elif phase == "coast-down":
                 # a manual snapshot every ~10 krpm, like an operator would
                 if krpm < 110.0 - 10.0 * n_snap:
