@@ -113,6 +113,8 @@ def main() -> int:
     best_cpu = min(p[3] for p in passes)
     dur, n_win = passes[0][1], passes[0][2]
     print(f"recording: {dur:.1f} s, 5 channels at {FS / 1000:g} kS/s, {n_win} windows of 0.2 s")
+    print("timed: tach, speed, 1X+2X (default estimator), ellipse, centerline, spectra -> "
+          "spectra.h5, sub-sync peaks, coast-down fit, CSV tables; NOT timed: figures, report.html")
     print(f"first pass (numba cache load): {first:.3f} s")
     print("timed passes (wall / CPU): " + ", ".join(f"{p[0]:.3f} / {p[3]:.3f} s" for p in passes))
     print(f"THROUGHPUT: recording duration / processing time = {dur / best:.1f}x real time (wall), "

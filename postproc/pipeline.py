@@ -97,13 +97,14 @@ from __future__ import annotations
 import argparse
 import cmath
 import csv
+import itertools
 import json
 import math
 import shutil
 import sys
 import tempfile
 import time
-from collections.abc import Callable, Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Literal, TextIO
@@ -231,7 +232,7 @@ class ProcessOptions:
 # --------------------------------------------------------------------------- results
 
 
-@dataclass
+@dataclass(slots=True)
 class ChannelResult:
     """One probe in one window (SI: metres, radians)."""
 
@@ -249,7 +250,7 @@ class ChannelResult:
         return any(f in FAIL_FLAGS for f in self.flags)
 
 
-@dataclass
+@dataclass(slots=True)
 class WindowResult:
     """Everything computed for one window (snapshot)."""
 
@@ -554,6 +555,14 @@ def _phase_deg(p: complex) -> float:
     return (math.degrees(cmath.phase(p)) % -360.0) + 0.0
 
 
+def _comp_deg(phase_deg: float, zeta_deg: float) -> float:
+    """Scalar twin of :func:`postproc.phase.compensate_phase_deg` (tested against it)."""
+    total = (-phase_deg) % 360.0 + zeta_deg
+    lag = (total - (360.0 if total >= 360.0 else 0.0)) % 360.0
+    out = -lag
+    return (0.0 if out <= -360.0 else out) + 0.0
+
+
 def _fill_comp(rows: list[dict[str, Any]], zeta: Mapping[str, float]) -> None:
     """Set ``phase_comp_deg`` of every row from its ``phase_deg`` (vectorised)."""
     if not rows:
@@ -564,30 +573,27 @@ def _fill_comp(rows: list[dict[str, Any]], zeta: Mapping[str, float]) -> None:
         r["phase_comp_deg"] = c
 
 
-def sync_rows(result: ProcessResult) -> list[dict[str, Any]]:
-    """Rows of ``sync.csv`` (one per window × channel × order)."""
-    rows = []
+def sync_rows(result: ProcessResult) -> Iterator[dict[str, Any]]:
+    """Rows of ``sync.csv`` (one per window × channel × order), generated lazily."""
     for w in result.windows:
         for role in result.roles:
             c = w.channels[role]
             flag = _flag_text(w.flags + c.flags, "; ".join(filter(None, [w.message, c.message])))
+            zeta = result.zeta_deg[role]
             for o in result.options.orders:
                 p = c.phasors[o]
                 ph = _phase_deg(p)
-                rows.append({
+                yield {
                     "snapshot": w.index, "time_s": w.time_s, "speed_rpm": w.speed_rpm,
                     "channel": role, "order": o, "amp_um": abs(p) * 1e6, "phase_deg": ph,
-                    "phase_comp_deg": math.nan,
+                    "phase_comp_deg": _comp_deg(ph, zeta),
                     "method": result.options.method, "n_revs": w.n_revs, "status": w.status,
                     "flag": flag,
-                })
-    _fill_comp(rows, result.zeta_deg)
-    return rows
+                }
 
 
-def major_rows(result: ProcessResult) -> list[dict[str, Any]]:
-    """Rows of ``major_axis.csv`` (one per window × plane × order)."""
-    rows = []
+def major_rows(result: ProcessResult) -> Iterator[dict[str, Any]]:
+    """Rows of ``major_axis.csv`` (one per window × plane × order), generated lazily."""
     for w in result.windows:
         for plane, (rx, ry) in PLANES.items():
             if rx not in w.channels or ry not in w.channels:
@@ -601,12 +607,11 @@ def major_rows(result: ProcessResult) -> list[dict[str, Any]]:
                     vals = (e.major * 1e6, e.minor * 1e6, e.direction, math.degrees(e.angle_rad))
                 else:
                     vals = (math.nan, math.nan, "", math.nan)
-                rows.append({
+                yield {
                     "snapshot": w.index, "time_s": w.time_s, "speed_rpm": w.speed_rpm,
                     "plane": plane, "order": o, "major_um": vals[0], "minor_um": vals[1],
                     "precession": vals[2], "major_angle_deg": vals[3], "flag": flag,
-                })
-    return rows
+                }
 
 
 def centerline_rows(result: ProcessResult) -> list[dict[str, Any]]:
@@ -681,15 +686,16 @@ def write_csv(path: Path, columns: Sequence[str], rows: Iterable[Mapping[str, An
     Each column's formatter is chosen from its first row (the tables are typed
     by column); a cell of another type falls back to the generic one.
     """
-    rows = list(rows)
+    it = iter(rows)
+    first = next(it, None)
     with open(path, "w", newline="", encoding="utf-8") as fh:
         w = csv.writer(fh)
         w.writerow(columns)
-        if not rows:
+        if first is None:
             return
-        fmts = [_formatter(rows[0][c]) for c in columns]
+        fmts = [_formatter(first[c]) for c in columns]
         out = []
-        for r in rows:
+        for r in itertools.chain((first,), it):
             line = []
             for c, f in zip(columns, fmts, strict=True):
                 v = r[c]
@@ -698,6 +704,9 @@ def write_csv(path: Path, columns: Sequence[str], rows: Iterable[Mapping[str, An
                 except (TypeError, ValueError):
                     line.append(_fmt(v))
             out.append(line)
+            if len(out) >= 4096:  # bounded buffer: memory does not grow with the table
+                w.writerows(out)
+                out.clear()
         w.writerows(out)
 
 
@@ -990,12 +999,12 @@ def write_outputs(result: ProcessResult, out_dir: str | Path) -> list[Path]:
     out = Path(out_dir)
     files = []
 
-    def table(name: str, cols: Sequence[str], rows: list[dict[str, Any]]) -> None:
+    def table(name: str, cols: Sequence[str], rows: Iterable[dict[str, Any]]) -> None:
         write_csv(out / name, cols, rows)
         files.append(out / name)
 
     table("sync.csv", SYNC_COLUMNS, sync_rows(result))
-    table("major_axis.csv", MAJOR_COLUMNS, major_rows(result))
+    table("major_axis.csv", MAJOR_COLUMNS, major_rows(result))  # generators: streamed
     table("centerline.csv", CENTERLINE_COLUMNS, centerline_rows(result))
     table("subsync.csv", SUBSYNC_COLUMNS, subsync_rows(result))
     table("coastdown.csv", COASTDOWN_COLUMNS, coastdown_rows(result))

@@ -453,3 +453,14 @@ def test_progress_bar___updates_and_finishes_on_one_line():
     text = s.getvalue()
     assert text.count("\r") == 4 and text.endswith("\n")
     assert "run.h5 [########] 4/4 100%" in text
+
+
+def test_scalar_phase_twin___random_phases___identical_to_compensate_phase_deg():
+    from postproc.pipeline import _comp_deg
+
+    rng = np.random.default_rng(3)
+    ph = np.concatenate([rng.uniform(-360, 0, 2000), [0.0, -360.0, -180.0, -90.0, np.nan]])
+    zeta = rng.choice([0.0, 90.0, 180.0, 270.0, 37.5], ph.size)
+    vec = compensate_phase_deg(ph, zeta)
+    twin = np.array([_comp_deg(float(p), float(z)) for p, z in zip(ph, zeta, strict=True)])
+    assert np.array_equal(vec, twin, equal_nan=True)
