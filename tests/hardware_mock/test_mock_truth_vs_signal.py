@@ -162,8 +162,9 @@ def test_saturation___raw_beyond_10v___reads_exactly_minus_10v():
     assert np.array_equal(clipped[1:], raw[1:])  # the other channels are within range
 
 
-def test_determinism___any_block_sizes_and_order___identical_values(coast_rig):
-    rig = coast_rig
+@pytest.mark.parametrize("name", ["coastdown", "coastdown_faults"])
+def test_determinism___any_block_sizes_and_order___identical_values(name):
+    rig = SimulatedRig(name, seed=1)
     start, n = 1_234_567, 50_000
     ref = rig.read(start, n)
     rng = np.random.default_rng(0)
@@ -171,7 +172,7 @@ def test_determinism___any_block_sizes_and_order___identical_values(coast_rig):
     cuts = np.r_[0, 1, 2, cuts, n - 1, n]
     cuts = np.unique(cuts)
     parts = [(a, b) for a, b in zip(cuts[:-1], cuts[1:], strict=True)]
-    fresh = SimulatedRig("coastdown", seed=1)
+    fresh = SimulatedRig(name, seed=1)
     got = np.empty_like(ref)
     for a, b in reversed(parts):  # out of order, on a fresh rig
         got[:, a:b] = fresh.read(start + int(a), int(b - a))
