@@ -913,6 +913,11 @@ def process_recording(
     )
     if missing:
         result.errors.append(f"probe(s) {missing} not in the recording (has {rec.probe_roles})")
+    if not rec.complete:
+        result.warnings.append(
+            f"recording not closed cleanly (still being written, or the writer stopped): "
+            f"processed the {rec.n_samples} samples flushed so far")
+    result.warnings += [f"recording: {w}" for w in getattr(rec, "warnings", [])]
     if not plan:
         result.errors.append(
             f"no window to process: {rec.n_samples} samples, {len(rec.snapshots)} snapshots, "

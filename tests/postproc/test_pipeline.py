@@ -464,3 +464,18 @@ def test_scalar_phase_twin___random_phases___identical_to_compensate_phase_deg()
     vec = compensate_phase_deg(ph, zeta)
     twin = np.array([_comp_deg(float(p), float(z)) for p, z in zip(ph, zeta, strict=True)])
     assert np.array_equal(vec, twin, equal_nan=True)
+
+
+def test_process___recording_still_being_written___flushed_part_processed_with_warning(tmp_path):
+    rig = SimulatedRig(replace(SCENARIOS["dwell"], duration_s=1.0), sample_rate_hz=FS, seed=1)
+    w = RecordingWriter(tmp_path / "live.h5", rig.channels, FS, source="mock")
+    try:
+        for _, block in rig.stream(25_000, stop=60_000):
+            w.append(block)
+        w.flush()
+        status, (res,) = process_inputs([tmp_path / "live.h5"], tmp_path / "o",
+                                        ProcessOptions(figures=False), stream=io.StringIO())
+    finally:
+        w.close()
+    assert len(res.windows) == 3 and all(x.status == "ok" for x in res.windows)
+    assert any("not closed cleanly" in m for m in res.warnings)
