@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 
 from sim_bridge import sweep
+from sim_bridge.orbit import SpeedRun
 
 
 @dataclass(frozen=True)
@@ -27,24 +28,6 @@ class DoubleParams:
     imbalance_m: float = 1.7e-6
 
 
-@dataclass(frozen=True)
-class DoubleRun:
-    """Test double of SpeedRun (contract §6 fields)."""
-
-    speed_rpm: float
-    t_s: np.ndarray
-    rotor_x_m: np.ndarray
-    rotor_y_m: np.ndarray
-    shell_x_m: np.ndarray
-    shell_y_m: np.ndarray
-    pad_tilt_rad: np.ndarray
-    pad_defl_m: np.ndarray
-    min_film_m: float
-    growth_m: float
-    status: str
-    message: str
-
-
 def double_simulate(
     params: DoubleParams,
     speed_rpm: float,
@@ -52,7 +35,7 @@ def double_simulate(
     revs: int = 200,
     keep_revs: int = 20,
     samples_per_rev: int | None = None,
-) -> DoubleRun:
+) -> SpeedRun:
     """Test double of simulate_speed: the steady 1-DOF imbalance response, in closed form.
 
     Sums many terms so its float result depends on the arithmetic order (a
@@ -68,7 +51,7 @@ def double_simulate(
     for k in range(2, 40):  # tiny harmonics: make the arithmetic non-trivial
         z = z + h * 1e-3 / k**2 * np.exp(1j * k * omega * t + 0.1 * k)
     zeros = np.zeros_like(t)
-    return DoubleRun(
+    return SpeedRun(
         speed_rpm=float(speed_rpm),
         t_s=t,
         rotor_x_m=z.real + 3e-6,
