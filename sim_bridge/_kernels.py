@@ -462,14 +462,17 @@ def static_equilibrium(Hb, dH, A, shr, shx, shy, P, q, K, act, Fc, Tm, mix, kt, 
 @njit(cache=True)
 def integrate(Hb, dH, A, shr, shx, shy, P, q, v, M, Cm, K, act, Fc, Tm, mix, imb, omega, angle0, dt,
               nsteps, keep_from, kt, lam, dth, dz, fs, cs, clearance, qscale, tol, maxit,
-              out_q, out_hmin):
+              out_q, out_hmin, spr, out_rmax):
     """Advance rotor, pads, shell and films by ``nsteps`` implicit BDF2 steps (in place).
 
     The mechanical system ``M q̈ + Cm q̇ + K q = Q_film(P, q) + Fc + F_imb(t)`` and
     every pad film are solved together by Newton at each step (the first step is
     backward Euler). ``F_imb = imb·ω²·(cos(α0 + ωt), sin(α0 + ωt))`` on the rotor, t from
     the start of this call (α0 = ``angle0`` carries the imbalance angle across calls). Steps from
-    ``keep_from`` on are stored in ``out_q`` (rows) and ``out_hmin`` (min H).
+    ``keep_from`` on are stored in ``out_q`` (rows) and ``out_hmin`` (min H);
+    ``out_rmax[n // spr]`` gets the largest rotor excursion from its starting
+    position during every block of ``spr`` steps (one revolution), for the
+    growth diagnosis.
 
     Newton per step starts from a quadratic extrapolation of the last three steps and
     stops when the update is below ``tol``, or after ``maxit`` iterations if the
@@ -516,6 +519,9 @@ def integrate(Hb, dH, A, shr, shx, shy, P, q, v, M, Cm, K, act, Fc, Tm, mix, imb
     PH_prev[:, :, :] = PH
     hmin_all = hmin
     total_it = 0
+    x_start = q[0]
+    y_start = q[1]
+    nrev_out = out_rmax.shape[0]
     for n in range(nsteps):
         t = (n + 1) * dt
         if n == 0:
@@ -615,6 +621,11 @@ def integrate(Hb, dH, A, shr, shx, shy, P, q, v, M, Cm, K, act, Fc, Tm, mix, imb
                     P[p, i, j] = Pn[p, i, j]
                     PH_prev[p, i, j] = PH[p, i, j]
                     PH[p, i, j] = Pn[p, i, j] * H[p, i, j]
+        rev = n // spr
+        if rev < nrev_out:
+            rad = np.sqrt((q[0] - x_start) ** 2 + (q[1] - y_start) ** 2)
+            if rad > out_rmax[rev]:
+                out_rmax[rev] = rad
         m = n - keep_from
         if m >= 0:
             for r in range(nq):

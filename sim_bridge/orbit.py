@@ -112,29 +112,36 @@ def static_state(params: SimParams, speed_rpm: float, *, model: Model | None = N
                        film_m=_film_m(m, q), pad_load_n=load, model=m)
 
 
-def _instability(x: np.ndarray, y: np.ndarray, spr: int, clearance: float) -> str:
-    """Message if the kept orbit is still growing (unbounded), else ''."""
-    n_rev = len(x) // spr
-    if n_rev < 2:
+def _instability(rmax: np.ndarray, clearance: float) -> str:
+    """Message if the orbit is still growing at the end of the run, else ''.
+
+    ``rmax`` is the largest rotor excursion from the static position in every
+    revolution of the whole run. Still growing when the maximum over the last
+    third of the run exceeds that over the middle third by 10 % and by more
+    than 0.02 C. Windows of ≥ 1/3 of the run span the slow beating of a bounded
+    sub-synchronous limit cycle with 1X, so such orbits are not flagged.
+    """
+    third = len(rmax) // 3
+    if third < 2:
         return ""
-    xm, ym = x.mean(), y.mean()
-    r = np.hypot(x - xm, y - ym)
-    first = r[:spr].max()
-    last = r[(n_rev - 1) * spr:n_rev * spr].max()
-    if last > 1.25 * first and last - first > 0.02 * clearance:
-        return (f"orbit still growing over the kept revolutions: radius {first * 1e6:.2f} -> "
-                f"{last * 1e6:.2f} um")
+    mid = rmax[-2 * third:-third].max()
+    last = rmax[-third:].max()
+    if last > 1.1 * mid and last - mid > 0.02 * clearance:
+        return (f"orbit still growing: largest excursion {mid * 1e6:.2f} -> {last * 1e6:.2f} um "
+                "(middle -> last third of the run)")
     return ""
 
 
 def _integrate(model: Model, params: SimParams, P, q, v, dt, nsteps, keep_from, out_q, out_h,
-               angle0: float = 0.0):
+               angle0: float = 0.0, spr: int = 1, out_rmax: np.ndarray | None = None):
+    if out_rmax is None:
+        out_rmax = np.zeros(0)
     return kn.integrate(
         model.Hb, model.dH, model.A, model.shr, model.shx, model.shy, P, q, v, model.M,
         model.Cm, model.K, model.act, model.Fc, model.Tm, model.mix, model.imb, model.omega,
         angle0, dt, nsteps, keep_from, model.kt, model.lam, model.dth, model.dz, model.fs,
         model.cs, model.clearance, model.qscale, params.solver.newton_tol,
-        params.solver.newton_max_iter, out_q, out_h)
+        params.solver.newton_max_iter, out_q, out_h, spr, out_rmax)
 
 
 def simulate_speed(params: SimParams, speed_rpm: float, *, revs: int = 200, keep_revs: int = 20,
@@ -197,8 +204,9 @@ def simulate_speed(params: SimParams, speed_rpm: float, *, revs: int = 200, keep
     v = np.zeros(model.nq)
     out_q = np.zeros((nkeep, model.nq))
     out_h = np.zeros(nkeep)
+    rmax = np.zeros(int(revs))
     status, done, its, hmin_all = _integrate(model, params, P, q, v, dt, nsteps, keep_from,
-                                             out_q, out_h)
+                                             out_q, out_h, 0.0, spr, rmax)
     C = model.clearance
     revs_done = done / spr
     if status == kn.STATUS_CONTACT:
@@ -211,7 +219,7 @@ def simulate_speed(params: SimParams, speed_rpm: float, *, revs: int = 200, keep
                      float(hmin_all) * C, revs_done)
     t = (keep_from + 1 + np.arange(nkeep)) * dt
     x, y = out_q[:, 0].copy(), out_q[:, 1].copy()
-    msg = _instability(x, y, spr, C)
+    msg = _instability(rmax, C)
     if not msg and np.hypot(x, y).max() > 5.0 * C:
         msg = "rotor excursion exceeds 5 clearances"
     status_s = "unstable" if msg else "ok"

@@ -36,11 +36,11 @@ def test_plain_journal_cli___bad_eccentricity___message_and_exit_2(capsys):
     assert "eccentricity must be in [0, 1)" in capsys.readouterr().err
 
 
-def test_run_cli___rig_60krpm___writes_orbit_pads_film_pressure_and_png(tmp_path, capsys):
+def test_run_cli___rig_90krpm___writes_orbit_pads_film_pressure_and_png(tmp_path, capsys):
     out = tmp_path / "run"
-    assert main(["run", "rig", "--speed-krpm", "60", "--revs", "12", "--keep-revs", "2",
+    assert main(["run", "rig", "--speed-krpm", "90", "--revs", "12", "--keep-revs", "2",
                  "--set", "imbalance.mg_mm=500", "--out", str(out)]) == 0
-    assert "60 krpm: ok" in capsys.readouterr().out
+    assert "90 krpm: ok" in capsys.readouterr().out
     data = np.load(out / "run.npz")
     assert data["rotor_x_m"].shape == (200,) and data["pad_tilt_rad"].shape == (4, 200)
     assert data["pressure"].shape == (4, 13, 8) and data["film_m"].min() > 0.0

@@ -168,7 +168,8 @@ def test_integrate___kernel_vs_numpy_twin___same_trajectory(rig, rig_static):
     oq, oh = np.zeros((n, m.nq)), np.zeros(n)
     res = kn.integrate(m.Hb, m.dH, m.A, m.shr, m.shx, m.shy, P2, q2, v2, m.M, m.Cm, m.K,
                        m.act, m.Fc, m.Tm, m.mix, m.imb, m.omega, 0.0, dt, n, 0, m.kt, m.lam, m.dth, m.dz,
-                       m.fs, m.cs, m.clearance, m.qscale, args["tol"], args["maxit"], oq, oh)
+                       m.fs, m.cs, m.clearance, m.qscale, args["tol"], args["maxit"], oq, oh,
+                       100, np.zeros(0))
     assert status == 0 and res[0] == 0
     assert np.abs(oq[:, 0] - q2[0]).max() > 1e-9  # the rotor really moved
     np.testing.assert_allclose(out_np, oq, rtol=0, atol=1e-12 * np.abs(oq).max())
