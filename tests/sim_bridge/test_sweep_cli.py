@@ -137,9 +137,12 @@ def test_postproc_process___sweep_recording___every_window_ok_and_same_1x(sweep_
 
 @pytest.fixture(scope="module")
 def dask_cluster():
+    # dashboard_address=None would still start the scheduler's HTTP server, on
+    # 0.0.0.0:8787 (a clash with any other cluster, and not loopback): a random
+    # loopback port keeps every listening socket on 127.0.0.1.
     distributed = pytest.importorskip("distributed")
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                  host="127.0.0.1", dashboard_address=None) as cluster:
+                                  host="127.0.0.1", dashboard_address="127.0.0.1:0") as cluster:
         yield cluster
 
 
