@@ -67,8 +67,8 @@ CHUNK = 512
 # columns of the per-probe constant table
 (
     C_K1R, C_K1I, C_R1R, C_R1I, C_R2R, C_R2I, C_K2R, C_K2I, C_K6R, C_K6I,
-    C_WR, C_WI, C_DC2, C_DC1, C_SLOPE, C_REST, N_COLS,
-) = range(17)  # fmt: skip
+    C_WR, C_WI, C_DC2, C_DC1, C_SLOPE, C_REST, C_PUSH, N_COLS,
+) = range(18)  # fmt: skip
 
 
 def pack(model: RotorModel) -> tuple[np.ndarray, np.ndarray]:
@@ -110,6 +110,7 @@ def pack(model: RotorModel) -> tuple[np.ndarray, np.ndarray]:
             tab[r, col_i] = v.imag
         tab[r, C_DC2] = pc.dc2
         tab[r, C_DC1] = pc.dc1
+        tab[r, C_PUSH] = pc.push
         tab[r, C_SLOPE] = pc.sign * pc.gain_v_per_m
         tab[r, C_REST] = pc.rest_v
     return p, tab
@@ -190,7 +191,7 @@ def _whirl_cubic(xk: int, knots: np.ndarray, knot0: int) -> tuple[float, float, 
 
 @njit(cache=True, error_model="numpy", fastmath=_FASTMATH)
 def _probe_pass(
-    c0, m, c1, s1, cw, sw, omega, wn_inv, zeta2, wref_inv, tab,
+    c0, m, c1, s1, cw, sw, omega, air, wn_inv, zeta2, wref_inv, tab,
     c2, s2, c6, s6, hr, hi, sr, sr2, out,
 ):  # fmt: skip
     """Harmonics by multiplication, H(Ω), speed factors, then each probe's volts.
@@ -199,6 +200,7 @@ def _probe_pass(
     non-negative and vectorise the loops.
     """
     wch = omega[c0 : c0 + m]
+    ach = air[c0 : c0 + m]
     for k in range(m):
         a = c1[k]
         b = s1[k]
@@ -236,6 +238,7 @@ def _probe_pass(
         wi = tab[r, C_WI]
         dc2 = tab[r, C_DC2]
         dc1 = tab[r, C_DC1]
+        push = tab[r, C_PUSH]
         slope = tab[r, C_SLOPE]
         rest = tab[r, C_REST]
         row = out[r, c0 : c0 + m]
@@ -252,7 +255,7 @@ def _probe_pass(
                 + (p2r * c2[k] - p2i * s2[k])
                 + q2 * (k6r * c6[k] - k6i * s6[k])
                 + (wr * cw[k] - wi * sw[k])
-                + (dc2 * q2 + dc1 * sr[k])
+                + (dc2 * q2 + dc1 * sr[k] + push * ach[k])
             )
             row[k] = rest + slope * disp
 
@@ -262,6 +265,7 @@ def _synth_kernel(
     t: np.ndarray,
     theta: np.ndarray,
     omega: np.ndarray,
+    air: np.ndarray,
     p: np.ndarray,
     tab: np.ndarray,
     knots: np.ndarray,
@@ -463,7 +467,7 @@ def _synth_kernel(
                 cw[k] = 0.0
                 sw[k] = 0.0
         # ---------------- pass 2: harmonics, response, probe volts (vectorised)
-        _probe_pass(c0, m, c1, s1, cw, sw, omega, wn_inv, zeta2, wref_inv, tab,
+        _probe_pass(c0, m, c1, s1, cw, sw, omega, air, wn_inv, zeta2, wref_inv, tab,
                     c2, s2, c6, s6, hr, hi, sr, sr2, out)
         # ---------------- pass 3: tach, band-limited edges at θ ≡ 0 and θ ≡ 2π·duty
         # Quick reject: the pulse is exactly 0 unless θ is within half_pulse of the
@@ -516,39 +520,66 @@ def _patterns(model: RotorModel, t: np.ndarray, theta: np.ndarray):
     return knots, knot0, missing.astype(np.uint8), double.astype(np.uint8), rev0
 
 
+def _air_array(t: np.ndarray, air: np.ndarray | float | None) -> np.ndarray:
+    if air is None:
+        return np.zeros(t.size)
+    a = np.asarray(air, dtype=np.float64)
+    return np.full(t.size, float(a)) if a.ndim == 0 else np.ascontiguousarray(a)
+
+
 def synthesise(
-    model: RotorModel, t: np.ndarray, theta: np.ndarray, omega: np.ndarray, out: np.ndarray
+    model: RotorModel,
+    t: np.ndarray,
+    theta: np.ndarray,
+    omega: np.ndarray,
+    out: np.ndarray,
+    air: np.ndarray | float | None = None,
 ) -> None:
     """Noise-free, unclipped volts of every channel into ``out`` (compiled kernel).
 
     ``out`` has shape ``(n_channels, t.size)``; rows 0–3 the probes FH FV RH RV,
-    row 4 the tach, further rows (spares) are zeroed.
+    row 4 the tach, further rows (spares) are zeroed.  ``air`` is the drive-air
+    factor per sample (:meth:`hardware_mock.profile.SpeedProfile.air`; None = 0).
     """
     if out.shape[0] < 5 or out.shape[1] != t.size:
         raise ValueError(f"out must have shape (>=5, {t.size}), got {out.shape}")
+    air = _air_array(t, air)
+    if air.shape != t.shape:
+        raise ValueError(f"air must have shape {t.shape}, got {air.shape}")
     cache = getattr(model, "_packed", None)
     if cache is None:
         cache = pack(model)
         model._packed = cache  # type: ignore[attr-defined]
     p, tab = cache
     knots, knot0, missing, double, rev0 = _patterns(model, t, theta)
-    _synth_kernel(t, theta, omega, p, tab, knots, knot0, missing, double, rev0, out)
+    _synth_kernel(t, theta, omega, air, p, tab, knots, knot0, missing, double, rev0, out)
 
 
 def synthesise_plain(
-    model: RotorModel, t: np.ndarray, theta: np.ndarray, omega: np.ndarray, out: np.ndarray
+    model: RotorModel,
+    t: np.ndarray,
+    theta: np.ndarray,
+    omega: np.ndarray,
+    out: np.ndarray,
+    air: np.ndarray | float | None = None,
 ) -> None:
     """:func:`synthesise` run through the kernel's plain-Python twin (slow; tests)."""
     p, tab = pack(model)
+    air = _air_array(t, air)
     knots, knot0, missing, double, rev0 = _patterns(model, t, theta)
-    _synth_kernel.py_func(t, theta, omega, p, tab, knots, knot0, missing, double, rev0, out)
+    _synth_kernel.py_func(t, theta, omega, air, p, tab, knots, knot0, missing, double, rev0, out)
 
 
 def synthesise_reference(
-    model: RotorModel, t: np.ndarray, theta: np.ndarray, omega: np.ndarray, out: np.ndarray
+    model: RotorModel,
+    t: np.ndarray,
+    theta: np.ndarray,
+    omega: np.ndarray,
+    out: np.ndarray,
+    air: np.ndarray | float | None = None,
 ) -> None:
     """Same as :func:`synthesise` with the vectorised formulas of :mod:`hardware_mock.response`."""
-    disp = model.displacement_m(t, theta, omega)
+    disp = model.displacement_m(t, theta, omega, _air_array(t, air))
     for r, pc in enumerate(model.probes):
         out[r] = model.probe_volts(disp[pc.role], r)
     out[4] = model.tach_volts(theta, omega)

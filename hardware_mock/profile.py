@@ -186,6 +186,12 @@ class SpeedProfile:
             add("stop", stop_T, w_td, stop_T)
             add("rest", sc.post_roll_s, 0.0, 0.0)
         self.natural_end_s: float = t
+        # drive air: on at the start of the motion, off when the coast-down begins
+        moving = [s for s in segs if s.kind != "rest"]
+        coast = [s for s in segs if s.kind == "coast"]
+        self.air_on_s: float = moving[0].t0 if moving else math.inf
+        self.air_off_s: float = coast[0].t0 if coast else math.inf
+        self.air_release_s: float = sc.drive_air_release_s
         if sc.duration_s is not None and sc.duration_s < t:
             # truncate: the motion stops dead at duration_s (the record ends there)
             cut = sc.duration_s
@@ -281,6 +287,39 @@ class SpeedProfile:
         if k == "rest":
             return t, np.full(n, seg.theta0), np.zeros(n)
         return t, _angle(seg, t), _speed(seg, t)
+
+    def air(self, t_s: np.ndarray) -> np.ndarray:
+        """Drive-air factor in [0, 1]: smoothstep ramps of ``drive_air_release_s``
+        starting when the air goes on (start of the motion; already on if the
+        record starts in motion) and off (start of the coast-down); 0 at rest
+        after the end of the motion."""
+        t = np.asarray(t_s, dtype=np.float64)
+        tr = self.air_release_s
+        if self.air_on_s == math.inf:
+            return np.zeros_like(t)
+        if self.air_on_s <= 0.0:
+            up = np.ones_like(t)
+        else:
+            up = np.clip((t - self.air_on_s) / tr, 0.0, 1.0)
+            up = up * up * (3.0 - 2.0 * up)
+        if self.air_off_s < math.inf:
+            dn = np.clip((t - self.air_off_s) / tr, 0.0, 1.0)
+            up = up * (1.0 - dn * dn * (3.0 - 2.0 * dn))
+        return np.where(t < self.end_s, up, 0.0)
+
+    def air_sorted(self, t_s: np.ndarray) -> np.ndarray:
+        """:meth:`air` for increasing times (a constant array unless a ramp or the end
+        of the motion falls inside)."""
+        t = np.asarray(t_s, dtype=np.float64)
+        if t.size == 0:
+            return np.zeros(0)
+        a, b = float(t[0]), float(t[-1])
+        tr = self.air_release_s
+        on, off, end = self.air_on_s, self.air_off_s, self.end_s
+        for lo, hi in ((on, on + tr), (off, off + tr), (end, end)):
+            if lo <= b and a <= hi:
+                return self.air(t)
+        return np.full(t.size, float(self.air(np.array([a]))[0]))
 
     def speed(self, t_s: np.ndarray) -> np.ndarray:
         """Speed ω (rad/s) at times ``t_s``."""

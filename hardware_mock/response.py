@@ -44,7 +44,9 @@ Geometry and sign conventions
   [whirl_start_rpm, whirl_end_rpm], smoothstep ramps of ``whirl_taper_rpm``
   centred on both ends.
 * DC position: ``x_dc = s_x (N/120 krpm)²``, ``y_dc = l_y (N/120 krpm)`` per
-  plane (0 at rest).
+  plane (0 at rest), plus the drive-air push ``drive_air_push_um`` × the air
+  factor (1 while the turbine air is on, smooth ramps at switch-on and at the
+  start of the coast-down).
 * Probe voltage (proximitor output, negative and proportional to the gap;
   net amplifier gain 1).  Horizontal probes at −X: gap ``g₀ + x``; vertical
   probes at +Y: gap ``g₀ − y``; ``v = −k·gap``.  Hence ``v_H = −k(g₀ + x)``
@@ -118,6 +120,7 @@ class ProbeConstants:
     w: complex  # whirl phasor inside the whirl range (m)
     dc2: float  # DC coefficient of s² (m)
     dc1: float  # DC coefficient of s (m)
+    push: float  # displacement while the drive air is on (m)
     gain_v_per_m: float
     gap_m: float
     noise_m: float
@@ -171,6 +174,7 @@ class RotorModel:
             w = fwd * sc.whirl_amp_um * UM * gp
             dc2 = sc.dc_shift_x_um[plane] * UM if horiz else 0.0
             dc1 = 0.0 if horiz else sc.dc_lift_y_um[plane] * UM
+            push = sc.drive_air_push_um[0 if horiz else 1] * UM
             probes.append(
                 ProbeConstants(
                     role=role,
@@ -184,6 +188,7 @@ class RotorModel:
                     w=complex(w),
                     dc2=dc2,
                     dc1=dc1,
+                    push=push,
                     gain_v_per_m=sc.probe_gain_v_per_mm[r] * 1e3,
                     gap_m=sc.probe_gap_mm[r] * 1e-3,
                     noise_m=sc.probe_noise_um * UM,
@@ -297,23 +302,29 @@ class RotorModel:
         """Whirl phase Φ = r θ + Φ_mod(t) (rad)."""
         return self.whirl_ratio * np.asarray(theta) + self.whirl_modulation(t_s)[0]
 
-    def dc_m(self, omega: np.ndarray) -> dict[str, np.ndarray]:
-        """Mean position per probe (m, 0 at rest)."""
+    def dc_m(self, omega: np.ndarray, air: np.ndarray | float = 0.0) -> dict[str, np.ndarray]:
+        """Mean position per probe (m, 0 at rest): speed-dependent shift plus the
+        drive-air push × ``air`` (the factor from
+        :meth:`hardware_mock.profile.SpeedProfile.air`)."""
         s = np.asarray(omega, dtype=np.float64) / self.omega_ref
-        return {pc.role: pc.dc2 * s * s + pc.dc1 * s for pc in self.probes}
+        return {pc.role: pc.dc2 * s * s + pc.dc1 * s + pc.push * air for pc in self.probes}
 
     # -------------------------------------------------------------- synthesis
     def displacement_m(
-        self, t_s: np.ndarray, theta: np.ndarray, omega: np.ndarray
+        self,
+        t_s: np.ndarray,
+        theta: np.ndarray,
+        omega: np.ndarray,
+        air: np.ndarray | float = 0.0,
     ) -> dict[str, np.ndarray]:
-        """Noise-free probe displacement (m, +X/+Y) per role."""
+        """Noise-free probe displacement (m, +X/+Y) per role (``air``: drive-air factor)."""
         z = np.exp(1j * np.asarray(theta))
         z2 = z * z
         z6 = z2 * z2 * z2
         ph = self.phasors(omega)
         env = self.whirl_envelope(omega)
         zw = env * np.exp(1j * self.whirl_phase(t_s, theta))
-        dc = self.dc_m(omega)
+        dc = self.dc_m(omega, air)
         out = {}
         for pc in self.probes:
             p = ph[pc.role]

@@ -94,7 +94,8 @@ class GroundTruth:
         Complex whirl amplitude per role (see ``whirl_phase_rad``).
     dc_m
         Mean probe position per role (m, +X/+Y, 0 at rest), what a shaft
-        centerline should show.
+        centerline should show (includes the drive-air push while the
+        turbine air is on).
     """
 
     t_s: np.ndarray
@@ -275,7 +276,7 @@ class SimulatedRig:
             whirl_amp_m={pc.role: abs(pc.w) * env for pc in m.probes},
             whirl_phase_rad=wphase,
             whirl_phasor_m={pc.role: pc.w * env for pc in m.probes},
-            dc_m=m.dc_m(omega),
+            dc_m=m.dc_m(omega, self.profile.air(t)),
         )
 
     def tach_edge_times(
@@ -450,9 +451,10 @@ class SimulatedRig:
         """All channels of tile ``m`` (volts with noise, clipped to the board's range)."""
         t, theta, omega = self.profile.angle_speed_grid(m * TILE, TILE, self.sample_rate_hz)
         out = np.empty((self.n_channels, TILE))
+        air = self.profile.air_sorted(t)
         if self.use_kernel:
-            _kernels.synthesise(self.model, t, theta, omega, out)
+            _kernels.synthesise(self.model, t, theta, omega, out, air)
         else:
-            _kernels.synthesise_reference(self.model, t, theta, omega, out)
+            _kernels.synthesise_reference(self.model, t, theta, omega, out, air)
         self._add_noise(out, m, self._noise_sigma, self.scenario.clip_v if clip else math.inf)
         return out

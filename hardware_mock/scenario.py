@@ -146,6 +146,12 @@ class Scenario:
     dc_shift_x_um, dc_lift_y_um
         Mean rotor position at 120 krpm relative to rest, (front, rear):
         horizontal shift ∝ (N/120 krpm)², vertical lift ∝ N/120 krpm.
+    drive_air_push_um
+        (X, Y) displacement of both planes while the turbine drive air is on
+        (spin-up and dwell; postprocessing.md §1: the first snapshot of a
+        coast-down is pushed by the air).  It ramps in/out over
+        ``drive_air_release_s`` when the air is switched on (at the start of
+        the spin-up) and off (at the start of the coast-down).
     probe_noise_um
         RMS white noise of each probe channel, in µm of displacement.
 
@@ -236,6 +242,8 @@ class Scenario:
     probe_gain_v_per_mm: tuple[float, float, float, float] = (11.0, 10.9, 11.1, 11.05)
     dc_shift_x_um: tuple[float, float] = (3.0, 2.0)
     dc_lift_y_um: tuple[float, float] = (8.0, 6.0)
+    drive_air_push_um: tuple[float, float] = (2.0, -1.0)
+    drive_air_release_s: float = 0.3
     probe_noise_um: float = 0.15
     # tach
     tach_idle_v: float = -4.78
@@ -268,6 +276,7 @@ class Scenario:
             ("probe_gain_v_per_mm", 4),
             ("dc_shift_x_um", 2),
             ("dc_lift_y_um", 2),
+            ("drive_air_push_um", 2),
         ):
             object.__setattr__(self, name, _pair(name, getattr(self, name), n))
         for f in fields(self):
@@ -336,7 +345,8 @@ class Scenario:
             raise ValueError(
                 f"Scenario.probe_gain_v_per_mm = {self.probe_gain_v_per_mm} must be in [0.1, 100]"
             )
-        for name in ("dc_shift_x_um", "dc_lift_y_um"):
+        r("drive_air_release_s", 1e-3, 60.0)
+        for name in ("dc_shift_x_um", "dc_lift_y_um", "drive_air_push_um"):
             if not all(abs(v) <= 200.0 for v in getattr(self, name)):
                 raise ValueError(f"Scenario.{name} = {getattr(self, name)} must be within ±200 µm")
         r("probe_noise_um", 0.0, 100.0)

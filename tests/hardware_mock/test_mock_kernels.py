@@ -19,7 +19,7 @@ def _tile_inputs(rig: SimulatedRig, t_s: float, n: int = TILE):
     i0 = int(t_s * rig.sample_rate_hz)
     t = (i0 + np.arange(n)) / rig.sample_rate_hz
     theta, omega = rig.profile.angle_speed(t)
-    return t, theta, omega
+    return t, theta, omega, rig.profile.air(t)
 
 
 CASES = [
@@ -36,11 +36,11 @@ CASES = [
 def test_kernel___vs_numpy_reference___same_volts_to_1e_9(name, fs, times):
     rig = SimulatedRig(name, sample_rate_hz=fs)
     for ts in times:
-        t, th, om = _tile_inputs(rig, ts)
+        t, th, om, air = _tile_inputs(rig, ts)
         a = np.empty((5, t.size))
         b = np.empty((5, t.size))
-        _kernels.synthesise(rig.model, t, th, om, a)
-        _kernels.synthesise_reference(rig.model, t, th, om, b)
+        _kernels.synthesise(rig.model, t, th, om, a, air)
+        _kernels.synthesise_reference(rig.model, t, th, om, b, air)
         assert np.max(np.abs(a - b)) < TOL_V, (name, fs, ts, np.max(np.abs(a - b)))
 
 
@@ -49,30 +49,31 @@ def test_kernel___truncated_scenario_with_a_speed_jump___still_exact():
     # a kink the recurrence must re-anchor at
     sc = dataclasses.replace(SCENARIOS["coastdown"], duration_s=12.34567)
     rig = SimulatedRig(sc)
-    t, th, om = _tile_inputs(rig, 12.3, n=12_000)
+    t, th, om, air = _tile_inputs(rig, 12.3, n=12_000)
     assert om[0] > 12_000 and om[-1] == 0.0
+    assert air[0] == 1.0 and air[-1] == 0.0  # the push goes with the motion
     a = np.empty((5, t.size))
     b = np.empty((5, t.size))
-    _kernels.synthesise(rig.model, t, th, om, a)
-    _kernels.synthesise_reference(rig.model, t, th, om, b)
+    _kernels.synthesise(rig.model, t, th, om, a, air)
+    _kernels.synthesise_reference(rig.model, t, th, om, b, air)
     assert np.max(np.abs(a - b)) < TOL_V
 
 
 def test_kernel___vs_plain_python_twin___identical_on_a_short_stretch():
     rig = SimulatedRig("coastdown_faults")
-    for ts in (0.5, 30.0):  # rest -> spin-up start; whirl + tach faults
-        t, th, om = _tile_inputs(rig, ts, n=400)
+    for ts in (0.5, 13.49, 30.0):  # spin-up start (air on); coast start (air off); faults
+        t, th, om, air = _tile_inputs(rig, ts, n=400)
         a = np.empty((6, t.size))
         b = np.full((6, t.size), np.nan)
-        _kernels.synthesise(rig.model, t, th, om, a)
-        _kernels.synthesise_plain(rig.model, t, th, om, b)
+        _kernels.synthesise(rig.model, t, th, om, a, air)
+        _kernels.synthesise_plain(rig.model, t, th, om, b, air)
         assert np.max(np.abs(a - b)) < 1e-12
         assert np.all(b[5] == 0.0)  # spare rows are zeroed
 
 
 def test_synthesise___wrong_out_shape___raises_with_both_shapes():
     rig = SimulatedRig("dwell")
-    t, th, om = _tile_inputs(rig, 1.0, n=100)
+    t, th, om, _ = _tile_inputs(rig, 1.0, n=100)
     with pytest.raises(ValueError, match=r"shape \(>=5, 100\), got \(5, 99\)"):
         _kernels.synthesise(rig.model, t, th, om, np.empty((5, 99)))
 

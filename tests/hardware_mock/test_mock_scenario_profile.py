@@ -189,3 +189,9 @@ def test_rise_shape___default_edge___crosses_p_at_zero_straight_core_slope_conti
 def test_scenario___edge_core_that_cannot_fit___raises_naming_both_fields():
     with pytest.raises(ValueError, match=r"lengthen tach_edge_s or shorten tach_edge_linear_s"):
         dataclasses.replace(SCENARIOS["coastdown"], tach_edge_s=20e-6, tach_edge_linear_s=10e-6)
+
+
+def test_profile___air_on_sorted_grids___same_as_the_general_formula(coast):
+    for t0 in (0.0, 0.45, 0.6, 5.0, 13.4, 13.6, 100.0, coast.end_s - 0.05, coast.end_s + 1):
+        t = t0 + np.arange(16_384) / 1e5
+        assert np.array_equal(coast.air_sorted(t), coast.air(t)), t0

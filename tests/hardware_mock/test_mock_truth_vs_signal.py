@@ -269,10 +269,36 @@ def test_whirl___speed_window_ratio_and_narrow_band___as_the_scenario_says():
 def test_dc_position___moves_with_speed___lift_and_shift_from_rest():
     rig = SimulatedRig("coastdown")
     sc = rig.scenario
-    tr = rig.truth(np.array([0.1, 11.0, 60.0]))  # rest, 120 krpm, ~70 krpm
+    tr = rig.truth(np.array([0.1, 11.0, 60.0]))  # rest, 120 krpm dwell (air on), ~70 krpm
     assert tr.dc_m["FH"][0] == 0.0 and tr.dc_m["FV"][0] == 0.0
-    assert tr.dc_m["FH"][1] == pytest.approx(sc.dc_shift_x_um[0] * 1e-6)
-    assert tr.dc_m["RV"][1] == pytest.approx(sc.dc_lift_y_um[1] * 1e-6)
+    push_x, push_y = (v * 1e-6 for v in sc.drive_air_push_um)
+    assert tr.dc_m["FH"][1] == pytest.approx(sc.dc_shift_x_um[0] * 1e-6 + push_x)
+    assert tr.dc_m["RV"][1] == pytest.approx(sc.dc_lift_y_um[1] * 1e-6 + push_y)
     s = tr.speed_rpm[2] / 120_000
     assert tr.dc_m["FH"][2] == pytest.approx(sc.dc_shift_x_um[0] * 1e-6 * s**2)
     assert tr.dc_m["FV"][2] == pytest.approx(sc.dc_lift_y_um[0] * 1e-6 * s)
+
+
+def test_drive_air___pushes_the_rotor_until_the_coastdown_starts___signal_shows_it():
+    # postprocessing.md §1: the first snapshot is pushed by the drive air, later ones not
+    rig = SimulatedRig("coastdown", seed=4)
+    p = rig.profile
+    coast = next(s for s in p.segments if s.kind == "coast")
+    rel = rig.scenario.drive_air_release_s
+    air = p.air(np.array([0.0, p.air_on_s + rel, coast.t0 - 1e-3, coast.t0 + rel, 100.0]))
+    assert air.tolist() == [0.0, 1.0, 1.0, 0.0, 0.0]
+    # measured mean position (LS constant term) before and after the air goes off, at
+    # nearly the same speed: the difference is the push (noise: 1σ ≈ 0.5 nm per window)
+    out = []
+    for t0 in (coast.t0 - 0.1, coast.t0 + rel + 0.01):
+        t, v, _ = window(rig, t0, 0.08)
+        tr = rig.truth(t)
+        x = rig.channels[0].to_displacement_m(v[0])
+        fit = fit_orders(x, tr.angle_rad, extra={"whirl": tr.whirl_phase_rad})
+        out.append((fit["dc"], tr.dc_m["FH"].mean()))
+    (before, want_b), (after, want_a) = out
+    assert abs(before - want_b) < 5e-9 and abs(after - want_a) < 5e-9
+    shift = rig.scenario.dc_shift_x_um[0] * 1e-6
+    push = rig.scenario.drive_air_push_um[0] * 1e-6
+    # the speed-dependent shift changes by < 1 % over 0.3 s of a τ = 50 s coast-down
+    assert (before - after) == pytest.approx(push, abs=0.02 * shift + 10e-9)
