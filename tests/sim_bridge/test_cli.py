@@ -71,3 +71,10 @@ def test_run_cli___coast_down___writes_ramp_outputs(tmp_path, capsys):
     rows = np.loadtxt(out / "ramp_1x.csv", delimiter=",", skiprows=1)
     assert rows.shape == (8, 5) and rows[0, 0] > rows[-1, 0]
     assert (out / "ramp.png").stat().st_size > 20_000
+
+
+def test_build_parser___sweep_module_present___sweep_subcommand_registered():
+    import importlib.util
+
+    has_sweep = importlib.util.find_spec("sim_bridge.sweep") is not None
+    assert ("sweep" in build_parser().format_help()) == has_sweep
