@@ -320,11 +320,7 @@ class BodeView(QtWidgets.QWidget):
         )
         self.phase.setXLink(self.amp)
         self.phase.setYRange(-330, 30)
-        self.amp_curves = {
-            r: self.amp.plot(pen=pen(r), name=r, symbol="o", symbolSize=3,
-                             symbolBrush=ROLE_COLOURS[r], symbolPen=None)
-            for r in PROBE_ROLES
-        }
+        self.amp_curves = {r: self.amp.plot(pen=pen(r, width=2), name=r) for r in PROBE_ROLES}
         self.phase_curves = {
             r: self.phase.plot(pen=None, symbol="o", symbolSize=3,
                                symbolBrush=ROLE_COLOURS[r], symbolPen=None)
