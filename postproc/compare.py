@@ -462,7 +462,7 @@ def plot_bode_overlay(sets: Sequence[BodeSet], plane: str, path: str | Path, *,
             if role not in b.phasor_m:
                 continue
             axes[0, col].plot(krpm, b.amp_um(role), label=b.label, **st)
-            axes[1, col].plot(krpm, b.phase_comp_deg[role], label=b.label, **st)
+            axes[1, col].plot(krpm, _display_phase(b.phase_comp_deg[role]), label=b.label, **st)
         if plane in b.major_m:
             axes[0, 2].plot(krpm, b.major_m[plane] * 1e6, label=b.label, **st)
         axes[1, 2].plot(krpm, b.subsync_m * 1e6, label=b.label, **st)
@@ -471,7 +471,7 @@ def plot_bode_overlay(sets: Sequence[BodeSet], plane: str, path: str | Path, *,
         axes[0, col].set_title(f"{role} ({axis}), 1X")
         axes[0, col].set_ylabel("1X amplitude (µm, 0-pk)")
         axes[1, col].set_ylabel("phase vs imbalance (deg, − = lag)")
-        axes[1, col].set_ylim(-360, 0)
+        axes[1, col].set_ylim(-360, _PHASE_LEAD_SHOWN_DEG)
         axes[1, col].set_yticks(np.arange(-360, 1, 45))
     axes[0, 2].set_title(f"{plane} plane, 1X ellipse major axis")
     axes[0, 2].set_ylabel("major axis (µm, 0-pk)")
@@ -538,6 +538,21 @@ def plot_cascades(sets: Sequence[BodeSet], role: str, path: str | Path, *,
     path = Path(path)
     fig.savefig(path, dpi=110)
     return path
+
+
+_PHASE_LEAD_SHOWN_DEG = 20.0
+
+
+def _display_phase(phase_comp_deg: np.ndarray) -> np.ndarray:
+    """Compensated phase for the plot: (−340°, 20°] instead of (−360°, 0].
+
+    Below the critical speed the true lag is a few degrees and noise can make
+    it a small lead, which (−360°, 0] would throw to the bottom of the axis;
+    shown as +5° it stays next to its neighbours.  compare.csv keeps (−360°, 0].
+    """
+    p = np.asarray(phase_comp_deg, dtype=np.float64)
+    lead = _PHASE_LEAD_SHOWN_DEG
+    return np.mod(p - lead, 360.0) - 360.0 + lead
 
 
 def _edges(c: np.ndarray) -> np.ndarray:
