@@ -225,6 +225,20 @@ def _norm(values: np.ndarray) -> LogNorm:
     return LogNorm(vmin=vmax / 1000.0, vmax=vmax)
 
 
+def _pool(freq: np.ndarray, amp: np.ndarray, max_bins: int = 900) -> tuple[np.ndarray, np.ndarray]:
+    """Max-pool spectra over groups of bins for display (a peak narrower than a pixel
+    must not vanish in the rendering); returns (bin edges, pooled amplitudes)."""
+    m = freq.size
+    k = max(int(np.ceil(m / max_bins)), 1)
+    if k == 1:
+        return _edges(freq), amp
+    n = (m // k) * k
+    pooled = np.nanmax(amp[:, :n].reshape(amp.shape[0], -1, k), axis=2) if amp.size else amp
+    df = freq[1] - freq[0]
+    edges = np.concatenate((freq[:n:k], [freq[n - 1] + df])) - 0.5 * df
+    return edges, pooled
+
+
 def _edges(v: np.ndarray) -> np.ndarray:
     if v.size == 1:
         return np.array([v[0] - 0.5, v[0] + 0.5])
@@ -243,13 +257,14 @@ def cascade_figure(cascade: Cascade, role: str, *, title: str = "") -> Figure:
     m = int(np.searchsorted(cascade.freq_hz, fmax, "right"))
     amp = cascade.amp[role][ok][order][:, :m].astype(np.float64) * 1e6
     if spd.size:
-        mesh = ax.pcolormesh(_edges(cascade.freq_hz[:m]), _edges(spd), amp, norm=_norm(amp),
+        f_edges, pooled = _pool(cascade.freq_hz[:m], amp)
+        mesh = ax.pcolormesh(f_edges, _edges(spd), pooled, norm=_norm(amp),
                              cmap="viridis", shading="flat", rasterized=True)
         fig.colorbar(mesh, ax=ax, label="amplitude (µm, 0-pk)")
         line_s = np.linspace(0, spd.max() * 1.02, 50)
         s_lab = 0.9 * spd.max()
         for o in ORDER_LINES:
-            ax.plot(o * line_s / 0.06, line_s, "--", color="white", lw=0.9)
+            ax.plot(o * line_s / 0.06, line_s, "--", color="white", lw=0.8, alpha=0.55)
             if o * s_lab / 0.06 < fmax:
                 ax.annotate(_order_label(o), (o * s_lab / 0.06, s_lab), color="white",
                             fontsize=10, fontweight="bold", ha="right", va="bottom",
@@ -260,7 +275,8 @@ def cascade_figure(cascade: Cascade, role: str, *, title: str = "") -> Figure:
     ax.set_xlim(0, fmax)
     ax.set_xlabel("frequency (Hz)")
     ax.set_ylabel("speed (krpm)")
-    ax.set_title(title or f"Cascade {ROLE_LABEL.get(role, role)} ({cascade.window} window)")
+    ax.set_title(title or f"Cascade {ROLE_LABEL.get(role, role)} ({cascade.window} window; "
+                 "colour: largest bin per pixel column)")
     return fig
 
 
@@ -280,10 +296,11 @@ def waterfall_figure(cascade: Cascade, roles: Sequence[str], *, title: str = "")
     for ax, role in zip(axes, roles, strict=False):
         amp = cascade.amp[role][:, :m].astype(np.float64) * 1e6
         if t.size:
-            mesh = ax.pcolormesh(_edges(cascade.freq_hz[:m]), _edges(t), amp, norm=norm,
+            f_edges, pooled = _pool(cascade.freq_hz[:m], amp)
+            mesh = ax.pcolormesh(f_edges, _edges(t), pooled, norm=norm,
                                  cmap="viridis", shading="flat", rasterized=True)
             for o in ORDER_LINES:
-                ax.plot(o * cascade.speed_hz, t, "--", color="white", lw=0.8)
+                ax.plot(o * cascade.speed_hz, t, "--", color="white", lw=0.8, alpha=0.55)
                 ok = np.isfinite(cascade.speed_hz) & (o * cascade.speed_hz < fmax)
                 if ok.any():
                     j = np.flatnonzero(ok)[np.argmax(cascade.speed_hz[ok])]
