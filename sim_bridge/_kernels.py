@@ -284,14 +284,22 @@ def film_newton_update(P, H, hist, ct, kt, lam, dth, dz, dH, A, Tm, mix, fs, qfo
                 xs[2] = mix[p, 0, 0] * xs[0] + mix[p, 0, 1] * xs[1]
                 xs[3] = mix[p, 1, 0] * xs[0] + mix[p, 1, 1] * xs[1]
                 w = fs * A[i, j]
-                for a in range(4):
+                for a in range(2):  # rows 2, 3 follow from rows 0, 1 through mix
                     ba = w * dH[p, i, j, a]
                     qloc[a] += ba * (P[p, i, j] - 1.0)
                     floc[a] -= ba * rhs[k, 0]
-                    for c in range(4):
-                        kloc[a, c] += ba * xs[c]
+                    kloc[a, 0] += ba * xs[0]
+                    kloc[a, 1] += ba * xs[1]
                 for c in range(4):
                     x1[p, k, c] = xs[c]
+        for a in range(2):
+            kloc[a, 2] = mix[p, 0, 0] * kloc[a, 0] + mix[p, 0, 1] * kloc[a, 1]
+            kloc[a, 3] = mix[p, 1, 0] * kloc[a, 0] + mix[p, 1, 1] * kloc[a, 1]
+        for b in range(2):
+            qloc[2 + b] = mix[p, b, 0] * qloc[0] + mix[p, b, 1] * qloc[1]
+            floc[2 + b] = mix[p, b, 0] * floc[0] + mix[p, b, 1] * floc[1]
+            for c in range(4):
+                kloc[2 + b, c] = mix[p, b, 0] * kloc[0, c] + mix[p, b, 1] * kloc[1, c]
         # map local pad coordinates to the global mechanical unknowns through the
         # (at most two) nonzeros of each row of T_p
         for a in range(4):
