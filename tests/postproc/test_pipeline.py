@@ -479,3 +479,29 @@ def test_process___recording_still_being_written___flushed_part_processed_with_w
         w.close()
     assert len(res.windows) == 3 and all(x.status == "ok" for x in res.windows)
     assert any("not closed cleanly" in m for m in res.warnings)
+
+
+def test_process___recorded_gap___continuous_windows_restart_and_snapshot_across_is_flagged(tmp_path):
+    rig = SimulatedRig(replace(SCENARIOS["dwell"], duration_s=1.0), sample_rate_hz=FS, seed=1)
+    with RecordingWriter(tmp_path / "g.h5", rig.channels, FS, source="mock") as w:
+        w.append(rig.read(0, 50_000))
+        w.add_gap(10_000, "overflow")              # 0.1 s lost
+        w.append(rig.read(60_000, 40_000))
+    status, (res,) = process_inputs([tmp_path / "g.h5"], tmp_path / "o",
+                                    ProcessOptions(figures=False), stream=io.StringIO())
+    # 50,000 samples -> 2 windows (10,000 left over), then 40,000 -> 2 windows after the gap
+    assert [(x.start, x.stop) for x in res.windows] == [(0, 20_000), (20_000, 40_000),
+                                                         (50_000, 70_000), (70_000, 90_000)]
+    assert status == 0 and res.windows[2].time_s == pytest.approx(0.7)  # gap time counted
+    with RecordingWriter(tmp_path / "s.h5", rig.channels, FS, source="mock") as w:
+        w.append(rig.read(0, 30_000))
+        w.add_gap(5_000, "overflow")
+        w.append(rig.read(35_000, 30_000))
+        w.add_snapshot(20_000, 40_000, "manual")   # spans the gap
+        w.add_snapshot(40_000, 60_000, "manual")
+    status, (res,) = process_inputs([tmp_path / "s.h5"], tmp_path / "o2",
+                                    ProcessOptions(figures=False, windows="snapshots"),
+                                    stream=io.StringIO())
+    assert status == 1
+    assert res.windows[0].status == "failed" and "gap_in_window" in res.windows[0].flags
+    assert res.windows[1].status == "ok"
