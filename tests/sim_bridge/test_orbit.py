@@ -248,3 +248,33 @@ def test_simulate_ramp___slow_coast_through_120krpm___1x_matches_constant_speed(
     Xc, _ = phasors_1x(const)
     # the ramp starts from static equilibrium at 122 krpm, as the constant run does
     assert abs(np.mean(X[-10:])) == pytest.approx(abs(Xc), rel=0.02)
+
+
+def test_film_forces___shell_row___equals_pad_radial_plus_transverse_forces():
+    """Virtual work on x_BS (∂h/∂x_BS = cos θ) must equal the spec's shell load
+    Σ_p [Q_δ,p e_r + F_trans,p e_t], F_trans = pa R² ∬ (P − 1) sin(θ − θp)."""
+    p = apply_overrides(load_config("flexible_shell_study"),
+                        ["pads.radial_stiffness_n_per_m=1e7", "solver.couette_shear=false"])
+    st = static_state(p, 80_000.0)
+    m = st.model
+    assert st.ok
+    npad, nt, nz = st.pressure.shape
+    H = st.film_m / m.clearance
+    nu = (nt - 2) * (nz - 1)
+    qf, kf, ff = np.empty(m.nq), np.empty((m.nq, m.nq)), np.empty(m.nq)
+    kn.film_newton_update(st.pressure.copy(), H, np.zeros_like(H), 0.0, m.kt, m.lam, m.dth,
+                          m.dz, m.dH, m.A, m.Tm, m.mix, m.fs, qf, kf, ff,
+                          np.empty((npad, nu)), np.empty((npad, nu, 4)))
+    thp = np.asarray(p.bearing.pivot_angles())
+    rel = m.theta - thp[:, None]
+    scale = p.gas.ambient_pressure * p.rotor.radius**2 * 2.0  # both half pads
+    w = (st.pressure - 1.0) * m.A[None]
+    q_delta = scale * np.sum(w * np.cos(rel)[:, :, None], axis=(1, 2))
+    f_trans = scale * np.sum(w * np.sin(rel)[:, :, None], axis=(1, 2))
+    er = np.stack([np.cos(thp), np.sin(thp)], axis=1)
+    et = np.stack([-np.sin(thp), np.cos(thp)], axis=1)
+    shell = (q_delta[:, None] * er + f_trans[:, None] * et).sum(axis=0)
+    np.testing.assert_allclose(qf[2:4], shell, rtol=1e-10, atol=1e-10 * np.abs(q_delta).max())
+    np.testing.assert_allclose(qf[8:12], q_delta, rtol=1e-10)
+    # and the rotor carries the opposite of the total pad load (Newton's third law)
+    np.testing.assert_allclose(qf[0:2], -shell, rtol=1e-10, atol=1e-10 * np.abs(q_delta).max())
