@@ -243,7 +243,7 @@ class Scenario:
     dc_shift_x_um: tuple[float, float] = (3.0, 2.0)
     dc_lift_y_um: tuple[float, float] = (8.0, 6.0)
     drive_air_push_um: tuple[float, float] = (2.0, -1.0)
-    drive_air_release_s: float = 0.3
+    drive_air_release_s: float = 1.0
     probe_noise_um: float = 0.15
     # tach
     tach_idle_v: float = -4.78

@@ -295,10 +295,10 @@ def test_drive_air___pushes_the_rotor_until_the_coastdown_starts___signal_shows_
         tr = rig.truth(t)
         x = rig.channels[0].to_displacement_m(v[0])
         fit = fit_orders(x, tr.angle_rad, extra={"whirl": tr.whirl_phase_rad})
-        out.append((fit["dc"], tr.dc_m["FH"].mean()))
-    (before, want_b), (after, want_a) = out
+        no_air = rig.model.dc_m(tr.speed_hz * 2 * np.pi)["FH"].mean()
+        out.append((fit["dc"], tr.dc_m["FH"].mean(), no_air))
+    (before, want_b, still_b), (after, want_a, still_a) = out
     assert abs(before - want_b) < 5e-9 and abs(after - want_a) < 5e-9
-    shift = rig.scenario.dc_shift_x_um[0] * 1e-6
+    # what changed beyond the speed-dependent shift is the push, gone after the release
     push = rig.scenario.drive_air_push_um[0] * 1e-6
-    # the speed-dependent shift changes by < 1 % over 0.3 s of a τ = 50 s coast-down
-    assert (before - after) == pytest.approx(push, abs=0.02 * shift + 10e-9)
+    assert (before - after) - (still_b - still_a) == pytest.approx(push, abs=10e-9)
