@@ -2,7 +2,7 @@
 
 >>> from sim_bridge.params import load_config
 >>> from sim_bridge.orbit import simulate_speed
->>> run = simulate_speed(load_config("rig"), 60_000.0, revs=40, keep_revs=5)
+>>> run = simulate_speed(load_config("rig"), 90_000.0, revs=40, keep_revs=5)
 >>> run.status
 'ok'
 """
