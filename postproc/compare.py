@@ -455,6 +455,7 @@ def plot_bode_overlay(sets: Sequence[BodeSet], plane: str, path: str | Path, *,
     rx, ry = PLANES[plane]
     fig = Figure(figsize=(14, 7.5), layout="constrained")
     axes = fig.subplots(2, 3, sharex=True)
+    shown: dict[int, list[np.ndarray]] = {0: [], 1: []}
     for b in sets:
         krpm = b.speed_rpm / 1000.0
         st = _style(b.label)
@@ -462,7 +463,9 @@ def plot_bode_overlay(sets: Sequence[BodeSet], plane: str, path: str | Path, *,
             if role not in b.phasor_m:
                 continue
             axes[0, col].plot(krpm, b.amp_um(role), label=b.label, **st)
-            axes[1, col].plot(krpm, _display_phase(b.phase_comp_deg[role]), label=b.label, **st)
+            phase = _display_phase(b.phase_comp_deg[role])
+            shown[col].append(phase)
+            axes[1, col].plot(krpm, phase, label=b.label, **st)
         if plane in b.major_m:
             axes[0, 2].plot(krpm, b.major_m[plane] * 1e6, label=b.label, **st)
         axes[1, 2].plot(krpm, b.subsync_m * 1e6, label=b.label, **st)
@@ -471,8 +474,9 @@ def plot_bode_overlay(sets: Sequence[BodeSet], plane: str, path: str | Path, *,
         axes[0, col].set_title(f"{role} ({axis}), 1X")
         axes[0, col].set_ylabel("1X amplitude (µm, 0-pk)")
         axes[1, col].set_ylabel("phase vs imbalance (deg, − = lag)")
-        axes[1, col].set_ylim(-360, _PHASE_LEAD_SHOWN_DEG)
-        axes[1, col].set_yticks(np.arange(-360, 1, 45))
+        lo, hi = _phase_limits(shown[col])
+        axes[1, col].set_ylim(lo, hi)
+        axes[1, col].set_yticks(np.arange(lo, hi + 1, 45 if hi - lo <= 450 else 90))
     axes[0, 2].set_title(f"{plane} plane, 1X ellipse major axis")
     axes[0, 2].set_ylabel("major axis (µm, 0-pk)")
     axes[1, 2].set_title("largest sub-synchronous peak (any probe)")
@@ -540,19 +544,31 @@ def plot_cascades(sets: Sequence[BodeSet], role: str, path: str | Path, *,
     return path
 
 
-_PHASE_LEAD_SHOWN_DEG = 20.0
-
-
 def _display_phase(phase_comp_deg: np.ndarray) -> np.ndarray:
-    """Compensated phase for the plot: (−340°, 20°] instead of (−360°, 0].
+    """Compensated phase for the plot, unwrapped along speed.
 
-    Below the critical speed the true lag is a few degrees and noise can make
-    it a small lead, which (−360°, 0] would throw to the bottom of the axis;
-    shown as +5° it stays next to its neighbours.  compare.csv keeps (−360°, 0].
+    The points are in speed order; the curve is made continuous (no 360° jumps
+    where, e.g., runout makes a low-speed "lag" a small lead) and shifted by a
+    whole number of turns so its fastest point lies in (−360°, 0].  compare.csv
+    keeps every phase in (−360°, 0].
     """
-    p = np.asarray(phase_comp_deg, dtype=np.float64)
-    lead = _PHASE_LEAD_SHOWN_DEG
-    return np.mod(p - lead, 360.0) - 360.0 + lead
+    p = np.asarray(phase_comp_deg, dtype=np.float64).copy()
+    ok = np.isfinite(p)
+    if not ok.any():
+        return p
+    p[ok] = np.degrees(np.unwrap(np.radians(p[ok])))
+    last = p[ok][-1]
+    p[ok] -= 360.0 * np.ceil(last / 360.0)  # last point into (−360, 0]
+    return p
+
+
+def _phase_limits(axes_curves: Sequence[np.ndarray]) -> tuple[float, float]:
+    vals = np.concatenate([c[np.isfinite(c)] for c in axes_curves] or [np.zeros(0)])
+    if vals.size == 0:
+        return -360.0, 0.0
+    lo = min(-360.0, 45.0 * np.floor(vals.min() / 45.0))
+    hi = max(0.0, 45.0 * np.ceil(vals.max() / 45.0))
+    return float(lo), float(hi)
 
 
 def _edges(c: np.ndarray) -> np.ndarray:

@@ -215,3 +215,12 @@ def test_postproc_cli_compare___recordings___exit_0_and_prints_written_files(
     assert main(["compare", str(tmp_path / "nope.h5"), str(inputs / "sim"), "--out",
                  str(out)]) == 2
     assert "postproc compare: error:" in capsys.readouterr().err
+
+
+def test_display_phase___runout_lead_at_low_speed___drawn_continuous_not_wrapped() -> None:
+    # (−360, 0] phases of a curve going from a 30° lead (runout) to −180°: the lead
+    # reads −330° in the table but must be drawn at +30° beside its neighbours.
+    table = np.array([-330.0, -345.0, -359.0, -10.0, -90.0, -170.0, -180.0])
+    shown = compare._display_phase(table)
+    np.testing.assert_allclose(shown, [30.0, 15.0, 1.0, -10.0, -90.0, -170.0, -180.0],
+                               atol=1e-9)
