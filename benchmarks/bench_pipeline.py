@@ -77,6 +77,46 @@ def run_once(path: Path, out: Path) -> tuple[float, float, int, float]:
         return dt, rec.duration_s, len(res.windows), cpu
 
 
+def stage_breakdown(path: Path) -> dict[str, float]:
+    """CPU seconds of each stage over all windows, the stages called one by one.
+
+    Same calls as the pipeline (read, tach, 4 × sync 1X+2X, spectra of the four
+    probes, sub-synchronous peaks); the remainder of the pipeline's time is its
+    own bookkeeping, the cascade file and the tables.
+    """
+    import numpy as np
+
+    from postproc.recording import open_recording
+    from postproc.spectra import amplitude_spectrum, subsync_peaks
+    from postproc.sync import sync_response
+    from postproc.tach import TachSettings, estimate_speed
+
+    cpu = {"read (recording.read_window)": 0.0, "tach (estimate_speed)": 0.0,
+           "sync 1X+2X x 4 probes": 0.0, "spectra x 4 probes": 0.0, "sub-sync peaks": 0.0}
+    keys = list(cpu)
+    n = int(round(0.2 * FS))
+    roles = ("FH", "FV", "RH", "RV")
+    with open_recording(path) as rec:
+        for s in range(0, rec.n_samples - n + 1, n):
+            c = time.process_time()
+            d = rec.read_window(s, s + n)
+            c1 = time.process_time()
+            est = estimate_speed(d.tach, FS, TachSettings())
+            c2 = time.process_time()
+            if est.ok and est.edges.n_revs >= 4:
+                for r in roles:
+                    sync_response(d.probes_m[r], FS, est.edges, orders=(1.0, 2.0))
+            c3 = time.process_time()
+            stack = np.stack([d.probes_m[r] for r in roles]).astype(np.float32)
+            f, a = amplitude_spectrum(stack, FS, precision="single")
+            c4 = time.process_time()
+            subsync_peaks(f, a, est.speed_hz)
+            c5 = time.process_time()
+            for k, dt in zip(keys, (c1 - c, c2 - c1, c3 - c2, c4 - c3, c5 - c4), strict=True):
+                cpu[k] += dt
+    return cpu
+
+
 def child(path: str, out: str) -> None:
     """Subprocess entry: one warm-up pass, then a tracemalloc'd pass; prints JSON."""
     run_once(Path(path), Path(out) / "warm")
@@ -120,6 +160,12 @@ def main() -> int:
     print(f"THROUGHPUT: recording duration / processing time = {dur / best:.1f}x real time (wall), "
           f"{dur / best_cpu:.1f}x (CPU time of this process, i.e. one core; the machine is "
           f"shared, so wall time includes waiting for the CPU). Best of {len(passes)}.")
+    stages = stage_breakdown(rec1)
+    print("CPU by stage (s for the whole recording; share of the best pass):")
+    for k, v in stages.items():
+        print(f"  {k:32s} {v:6.3f} s  {100 * v / best_cpu:5.1f} %")
+    rest = best_cpu - sum(stages.values())
+    print(f"  {'pipeline bookkeeping + files':32s} {rest:6.3f} s  {100 * rest / best_cpu:5.1f} %")
     ok = dur / best_cpu >= 100
     print(f"target >= 100x real time (60 s in < 0.6 s): {'PASS' if ok else 'FAIL'} "
           f"({best_cpu:.3f} s CPU for {dur:.0f} s)")
