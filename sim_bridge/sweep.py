@@ -180,6 +180,19 @@ def run_sweep(
     ------
     ValueError
         On a bad speed, ``revs``, ``keep_revs`` or ``workers`` value.
+    ConnectionError
+        When ``scheduler`` cannot be reached within ``connect_timeout_s``.
+    RuntimeError
+        When a run raises; names the speed (the other runs are cancelled).
+
+    Notes
+    -----
+    The local pool starts its workers with ``spawn``: a script that calls
+    this with more than one worker must do so under
+    ``if __name__ == "__main__":`` (each worker imports the script's module).
+    Results do not depend on the mode: every run is the same deterministic
+    function of ``(params, speed)``; the tests check local and Dask results
+    bit for bit.
     """
     speeds = [float(s) for s in speeds_rpm]
     if not speeds:

@@ -8,6 +8,7 @@ test_sweep_cli.py.
 
 from __future__ import annotations
 
+import csv
 import io
 import math
 from dataclasses import dataclass
@@ -190,3 +191,33 @@ def test_parse_speeds_krpm___range_list_and_bad_text() -> None:
     for bad in ("5:1:1", "5:10", "a:b:c", "5:10:0", "-1"):
         with pytest.raises(ValueError, match="--speeds-krpm"):
             sweep.parse_speeds_krpm(bad)
+
+
+def test_write_sweep_outputs___one_failed_run___nan_row_with_its_status_others_exact(
+    tmp_path,
+) -> None:
+    from dataclasses import replace
+
+    params = DoubleParams()
+    runs = [double_simulate(params, s, revs=30, keep_revs=12) for s in (12_000.0, 36_000.0)]
+    bad = double_simulate(params, 24_000.0, revs=30, keep_revs=12)
+    bad = replace(bad, rotor_x_m=np.full_like(bad.rotor_x_m, np.nan), status="error",
+                  message="solver diverged")
+    files = sweep.write_sweep_outputs([runs[0], bad, runs[1]], tmp_path)
+    assert {p.name for p in files} >= {"sweep.h5", "summary.csv", "bode_1X.png"}
+    with (tmp_path / "summary.csv").open(encoding="utf-8") as fh:
+        rows = list(csv.DictReader(fh))
+    assert [float(r["speed_rpm"]) for r in rows] == [12_000.0, 24_000.0, 36_000.0]
+    assert [r["status"] for r in rows] == ["ok", "error", "ok"]
+    assert rows[1]["amp_1x_x_um"] == "nan" and rows[1]["major_1x_um"] == "nan"
+    # The double's rotor is a forward circle of radius |h| (+ 1e-3 harmonics): the
+    # summary's 1X must be |h| on both axes to the estimator's 0.1 % (its 0.5X…6X
+    # model absorbs the harmonics).
+    for r, speed in zip((rows[0], rows[2]), (12_000.0, 36_000.0), strict=True):
+        ratio = speed / 60.0 / params.natural_hz
+        h = params.imbalance_m * ratio**2 / abs(complex(1 - ratio**2, 2 * params.zeta * ratio))
+        assert float(r["amp_1x_x_um"]) == pytest.approx(h * 1e6, rel=1e-3)
+        assert float(r["amp_1x_y_um"]) == pytest.approx(h * 1e6, rel=1e-3)
+        assert float(r["major_1x_um"]) == pytest.approx(h * 1e6, rel=1e-3)
+        assert r["forward"] == "True"
+        assert float(r["min_film_um"]) == pytest.approx((20e-6 - h) * 1e6, rel=1e-5)
