@@ -672,19 +672,23 @@ def coastdown_rows(result: ProcessResult) -> list[dict[str, Any]]:
     return rows
 
 
+def _identity(v: Any) -> Any:
+    return v
+
+
 def _formatter(v: Any) -> Callable[[Any], Any]:
     if isinstance(v, bool | np.bool_):
-        return lambda x: 1 if x else 0
+        return int
     if isinstance(v, float | np.floating):
         return "{:.10g}".format  # nan -> "nan", inf -> "inf"
-    return _fmt
+    return _identity  # str / int: the csv writer converts them
 
 
 def write_csv(path: Path, columns: Sequence[str], rows: Iterable[Mapping[str, Any]]) -> None:
     """Write rows (dicts) with a fixed column order; NaN as ``nan``.
 
     Each column's formatter is chosen from its first row (the tables are typed
-    by column); a cell of another type falls back to the generic one.
+    by column); a row with a cell of another type is formatted cell by cell.
     """
     it = iter(rows)
     first = next(it, None)
@@ -693,17 +697,13 @@ def write_csv(path: Path, columns: Sequence[str], rows: Iterable[Mapping[str, An
         w.writerow(columns)
         if first is None:
             return
-        fmts = [_formatter(first[c]) for c in columns]
+        pairs = [(c, _formatter(first[c])) for c in columns]
         out = []
         for r in itertools.chain((first,), it):
-            line = []
-            for c, f in zip(columns, fmts, strict=True):
-                v = r[c]
-                try:
-                    line.append(f(v))
-                except (TypeError, ValueError):
-                    line.append(_fmt(v))
-            out.append(line)
+            try:
+                out.append([f(r[c]) for c, f in pairs])
+            except (TypeError, ValueError):
+                out.append([_fmt(r[c]) for c in columns])
             if len(out) >= 4096:  # bounded buffer: memory does not grow with the table
                 w.writerows(out)
                 out.clear()
