@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import io
 import math
+import re
 from dataclasses import replace
 from pathlib import Path
 
@@ -505,3 +506,18 @@ def test_process___recorded_gap___continuous_windows_restart_and_snapshot_across
     assert status == 1
     assert res.windows[0].status == "failed" and "gap_in_window" in res.windows[0].flags
     assert res.windows[1].status == "ok"
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [(["--probes", "FH,XX"], "probes \\['XX'\\] are not among"),
+     (["--zeta", "FH"], "must look like ROLE=DEGREES"),
+     (["--figure-formats", "png,eps"], "figure formats \\['eps'\\]"),
+     (["--window-s", "0"], "window_s must be between")],
+)
+def test_cli___bad_option___exit_2_with_one_line_naming_it(tmp_path, capsys, args, message):
+    code = cli.main(["process", str(tmp_path / "x.h5"), "--out", str(tmp_path / "o"), *args])
+    assert code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("postproc process: error:")
+    assert re.search(message, err[0])
