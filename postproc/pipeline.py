@@ -1102,8 +1102,10 @@ def format_summary(result: ProcessResult) -> str:
     lines += [f"  warning: {e}" for e in result.warnings]
     fit = result.coastdown
     if fit is not None and fit.ok:
-        lines.append(f"  coast-down: tau = {fit.tau_s:.2f} ± {fit.tau_std_s:.2f} s "
+        lines.append(f"  coast-down: tau = {fit.tau_s:.3f} ± {fit.tau_std_s:.2g} s "
                      f"({fit.t0_s:.1f}-{fit.t_end_s:.1f} s)")
+    elif fit is not None:
+        lines.append(f"  coast-down: no fit ({fit.message})")
     for r, evs in result.whirl.items():
         for e in evs:
             on = " (already on at the start)" if e.open_start else ""
