@@ -121,6 +121,19 @@ def test_rigsim_sweep___summary_1x___matches_direct_fit_of_the_model_frame_run(s
     assert n_ok >= 1  # at least the 20 krpm run (gas bearings are stable at low speed)
 
 
+def test_rigsim_sweep___well_above_critical___compensated_phase_near_minus_180(sweep_out) -> None:
+    # orbit-model.md §7: well above the critical speed (~17 krpm on this rig) the rotor
+    # lags the imbalance by ~180°; through the whole chain (solver, rig frame, synthetic
+    # tach, postproc sync and ζ compensation) both probes must read ≈ −180°.  15° allows
+    # for the film's damping-induced lead that the physics leaves at 120–140 krpm.
+    _, rows = sweep_out
+    high = [r for r in rows if float(r["speed_rpm"]) >= 120_000 and r["status"] == "ok"]
+    assert high, "no stable run above 120 krpm to check"
+    for r in high:
+        for key in ("phase_comp_1x_x_deg", "phase_comp_1x_y_deg"):
+            assert float(r[key]) == pytest.approx(-180.0, abs=15.0), (r["speed_rpm"], key)
+
+
 def test_postproc_process___sweep_recording___every_window_ok_and_same_1x(sweep_out) -> None:
     from postproc.pipeline import ProcessOptions, process_inputs
 
