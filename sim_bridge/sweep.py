@@ -88,6 +88,12 @@ class ProgressBar:
         )
         return f"{text}  {last}" if last else text
 
+    def start(self) -> None:
+        """Draw the empty bar (on a terminal) before the first run finishes."""
+        if self._tty:
+            self.stream.write("\r" + self.line(0, "starting workers") + "\x1b[K")
+            self.stream.flush()
+
     def __call__(self, done: int, total: int, run: SpeedRun) -> None:
         """Report that ``done`` of ``total`` runs are finished, the last being ``run``."""
         self.done = done
@@ -223,7 +229,9 @@ def run_sweep(
 
 def _progress_fn(progress: bool | ProgressFn, total: int) -> ProgressFn:
     if progress is True:
-        return ProgressBar(total)
+        bar = ProgressBar(total)
+        bar.start()
+        return bar
     if progress is False or progress is None:
         return lambda done, total, run: None
     return progress
