@@ -40,14 +40,18 @@ def run_cli(argv: list[str]) -> int:
     return int(main(argv) or 0)
 
 
+def sweep_argv(out) -> list[str]:
+    argv = ["sweep", "rig", "--speeds-krpm", "20,120,140", "--out", str(out), "--revs", "40",
+            "--keep-revs", "12", "--no-progress"]
+    for s in SMALL:
+        argv += ["--set", s]
+    return argv
+
+
 @pytest.fixture(scope="module")
 def sweep_out(tmp_path_factory):
     out = tmp_path_factory.mktemp("sweep")
-    argv = ["sweep", "rig", "--speeds-krpm", "20,120,140", "--out", str(out), "--revs", "40",
-            "--keep-revs", "12", "--workers", "1", "--no-progress"]
-    for s in SMALL:
-        argv += ["--set", s]
-    assert run_cli(argv) == 0
+    assert run_cli([*sweep_argv(out), "--workers", "1"]) == 0
     with (out / "summary.csv").open(encoding="utf-8") as fh:
         rows = list(csv.DictReader(fh))
     return out, rows
@@ -196,3 +200,13 @@ def test_rigsim_sweep___bad_input___exit_2_with_one_line_message(
     err = capsys.readouterr().err
     assert err.startswith("rigsim sweep: error:") and message in err
     assert "Traceback" not in err
+
+
+def test_rigsim_sweep___scheduler_option___same_summary_csv_as_local_run(
+    sweep_out, dask_cluster, tmp_path
+) -> None:
+    out, _ = sweep_out
+    remote = tmp_path / "remote"
+    assert run_cli([*sweep_argv(remote), "--scheduler", dask_cluster.scheduler_address]) == 0
+    # Bitwise-equal runs (see above) give the same file, byte for byte.
+    assert (remote / "summary.csv").read_bytes() == (out / "summary.csv").read_bytes()
