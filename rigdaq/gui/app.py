@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import signal
 import sys
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -123,17 +124,21 @@ def make_window(world: World, **kwargs: Any) -> Any:
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the GUI until its window is closed; returns the exit code."""
     args = parser().parse_args(list(argv) if argv is not None else None)
-    from PySide6 import QtWidgets
+    from PySide6 import QtCore, QtWidgets
 
     app = QtWidgets.QApplication.instance() or QtWidgets.QApplication(sys.argv[:1])
     world = build_world(args)
     window = make_window(world)
+    # Ctrl+C in the terminal closes the window the normal way (engine stopped, file closed)
+    previous = signal.getsignal(signal.SIGINT)
+    signal.signal(signal.SIGINT, lambda *_: QtCore.QTimer.singleShot(0, window.close))
     window.start_acquisition(restart=False)
     window.show()
     try:
         return int(app.exec())
     finally:
         window.shutdown()
+        signal.signal(signal.SIGINT, previous)
 
 
 if __name__ == "__main__":  # pragma: no cover

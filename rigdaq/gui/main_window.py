@@ -298,7 +298,9 @@ class MainWindow(QtWidgets.QMainWindow):
         self.saving.timed_button.toggled.connect(self._timed_toggled)
         self.saving.step_button.toggled.connect(self._step_toggled)
         self.saving.browse.clicked.connect(self._browse)
-        QtGui.QShortcut(QtGui.QKeySequence("Space"), self, activated=self.save_snapshot)
+        # F9 marks a snapshot (not Space: it would fire while typing in a text field)
+        QtGui.QShortcut(QtGui.QKeySequence("F9"), self, activated=self.save_snapshot)
+        self.saving.snapshot_button.setToolTip("Mark a snapshot now (F9)")
 
         self.timer = QtCore.QTimer(self)
         self.timer.setInterval(int(refresh_ms))
