@@ -7,7 +7,9 @@ view is brought to the front in turn and measured for ``--seconds``:
 * **fps** — repaints of the view's plot canvas per second, each one showing
   new data (the sampled traces scroll at the live worker's 25 Hz; spectra,
   Bode, cascade and centerline change when a new DAQ block has been analysed);
-* **states/s** — new LiveStates copied into the view per second;
+* **states/s** — new LiveStates copied into the view per second; the history
+  views (Bode, centerline) redraw only when a point was added, so their fps is
+  the rate of new points (one per analysed DAQ block at most);
 * **GUI ms** — CPU time of the GUI thread per frame (copy + render), and the
   frame rate it would sustain with a core to itself ("sustain" = 1000 / GUI ms;
   this figure does not depend on how loaded the shared machine is);
@@ -117,6 +119,7 @@ def measure(
             counter.count = 0
             f0 = window.frames
             n0 = window.live.n_computed
+            h0 = window.live.latest().history.n_points
             threads0 = {t.id: t.user_time + t.system_time for t in proc.threads()}
             cpu0 = proc.cpu_times()
             t0 = time.perf_counter()
@@ -136,6 +139,7 @@ def measure(
             live_cpu = per_thread.get("rigdaq-live", 0.0)
             n_comp = window.live.n_computed - n0
             results["views"][name] = {
+                "hist_per_s": (window.live.latest().history.n_points - h0) / dt,
                 "fps": counter.count / dt,
                 "gui_ms_per_frame": 1e3 * gui_cpu / max(counter.count, 1),
                 "live_ms_per_state": 1e3 * live_cpu / max(n_comp, 1),
@@ -155,6 +159,10 @@ def measure(
     return results
 
 
+#: views whose content is the coast-down history: they change once per new point
+HISTORY_VIEWS = ("Bode", "Centerline")
+
+
 def _report(title: str, r: dict) -> float:
     print(title)
     print(f"  {'view':<12} {'fps':>5} {'fps/target':>10} {'states/s':>8} {'GUI ms':>7} "
@@ -165,12 +173,19 @@ def _report(title: str, r: dict) -> float:
         print(f"  {name:<12} {v['fps']:5.1f} {v['fps'] / TARGET_FPS:10.2f} "
               f"{v['states_per_s']:8.1f} {v['gui_ms_per_frame']:7.1f} {sustain:7.0f} "
               f"{v['live_ms_per_state']:7.1f} {v['cpu_pct']:6.0f}  {threads}")
-    worst = min(v["fps"] for v in r["views"].values())
+    live_views = {k: v for k, v in r["views"].items() if k not in HISTORY_VIEWS}
+    worst_name = min(live_views, key=lambda k: live_views[k]["fps"])
+    worst = live_views[worst_name]["fps"]
     worst_sustain = min(1e3 / max(v["gui_ms_per_frame"], 1e-3) for v in r["views"].values())
-    print(f"  worst view {worst:.1f} fps measured = {worst / TARGET_FPS:.2f}× the "
-          f"{TARGET_FPS:g} fps target; GUI-thread CPU per frame allows {worst_sustain:.0f} fps "
-          f"= {worst_sustain / TARGET_FPS:.1f}× target; recorded {r['recorded_s']:.1f} s, "
-          f"{r['gaps']} gaps")
+    hist = ", ".join(
+        f"{k} {r['views'][k]['fps']:.1f} fps for {r['views'][k]['hist_per_s']:.1f} new points/s"
+        for k in HISTORY_VIEWS if k in r["views"]
+    )
+    print(f"  live-signal views: worst {worst:.1f} fps ({worst_name}) = "
+          f"{worst / TARGET_FPS:.2f}× the {TARGET_FPS:g} fps target; GUI-thread CPU per frame "
+          f"allows {worst_sustain:.0f} fps = {worst_sustain / TARGET_FPS:.1f}× target (any view)")
+    print(f"  history views redraw when a point is added: {hist}")
+    print(f"  recorded {r['recorded_s']:.1f} s, {r['gaps']} gaps")
     return worst
 
 
