@@ -163,7 +163,7 @@ def dask_cluster():
         yield cluster
 
 
-def test_run_sweep___real_solver_on_dask_localcluster___bitwise_equal_to_local_run(
+def test_run_sweep___real_solver_on_dask_localcluster___equal_to_local_run_to_roundoff(
     dask_cluster,
 ) -> None:
     params = apply_overrides(load_config("rig"), SMALL)
@@ -174,14 +174,19 @@ def test_run_sweep___real_solver_on_dask_localcluster___bitwise_equal_to_local_r
     local = sweep.run_sweep(params, speeds, workers=1, **kw)
     remote = sweep.run_sweep(params, speeds, scheduler=dask_cluster.scheduler_address, **kw)
     for a, b in zip(local, remote, strict=True):
-        # Same compiled code, same inputs, same machine: a deterministic integrator
-        # must give the same bits whichever process runs it.
+        # Same inputs, same machine. Not bitwise: the fastmath kernels compiled fresh in
+        # one process and loaded from numba's cache in another are linked (inlined)
+        # differently, which reorders floating-point sums (measured: 2e-11 relative on a
+        # cold cache, 0 on a warm one). 1e-9 relative is round-off, 1e7 below the 1 %
+        # convergence tolerance of the solver; a scheduling or input error is far larger.
         assert a.speed_rpm == b.speed_rpm and a.status == b.status
         np.testing.assert_array_equal(a.t_s, b.t_s)
-        np.testing.assert_array_equal(a.rotor_x_m, b.rotor_x_m)
-        np.testing.assert_array_equal(a.rotor_y_m, b.rotor_y_m)
-        np.testing.assert_array_equal(a.pad_tilt_rad, b.pad_tilt_rad)
-        assert a.min_film_m == b.min_film_m
+        scale = np.max(np.abs(a.rotor_x_m))
+        np.testing.assert_allclose(a.rotor_x_m, b.rotor_x_m, rtol=0, atol=1e-9 * scale)
+        np.testing.assert_allclose(a.rotor_y_m, b.rotor_y_m, rtol=0, atol=1e-9 * scale)
+        np.testing.assert_allclose(a.pad_tilt_rad, b.pad_tilt_rad, rtol=0,
+                                   atol=1e-9 * np.max(np.abs(a.pad_tilt_rad)))
+        assert a.min_film_m == pytest.approx(b.min_film_m, rel=1e-9)
 
 
 @pytest.mark.parametrize(
@@ -208,5 +213,19 @@ def test_rigsim_sweep___scheduler_option___same_summary_csv_as_local_run(
     out, _ = sweep_out
     remote = tmp_path / "remote"
     assert run_cli([*sweep_argv(remote), "--scheduler", dask_cluster.scheduler_address]) == 0
-    # Bitwise-equal runs (see above) give the same file, byte for byte.
-    assert (remote / "summary.csv").read_bytes() == (out / "summary.csv").read_bytes()
+    # Runs equal to round-off (see above) give the same table: same rows, same text
+    # fields, numbers equal to 1e-9 relative.
+    def rows(path):
+        with path.open(encoding="utf-8") as fh:
+            return list(csv.DictReader(fh))
+
+    local_rows, remote_rows = rows(out / "summary.csv"), rows(remote / "summary.csv")
+    assert [list(r) for r in remote_rows] == [list(r) for r in local_rows]
+    for lr, rr in zip(local_rows, remote_rows, strict=True):
+        for key, value in lr.items():
+            try:
+                expected = float(value)
+            except ValueError:
+                assert rr[key] == value, key
+                continue
+            assert float(rr[key]) == pytest.approx(expected, rel=1e-9, abs=1e-12, nan_ok=True), key
