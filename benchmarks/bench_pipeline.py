@@ -80,40 +80,56 @@ def run_once(path: Path, out: Path) -> tuple[float, float, int, float]:
 def stage_breakdown(path: Path) -> dict[str, float]:
     """CPU seconds of each stage over all windows, the stages called one by one.
 
-    Same calls as the pipeline (read, tach, 4 × sync 1X+2X, spectra of the four
-    probes, sub-synchronous peaks); the remainder of the pipeline's time is its
-    own bookkeeping, the cascade file and the tables.
+    The same calls as the pipeline: 1 s blocks read as float32 and the probes
+    converted to metres once per block, then per 0.2 s window the tach, the
+    mean/NaN pass, one synchronous fit of the four probes (1X+2X), the spectra
+    of the four probes and the sub-synchronous peaks; the remainder of the
+    pipeline's time is its own bookkeeping, the cascade file and the tables.
     """
     import numpy as np
 
+    from postproc._kernels import to_metres, window_sums
     from postproc.recording import open_recording
     from postproc.spectra import amplitude_spectrum, subsync_peaks
-    from postproc.sync import sync_response
+    from postproc.sync import sync_response_multi
     from postproc.tach import TachSettings, estimate_speed
 
-    cpu = {"read (recording.read_window)": 0.0, "tach (estimate_speed)": 0.0,
-           "sync 1X+2X x 4 probes": 0.0, "spectra x 4 probes": 0.0, "sub-sync peaks": 0.0}
+    cpu = {"read (read_block + to_metres)": 0.0, "tach (estimate_speed)": 0.0,
+           "means/NaN (window_sums)": 0.0, "sync 1X+2X, 4 probes, one fit": 0.0,
+           "spectra x 4 probes": 0.0, "sub-sync peaks": 0.0}
     keys = list(cpu)
     n = int(round(0.2 * FS))
+    block = 5 * n
     roles = ("FH", "FV", "RH", "RV")
     with open_recording(path) as rec:
-        for s in range(0, rec.n_samples - n + 1, n):
+        chans = [rec.channel(r) for r in roles]
+        names = [c.name for c in chans] + [rec.channel("tach").name]
+        scale = np.array([1.0 / c.volts_per_m for c in chans])
+        offset = np.array([c.dc_offset_m for c in chans])
+        sums = np.empty((4, 3))
+        for b0 in range(0, rec.n_samples - n + 1, block):
             c = time.process_time()
-            d = rec.read_window(s, s + n)
-            c1 = time.process_time()
-            est = estimate_speed(d.tach, FS, TachSettings())
-            c2 = time.process_time()
-            if est.ok and est.edges.n_revs >= 4:
-                for r in roles:
-                    sync_response(d.probes_m[r], FS, est.edges, orders=(1.0, 2.0))
-            c3 = time.process_time()
-            stack = np.stack([d.probes_m[r] for r in roles]).astype(np.float32)
-            f, a = amplitude_spectrum(stack, FS, precision="single")
-            c4 = time.process_time()
-            subsync_peaks(f, a, est.speed_hz)
-            c5 = time.process_time()
-            for k, dt in zip(keys, (c1 - c, c2 - c1, c3 - c2, c4 - c3, c5 - c4), strict=True):
-                cpu[k] += dt
+            b1 = min(b0 + block, rec.n_samples)
+            raw = rec.read_block(b0, b1, np.float32, names)
+            metres = np.empty((4, b1 - b0), dtype=np.float32)
+            to_metres(raw[:4], scale, offset, metres)
+            cpu[keys[0]] += time.process_time() - c
+            for s in range(0, b1 - b0 - n + 1, n):
+                c = time.process_time()
+                x = metres[:, s:s + n]
+                est = estimate_speed(raw[4, s:s + n], FS, TachSettings())
+                c1 = time.process_time()
+                window_sums(x, 0, n, sums)
+                c2 = time.process_time()
+                if est.ok and est.edges.n_revs >= 4:
+                    sync_response_multi(x, FS, est.edges, orders=(1.0, 2.0))
+                c3 = time.process_time()
+                f, a = amplitude_spectrum(x, FS, precision="single")
+                c4 = time.process_time()
+                subsync_peaks(f, a, est.speed_hz)
+                c5 = time.process_time()
+                for k, dt in zip(keys[1:], (c1 - c, c2 - c1, c3 - c2, c4 - c3, c5 - c4), strict=True):
+                    cpu[k] += dt
     return cpu
 
 

@@ -33,6 +33,8 @@ __all__ = [
     "edge_start_py",
     "design_basis",
     "design_basis_py",
+    "design_fit",
+    "design_fit_py",
     "trigger_rises",
     "trigger_rises_py",
     "edge_refine",
@@ -41,6 +43,16 @@ __all__ = [
     "gram_py",
     "project",
     "project_py",
+    "interval_median",
+    "interval_median_py",
+    "abs_scaled",
+    "abs_scaled_py",
+    "to_metres",
+    "to_metres_py",
+    "window_sums",
+    "window_sums_py",
+    "window_rows",
+    "window_rows_py",
 ]
 
 EDGE_HALF_TAPS = 8
@@ -82,9 +94,9 @@ def _interp(yw: np.ndarray, s: float, half: int, cmv: np.ndarray, smv: np.ndarra
             sinc = 1.0
             dsinc = 0.0
         else:
-            pd = math.pi * d
-            sinc = sign * sps / pd
-            dsinc = (sign * cps * math.pi - math.pi * sinc) / pd
+            inv = 1.0 / (math.pi * d)
+            sinc = sign * sps * inv
+            dsinc = (sign * cps - sinc) * math.pi * inv
         cm = cmv[j]
         sm = smv[j]
         cosx = ca * cm + sa * sm          # cos(a d)
@@ -165,6 +177,10 @@ def edge_start_py(y: np.ndarray, k: np.ndarray, threshold: float) -> np.ndarray:
     return np.where(good, s, s_lin)
 
 
+_NEWTON_DONE = 1e-10
+"""Newton step (samples) below which :func:`edge_refine` stops iterating."""
+
+
 @njit(cache=True)
 def edge_refine(y: np.ndarray, k: np.ndarray, s0: np.ndarray, threshold: float,
                 half: int) -> np.ndarray:
@@ -228,7 +244,10 @@ def edge_refine(y: np.ndarray, k: np.ndarray, s0: np.ndarray, threshold: float,
             if dp == 0.0 or not math.isfinite(dp):
                 good = False
                 break
-            s -= (p - threshold) / dp
+            step = (p - threshold) / dp
+            s -= step
+            if abs(step) < _NEWTON_DONE:
+                break  # converged (quadratically): more steps change s by < 1e-13
         if good and math.isfinite(s) and -0.5 <= s <= 1.5:
             out[e] = s
     return out
@@ -536,3 +555,327 @@ def trigger_rises_py(y: np.ndarray, threshold: float, hysteresis: float, min_sam
     first = 1 if runs and runs[0][0] == 0 else 0
     rises = np.array([a for a, _ in runs[first:]], dtype=np.int64)
     return rises, len(runs), first, (int(runs[0][1]) if runs else -1)
+
+
+
+# --------------------------------------------------------------------------- fused fit
+
+
+_FIT_BLOCK = 512
+"""Samples of the design generated at a time by :func:`design_fit` (a multiple of
+``_FIT_ROT``; the block, ~25 rows × 256 float32 = 25 KB, stays in the L1 cache)."""
+
+_FIT_ROT = 64
+"""Samples between exact re-evaluations of the rotor-angle phasor in :func:`design_fit`
+(the neglected third difference of the angle: < 1e-9 rad over a block for a 40 s
+coast-down at 2 kHz, < 1e-7 rad for a 10 %-per-window run-up)."""
+
+
+_FIT_SUBS = _FIT_BLOCK // _FIT_ROT
+
+
+@njit(cache=True, fastmath=True)
+def _block_products(blk: np.ndarray, nb: int, m: int, rows: int, g: np.ndarray) -> None:
+    """Add ``blk[i] · blk[j]`` over the block's ``nb`` samples to ``g[i, j]``, ``i < m``, ``i <= j < rows``.
+
+    Four columns ``j`` at a time (one load of row ``i`` feeds four products;
+    ``blk`` has three zero rows after ``rows`` for the last group); float32
+    products summed in float32 over the block (8-wide SIMD), block sums added
+    in float64 -- the same scheme as :func:`gram`.
+    """
+    for i in range(m):
+        a = blk[i]
+        for j0 in range(i, rows, 4):
+            b0 = blk[j0]
+            b1 = blk[j0 + 1]
+            b2 = blk[j0 + 2]
+            b3 = blk[j0 + 3]
+            s0 = np.float32(0.0)
+            s1 = np.float32(0.0)
+            s2 = np.float32(0.0)
+            s3 = np.float32(0.0)
+            for s in range(nb):
+                v = a[s]
+                s0 += v * b0[s]
+                s1 += v * b1[s]
+                s2 += v * b2[s]
+                s3 += v * b3[s]
+            g[i, j0] += s0
+            if j0 + 1 < rows:
+                g[i, j0 + 1] += s1
+            if j0 + 2 < rows:
+                g[i, j0 + 2] += s2
+            if j0 + 3 < rows:
+                g[i, j0 + 3] += s3
+
+
+@njit(cache=True)
+def design_fit(coef: np.ndarray, tc: float, half: float, dt: float, steps: np.ndarray,
+               q: int, x: np.ndarray, g: np.ndarray) -> None:
+    """Gram matrix and projections of the default sync design, never storing the design.
+
+    The design has the rows of :func:`design_basis` (drift P0, P1, P2, then
+    ``cos, sin(steps[i] · θ / q)``; ``m = 3 + 2·len(steps)`` rows), generated
+    256 samples at a time, rounded to float32 and multiplied, while in the
+    cache, into ``g[:, :m] = B Bᵀ`` and ``g[:, m:] = B xᵀ`` for the ``k``
+    float32 signals ``x`` (``k × n``); ``g`` is float64 ``(m, m + k)``.  One
+    pass over the samples serves every probe of a window.
+
+    Differences from :func:`design_basis`, all far below the float32
+    rounding of the design (6e-8): the rotor phasor is re-evaluated exactly
+    every 64 samples (not 16), and harmonics two steps apart are reached by
+    one multiplication by ``exp(2iθ/q)``.  Plain-NumPy twin:
+    :func:`design_fit_py`.
+    """
+    m = g.shape[0]
+    k, n = x.shape
+    rows = m + k
+    scale = 2.0 / (n - 1) if n > 1 else 0.0
+    blk = np.zeros((rows + 3, _FIT_BLOCK), dtype=np.float32)
+    zr = np.empty(_FIT_BLOCK)
+    zi = np.empty(_FIT_BLOCK)
+    z2r = np.empty(_FIT_BLOCK)
+    z2i = np.empty(_FIT_BLOCK)
+    pr = np.empty(_FIT_BLOCK)
+    pi = np.empty(_FIT_BLOCK)
+    cr_ = np.empty(_FIT_SUBS)
+    ci_ = np.empty(_FIT_SUBS)
+    rr_ = np.empty(_FIT_SUBS)
+    ri_ = np.empty(_FIT_SUBS)
+    vr_ = np.empty(_FIT_SUBS)
+    vi_ = np.empty(_FIT_SUBS)
+    zt_r = np.empty((_FIT_ROT, _FIT_SUBS))
+    zt_i = np.empty((_FIT_ROT, _FIT_SUBS))
+    g[:, :] = 0.0
+    w = 2.0 * math.pi / q
+    for b0 in range(0, n, _FIT_BLOCK):
+        nb = min(_FIT_BLOCK, n - b0)
+        for s in range(nb):
+            u = (b0 + s) * scale - 1.0
+            blk[0, s] = 1.0
+            blk[1, s] = u
+            blk[2, s] = 1.5 * u * u - 0.5
+        if steps.size:
+            # the rotor phasor of the block's sub-blocks of 64 samples: each exact at its
+            # start, then rotated sample by sample; the sub-blocks' recurrences are
+            # independent and run interleaved (one dependency chain would wait on
+            # every multiplication)
+            n_sub = (nb + _FIT_ROT - 1) // _FIT_ROT
+            for c in range(n_sub):
+                a0 = b0 + c * _FIT_ROT
+                p0 = w * _cheb(coef, (a0 * dt - tc) / half)
+                p1 = w * _cheb(coef, ((a0 + 1) * dt - tc) / half)
+                p2 = w * _cheb(coef, ((a0 + 2) * dt - tc) / half)
+                d1 = p1 - p0
+                d2 = p2 - 2.0 * p1 + p0
+                cr_[c] = math.cos(p0)
+                ci_[c] = math.sin(p0)
+                rr_[c] = math.cos(d1)
+                ri_[c] = math.sin(d1)
+                vr_[c] = math.cos(d2)
+                vi_[c] = math.sin(d2)
+            for c in range(n_sub, _FIT_SUBS):
+                cr_[c] = ci_[c] = rr_[c] = ri_[c] = vr_[c] = vi_[c] = 0.0
+            for s in range(_FIT_ROT):
+                for c in range(_FIT_SUBS):
+                    cr = cr_[c]
+                    ci = ci_[c]
+                    rr = rr_[c]
+                    ri = ri_[c]
+                    zt_r[s, c] = cr
+                    zt_i[s, c] = ci
+                    cr_[c] = cr * rr - ci * ri
+                    ci_[c] = cr * ri + ci * rr
+                    rr_[c] = rr * vr_[c] - ri * vi_[c]
+                    ri_[c] = rr * vi_[c] + ri * vr_[c]
+            for c in range(n_sub):
+                for s in range(_FIT_ROT):
+                    j = c * _FIT_ROT + s
+                    if j < nb:
+                        zr[j] = zt_r[s, c]
+                        zi[j] = zt_i[s, c]
+            for s in range(nb):
+                pr[s] = 1.0
+                pi[s] = 0.0
+                z2r[s] = zr[s] * zr[s] - zi[s] * zi[s]
+                z2i[s] = 2.0 * zr[s] * zi[s]
+            m_done = 0
+            for i in range(steps.size):
+                while m_done < steps[i]:
+                    if steps[i] - m_done >= 2:
+                        for s in range(nb):
+                            a = pr[s]
+                            b = pi[s]
+                            pr[s] = a * z2r[s] - b * z2i[s]
+                            pi[s] = a * z2i[s] + b * z2r[s]
+                        m_done += 2
+                    else:
+                        for s in range(nb):
+                            a = pr[s]
+                            b = pi[s]
+                            pr[s] = a * zr[s] - b * zi[s]
+                            pi[s] = a * zi[s] + b * zr[s]
+                        m_done += 1
+                row = 3 + 2 * i
+                for s in range(nb):
+                    blk[row, s] = pr[s]
+                    blk[row + 1, s] = pi[s]
+        for c in range(k):
+            for s in range(nb):
+                blk[m + c, s] = x[c, b0 + s]
+        if nb < _FIT_BLOCK:
+            blk[:, nb:] = 0.0
+        _block_products(blk, nb, m, rows, g)
+    for i in range(m):
+        for j in range(i):
+            g[i, j] = g[j, i]
+
+
+def design_fit_py(coef: np.ndarray, tc: float, half: float, dt: float, steps: np.ndarray,
+                  q: int, x: np.ndarray, g: np.ndarray) -> None:
+    """Plain-NumPy twin of :func:`design_fit` (the whole design, float64 products)."""
+    m = g.shape[0]
+    basis = np.empty((m, x.shape[1]))
+    design_basis_py(coef, tc, half, dt, steps, q, basis)
+    g[:, :m] = basis @ basis.T
+    g[:, m:] = basis @ np.asarray(x, dtype=np.float64).T
+
+
+# --------------------------------------------------------------------------- window preparation
+
+
+@njit(cache=True)
+def to_metres(raw: np.ndarray, scale: np.ndarray, offset: np.ndarray, out: np.ndarray) -> None:
+    """``out[c] = raw[c] · scale[c] + offset[c]`` in float64, stored in ``out``'s dtype.
+
+    The probe conversion of a whole block of raw float32 samples in one pass
+    (``scale = 1 / volts_per_m``, ``offset = dc_offset_m``; see
+    :meth:`postproc.model.ChannelInfo.to_displacement_m`).
+    """
+    k, n = raw.shape
+    for c in range(k):
+        a = scale[c]
+        b = offset[c]
+        for s in range(n):
+            out[c, s] = raw[c, s] * a + b
+
+
+def to_metres_py(raw: np.ndarray, scale: np.ndarray, offset: np.ndarray, out: np.ndarray) -> None:
+    """Plain-NumPy twin of :func:`to_metres`."""
+    out[:] = np.asarray(raw, dtype=np.float64) * scale[:, None] + offset[:, None]
+
+
+_SUM_FLAGS = {"reassoc", "contract"}
+"""fastmath flags for the plain sums: reordering lets them vectorise; no ``nnan``/``ninf``
+(NaN must still propagate and be detected)."""
+
+
+@njit(cache=True, fastmath=_SUM_FLAGS)
+def _row_sum(x: np.ndarray, c: int, a: int, b: int) -> float:
+    tot = 0.0
+    for s in range(a, b):
+        tot += np.float64(x[c, s])
+    return tot
+
+
+@njit(cache=True)
+def window_sums(x: np.ndarray, i0: int, i1: int, out: np.ndarray) -> None:
+    """Per row of ``x``: ``out[c] = (sum, sum of [i0, i1), number of NaN samples)``, float64 sums.
+
+    One pass gives the mean position over the window and over whole
+    revolutions, and the NaN check (a NaN makes the sums NaN; the NaNs are
+    counted only then).
+    """
+    k, n = x.shape
+    a = min(max(i0, 0), n)
+    b = min(max(i1, a), n)
+    for c in range(k):
+        part = _row_sum(x, c, a, b)
+        tot = _row_sum(x, c, 0, a) + part + _row_sum(x, c, b, n)
+        n_nan = 0
+        if tot != tot:
+            for s in range(n):
+                v = x[c, s]
+                if v != v:
+                    n_nan += 1
+        out[c, 0] = tot
+        out[c, 1] = part
+        out[c, 2] = n_nan
+
+
+def window_sums_py(x: np.ndarray, i0: int, i1: int, out: np.ndarray) -> None:
+    """Plain-NumPy twin of :func:`window_sums`."""
+    xx = np.asarray(x, dtype=np.float64)
+    out[:, 0] = xx.sum(axis=1)
+    a = min(max(i0, 0), xx.shape[1])
+    out[:, 1] = xx[:, a:max(i1, a)].sum(axis=1)
+    out[:, 2] = np.isnan(xx).sum(axis=1)
+
+
+@njit(cache=True, fastmath=True)
+def abs_scaled(spec: np.ndarray, scale: float, out: np.ndarray) -> None:
+    """``out = |spec| · scale`` for a complex64 spectrum (rows × bins), float32 result.
+
+    ``np.abs`` of complex64 goes through ``hypot`` (overflow-safe, ~6× slower);
+    amplitude spectra of metres or volts are nowhere near float32's range.
+    """
+    k, m = spec.shape
+    sc = np.float32(scale)
+    for c in range(k):
+        for j in range(m):
+            v = spec[c, j]
+            out[c, j] = np.sqrt(v.real * v.real + v.imag * v.imag) * sc
+
+
+def abs_scaled_py(spec: np.ndarray, scale: float, out: np.ndarray) -> None:
+    """Plain-NumPy twin of :func:`abs_scaled`."""
+    out[:] = np.abs(spec) * np.float32(scale)
+
+
+# --------------------------------------------------------------------------- tach edge cleaning
+
+
+@njit(cache=True)
+def interval_median(times: np.ndarray, tol: float) -> tuple[float, bool]:
+    """Median of the intervals between ``times`` and whether all lie within ``(1 ± tol)`` of it.
+
+    The fast path of the tach edge cleaning (no missing, no extra pulse) in one
+    call; ``times`` has at least two entries.
+    """
+    d = np.diff(times)
+    period = np.median(d)
+    regular = True
+    lo = (1.0 - tol) * period
+    hi = (1.0 + tol) * period
+    for v in d:
+        if not (v > lo and v < hi):
+            regular = False
+            break
+    return period, regular
+
+
+def interval_median_py(times: np.ndarray, tol: float) -> tuple[float, bool]:
+    """Plain-NumPy twin of :func:`interval_median` (the ratio test of the old code)."""
+    d = np.diff(times)
+    period = float(np.median(d))
+    ratio = d / period
+    return period, bool(np.all((ratio > 1.0 - tol) & (ratio < 1.0 + tol)))
+
+
+@njit(cache=True, fastmath=_SUM_FLAGS)
+def window_rows(x: np.ndarray, w: np.ndarray, out: np.ndarray, means: np.ndarray) -> None:
+    """``out[c] = x[c] · w`` (float32) and ``means[c]`` = mean of ``x[c]`` (float64 sum), one pass."""
+    k, n = x.shape
+    for c in range(k):
+        tot = 0.0
+        for s in range(n):
+            v = x[c, s]
+            tot += v
+            out[c, s] = v * w[s]
+        means[c] = tot / n
+
+
+def window_rows_py(x: np.ndarray, w: np.ndarray, out: np.ndarray, means: np.ndarray) -> None:
+    """Plain-NumPy twin of :func:`window_rows`."""
+    out[:] = x * w
+    means[:] = np.asarray(x, dtype=np.float64).mean(axis=1)

@@ -111,6 +111,7 @@ from typing import Any, Literal, TextIO
 
 import numpy as np
 
+from postproc._kernels import to_metres, window_sums
 from postproc.baseline import (
     DEFAULT_TOLERANCE_RPM,
     BaselineMatch,
@@ -119,7 +120,7 @@ from postproc.baseline import (
 )
 from postproc.centerline import PLANES, Centerline, centerline
 from postproc.coastdown import CoastdownFit, fit_coastdown
-from postproc.model import PROBE_ROLES
+from postproc.model import PROBE_ROLES, Snapshot, SnapshotData
 from postproc.orbit import ellipse_from_phasors
 from postproc.phase import compensate_phase_deg, zeta_from_text
 from postproc.recording import Recording, open_recording
@@ -130,11 +131,13 @@ from postproc.spectra import (
     subsync_peaks,
     whirl_events,
 )
-from postproc.sync import sync_response
+from postproc.sync import sync_response_multi
 from postproc.tach import TachSettings, estimate_speed
 
 Method = Literal["default", "thesis"]
 WindowMode = Literal["auto", "snapshots", "continuous"]
+
+_NAN_C = complex(math.nan, math.nan)
 
 FAIL_FLAGS = frozenset(
     {"no_tach_channel", "no_speed", "stuck_tach", "too_few_revs", "gap_in_window", "clipped",
@@ -390,8 +393,14 @@ def analyse_window(
     roles: Sequence[str],
     *,
     speed_est: Any = None,
+    probes: np.ndarray | None = None,
 ) -> tuple[WindowResult, dict[str, np.ndarray] | None, np.ndarray | None]:
-    """Process one window; returns the result, the spectra by role and their frequencies."""
+    """Process one window; returns the result, the spectra by role and their frequencies.
+
+    ``probes`` may give the probe samples in metres as one ``(len(roles), n)``
+    float32 array in ``roles`` order (the block reader's view); otherwise
+    they are stacked from ``data.probes_m``.
+    """
     fs = data.sample_rate_hz
     n = data.n_samples
     time_s = data.t0_s + 0.5 * n / fs
@@ -413,26 +422,34 @@ def analyse_window(
         can_sync = False
 
     chans: dict[str, ChannelResult] = {}
-    stack = np.empty((len(roles), n), dtype=np.float32)
-    nan_rows = np.zeros(len(roles), dtype=bool)
+    k_roles = len(roles)
+    if probes is None:
+        stack = np.empty((k_roles, n), dtype=np.float32)
+        for k, role in enumerate(roles):
+            stack[k] = data.probes_m[role]
+    else:
+        stack = probes
+    # mean over whole revolutions: a non-integer number of them biases the mean by up
+    # to A/(π·revs) of the 1X amplitude A (0.1 µm at the critical speed)
+    i0 = i1 = 0
+    if edges is not None and edges.n_edges >= 2:
+        i0 = int(math.ceil(edges.times_s[0] * fs))
+        i1 = int(math.ceil(edges.times_s[-1] * fs))
+    sums = np.empty((k_roles, 3))
+    window_sums(stack, i0, i1, sums)  # one pass: both means and the NaN count
+    nan_rows = np.zeros(k_roles, dtype=bool)
+    fit_rows: list[int] = []
     for k, role in enumerate(roles):
-        x = data.probes_m[role]
         cflags: list[str] = []
         cmsg = ""
-        mean = float(x.mean())  # NaN if any sample is NaN: one pass for both
+        mean = float(sums[k, 0]) / n
         if not math.isfinite(mean):
-            n_nan = int(np.count_nonzero(np.isnan(x)))
             cflags.append("nan_samples")
-            cmsg = f"{n_nan} NaN sample(s)"
+            cmsg = f"{int(sums[k, 2])} NaN sample(s)"
             nan_rows[k] = True
             mean = math.nan
-        elif edges is not None and edges.n_edges >= 2:
-            # mean over whole revolutions: a non-integer number of them biases the mean by up
-            # to A/(π·revs) of the 1X amplitude A (0.1 µm at the critical speed)
-            i0 = int(math.ceil(edges.times_s[0] * fs))
-            i1 = int(math.ceil(edges.times_s[-1] * fs))
-            if i1 - i0 >= 2:
-                mean = float(x[i0:i1].mean())
+        elif i1 - i0 >= 2:
+            mean = float(sums[k, 1]) / (i1 - i0)
         raw = data.raw_v.get(role)
         if raw is not None and (raw.max() >= options.clip_v or raw.min() <= -options.clip_v):
             n_clip = int(np.count_nonzero(np.abs(raw) >= options.clip_v))
@@ -440,20 +457,26 @@ def analyse_window(
             rail = f"{n_clip} sample(s) at the ±{options.clip_v:g} V rail"
             cmsg = "; ".join(filter(None, [cmsg, rail]))
             mean = math.nan  # a clipped signal's mean is not the rotor position
-        phasors = {o: complex(math.nan, math.nan) for o in options.orders}
         if can_sync and not cflags:
-            res = sync_response(x, fs, edges, orders=options.orders, method=options.method)
+            fit_rows.append(k)
+        chans[role] = ChannelResult(role, dict.fromkeys(options.orders, _NAN_C), cflags, mean,
+                                    message=cmsg)
+    if fit_rows:
+        sel = stack if len(fit_rows) == k_roles else stack[fit_rows]
+        results = sync_response_multi(sel, fs, edges, orders=options.orders,
+                                      method=options.method)
+        for k, res in zip(fit_rows, results, strict=True):
+            c = chans[roles[k]]
             if res.ok:
-                phasors = {o: complex(res.phasors[o].complex) for o in options.orders}
+                c.phasors = {o: res.phasors[o].complex for o in options.orders}
             else:
-                cflags.append("sync_failed")
-                cmsg = res.message
-        stack[k] = x
-        chans[role] = ChannelResult(role, phasors, cflags, mean, message=cmsg)
+                c.flags.append("sync_failed")
+                c.message = res.message
 
     spectra = freq = None
     if roles:
         if nan_rows.any():
+            stack = stack.copy()
             stack[nan_rows] = 0.0
         freq, amp = amplitude_spectrum(stack, fs, window="hann", precision="single")
         if nan_rows.any():
@@ -472,6 +495,74 @@ def analyse_window(
         edges_s=None if edges is None else edges.times_s,
     )
     return win_res, spectra, freq
+
+
+class _BlockReader:
+    """Windows served from blocks of about a second read at once (``Recording.read_block``).
+
+    One h5py read per channel per block (float32, as stored), the probes
+    converted to metres once per block (float32, :func:`postproc._kernels.to_metres`);
+    a window is a view into the block.  Memory: two block-sized arrays
+    (~4 MB for 5 channels at 100 kS/s), whatever the recording's length.
+    Recordings whose probes are neither volts nor metres go through
+    :meth:`Recording.read_window` (which names the problem).
+    """
+
+    BLOCK_S = 1.0
+
+    def __init__(self, rec: Recording, roles: Sequence[str], window_samples: int) -> None:
+        self.rec = rec
+        self.roles = tuple(roles)
+        by_role = {}
+        for ch in rec.channels:          # the last channel of a role wins, as in read_window
+            if ch.is_probe:
+                by_role[ch.role] = ch
+        self.probe_ch = [by_role[r] for r in self.roles]
+        self.tach_ch = next((c for c in rec.channels if c.role == "tach"), None)
+        self.fast = all(c.raw_units in ("V", "m") for c in self.probe_ch)
+        self.names = [c.name for c in self.probe_ch] + ([self.tach_ch.name] if self.tach_ch else [])
+        self.scale = np.array([1.0 / c.volts_per_m if c.raw_units == "V" else 1.0
+                               for c in self.probe_ch])
+        self.offset = np.array([c.dc_offset_m for c in self.probe_ch])
+        per = max(int(self.BLOCK_S * rec.sample_rate_hz) // window_samples, 1)
+        self.block = per * window_samples
+        self.b0 = self.b1 = 0
+        self.raw = self.metres = np.zeros((0, 0), dtype=np.float32)
+
+    def _load(self, start: int, stop: int) -> None:
+        stop = max(stop, min(start + self.block, self.rec.n_samples))
+        self.raw = self.rec.read_block(start, stop, np.float32, self.names)
+        k = len(self.probe_ch)
+        self.metres = np.empty((k, stop - start), dtype=np.float32)
+        to_metres(self.raw[:k], self.scale, self.offset, self.metres)
+        self.b0, self.b1 = start, stop
+
+    def window(self, win: _Window) -> tuple[Any, np.ndarray | None]:
+        """(SnapshotData with float32 views, probes ``(len(roles), n)`` in metres or None)."""
+        rec = self.rec
+        if not self.fast:
+            data = (rec.read_snapshot(win.snapshot) if win.snapshot >= 0
+                    else rec.read_window(win.start, win.stop))
+            return data, None
+        if not (self.b0 <= win.start and win.stop <= self.b1):
+            self._load(win.start, win.stop)
+        a, b = win.start - self.b0, win.stop - self.b0
+        raw = self.raw[:, a:b]
+        probes = self.metres[:, a:b]
+        snap = rec.snapshots[win.snapshot] if win.snapshot >= 0 else Snapshot(win.start, win.stop,
+                                                                               "manual")
+        k = len(self.probe_ch)
+        data = SnapshotData(
+            index=win.snapshot, snapshot=snap, sample_rate_hz=rec.sample_rate_hz,
+            t0_s=float(rec.time_at(win.start)) if rec.gaps else win.start / rec.sample_rate_hz,
+            probes_m={r: probes[i] for i, r in enumerate(self.roles)},
+            tach=raw[k] if self.tach_ch is not None else None,
+            tach_units=self.tach_ch.raw_units if self.tach_ch is not None else "",
+            raw_v={r: raw[i] for i, (r, c) in enumerate(zip(self.roles, self.probe_ch, strict=True))
+                   if c.raw_units == "V"},
+            gaps=tuple(g for g in rec.gaps if win.start < g.index < win.stop),
+        )
+        return data, probes
 
 
 def _orbit_window(data: Any, wres: WindowResult) -> dict[str, Any]:
@@ -710,6 +801,111 @@ def write_csv(path: Path, columns: Sequence[str], rows: Iterable[Mapping[str, An
         w.writerows(out)
 
 
+_F10 = "{:.10g}".format
+
+
+def _write_cells(path: Path, columns: Sequence[str], rows: Iterable[Sequence[Any]]) -> None:
+    """Write rows already formatted (str/int cells), 4096 at a time (bounded memory)."""
+    with open(path, "w", newline="", encoding="utf-8") as fh:
+        w = csv.writer(fh)
+        w.writerow(columns)
+        it = iter(rows)
+        while True:
+            chunk = list(itertools.islice(it, 4096))
+            if not chunk:
+                break
+            w.writerows(chunk)
+
+
+def _sync_cells(result: ProcessResult) -> Iterator[tuple[Any, ...]]:
+    """The rows of :func:`sync_rows`, formatted as :func:`write_csv` formats them."""
+    orders = result.options.orders
+    orders_txt = [_F10(o) for o in orders]
+    method = result.options.method
+    for w in result.windows:
+        t_txt = _F10(w.time_s)
+        s_txt = _F10(w.speed_rpm)
+        for role in result.roles:
+            c = w.channels[role]
+            flag = _flag_text(w.flags + c.flags, "; ".join(filter(None, [w.message, c.message])))
+            zeta = result.zeta_deg[role]
+            for o, o_txt in zip(orders, orders_txt, strict=True):
+                p = c.phasors[o]
+                ph = _phase_deg(p)
+                yield (w.index, t_txt, s_txt, role, o_txt, _F10(abs(p) * 1e6), _F10(ph),
+                       _F10(_comp_deg(ph, zeta)), method, w.n_revs, w.status, flag)
+
+
+def _ellipses(px: np.ndarray, py: np.ndarray) -> tuple[np.ndarray, ...]:
+    """:func:`postproc.orbit.ellipse_from_phasors` over arrays: (major, minor, precession, angle)."""
+    x_amp, y_amp = np.abs(px), np.abs(py)
+    phx, phy = np.angle(px), np.angle(py)
+    xc = x_amp * np.cos(phx)
+    xs = -x_amp * np.sin(phx)
+    yc = y_amp * np.cos(phy)
+    ys = -y_amp * np.sin(phy)
+    a = (xc * xc + yc * yc + xs * xs + ys * ys) / 2.0
+    b = (xc * xc + yc * yc - xs * xs - ys * ys) / 2.0
+    c = xc * xs + yc * ys
+    r = np.hypot(b, c)
+    major = np.sqrt(a + r)
+    minor = np.sqrt(np.maximum(a - r, 0.0))
+    prec = xc * ys - xs * yc
+    t = 0.5 * np.arctan2(c, b)
+    ex = xc * np.cos(t) + xs * np.sin(t)
+    ey = yc * np.cos(t) + ys * np.sin(t)
+    ang = np.where(major > 0, np.arctan2(ey, ex), 0.0)
+    ang = np.where(ang > np.pi / 2, ang - np.pi, np.where(ang <= -np.pi / 2, ang + np.pi, ang))
+    return major, minor, prec, ang
+
+
+def _major_cells(result: ProcessResult) -> Iterator[tuple[Any, ...]]:
+    """The rows of :func:`major_rows`, formatted as :func:`write_csv` formats them."""
+    orders = result.options.orders
+    orders_txt = [_F10(o) for o in orders]
+    planes = [(pl, rx, ry) for pl, (rx, ry) in PLANES.items()
+              if rx in result.roles and ry in result.roles]
+    for _pl, rx, ry in planes:
+        if not all(rx in w.channels and ry in w.channels for w in result.windows):
+            planes = []  # unusual windows: the general (slow) path
+            break
+    if not planes and any(rx in w.channels and ry in w.channels
+                          for w in result.windows for rx, ry in PLANES.values()):
+        for r in major_rows(result):
+            yield tuple(_fmt(r[c]) if not isinstance(r[c], str) else r[c] for c in MAJOR_COLUMNS)
+        return
+    # every (window, plane, order) ellipse in one vectorised pass
+    nw, no = len(result.windows), len(orders)
+    px = np.array([[[w.channels[rx].phasors[o] for o in orders] for _, rx, _ in planes]
+                   for w in result.windows], dtype=np.complex128).reshape(nw, len(planes), no)
+    py = np.array([[[w.channels[ry].phasors[o] for o in orders] for _, _, ry in planes]
+                   for w in result.windows], dtype=np.complex128).reshape(nw, len(planes), no)
+    finite = np.isfinite(px.real) & np.isfinite(px.imag) & np.isfinite(py.real) & np.isfinite(py.imag)
+    with np.errstate(invalid="ignore"):
+        major, minor, prec, ang = _ellipses(px, py)
+    major_um = (major * 1e6).tolist()
+    minor_um = (minor * 1e6).tolist()
+    ang_deg = np.degrees(ang).tolist()
+    scale = major * major
+    line = (scale == 0) | (np.abs(prec) <= 1e-12 * scale)
+    direction = np.where(line, "line", np.where(prec > 0, "forward", "backward")).tolist()
+    fin = finite.tolist()
+    nan_txt = _F10(math.nan)
+    for i, w in enumerate(result.windows):
+        t_txt = _F10(w.time_s)
+        s_txt = _F10(w.speed_rpm)
+        for j, (pl, rx, ry) in enumerate(planes):
+            cx, cy = w.channels[rx], w.channels[ry]
+            flag = _flag_text(w.flags + cx.flags + cy.flags, w.message)
+            for k, o_txt in enumerate(orders_txt):
+                if fin[i][j][k]:
+                    vals = (_F10(major_um[i][j][k]), _F10(minor_um[i][j][k]), direction[i][j][k],
+                            _F10(ang_deg[i][j][k]))
+                else:
+                    vals = (nan_txt, nan_txt, "", nan_txt)
+                yield (w.index, t_txt, s_txt, pl, o_txt, *vals, flag)
+
+
 def read_csv(path: str | Path) -> list[dict[str, str]]:
     """Read a table written by :func:`write_csv` (strings; convert as needed)."""
     with open(path, newline="", encoding="utf-8") as fh:
@@ -922,6 +1118,7 @@ def process_recording(
         result.errors.append(
             f"no window to process: {rec.n_samples} samples, {len(rec.snapshots)} snapshots, "
             f"window {options.window_s:g} s")
+    reader = _BlockReader(rec, roles, max(int(round(options.window_s * rec.sample_rate_hz)), 2))
     writer: CascadeWriter | None = None
     n_bins = -1
     odd_length = False
@@ -941,12 +1138,9 @@ def process_recording(
                             continue
                         if math.isfinite(s_rpm):
                             last_kept_rpm = s_rpm
-                if win.snapshot >= 0:
-                    data = rec.read_snapshot(win.snapshot)
-                else:
-                    data = rec.read_window(win.start, win.stop)
+                data, probes = reader.window(win)
                 wres, spectra, freq = analyse_window(data, win, options, tach, roles,
-                                                     speed_est=speed_est)
+                                                     speed_est=speed_est, probes=probes)
                 if spectra is not None and out_dir is not None:
                     if writer is None:
                         writer = CascadeWriter(Path(out_dir) / "spectra.h5", freq, roles,
@@ -1008,8 +1202,11 @@ def write_outputs(result: ProcessResult, out_dir: str | Path) -> list[Path]:
         write_csv(out / name, cols, rows)
         files.append(out / name)
 
-    table("sync.csv", SYNC_COLUMNS, sync_rows(result))
-    table("major_axis.csv", MAJOR_COLUMNS, major_rows(result))  # generators: streamed
+    # the two long tables as tuples of formatted cells (same text as write_csv(sync_rows(...)))
+    _write_cells(out / "sync.csv", SYNC_COLUMNS, _sync_cells(result))
+    files.append(out / "sync.csv")
+    _write_cells(out / "major_axis.csv", MAJOR_COLUMNS, _major_cells(result))
+    files.append(out / "major_axis.csv")
     table("centerline.csv", CENTERLINE_COLUMNS, centerline_rows(result))
     table("subsync.csv", SUBSYNC_COLUMNS, subsync_rows(result))
     table("coastdown.csv", COASTDOWN_COLUMNS, coastdown_rows(result))

@@ -557,6 +557,22 @@ class Recording:
             row[:] = by_name[ch.name][start:stop]
         return out
 
+    def read_block(self, start: int, stop: int, dtype: Any = np.float32,
+                   names: Sequence[str] | None = None) -> np.ndarray:
+        """Raw samples ``[start, stop)`` of the named channels (all by default) as ``dtype``.
+
+        The fast path for batch processing: one read per channel straight
+        into the result, in the stored float32 by default (no conversion);
+        read a second or two at a time and slice windows out of it.
+        """
+        self._check_range(start, stop)
+        chans = self.channels if names is None else [self.channel(n) for n in names]
+        out = np.empty((len(chans), stop - start), dtype=dtype)
+        by_name = {c.name: ds for c, ds in zip(self.channels, self._datasets, strict=True)}
+        for row, ch in zip(out, chans, strict=True):
+            row[:] = by_name[ch.name][start:stop]
+        return out
+
     def read_window(self, start: int, stop: int, *, _snapshot: Snapshot | None = None,
                     _index: int = -1) -> SnapshotData:
         """Converted samples of any index range (see :meth:`read_snapshot`)."""

@@ -25,6 +25,7 @@ file (``spectra.h5``) so memory does not grow with the recording.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -34,6 +35,8 @@ from typing import Literal
 import numpy as np
 import scipy.fft
 import scipy.signal
+
+from postproc._kernels import abs_scaled, window_rows
 
 Window = Literal["hann", "flattop", "rect"]
 _WINDOWS: tuple[str, ...] = ("hann", "flattop", "rect")
@@ -72,6 +75,19 @@ def _window_spectrum(name: str, n: int) -> tuple[np.ndarray, np.ndarray]:
             _wspec_cache.clear()
         _wspec_cache[key] = hit
     return hit
+
+
+@functools.lru_cache(maxsize=16)
+def _single_window(name: str, n: int) -> tuple[np.ndarray, float, np.ndarray, np.ndarray]:
+    """float32 window, its amplitude gain ``2 / Σw``, and its non-zero spectrum bins (complex64)."""
+    w = _window(name, n)
+    wk, wspec = _window_spectrum(name, n)
+    return w.astype(np.float32), 2.0 / float(w.sum()), wk, wspec.astype(np.complex64)
+
+
+@functools.lru_cache(maxsize=16)
+def _rfftfreq(n: int, fs: float) -> np.ndarray:
+    return scipy.fft.rfftfreq(n, 1.0 / fs)
 
 
 def amplitude_spectrum(
@@ -125,6 +141,22 @@ def amplitude_spectrum(
     n = x.shape[axis]
     if n < 2:
         raise ValueError(f"amplitude_spectrum needs at least 2 samples along axis {axis}, got {n}")
+    if dtype == np.float32 and x.ndim == 2 and axis in (-1, 1):
+        # float32 rows (the batch cascade): window and mean in one compiled pass,
+        # |.| without hypot, window/frequencies cached
+        w32, gain, wk, wspec32 = _single_window(window, n)
+        xw = np.empty(x.shape, dtype=np.float32)
+        row_mean = np.empty(x.shape[0])
+        window_rows(x, w32, xw, row_mean)
+        spec = scipy.fft.rfft(xw, axis=-1, overwrite_x=True, workers=1)
+        if detrend:
+            spec[:, wk] -= row_mean.astype(np.float32)[:, None] * wspec32
+        amp = np.empty(spec.shape, dtype=np.float32)
+        abs_scaled(spec, gain, amp)
+        amp[:, 0] *= 0.5
+        if n % 2 == 0:
+            amp[:, -1] *= 0.5
+        return _rfftfreq(n, float(fs)).copy(), amp
     w = _window(window, n).astype(dtype, copy=False)
     shape = [1] * x.ndim
     shape[axis] = n
@@ -425,7 +457,7 @@ class CascadeWriter:
         self.n_rows = 0
         self._chunk_rows = max(int(chunk_rows), 1)
         self._buf_meta: list[tuple[int, float, float]] = []
-        self._buf: dict[str, list[np.ndarray]] = {r: [] for r in self.roles}
+        self._buf = {r: np.empty((self._chunk_rows, self._m), dtype=np.float32) for r in self.roles}
 
     def append(self, snapshot: int, time_s: float, speed_hz: float,
                amp: Mapping[str, np.ndarray]) -> None:
@@ -434,13 +466,11 @@ class CascadeWriter:
         Rows are buffered ``chunk_rows`` at a time (bounded memory) and written
         in one go; :meth:`close` writes the rest.
         """
+        i = len(self._buf_meta)
         self._buf_meta.append((snapshot, time_s, speed_hz))
         for r in self.roles:
             row = amp.get(r)
-            self._buf[r].append(
-                np.full(self._m, np.nan, np.float32) if row is None
-                else np.asarray(row[: self._m], dtype=np.float32)
-            )
+            self._buf[r][i] = np.nan if row is None else row[: self._m]
         if len(self._buf_meta) >= self._chunk_rows:
             self._write()
 
@@ -456,8 +486,7 @@ class CascadeWriter:
             d[n0:n1] = meta[:, col]
         for r, d in self._amp.items():
             d.resize((n1, self._m))
-            d[n0:n1, :] = np.stack(self._buf[r])
-            self._buf[r].clear()
+            d[n0:n1, :] = self._buf[r][:k]
         self._buf_meta.clear()
         self.n_rows = n1
 

@@ -89,7 +89,7 @@ from typing import Literal
 import numpy as np
 from scipy import signal
 
-from postproc._kernels import design_basis, gram, project
+from postproc._kernels import design_basis, design_fit, gram, project
 from postproc.tach import TachEdges
 
 __all__ = [
@@ -97,6 +97,7 @@ __all__ = [
     "OrderPhasor",
     "SyncResult",
     "sync_response",
+    "sync_response_multi",
     "subsync_residual",
     "wrap_phase",
 ]
@@ -559,6 +560,104 @@ def sync_response(x: np.ndarray, fs: float, edges_s: np.ndarray | TachEdges, *,
         notes.append("not estimated (at or above "
                      f"{NYQUIST_FRACTION:g}·fs): " + ", ".join(f"{o:g}X" for o in skipped))
     return SyncResult(ph, speed, n_revs, method, True, "; ".join(notes))
+
+
+def sync_response_multi(x: np.ndarray, fs: float, edges_s: np.ndarray | TachEdges, *,
+                        orders: Sequence[float] = (0.5, 1, 2, 3),
+                        method: Literal["default", "thesis"] = "default",
+                        model_orders: Sequence[float] = MODEL_ORDERS) -> list[SyncResult]:
+    """:func:`sync_response` for several channels of one window sharing its tach edges.
+
+    Parameters
+    ----------
+    x
+        ``(k, n)`` samples, one row per channel (e.g. the four probes of a
+        snapshot), float32 or float64.
+    fs, edges_s, orders, method, model_orders
+        As for :func:`sync_response`.
+
+    Returns
+    -------
+    list of SyncResult
+        One per row, as :func:`sync_response` would give it (a row with NaN
+        samples fails alone).
+
+    Notes
+    -----
+    The default method generates the design once and fits every row in the
+    same pass (:func:`postproc._kernels.design_fit`: the Gram matrix and the
+    ``k`` projections accumulated block by block, the design never stored);
+    float64 rows are fitted as float32 after removing each row's mean (the
+    mean only moves the drift terms, which are not reported), so a large DC
+    position costs no precision; float32 rows are used as they are.  The phasors agree with
+    :func:`sync_response` to ~1e-7 relative (the float32 sums).  The thesis
+    method runs :func:`sync_response` row by row.
+    """
+    arr = np.asarray(x)
+    if arr.ndim != 2:
+        raise ValueError(f"x must be 2-D (channels × samples), got shape {arr.shape}")
+    if method == "thesis" or arr.shape[0] == 0:
+        return [sync_response(row, fs, edges_s, orders=orders, method=method,
+                              model_orders=model_orders) for row in arr]
+    _, ords = _check_inputs(arr[0], fs, orders, method) if arr.shape[1] else (None, None)
+    if ords is None:
+        return [sync_response(row, fs, edges_s, orders=orders, method=method) for row in arr]
+    mords = tuple(float(o) for o in model_orders)
+    k, n = arr.shape
+    if n < 2:
+        return [_failed(ords, method, f"window too short ({n} samples)")] * k
+    if isinstance(edges_s, TachEdges) and edges_s.irregular:
+        return [_failed(ords, method,
+                        f"tach edges irregular ({edges_s.n_missing} missing, "
+                        f"{edges_s.n_extra} extra in {edges_s.n_revs} revolutions)")] * k
+    t, r, note = _edges_and_revs(edges_s, (n - 1) / fs)
+    if t.size == 0:
+        return [_failed(ords, method, "no tach edges in the window")] * k
+    n_revs = int(r[-1] - r[0])
+    if n_revs < MIN_REVS or t.size < 2:
+        return [_failed(ords, method,
+                        f"too few revolutions: {n_revs} between {t.size} tach edge(s), "
+                        f"need at least {MIN_REVS}", n_revs=n_revs)] * k
+    speed = float((r[-1] - r[0]) / (t[-1] - t[0]))
+    if arr.dtype == np.float32:
+        good = np.isfinite(arr.sum(axis=1))      # NaN check only: float32 rows are fitted as they are
+        means = None
+    else:
+        means = arr.mean(axis=1, dtype=np.float64)
+        good = np.isfinite(means)
+    out: list[SyncResult | None] = [None] * k
+    for i in np.flatnonzero(~good):
+        n_nan = int(np.count_nonzero(~np.isfinite(arr[i])))
+        out[i] = _failed(ords, method, f"x contains {n_nan} NaN/inf sample(s)", speed, n_revs)
+    if good.any():
+        rows = arr[good]
+        if means is None:
+            # already float32: centring could not give back what the storage rounded
+            xs = rows
+        else:
+            xs = (rows - means[good, None]).astype(np.float32)
+        fit = _angle_fit(t, r)
+        fit_orders = tuple(sorted({*ords, *mords}))
+        fit_orders = tuple(o for o in fit_orders if o * fit.speed_hz * 1.05 < NYQUIST_FRACTION * fs)
+        q = math.lcm(*(_denominator(o) for o in fit_orders)) if fit_orders else 1
+        steps = np.array([round(o * q) for o in fit_orders], dtype=np.int64)
+        m = 3 + 2 * steps.size
+        g = np.empty((m, m + xs.shape[0]))
+        design_fit(fit.coef, fit.tc, fit.half, 1.0 / fs, steps, q, xs, g)
+        coef = np.linalg.solve(g[:, :m], g[:, m:])
+        notes = [v for v in (note, fit.note) if v]
+        skipped = [o for o in ords if o not in fit_orders]
+        if skipped:
+            notes.append("not estimated (at or above "
+                         f"{NYQUIST_FRACTION:g}·fs): " + ", ".join(f"{o:g}X" for o in skipped))
+        message = "; ".join(notes)
+        col = {o: 3 + 2 * i for i, o in enumerate(fit_orders)}
+        for c, i in enumerate(np.flatnonzero(good)):
+            # a cos nθ + b sin nθ = Re((a − i b) e^{i n θ})
+            ph = {o: (OrderPhasor.from_complex(complex(coef[col[o], c], -coef[col[o] + 1, c]))
+                      if o in col else _NAN_PHASOR) for o in ords}
+            out[i] = SyncResult(ph, fit.speed_hz, n_revs, method, True, message)
+    return out  # type: ignore[return-value]
 
 
 def subsync_residual(x: np.ndarray, fs: float, edges_s: np.ndarray | TachEdges) -> np.ndarray:

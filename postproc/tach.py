@@ -44,7 +44,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from postproc._kernels import EDGE_HALF_TAPS, edge_refine, edge_start, trigger_rises
+from postproc._kernels import (
+    EDGE_HALF_TAPS,
+    edge_refine,
+    edge_start,
+    interval_median,
+    trigger_rises,
+)
 
 __all__ = [
     "IRREGULAR_FRACTION",
@@ -248,8 +254,11 @@ class SpeedEstimate:
 # --------------------------------------------------------------------------- helpers
 
 
-def _check_raw_fs(raw: np.ndarray, fs: float | None = None) -> np.ndarray:
-    arr = np.asarray(raw, dtype=np.float64)
+def _check_raw_fs(raw: np.ndarray, fs: float | None = None, *, convert: bool = True) -> np.ndarray:
+    """``raw`` as a 1-D array (float64 unless ``convert=False`` and it is already a float array)."""
+    arr = np.asarray(raw)
+    if convert or arr.dtype.kind != "f":
+        arr = np.asarray(arr, dtype=np.float64)
     if arr.ndim != 1:
         raise ValueError(f"tach signal raw must be 1-D, got shape {arr.shape}")
     if fs is not None and not (math.isfinite(fs) and fs > 0):
@@ -343,14 +352,14 @@ def _clean_edges(times: np.ndarray) -> tuple[np.ndarray, np.ndarray, int, int, f
     """
     if times.size < 2:
         return times, np.arange(times.size, dtype=np.int64), 0, 0, math.nan
-    intervals = np.diff(times)
-    period = float(np.median(intervals))
+    period, regular = interval_median(times, 0.3)   # compiled; twin interval_median_py
     if period <= 0:
         return times[:1], np.zeros(1, dtype=np.int64), 0, times.size - 1, math.nan
-    ratio = intervals / period
-    if np.all((ratio > 1.0 - 0.3) & (ratio < 1.0 + 0.3)):
+    if regular:
         # Fast path: nothing missing, nothing extra.
-        return times, np.arange(times.size, dtype=np.int64), 0, 0, period
+        return times, np.arange(times.size, dtype=np.int64), 0, 0, float(period)
+    intervals = np.diff(times)
+    ratio = intervals / period
     # Robust period: median of intervals that look like single revolutions.
     single = (ratio > 0.7) & (ratio < 1.3)
     if single.sum() >= 2:
@@ -500,7 +509,8 @@ def find_edges(raw: np.ndarray, fs: float, settings: TachSettings) -> TachEdges:
     >>> e.n_edges, e.n_missing, e.n_extra
     (20, 0, 0)
     """
-    y = _check_raw_fs(raw, fs) + settings.offset_v
+    # float64 from here on (a float32 recording's samples are exact in float64)
+    y = np.add(_check_raw_fs(raw, fs, convert=False), settings.offset_v, dtype=np.float64)
     empty = np.zeros(0)
     if y.size < 2:
         return TachEdges(empty, np.zeros(0, dtype=np.int64), stuck=False, raw_times_s=empty,
@@ -528,7 +538,7 @@ def find_edges(raw: np.ndarray, fs: float, settings: TachSettings) -> TachEdges:
         notes.append(f"{n_missing} missing tach pulse(s)")
     if n_extra:
         notes.append(f"{n_extra} extra tach pulse(s) rejected")
-    n_nan = int(np.isnan(y).sum())
+    n_nan = int(np.isnan(y).sum()) if math.isnan(float(np.sum(y))) else 0  # count only if any
     if n_nan:
         notes.append(f"{n_nan} NaN tach samples")
     return TachEdges(times, revs, n_missing=n_missing, n_extra=n_extra, stuck=False,
@@ -628,7 +638,7 @@ def estimate_speed(raw: np.ndarray, fs: float, settings: TachSettings) -> SpeedE
     >>> estimate_speed(np.full(20_000, -4.78), 100_000.0, TachSettings()).method
     'none'
     """
-    arr = _check_raw_fs(raw, fs)
+    arr = _check_raw_fs(raw, fs, convert=False)   # float32 stays float32 (find_edges converts)
     edges = find_edges(arr, fs, settings)
     speed = change = math.nan
     if edges.irregular:
