@@ -177,8 +177,10 @@ def edge_start_py(y: np.ndarray, k: np.ndarray, threshold: float) -> np.ndarray:
     return np.where(good, s, s_lin)
 
 
-_NEWTON_DONE = 1e-10
-"""Newton step (samples) below which :func:`edge_refine` stops iterating."""
+_NEWTON_DONE = 1e-6
+"""Newton step (samples) below which :func:`edge_refine` stops iterating: Newton converges
+quadratically from the cubic start, so what the skipped steps would still move is ~1e-12
+sample (1e-17 s at 100 kHz); typically three steps instead of four."""
 
 
 @njit(cache=True)
@@ -247,7 +249,7 @@ def edge_refine(y: np.ndarray, k: np.ndarray, s0: np.ndarray, threshold: float,
             step = (p - threshold) / dp
             s -= step
             if abs(step) < _NEWTON_DONE:
-                break  # converged (quadratically): more steps change s by < 1e-13
+                break  # converged: see _NEWTON_DONE
         if good and math.isfinite(s) and -0.5 <= s <= 1.5:
             out[e] = s
     return out
@@ -578,13 +580,17 @@ _FIT_SUBS = _FIT_BLOCK // _FIT_ROT
 def _block_products(blk: np.ndarray, nb: int, m: int, rows: int, g: np.ndarray) -> None:
     """Add ``blk[i] · blk[j]`` over the block's ``nb`` samples to ``g[i, j]``, ``i < m``, ``i <= j < rows``.
 
-    Four columns ``j`` at a time (one load of row ``i`` feeds four products;
-    ``blk`` has three zero rows after ``rows`` for the last group); float32
-    products summed in float32 over the block (8-wide SIMD), block sums added
-    in float64 -- the same scheme as :func:`gram`.
+    Tiles of two rows ``i`` by four rows ``j`` (six loads feed eight
+    independent products, so neither the loads nor one accumulator's chain
+    set the pace); ``blk`` has zero rows after ``rows`` (and after ``m`` for
+    an odd ``m``) so the tiles need no edge cases, and the products computed
+    below the diagonal or with the padding are never read.  float32 products
+    summed in float32 over the block (8-wide SIMD), block sums added in
+    float64 -- the same scheme as :func:`gram`.
     """
-    for i in range(m):
-        a = blk[i]
+    for i in range(0, m, 2):
+        a0 = blk[i]
+        a1 = blk[i + 1]
         for j0 in range(i, rows, 4):
             b0 = blk[j0]
             b1 = blk[j0 + 1]
@@ -594,19 +600,33 @@ def _block_products(blk: np.ndarray, nb: int, m: int, rows: int, g: np.ndarray) 
             s1 = np.float32(0.0)
             s2 = np.float32(0.0)
             s3 = np.float32(0.0)
+            t0 = np.float32(0.0)
+            t1 = np.float32(0.0)
+            t2 = np.float32(0.0)
+            t3 = np.float32(0.0)
             for s in range(nb):
-                v = a[s]
-                s0 += v * b0[s]
-                s1 += v * b1[s]
-                s2 += v * b2[s]
-                s3 += v * b3[s]
+                u = a0[s]
+                v = a1[s]
+                x0 = b0[s]
+                x1 = b1[s]
+                x2 = b2[s]
+                x3 = b3[s]
+                s0 += u * x0
+                s1 += u * x1
+                s2 += u * x2
+                s3 += u * x3
+                t0 += v * x0
+                t1 += v * x1
+                t2 += v * x2
+                t3 += v * x3
             g[i, j0] += s0
-            if j0 + 1 < rows:
-                g[i, j0 + 1] += s1
-            if j0 + 2 < rows:
-                g[i, j0 + 2] += s2
-            if j0 + 3 < rows:
-                g[i, j0 + 3] += s3
+            g[i, j0 + 1] += s1
+            g[i, j0 + 2] += s2
+            g[i, j0 + 3] += s3
+            g[i + 1, j0] += t0
+            g[i + 1, j0 + 1] += t1
+            g[i + 1, j0 + 2] += t2
+            g[i + 1, j0 + 3] += t3
 
 
 @njit(cache=True)
@@ -631,7 +651,8 @@ def design_fit(coef: np.ndarray, tc: float, half: float, dt: float, steps: np.nd
     k, n = x.shape
     rows = m + k
     scale = 2.0 / (n - 1) if n > 1 else 0.0
-    blk = np.zeros((rows + 3, _FIT_BLOCK), dtype=np.float32)
+    blk = np.zeros((rows + 4, _FIT_BLOCK), dtype=np.float32)
+    acc = np.zeros((m + 1, rows + 4))   # padded: the 2 × 4 tiles run over the edges
     zr = np.empty(_FIT_BLOCK)
     zi = np.empty(_FIT_BLOCK)
     z2r = np.empty(_FIT_BLOCK)
@@ -646,7 +667,6 @@ def design_fit(coef: np.ndarray, tc: float, half: float, dt: float, steps: np.nd
     vi_ = np.empty(_FIT_SUBS)
     zt_r = np.empty((_FIT_ROT, _FIT_SUBS))
     zt_i = np.empty((_FIT_ROT, _FIT_SUBS))
-    g[:, :] = 0.0
     w = 2.0 * math.pi / q
     for b0 in range(0, n, _FIT_BLOCK):
         nb = min(_FIT_BLOCK, n - b0)
@@ -725,10 +745,12 @@ def design_fit(coef: np.ndarray, tc: float, half: float, dt: float, steps: np.nd
                 blk[m + c, s] = x[c, b0 + s]
         if nb < _FIT_BLOCK:
             blk[:, nb:] = 0.0
-        _block_products(blk, nb, m, rows, g)
+        _block_products(blk, nb, m, rows, acc)
     for i in range(m):
+        for j in range(i, rows):
+            g[i, j] = acc[i, j]
         for j in range(i):
-            g[i, j] = g[j, i]
+            g[i, j] = acc[j, i]
 
 
 def design_fit_py(coef: np.ndarray, tc: float, half: float, dt: float, steps: np.ndarray,

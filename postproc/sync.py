@@ -599,9 +599,7 @@ def sync_response_multi(x: np.ndarray, fs: float, edges_s: np.ndarray | TachEdge
     if method == "thesis" or arr.shape[0] == 0:
         return [sync_response(row, fs, edges_s, orders=orders, method=method,
                               model_orders=model_orders) for row in arr]
-    _, ords = _check_inputs(arr[0], fs, orders, method) if arr.shape[1] else (None, None)
-    if ords is None:
-        return [sync_response(row, fs, edges_s, orders=orders, method=method) for row in arr]
+    _, ords = _check_inputs(arr[0, :1], fs, orders, method)  # validation only (one sample)
     mords = tuple(float(o) for o in model_orders)
     k, n = arr.shape
     if n < 2:

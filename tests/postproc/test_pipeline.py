@@ -521,3 +521,38 @@ def test_cli___bad_option___exit_2_with_one_line_naming_it(tmp_path, capsys, arg
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("postproc process: error:")
     assert re.search(message, err[0])
+
+
+def test_block_reader___windows_equal_read_window_and_kernels_match_twins(tmp_path):
+    from postproc import _kernels
+    from postproc.pipeline import _BlockReader, _Window
+    from postproc.recording import open_recording
+
+    record(tmp_path / "d.h5", replace(SCENARIOS["dwell"], duration_s=1.5))
+    with open_recording(tmp_path / "d.h5") as rec:
+        roles = rec.probe_roles
+        reader = _BlockReader(rec, roles, 20_000)
+        for s in (0, 20_000, 120_000, 40_000):   # inside a block, next block, back again
+            data, probes = reader.window(_Window(0, s, s + 20_000, "", -1))
+            ref = rec.read_window(s, s + 20_000)
+            np.testing.assert_array_equal(data.tach, ref.tach)
+            for k, r in enumerate(roles):
+                np.testing.assert_array_equal(data.raw_v[r], ref.raw_v[r])
+                # float32 metres: the float64 conversion rounded once (6e-8 relative)
+                np.testing.assert_allclose(probes[k], ref.probes_m[r], rtol=0, atol=1e-11)
+            assert data.t0_s == ref.t0_s and data.gaps == ref.gaps
+        raw = rec.read_block(0, 1000)
+        assert raw.dtype == np.float32
+        np.testing.assert_array_equal(raw, rec.read_raw(0, 1000))
+    x = np.random.default_rng(0).standard_normal((3, 5000)).astype(np.float32)
+    x[1, 7] = np.nan
+    a, b = np.empty((3, 3)), np.empty((3, 3))
+    _kernels.window_sums(x, 100, 4000, a)
+    _kernels.window_sums_py(x, 100, 4000, b)
+    np.testing.assert_allclose(a, b, rtol=1e-12)
+    assert np.isnan(a[1, 0]) and a[1, 2] == 1 and a[0, 2] == 0
+    sc, off = np.array([1e-4, -2e-4, 1.0]), np.array([4e-4, 0.0, -1e-3])
+    m1, m2 = np.empty_like(x), np.empty_like(x)
+    _kernels.to_metres(x, sc, off, m1)
+    _kernels.to_metres_py(x, sc, off, m2)
+    np.testing.assert_array_equal(m1, m2)

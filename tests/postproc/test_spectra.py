@@ -147,3 +147,42 @@ def test_subsync_peak___fast_runup_smears_1x___band_stops_below_the_sweep():
     assert naive > 0.3  # the smeared 1X skirt fools the plain band...
     assert pa < 0.05    # ...not the band that stops 4 bins below 350 Hz
     assert pf <= 350.0 - 3.5 * 5.0  # band edge 4 bins below, peak interpolation moves ≤ ½ bin
+
+
+def test_spectrum_kernels___window_rows_and_abs_scaled___match_plain_numpy_twins():
+    from postproc import _kernels
+
+    rng = np.random.default_rng(2)
+    x = (rng.standard_normal((4, N)) * 1e-5 + 2e-4).astype(np.float32)
+    w = np.hanning(N).astype(np.float32)
+    a, b = np.empty_like(x), np.empty_like(x)
+    ma, mb = np.empty(4), np.empty(4)
+    _kernels.window_rows(x, w, a, ma)
+    _kernels.window_rows_py(x, w, b, mb)
+    np.testing.assert_array_equal(a, b)                     # one float32 product per sample
+    np.testing.assert_allclose(ma, mb, rtol=1e-12)          # float64 sums, order differs
+    spec = np.fft.rfft(x).astype(np.complex64)
+    fa, fb = np.empty(spec.shape, np.float32), np.empty(spec.shape, np.float32)
+    _kernels.abs_scaled(spec, 0.5, fa)
+    _kernels.abs_scaled_py(spec, 0.5, fb)
+    np.testing.assert_allclose(fa, fb, rtol=1e-6)           # float32 sqrt vs hypot
+
+
+def test_amplitude_spectrum___single_precision_rows___match_double_per_row():
+    rng = np.random.default_rng(4)
+    x = 3e-6 * np.cos(2 * np.pi * 1234.0 * T) + 1e-7 * rng.standard_normal((4, N)) + 4e-4
+    x32 = x.astype(np.float32)
+    # reference: the double-precision spectrum of the same (float32-rounded) samples, so
+    # only the single-precision arithmetic is measured, not the rounding of the input
+    f64, a64 = amplitude_spectrum(x32.astype(np.float64), FS)
+    f32, a32 = amplitude_spectrum(x32, FS, precision="single")
+    np.testing.assert_array_equal(f32, f64)
+    assert a32.dtype == np.float32
+    # float32 arithmetic (window, FFT, mean removed after the FFT) on samples dominated
+    # by the 400 µm mean: errors of about one float32 ulp of the mean (2^-24 · 4e-4 m =
+    # 2.4e-11 m) in any bin; allow two, and four in the DC bin (where the mean itself,
+    # 4e-4 · Σw in the FFT, is cancelled).  The 3 µm tone reads the same to 1e-5.
+    np.testing.assert_allclose(a32[:, 1:], a64[:, 1:], rtol=0, atol=2 * 2.0**-24 * 4e-4)
+    np.testing.assert_allclose(a32[:, 0], a64[:, 0], rtol=0, atol=4 * 2.0**-24 * 4e-4)
+    k = int(round(1234.0 * N / FS))
+    assert a32[:, k] == pytest.approx(a64[:, k], rel=1e-5)

@@ -21,6 +21,7 @@ from postproc.sync import (
     SyncResult,
     subsync_residual,
     sync_response,
+    sync_response_multi,
     wrap_phase,
 )
 from postproc.tach import TachSettings, find_edges
@@ -347,3 +348,58 @@ def test_design_gram_project_kernels___match_plain_python_twins():
     x = np.sin(np.arange(N) * 0.01)
     np.testing.assert_allclose(_kernels.project(f32, x), _kernels.project_py(f32, x),
                                rtol=1e-9, atol=1e-9 * N)
+
+
+def test_design_fit_kernel___gram_and_projections_match_plain_python_twin():
+    # the fused kernel (design generated block by block, never stored) against the
+    # direct per-sample-trig design; a strongly curved angle, 0.5X…6X, 1 to 4 signals
+    coef = np.array([200.0, 199.5, -0.3, 0.01])
+    rng = np.random.default_rng(5)
+    for steps in (np.array([1, 2, 4, 6, 8, 10, 12], dtype=np.int64), np.array([1, 3], dtype=np.int64),
+                  np.zeros(0, dtype=np.int64)):
+        m = 3 + 2 * steps.size
+        for k in (1, 4):
+            x = (rng.standard_normal((k, N)) + np.sin(np.arange(N) * 0.01)).astype(np.float32)
+            fast = np.empty((m, m + k))
+            slow = np.empty((m, m + k))
+            _kernels.design_fit(coef, 0.1, 0.1, 1 / FS, steps, 2, x, fast)
+            _kernels.design_fit_py(coef, 0.1, 0.1, 1 / FS, steps, 2, x, slow)
+            # Gram: float32 rounding of the design and float32 block sums, ~1e-8 of N
+            np.testing.assert_allclose(fast[:, :m], slow[:, :m], rtol=0, atol=1e-7 * N)
+            # projections: sums of ~N unit-size products, float32 block sums
+            np.testing.assert_allclose(fast[:, m:], slow[:, m:], rtol=0, atol=1e-6 * N)
+            np.testing.assert_array_equal(fast[:, :m], fast[:, :m].T)
+
+
+@pytest.mark.parametrize("f_hz", [20.0, 500.0, 2000.0])
+def test_sync_multi___four_probes_one_fit___same_phasors_as_one_by_one(f_hz):
+    snaps = [synth.snapshot(f_hz, synth.thesis_mix(1.0, -70.0 - 40 * i), noise=0.1, seed=20 + i)
+             for i in range(4)]
+    x = np.stack([s.x for s in snaps])
+    x[:, :] += 3.0   # a large mean position: centred before the float32 fit
+    edges = find_edges(snaps[0].tach_v, FS, TachSettings())
+    multi64 = sync_response_multi(x, FS, edges, orders=(0.5, 1, 2))
+    multi32 = sync_response_multi((x - 3.0).astype(np.float32), FS, edges, orders=(0.5, 1, 2))
+    for i in range(4):
+        one = sync_response(x[i], FS, edges, orders=(0.5, 1, 2))
+        assert multi64[i].ok and multi32[i].ok and multi64[i].n_revs == one.n_revs
+        for o in (0.5, 1, 2):
+            ref = one.phasors[o].complex
+            # float32 sums vs float64 projections: ~1e-7 relative, far below the
+            # 1e-3 noise-limited accuracy of the estimator itself
+            assert abs(multi64[i].phasors[o].complex - ref) < 1e-6 * abs(ref)
+            assert abs(multi32[i].phasors[o].complex - ref) < 1e-6 * abs(ref)
+
+
+def test_sync_multi___nan_row_and_unusable_edges___fail_alone_or_together():
+    snap = synth.snapshot(400.0, synth.thesis_mix(1.0, -30.0), noise=0.0, seed=3)
+    x = np.stack([snap.x, snap.x, snap.x]).astype(np.float32)
+    x[1, 100] = np.nan
+    edges = find_edges(snap.tach_v, FS, TachSettings())
+    res = sync_response_multi(x, FS, edges, orders=(1,))
+    assert res[0].ok and res[2].ok and not res[1].ok and "NaN" in res[1].message
+    assert res[0].phasors[1].complex == res[2].phasors[1].complex
+    none = sync_response_multi(x, FS, np.zeros(0), orders=(1,))
+    assert all(not r.ok and "no tach edges" in r.message for r in none)
+    with pytest.raises(ValueError, match="2-D"):
+        sync_response_multi(snap.x, FS, edges)

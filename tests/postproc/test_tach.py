@@ -347,3 +347,10 @@ def test_trigger_rises_kernel___matches_its_twin_and_the_pulse_train_rules():
         p = pulse_train(y, TachSettings(offset_v=0.0, threshold_v=thr, hysteresis_v=hyst,
                                         min_pulse_s=min_s / FS), fs=FS)
         np.testing.assert_array_equal(np.flatnonzero(np.diff(p) > 0) + 1, fast[0])
+
+
+def test_interval_median_kernel___matches_its_twin_on_regular_and_holed_edges():
+    t = np.cumsum(np.full(50, 1e-3)) + 1e-4 * np.sin(np.arange(50))
+    for times in (t, np.delete(t, 20), np.insert(t, 10, t[10] + 2e-4)):
+        assert _kernels.interval_median(times, 0.3) == _kernels.interval_median_py(times, 0.3)
+    assert _kernels.interval_median(t, 0.3)[1] and not _kernels.interval_median(np.delete(t, 20), 0.3)[1]
