@@ -258,6 +258,8 @@ class AcquisitionEngine:
                     break
                 for _lost, reason in block.gaps:
                     self._event("warning", f"gap in the acquisition: {reason}")
+                if getattr(self.backend, "can_wait", False):
+                    self._wait_for_recorder(ring, block.n_samples)
                 ring.write(block.data, block.gaps)
                 self._samples += block.n_samples
         except Exception as exc:
@@ -271,6 +273,24 @@ class AcquisitionEngine:
                 self._event("error", f"closing the backend failed: {exc}")
             ring.close()
             self._running = False
+
+    def _wait_for_recorder(self, ring: RingBuffer, incoming: int) -> None:
+        """Hold a source that can wait until the recorder is within half a ring.
+
+        Faster than real time, a simulated or replayed source would otherwise
+        overwrite samples the recorder has not written yet.
+        """
+        # keep half a ring of margin; a block too large for that only has to fit
+        half = ring.capacity // 2
+        limit = half if incoming <= half else ring.capacity
+        while not self._stop_evt.is_set():
+            rec = self._recorder
+            if rec is None or not rec.alive:
+                return
+            behind = ring.end - rec.cursor
+            if behind <= 0 or behind + incoming <= limit:  # caught up, or room enough
+                return
+            time.sleep(0.001)
 
     # ------------------------------------------------------------- recording
     def start_recording(

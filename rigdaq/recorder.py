@@ -29,7 +29,7 @@ import numpy as np
 
 from postproc.model import Gap, Snapshot
 from postproc.tach import TachSettings, estimate_speed
-from rigdaq.ringbuffer import RingBuffer
+from rigdaq.ringbuffer import RingBuffer, RingOverrunError
 from rigdaq.triggers import SnapshotRequest, SpeedStepTrigger, TimedSave
 
 __all__ = ["Recorder"]
@@ -103,6 +103,7 @@ class Recorder:
         self.snapshots: list[Snapshot] = []
         self.gaps: list[Gap] = []
         self.cursor = self.r0
+        self._gaps_written: set[tuple[int, str]] = set()
         self._stop_at: int | None = None
         self._stop_evt = threading.Event()
         self.last_error = ""
@@ -253,7 +254,20 @@ class Recorder:
         return sorted(gaps, key=lambda g: g.index)
 
     def _write_until(self, end: int) -> None:
-        """Append stream samples ``[cursor, end)``, with the gaps that precede any of them."""
+        """Append stream samples ``[cursor, end)``, with the gaps that precede any of them.
+
+        If the reader overwrites samples while they are being copied (the
+        recorder fell a whole ring behind), the next pass records them as a gap.
+        """
+        for _ in range(100):
+            try:
+                self._write_until_once(end)
+                return
+            except RingOverrunError:
+                continue
+        raise RingOverrunError(f"the recorder cannot keep up with the ring buffer at {self.cursor}")
+
+    def _write_until_once(self, end: int) -> None:
         if self.cursor < self.ring.start:
             # We fell more than the ring's length behind: those samples are gone.
             lost = self.ring.start - self.cursor
@@ -262,15 +276,17 @@ class Recorder:
             self._on_event("warning", reason)
             self._lost_in_file += lost
             self.cursor = self.ring.start
-        pos = self.cursor
-        # Each gap index lies in exactly one [cursor, end) range, so each is written once.
+        # Each gap index lies in exactly one [cursor, end) range, so each is written
+        # once; the cursor advances after every append so a retry repeats nothing.
         for g in self._new_gaps(self.cursor, end):
-            if g.index > pos:
-                self._append(pos, g.index)
-                pos = g.index
-            self._add_gap(g.lost_samples, g.reason)
-        if end > pos:
-            self._append(pos, end)
+            if g.index > self.cursor:
+                self._append(self.cursor, g.index)
+                self.cursor = g.index
+            if (g.index, g.reason) not in self._gaps_written:  # gaps are rare: a set is fine
+                self._add_gap(g.lost_samples, g.reason)
+                self._gaps_written.add((g.index, g.reason))
+        if end > self.cursor:
+            self._append(self.cursor, end)
         self.cursor = end
 
     def _file_index(self, stream_index: int) -> int:

@@ -46,6 +46,8 @@ class MockBackend:
         Time source for pacing (tests).
     """
 
+    can_wait = True  # simulated/recorded data: pausing only slows the run
+
     source = "mock"
     device = "Simulated rig"
 

@@ -90,6 +90,8 @@ class NidaqmxBackend:
         restart dead time after an overflow.
     """
 
+    can_wait = False  # the card's clock runs on: never hold the reader back
+
     source = "nidaqmx"
 
     def __init__(

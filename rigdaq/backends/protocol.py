@@ -73,6 +73,11 @@ class Backend(Protocol):
     source: str
     description: str
     device: str
+    #: True for sources not tied to a wall clock (mock, replay): the engine may
+    #: hold the reader back until the recorder has caught up, so a run faster
+    #: than real time never outruns the file. False for the NI card, whose
+    #: samples keep coming whatever the engine does.
+    can_wait: bool
 
     @property
     def channels(self) -> tuple[ChannelInfo, ...]: ...

@@ -33,6 +33,8 @@ class ReplayBackend:
         Time source for pacing (tests).
     """
 
+    can_wait = True  # simulated/recorded data: pausing only slows the run
+
     source = "replay"
 
     def __init__(

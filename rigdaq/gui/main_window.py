@@ -16,6 +16,7 @@ from typing import Any
 
 from PySide6 import QtCore, QtGui, QtWidgets
 
+from rigdaq.gui.gc_guard import GuiThreadCollector
 from rigdaq.gui.settings_tabs import (
     AmplifierTab,
     ChecklistTab,
@@ -302,6 +303,8 @@ class MainWindow(QtWidgets.QMainWindow):
         QtGui.QShortcut(QtGui.QKeySequence("F9"), self, activated=self.save_snapshot)
         self.saving.snapshot_button.setToolTip("Mark a snapshot now (F9)")
 
+        # Qt objects must never be destroyed by a GC pass in the engine's threads
+        self._gc = GuiThreadCollector(parent=self)
         self.timer = QtCore.QTimer(self)
         self.timer.setInterval(int(refresh_ms))
         self.timer.timeout.connect(self.tick)
@@ -578,6 +581,7 @@ class MainWindow(QtWidgets.QMainWindow):
                 pass
             finally:
                 self.engine.stop()
+        self._gc.stop()  # the engine's threads have ended: automatic GC is safe again
         if self.settings_path is not None:
             try:
                 self.settings.save(self.settings_path)

@@ -56,6 +56,22 @@ def test_mock_fast___4s_recording___file_holds_every_truth_sample_no_gaps(settin
         assert rec.settings["backend"] == "Simulated rig (coastdown)"
 
 
+def test_mock_fast___run_ten_times_the_ring_length___reader_waits_for_recorder_no_loss(
+    settings, tmp_path
+):
+    # As fast as possible the rig outruns the disk; a source that can wait is held
+    # back so that nothing is overwritten before the recorder wrote it.
+    rig, eng, path = _run(settings, tmp_path, seconds=5.0, ring_seconds=0.5)
+    st = eng.status()
+    assert st.samples_acquired == 500_000 and st.gaps == () and st.last_error == ""
+    with open_recording(path) as rec:
+        assert rec.complete and rec.gaps == ()
+        assert rec.n_samples == 500_000 - st.recording_start_index
+        r0 = st.recording_start_index
+        np.testing.assert_allclose(rec.read_raw(0, rec.n_samples), rig.read(r0, rec.n_samples),
+                                   rtol=0, atol=F32_ATOL)
+
+
 def test_manual_save___pretrigger_0p5s___snapshot_starts_before_the_press(settings, tmp_path):
     settings.saving.pretrigger_s = 0.5
     settings.saving.speed_step_rpm = 0.0
