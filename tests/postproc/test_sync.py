@@ -403,3 +403,19 @@ def test_sync_multi___nan_row_and_unusable_edges___fail_alone_or_together():
     assert all(not r.ok and "no tach edges" in r.message for r in none)
     with pytest.raises(ValueError, match="2-D"):
         sync_response_multi(snap.x, FS, edges)
+
+
+def test_small_solve_kernels___cholesky_and_chebyshev_fit_match_numpy_twins():
+    rng = np.random.default_rng(8)
+    b = rng.standard_normal((17, 20_000)).astype(np.float32).astype(np.float64)
+    a = b @ b.T
+    rhs = rng.standard_normal((17, 4))
+    np.testing.assert_allclose(_kernels.spd_solve(a, rhs), _kernels.spd_solve_py(a, rhs),
+                               rtol=1e-10, atol=1e-14)
+    u = np.linspace(-1.0, 1.0, 401)
+    r = 200.0 + 199.5 * u - 0.3 * (2 * u * u - 1) + 1e-3 * rng.standard_normal(u.size)
+    for deg in (1, 2, 3, 6):
+        c_fast, rms_fast = _kernels.cheb_fit(u, r, deg)
+        c_slow, rms_slow = _kernels.cheb_fit_py(u, r, deg)
+        np.testing.assert_allclose(c_fast, c_slow, rtol=1e-9, atol=1e-10)
+        assert rms_fast == pytest.approx(rms_slow, rel=1e-6)
