@@ -44,3 +44,27 @@ def test_readme___benchmark_example___runs_and_prints_its_ratio() -> None:
     assert proc.returncode == 0, proc.stderr
     assert re.search(r"best: [\d.]+x real time", proc.stdout)
     assert re.search(r"file size: [\d.]+ MB per minute", proc.stdout)
+
+
+def test_dev_run___headless_machine___runs_the_gui_on_the_simulated_rig(tmp_path: Path) -> None:
+    """``./dev run`` exactly as the README says, on a machine with no display."""
+    import os
+
+    from postproc.recording import open_recording
+
+    env = {k: v for k, v in os.environ.items()
+           if k not in ("DISPLAY", "WAYLAND_DISPLAY", "QT_QPA_PLATFORM")}
+    proc = subprocess.run(["bash", str(ROOT / "dev"), "run"], capture_output=True, text=True,
+                          cwd=tmp_path, env=env, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert "no display found" in proc.stderr and "Traceback" not in proc.stderr
+    out = tmp_path / "rigdaq-headless"
+    shots = sorted(p.name for p in out.glob("rigdaq_*.png"))
+    assert shots == sorted(f"rigdaq_{v}.png" for v in
+                           ("time_traces", "spectra", "orbits", "bode", "cascade", "centerline"))
+    assert all((out / s).stat().st_size > 20_000 for s in shots)  # real pictures, not blanks
+    (recording,) = out.glob("run_*.h5")
+    with open_recording(recording) as rec:
+        assert rec.complete and rec.source == "mock" and rec.gaps == ()
+        assert rec.duration_s > 60.0  # 30 s at 4x real time, less start-up
+        assert len(rec.snapshots) > 10  # speed-step snapshots during the coast-down

@@ -16,8 +16,10 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import signal
 import sys
+import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -50,7 +52,26 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--speed", type=float, default=None,
                    help="mock/replay: speed factor (1 = real time)")
     p.add_argument("--config", type=Path, default=None, help="settings file")
+    p.add_argument("--headless-seconds", type=float, default=None, metavar="S",
+                   help="run without a screen for S seconds (Qt offscreen), recording, then save a "
+                        "screenshot of each view and exit; the default when no display is found")
+    p.add_argument("--screenshots", type=Path, default=Path("rigdaq-headless"), metavar="DIR",
+                   help="headless run: folder for the screenshots and the recording")
     return p
+
+
+#: main views grabbed by a headless run
+HEADLESS_VIEWS = ("Time traces", "Spectra", "Orbits", "Bode", "Cascade", "Centerline")
+
+
+def no_display() -> bool:
+    """True on Linux without an X11 or Wayland display (and no Qt platform chosen)."""
+    return (
+        sys.platform.startswith("linux")
+        and not os.environ.get("QT_QPA_PLATFORM")
+        and not os.environ.get("DISPLAY")
+        and not os.environ.get("WAYLAND_DISPLAY")
+    )
 
 
 def build_world(
@@ -124,6 +145,20 @@ def make_window(world: World, **kwargs: Any) -> Any:
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the GUI until its window is closed; returns the exit code."""
     args = parser().parse_args(list(argv) if argv is not None else None)
+    if args.headless_seconds is None and no_display():
+        args.headless_seconds = 30.0
+        if args.speed is None and args.backend in (None, "mock") and not args.fast:
+            args.speed = 4.0  # spin-up and coast-down past the critical in the 30 s
+        print(
+            "rigdaq: no display found (DISPLAY and WAYLAND_DISPLAY are unset), so the window "
+            f"runs offscreen for {args.headless_seconds:g} s, records, and saves a screenshot of "
+            f"each view to {args.screenshots}/. On a desktop (or with ssh -X, or xvfb-run) "
+            "the window opens normally.",
+            file=sys.stderr,
+        )
+    if args.headless_seconds is not None:
+        os.environ.setdefault("QT_QPA_PLATFORM", "offscreen")
+        return _run_headless(args)
     from PySide6 import QtCore, QtWidgets
 
     app = QtWidgets.QApplication.instance() or QtWidgets.QApplication(sys.argv[:1])
@@ -139,6 +174,53 @@ def main(argv: Sequence[str] | None = None) -> int:
     finally:
         window.shutdown()
         signal.signal(signal.SIGINT, previous)
+
+
+def _run_headless(args: argparse.Namespace) -> int:
+    """The real window offscreen: acquire and record, then grab every view."""
+    from PySide6 import QtWidgets
+
+    app = QtWidgets.QApplication.instance() or QtWidgets.QApplication(sys.argv[:1])
+    out = args.screenshots.resolve()
+    out.mkdir(parents=True, exist_ok=True)
+    world = build_world(args)
+    world.settings.saving.folder = str(out)  # this run only: never saved to the settings file
+    world.settings_path = None
+    window = make_window(world)
+    window.resize(1400, 860)
+    window.show()
+    window.start_acquisition(restart=False)
+    print(f"rigdaq: {world.engine.status().backend_description}", file=sys.stderr)
+    t0 = time.monotonic()
+    next_report = t0
+    try:
+        window.start_recording()
+        while time.monotonic() - t0 < args.headless_seconds:
+            app.processEvents()
+            time.sleep(0.005)
+            if time.monotonic() >= next_report:
+                next_report += 5.0
+                st, live = world.engine.status(), window.live.latest()
+                speed = f"{live.speed_krpm:6.1f} krpm" if live is not None else "   --- krpm"
+                print(f"  {time.monotonic() - t0:5.1f} s  {speed}  {st.recorded_samples:>10d} samples "
+                      f"recorded  {len(st.gaps)} gaps", file=sys.stderr)
+        window.live.stop()
+        for view in HEADLESS_VIEWS:
+            window.show_view(view)
+            for _ in range(20):
+                app.processEvents()
+                time.sleep(0.01)
+            window._refresh_view(force=True)
+            app.processEvents()
+            path = out / ("rigdaq_" + view.lower().replace(" ", "_") + ".png")
+            window.grab().save(str(path))
+            print(f"  saved {path}", file=sys.stderr)
+    finally:
+        window.shutdown()
+    st = world.engine.status()
+    print(f"rigdaq: recorded {st.recorded_samples} samples per channel, {len(st.gaps)} gaps, "
+          f"{len(st.snapshots)} snapshots to {st.recording_path}", file=sys.stderr)
+    return 0 if not st.last_error else 1
 
 
 if __name__ == "__main__":  # pragma: no cover
