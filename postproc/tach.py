@@ -359,6 +359,14 @@ def _clean_edges(times: np.ndarray) -> tuple[np.ndarray, np.ndarray, int, int, f
         # Fast path: nothing missing, nothing extra.
         return times, np.arange(times.size, dtype=np.int64), 0, 0, float(period)
     intervals = np.diff(times)
+    if intervals.size >= 2 and np.all(intervals > 0):
+        step = intervals[1:] / intervals[:-1]
+        if np.all((step > 1.0 - _CHIRP_STEP) & (step < 1.0 + _CHIRP_STEP)):
+            # a fast speed change (a spin-up from rest: 30 -> 150 Hz in one window):
+            # every interval within 30 % of its neighbours, so nothing is missing or
+            # extra -- a missing pulse doubles one interval, an extra one splits an
+            # interval into parts of which at least one is < 0.59 of it
+            return times, np.arange(times.size, dtype=np.int64), 0, 0, float(period)
     ratio = intervals / period
     # Robust period: median of intervals that look like single revolutions.
     single = (ratio > 0.7) & (ratio < 1.3)
@@ -402,6 +410,9 @@ def _clean_edges(times: np.ndarray) -> tuple[np.ndarray, np.ndarray, int, int, f
         period = float(np.median(np.diff(t_out) / np.diff(r_out)))
     return t_out, r_out, n_missing, n_extra, period
 
+
+_CHIRP_STEP = 0.3
+"""Consecutive intervals within this fraction of each other: a smooth (if fast) speed change."""
 
 _MISFIT_REV = 0.15
 """A kept edge further than this (revolutions) from the smooth fit of the others is extra."""

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from postproc import _kernels, synth
+from postproc import _kernels, synth, tach
 from postproc.tach import (
     SpeedEstimate,
     TachEdges,
@@ -354,3 +354,55 @@ def test_interval_median_kernel___matches_its_twin_on_regular_and_holed_edges():
     for times in (t, np.delete(t, 20), np.insert(t, 10, t[10] + 2e-4)):
         assert _kernels.interval_median(times, 0.3) == _kernels.interval_median_py(times, 0.3)
     assert _kernels.interval_median(t, 0.3)[1] and not _kernels.interval_median(np.delete(t, 20), 0.3)[1]
+
+
+def test_estimate_speed___spin_up_from_rest_30_to_150hz_in_a_window___edges_regular_and_exact():
+    # the rig's spin-up (5 s to 60 krpm from rest): 0.6-0.8 s after the start the speed
+    # rises from ~30 to ~150 Hz within one 0.2 s window -- the edge cleaning used to call
+    # that "irregular" (12 missing, 3 extra) and the batch lost the window
+    from dataclasses import replace
+
+    from hardware_mock import SCENARIOS, SimulatedRig
+    from postproc.sync import sync_response
+
+    rig = SimulatedRig(replace(SCENARIOS["coastdown_short"], spinup_s=5.0), sample_rate_hz=FS,
+                       seed=1)
+    roles = [c.role for c in rig.channels]
+    s0 = 60_000
+    block = rig.read(s0, N)
+    est = estimate_speed(block[roles.index("tach")], FS, TachSettings())
+    true = rig.tach_edge_times(s0 / FS, (s0 + N) / FS) - s0 / FS
+    assert est.method == "pulse" and est.edges.n_missing == est.edges.n_extra == 0
+    assert est.edges.n_edges == true.size >= 15
+    # the rig's band-limited tach: sub-sample edges within 1 µs (0.04° at 100 Hz)
+    assert np.max(np.abs(est.edges.times_s - true)) < 1e-6
+    # 1 µs edge errors over the 0.15 s between first and last edge: < 1e-5 of the speed
+    assert est.speed_hz == pytest.approx((true.size - 1) / (true[-1] - true[0]), rel=1e-5)
+    # speed change first -> last edge (truth ~72 Hz) from the quadratic fit of edge time vs
+    # revolution, a diagnostic: a from-rest spin-up is not quadratic in k, so within 30 %
+    change = np.diff(rig.truth(s0 / FS + true[[0, -1]]).speed_hz)[0]
+    assert est.speed_change_hz == pytest.approx(change, rel=0.3)
+    # and the angle fit follows the acceleration: 1X of FH against the truth at the
+    # window centre (the response itself changes across the window: 5 %, 3°)
+    ch = rig.channels[roles.index("FH")]
+    res = sync_response(ch.to_displacement_m(block[roles.index("FH")]), FS, est.edges, orders=(1,))
+    truth = rig.truth(np.array([(s0 + N / 2) / FS])).phasor_m["FH"][1][0]
+    assert res.ok
+    assert abs(res.phasors[1].complex) == pytest.approx(abs(truth), rel=0.05)
+    assert abs(math.degrees(np.angle(res.phasors[1].complex / truth))) < 3.0
+
+
+def test_find_edges___missing_or_extra_pulse_during_a_fast_run_up___still_detected():
+    # a run-up from ~80 to ~280 Hz in 30 revolutions (every interval 8 % shorter than the
+    # one before): the smooth-speed-change rule must not hide a fault
+    k = np.arange(30)
+    times = 0.002 + k / 80.0 - (k / 80.0) ** 2
+    t_miss = np.delete(times, 12)
+    t_extra = np.insert(times, 12, 0.5 * (times[11] + times[12]))
+    _, revs, n_missing, n_extra, _ = tach._clean_edges(times)
+    assert n_missing == n_extra == 0 and revs[-1] == times.size - 1
+    # the fault is flagged (the window is reported, never silently computed); with the
+    # speed tripling in the window the greedy cleaning cannot always name the count
+    for faulty in (t_miss, t_extra):
+        _, _, n_missing, n_extra, _ = tach._clean_edges(faulty)
+        assert n_missing + n_extra >= 1
