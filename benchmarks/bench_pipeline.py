@@ -8,7 +8,8 @@ and 2X, the ellipse, the centerline, the Hann spectra into ``spectra.h5``,
 sub-synchronous peaks and the coast-down fit.  **Figures and report.html are
 not timed** (drawing ~20 figures takes tens of seconds and does not grow with
 the recording).  Everything runs in this one process on one core
-(``OMP_NUM_THREADS=1`` etc. are set before numpy is imported).
+(``OMP_NUM_THREADS=1`` etc. are set before numpy is imported) and the
+process is pinned to one core (``--cpu``, ``os.sched_setaffinity``).
 
 The target (issue 3): processing at least 100× faster than real time, i.e.
 the 60 s recording in under 0.6 s.  The figure printed is the ratio
@@ -151,7 +152,12 @@ def main() -> int:
     ap.add_argument("--keep", type=Path, default=None, help="keep recordings/outputs here")
     ap.add_argument("--child", nargs=2, help=argparse.SUPPRESS)
     ap.add_argument("--repeat", type=int, default=3, help="timed passes (best is reported)")
+    ap.add_argument("--cpu", type=int, default=None,
+                    help="pin to this core (default: the last one this process may use)")
     args = ap.parse_args()
+    if hasattr(os, "sched_setaffinity") and not args.child:
+        # one core, and always the same one: the subprocesses inherit the affinity
+        os.sched_setaffinity(0, {args.cpu if args.cpu is not None else max(os.sched_getaffinity(0))})
     if args.child:
         child(*args.child)
         return 0

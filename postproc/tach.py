@@ -49,6 +49,7 @@ from postproc._kernels import (
     edge_refine,
     edge_start,
     interval_median,
+    spd_solve,
     trigger_rises,
 )
 
@@ -568,7 +569,8 @@ def _pulse_speed(edges: TachEdges) -> tuple[float, float]:
         k_span = max(r[-1] - r[0], 1.0)
         v = (r - 0.5 * (r[0] + r[-1])) / k_span
         vander = np.stack((np.ones_like(v), v, v * v), axis=1)
-        c = np.linalg.solve(vander.T @ vander, vander.T @ (t - t[0]))
+        # compiled Cholesky: numpy.linalg.solve's wrapper costs 10x this 3 x 3 solve
+        c = spd_solve(vander.T @ vander, (vander.T @ (t - t[0]))[:, None])[:, 0]
         dtdk0 = (c[1] + 2 * c[2] * v[0]) / k_span
         dtdk1 = (c[1] + 2 * c[2] * v[-1]) / k_span
         change = 1.0 / dtdk1 - 1.0 / dtdk0
