@@ -1126,8 +1126,12 @@ def process_recording(
             f"window {options.window_s:g} s")
     reader = _BlockReader(rec, roles, max(int(round(options.window_s * rec.sample_rate_hz)), 2))
     writer: CascadeWriter | None = None
-    n_bins = -1
-    odd_length = False
+    # One frequency grid for the cascade: that of the longest window. Shorter
+    # windows (a simulated sweep keeps a fixed number of revolutions, so its
+    # snapshots shorten as the speed rises) are interpolated onto it; a Hann
+    # 0-pk peak keeps its height, only its width follows the window's resolution.
+    n_longest = max((w.stop - w.start for w in plan), default=0)
+    grid = np.fft.rfftfreq(max(n_longest, 2), 1.0 / rec.sample_rate_hz)
     last_kept_rpm = math.nan
     try:
         for k, win in enumerate(plan):
@@ -1149,16 +1153,12 @@ def process_recording(
                                                      speed_est=speed_est, probes=probes)
                 if spectra is not None and out_dir is not None:
                     if writer is None:
-                        writer = CascadeWriter(Path(out_dir) / "spectra.h5", freq, roles,
+                        writer = CascadeWriter(Path(out_dir) / "spectra.h5", grid, roles,
                                                window="hann", sample_rate_hz=rec.sample_rate_hz)
-                        n_bins = freq.size
-                    if freq.size == n_bins:
-                        writer.append(wres.index, wres.time_s, wres.speed_hz, spectra)
-                    elif not odd_length:
-                        odd_length = True
-                        result.warnings.append(
-                            "snapshots of different lengths: spectra.h5 holds those of the "
-                            f"first length ({2 * (n_bins - 1)} samples) only")
+                    if freq.size != grid.size:
+                        spectra = {r: np.interp(grid, freq, a, right=np.nan).astype(np.float32)
+                                   for r, a in spectra.items()}
+                    writer.append(wres.index, wres.time_s, wres.speed_hz, spectra)
             except Exception as err:  # noqa: BLE001 - one bad window must not stop the batch
                 kind = "read_error" if isinstance(err, OSError | KeyError) else "error"
                 wres = WindowResult(win.index, win.start, win.stop, win.label, math.nan, math.nan,

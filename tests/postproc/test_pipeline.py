@@ -181,6 +181,28 @@ def test_process___spectra_h5___one_row_per_window_in_metres(short_run):
         assert 2.5e-6 < float(np.max(f["amp/FH"][row, k - 2 : k + 3])) < 4.5e-6
 
 
+def test_process___snapshots_of_different_lengths___every_one_in_the_cascade(tmp_path):
+    # A simulated sweep keeps a fixed number of revolutions: its snapshots shorten as
+    # the speed rises. Each must still be a cascade row, on the longest window's grid.
+    dw = replace(SCENARIOS["dwell"], duration_s=1.0)  # snapshots cover 80 % of it
+    rig = record(tmp_path / "d.h5", dw, snapshots=[(0, 40_000), (40_000, 52_000),
+                                                 (52_000, 80_000)])
+    status, (res,) = process_inputs([tmp_path / "d.h5"], tmp_path / "out",
+                                    ProcessOptions(figures=False))
+    assert status == 0 and [w.status for w in res.windows] == ["ok"] * 3
+    with h5py.File(tmp_path / "out" / "spectra.h5", "r") as f:
+        freq = f["freq_hz"][()]
+        assert f["amp/FV"].shape[0] == 3
+        assert freq[1] == pytest.approx(FS / 40_000)  # the longest window's resolution
+        truth = abs(rig.truth(np.array([0.5])).phasor_m["FV"][1][0])
+        for row in range(3):
+            spd = f["speed_hz"][row]
+            k = int(np.argmin(np.abs(freq - spd)))
+            peak = float(np.nanmax(f["amp/FV"][row, k - 3 : k + 4]))
+            # Hann 0-pk amplitude at its bin (interpolated rows: scallop loss <= 15 %)
+            assert 0.85 * truth < peak < 1.02 * truth, row
+
+
 def test_cli___process_command___registered_and_writes_tables(tmp_path, short_run):
     rig, _, _, _ = short_run
     src = tmp_path / "dwell.h5"
