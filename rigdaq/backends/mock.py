@@ -11,14 +11,13 @@ import time
 from collections.abc import Callable
 from typing import Any
 
-from postproc.model import ChannelInfo
-from rigdaq.backends.protocol import BackendError, Block, Pacer
+from rigdaq.backends.protocol import BackendBase, BackendError, Block, Pacer
 from rigdaq.settings import AI_LINES, AppSettings, pci4472_coerced_rate
 
 __all__ = ["MockBackend"]
 
 
-class MockBackend:
+class MockBackend(BackendBase):
     """Blocks of :class:`hardware_mock.SimulatedRig` at real time or faster.
 
     Parameters
@@ -86,18 +85,6 @@ class MockBackend:
         self.description = f"Simulated rig ({name})"
         if not math.isinf(self._speed) and self._speed != 1.0:
             self.description += f", {self._speed:g}× real time"
-
-    @property
-    def channels(self) -> tuple[ChannelInfo, ...]:
-        return self._channels
-
-    @property
-    def sample_rate_hz(self) -> float:
-        return self._rate
-
-    @property
-    def requested_rate_hz(self) -> float:
-        return self._requested
 
     @property
     def rig(self) -> Any:

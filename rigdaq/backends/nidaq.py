@@ -40,8 +40,7 @@ from typing import Any
 
 import numpy as np
 
-from postproc.model import ChannelInfo
-from rigdaq.backends.protocol import BackendError, Block
+from rigdaq.backends.protocol import BackendBase, BackendError, Block
 from rigdaq.settings import PCI4472_RANGE_V, AppSettings
 
 __all__ = ["OVERFLOW_ERROR_CODES", "NidaqmxBackend", "ni_device_available"]
@@ -73,7 +72,7 @@ def ni_device_available(device: str = "Dev1") -> tuple[bool, str]:
     return True, f"NI device {device} present"
 
 
-class NidaqmxBackend:
+class NidaqmxBackend(BackendBase):
     """Continuous acquisition from a PCI-4472 through ``nidaqmx``.
 
     Parameters
@@ -117,18 +116,6 @@ class NidaqmxBackend:
         self.description = self.device
         self.buffer_samples = 0
         self.n_overflows = 0
-
-    @property
-    def channels(self) -> tuple[ChannelInfo, ...]:
-        return self._channels
-
-    @property
-    def sample_rate_hz(self) -> float:
-        return self._rate
-
-    @property
-    def requested_rate_hz(self) -> float:
-        return self._requested
 
     # ------------------------------------------------------------------ setup
     def open(self) -> None:

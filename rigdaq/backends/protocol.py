@@ -98,6 +98,32 @@ class Backend(Protocol):
         """Stop and release everything; idempotent, safe after a failed ``open``."""
 
 
+class BackendBase:
+    """The :class:`Backend` properties every implementation stores the same way.
+
+    Subclasses set ``_channels``, ``_rate`` (actual) and ``_requested``.
+    """
+
+    _channels: tuple[ChannelInfo, ...]
+    _rate: float
+    _requested: float
+
+    @property
+    def channels(self) -> tuple[ChannelInfo, ...]:
+        """The acquired channels, in block row order."""
+        return self._channels
+
+    @property
+    def sample_rate_hz(self) -> float:
+        """The actual (coerced) sample rate."""
+        return self._rate
+
+    @property
+    def requested_rate_hz(self) -> float:
+        """The rate that was asked for."""
+        return self._requested
+
+
 class Pacer:
     """Sleep so samples come out at ``speed`` × real time (``speed = inf``: no sleep).
 

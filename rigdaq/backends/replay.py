@@ -11,14 +11,14 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
-from postproc.model import ChannelInfo, FormatError
+from postproc.model import FormatError
 from postproc.recording import Recording, open_recording
-from rigdaq.backends.protocol import BackendError, Block, Pacer
+from rigdaq.backends.protocol import BackendBase, BackendError, Block, Pacer
 
 __all__ = ["ReplayBackend"]
 
 
-class ReplayBackend:
+class ReplayBackend(BackendBase):
     """Blocks read from a recording.
 
     Parameters
@@ -65,18 +65,6 @@ class ReplayBackend:
         except (OSError, FormatError) as exc:
             raise BackendError(f"replay: cannot open {self.path}: {exc}") from exc
         self._requested = self._rate if req != req else float(req)  # NaN -> actual
-
-    @property
-    def channels(self) -> tuple[ChannelInfo, ...]:
-        return self._channels
-
-    @property
-    def sample_rate_hz(self) -> float:
-        return self._rate
-
-    @property
-    def requested_rate_hz(self) -> float:
-        return self._requested
 
     def open(self) -> None:
         try:
