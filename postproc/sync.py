@@ -490,6 +490,28 @@ def _thesis(x: np.ndarray, fs: float, t: np.ndarray, r: np.ndarray, orders: tupl
 # --------------------------------------------------------------------------- public API
 
 
+def _window_edges(n: int, fs: float, edges_s: np.ndarray | TachEdges
+                  ) -> tuple[np.ndarray, np.ndarray, str, int, float] | tuple[str, int]:
+    """Edges and revolution numbers of an ``n``-sample window, or why it cannot be fitted.
+
+    Returns ``(t, r, note, n_revs, speed_hz)``, or ``(message, n_revs)`` when
+    the window is too short, has no or irregular edges, or too few revolutions.
+    """
+    if n < 2:
+        return f"window too short ({n} samples)", 0
+    if isinstance(edges_s, TachEdges) and edges_s.irregular:
+        return (f"tach edges irregular ({edges_s.n_missing} missing, "
+                f"{edges_s.n_extra} extra in {edges_s.n_revs} revolutions)", 0)
+    t, r, note = _edges_and_revs(edges_s, (n - 1) / fs)
+    if t.size == 0:
+        return "no tach edges in the window", 0
+    n_revs = int(r[-1] - r[0])
+    if n_revs < MIN_REVS or t.size < 2:
+        return (f"too few revolutions: {n_revs} between {t.size} tach edge(s), "
+                f"need at least {MIN_REVS}", n_revs)
+    return t, r, note, n_revs, float((r[-1] - r[0]) / (t[-1] - t[0]))
+
+
 def sync_response(x: np.ndarray, fs: float, edges_s: np.ndarray | TachEdges, *,
                   orders: Sequence[float] = (0.5, 1, 2, 3),
                   method: Literal["default", "thesis"] = "default",
@@ -532,22 +554,10 @@ def sync_response(x: np.ndarray, fs: float, edges_s: np.ndarray | TachEdges, *,
     """
     arr, ords = _check_inputs(x, fs, orders, method)
     mords = tuple(float(o) for o in model_orders)
-    n = arr.size
-    if n < 2:
-        return _failed(ords, method, f"window too short ({n} samples)")
-    if isinstance(edges_s, TachEdges) and edges_s.irregular:
-        return _failed(ords, method,
-                       f"tach edges irregular ({edges_s.n_missing} missing, "
-                       f"{edges_s.n_extra} extra in {edges_s.n_revs} revolutions)")
-    t, r, note = _edges_and_revs(edges_s, (n - 1) / fs)
-    if t.size == 0:
-        return _failed(ords, method, "no tach edges in the window")
-    n_revs = int(r[-1] - r[0])
-    if n_revs < MIN_REVS or t.size < 2:
-        return _failed(ords, method,
-                       f"too few revolutions: {n_revs} between {t.size} tach edge(s), "
-                       f"need at least {MIN_REVS}", n_revs=n_revs)
-    speed = float((r[-1] - r[0]) / (t[-1] - t[0]))
+    prep = _window_edges(arr.size, fs, edges_s)
+    if len(prep) == 2:
+        return _failed(ords, method, prep[0], n_revs=prep[1])
+    t, r, note, n_revs, speed = prep
     n_nan = 0 if math.isfinite(float(np.sum(arr))) else int(np.count_nonzero(~np.isfinite(arr)))
     if n_nan:
         return _failed(ords, method, f"x contains {n_nan} NaN/inf sample(s)", speed, n_revs)
@@ -607,21 +617,10 @@ def sync_response_multi(x: np.ndarray, fs: float, edges_s: np.ndarray | TachEdge
     _, ords = _check_inputs(arr[0, :1], fs, orders, method)  # validation only (one sample)
     mords = tuple(float(o) for o in model_orders)
     k, n = arr.shape
-    if n < 2:
-        return [_failed(ords, method, f"window too short ({n} samples)")] * k
-    if isinstance(edges_s, TachEdges) and edges_s.irregular:
-        return [_failed(ords, method,
-                        f"tach edges irregular ({edges_s.n_missing} missing, "
-                        f"{edges_s.n_extra} extra in {edges_s.n_revs} revolutions)")] * k
-    t, r, note = _edges_and_revs(edges_s, (n - 1) / fs)
-    if t.size == 0:
-        return [_failed(ords, method, "no tach edges in the window")] * k
-    n_revs = int(r[-1] - r[0])
-    if n_revs < MIN_REVS or t.size < 2:
-        return [_failed(ords, method,
-                        f"too few revolutions: {n_revs} between {t.size} tach edge(s), "
-                        f"need at least {MIN_REVS}", n_revs=n_revs)] * k
-    speed = float((r[-1] - r[0]) / (t[-1] - t[0]))
+    prep = _window_edges(n, fs, edges_s)
+    if len(prep) == 2:
+        return [_failed(ords, method, prep[0], n_revs=prep[1])] * k
+    t, r, note, n_revs, speed = prep
     if arr.dtype == np.float32:
         good = np.isfinite(arr.sum(axis=1))      # NaN check only: float32 rows are fitted as they are
         means = None
