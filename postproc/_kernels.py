@@ -567,9 +567,10 @@ def trigger_rises_py(y: np.ndarray, threshold: float, hysteresis: float, min_sam
 # --------------------------------------------------------------------------- fused fit
 
 
-_FIT_BLOCK = 512
+_FIT_BLOCK = 1024
 """Samples of the design generated at a time by :func:`design_fit` (a multiple of
-``_FIT_ROT``; the block, ~25 rows × 256 float32 = 25 KB, stays in the L1 cache)."""
+``_FIT_ROT``; the block, ~20 rows × 1024 float32 = 80 KB, stays in the L2 cache;
+1024 rather than 512 halves the per-block overhead: 8 % of the kernel's time)."""
 
 _FIT_ROT = 64
 """Samples between exact re-evaluations of the rotor-angle phasor in :func:`design_fit`
@@ -581,33 +582,27 @@ _FIT_SUBS = _FIT_BLOCK // _FIT_ROT
 
 
 @njit(cache=True, fastmath=True)
-def _block_products(blk: np.ndarray, nb: int, m: int, rows: int, g: np.ndarray) -> None:
-    """Add ``blk[i] · blk[j]`` over the block's ``nb`` samples to ``g[i, j]``, ``i < m``, ``i <= j < rows``.
+def _gram_tiles(blk: np.ndarray, nb: int, m: int, g: np.ndarray) -> None:
+    """Add ``blk[i] · blk[j]`` over the block's ``nb`` samples to ``g[i, j]``, ``i <= j < m``.
 
     Tiles of two rows ``i`` by four rows ``j`` (six loads feed eight
     independent products, so neither the loads nor one accumulator's chain
-    set the pace); ``blk`` has zero rows after ``rows`` (and after ``m`` for
-    an odd ``m``) so the tiles need no edge cases, and the products computed
-    below the diagonal or with the padding are never read.  float32 products
+    set the pace; 14 of AVX2's 16 registers); ``blk`` has zero rows after
+    ``m`` so the tiles need no edge cases, and the products computed below
+    the diagonal or with the padding are never read.  float32 products
     summed in float32 over the block (8-wide SIMD), block sums added in
     float64 -- the same scheme as :func:`gram`.
     """
     for i in range(0, m, 2):
         a0 = blk[i]
         a1 = blk[i + 1]
-        for j0 in range(i, rows, 4):
+        for j0 in range(i, m, 4):
             b0 = blk[j0]
             b1 = blk[j0 + 1]
             b2 = blk[j0 + 2]
             b3 = blk[j0 + 3]
-            s0 = np.float32(0.0)
-            s1 = np.float32(0.0)
-            s2 = np.float32(0.0)
-            s3 = np.float32(0.0)
-            t0 = np.float32(0.0)
-            t1 = np.float32(0.0)
-            t2 = np.float32(0.0)
-            t3 = np.float32(0.0)
+            s0 = s1 = s2 = s3 = np.float32(0.0)
+            t0 = t1 = t2 = t3 = np.float32(0.0)
             for s in range(nb):
                 u = a0[s]
                 v = a1[s]
@@ -633,6 +628,63 @@ def _block_products(blk: np.ndarray, nb: int, m: int, rows: int, g: np.ndarray) 
             g[i + 1, j0 + 3] += t3
 
 
+@njit(cache=True, fastmath=True)
+def _proj_tiles(blk: np.ndarray, x: np.ndarray, off: int, nb: int, m: int, g: np.ndarray) -> None:
+    """Add ``blk[i] · x[c, off:off + nb]`` to ``g[i, m + c]`` for ``i < m`` and every row ``c`` of ``x``.
+
+    The signals are read where they are (no copy into the block): tiles of
+    two design rows by four signals, then one signal at a time for the rest.
+    ``x`` should be C-contiguous (a strided view does not vectorise).
+    """
+    k = x.shape[0]
+    for i in range(0, m, 2):
+        a0 = blk[i]
+        a1 = blk[i + 1]
+        c0 = 0
+        while c0 + 4 <= k:
+            b0 = x[c0, off:off + nb]
+            b1 = x[c0 + 1, off:off + nb]
+            b2 = x[c0 + 2, off:off + nb]
+            b3 = x[c0 + 3, off:off + nb]
+            s0 = s1 = s2 = s3 = np.float32(0.0)
+            t0 = t1 = t2 = t3 = np.float32(0.0)
+            for s in range(nb):
+                u = a0[s]
+                v = a1[s]
+                x0 = b0[s]
+                x1 = b1[s]
+                x2 = b2[s]
+                x3 = b3[s]
+                s0 += u * x0
+                s1 += u * x1
+                s2 += u * x2
+                s3 += u * x3
+                t0 += v * x0
+                t1 += v * x1
+                t2 += v * x2
+                t3 += v * x3
+            j = m + c0
+            g[i, j] += s0
+            g[i, j + 1] += s1
+            g[i, j + 2] += s2
+            g[i, j + 3] += s3
+            g[i + 1, j] += t0
+            g[i + 1, j + 1] += t1
+            g[i + 1, j + 2] += t2
+            g[i + 1, j + 3] += t3
+            c0 += 4
+        while c0 < k:
+            b0 = x[c0, off:off + nb]
+            s0 = t0 = np.float32(0.0)
+            for s in range(nb):
+                x0 = b0[s]
+                s0 += a0[s] * x0
+                t0 += a1[s] * x0
+            g[i, m + c0] += s0
+            g[i + 1, m + c0] += t0
+            c0 += 1
+
+
 @njit(cache=True)
 def design_fit(coef: np.ndarray, tc: float, half: float, dt: float, steps: np.ndarray,
                q: int, x: np.ndarray, g: np.ndarray) -> None:
@@ -640,9 +692,10 @@ def design_fit(coef: np.ndarray, tc: float, half: float, dt: float, steps: np.nd
 
     The design has the rows of :func:`design_basis` (drift P0, P1, P2, then
     ``cos, sin(steps[i] · θ / q)``; ``m = 3 + 2·len(steps)`` rows), generated
-    256 samples at a time, rounded to float32 and multiplied, while in the
+    1024 samples at a time, rounded to float32 and multiplied, while in the
     cache, into ``g[:, :m] = B Bᵀ`` and ``g[:, m:] = B xᵀ`` for the ``k``
-    float32 signals ``x`` (``k × n``); ``g`` is float64 ``(m, m + k)``.  One
+    float32 signals ``x`` (``k × n``, read in place: pass it C-contiguous,
+    a strided view is ~50 % slower); ``g`` is float64 ``(m, m + k)``.  One
     pass over the samples serves every probe of a window.
 
     Differences from :func:`design_basis`, all far below the float32
@@ -655,7 +708,7 @@ def design_fit(coef: np.ndarray, tc: float, half: float, dt: float, steps: np.nd
     k, n = x.shape
     rows = m + k
     scale = 2.0 / (n - 1) if n > 1 else 0.0
-    blk = np.zeros((rows + 4, _FIT_BLOCK), dtype=np.float32)
+    blk = np.zeros((m + 4, _FIT_BLOCK), dtype=np.float32)   # zero rows after m: tile padding
     acc = np.zeros((m + 1, rows + 4))   # padded: the 2 × 4 tiles run over the edges
     zr = np.empty(_FIT_BLOCK)
     zi = np.empty(_FIT_BLOCK)
@@ -725,31 +778,36 @@ def design_fit(coef: np.ndarray, tc: float, half: float, dt: float, steps: np.nd
                 z2i[s] = 2.0 * zr[s] * zi[s]
             m_done = 0
             for i in range(steps.size):
+                row = 3 + 2 * i
+                br = blk[row]
+                bi = blk[row + 1]
                 while m_done < steps[i]:
                     if steps[i] - m_done >= 2:
                         for s in range(nb):
                             a = pr[s]
                             b = pi[s]
-                            pr[s] = a * z2r[s] - b * z2i[s]
-                            pi[s] = a * z2i[s] + b * z2r[s]
+                            c_ = a * z2r[s] - b * z2i[s]
+                            d_ = a * z2i[s] + b * z2r[s]
+                            pr[s] = c_
+                            pi[s] = d_
+                            br[s] = c_
+                            bi[s] = d_
                         m_done += 2
                     else:
                         for s in range(nb):
                             a = pr[s]
                             b = pi[s]
-                            pr[s] = a * zr[s] - b * zi[s]
-                            pi[s] = a * zi[s] + b * zr[s]
+                            c_ = a * zr[s] - b * zi[s]
+                            d_ = a * zi[s] + b * zr[s]
+                            pr[s] = c_
+                            pi[s] = d_
+                            br[s] = c_
+                            bi[s] = d_
                         m_done += 1
-                row = 3 + 2 * i
-                for s in range(nb):
-                    blk[row, s] = pr[s]
-                    blk[row + 1, s] = pi[s]
-        for c in range(k):
-            for s in range(nb):
-                blk[m + c, s] = x[c, b0 + s]
         if nb < _FIT_BLOCK:
             blk[:, nb:] = 0.0
-        _block_products(blk, nb, m, rows, acc)
+        _gram_tiles(blk, nb, m, acc)
+        _proj_tiles(blk, x, b0, nb, m, acc)
     for i in range(m):
         for j in range(i, rows):
             g[i, j] = acc[i, j]

@@ -634,8 +634,9 @@ def sync_response_multi(x: np.ndarray, fs: float, edges_s: np.ndarray | TachEdge
     if good.any():
         rows = arr[good]
         if means is None:
-            # already float32: centring could not give back what the storage rounded
-            xs = rows
+            # already float32: centring could not give back what the storage rounded;
+            # contiguous for the kernel (a window's view of a longer block is strided)
+            xs = np.ascontiguousarray(rows)
         else:
             xs = (rows - means[good, None]).astype(np.float32)
         fit = _angle_fit(t, r, compiled=True)
