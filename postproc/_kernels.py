@@ -628,13 +628,15 @@ def _gram_tiles(blk: np.ndarray, nb: int, m: int, g: np.ndarray) -> None:
             g[i + 1, j0 + 3] += t3
 
 
-@njit(cache=True, fastmath=True)
+@njit(cache=True, fastmath={"reassoc", "contract", "nsz", "arcp"})
 def _proj_tiles(blk: np.ndarray, x: np.ndarray, off: int, nb: int, m: int, g: np.ndarray) -> None:
     """Add ``blk[i] · x[c, off:off + nb]`` to ``g[i, m + c]`` for ``i < m`` and every row ``c`` of ``x``.
 
     The signals are read where they are (no copy into the block): tiles of
     two design rows by four signals, then one signal at a time for the rest.
-    ``x`` should be C-contiguous (a strided view does not vectorise).
+    ``x`` should be C-contiguous (a strided view does not vectorise).  No
+    ``nnan`` in the fastmath flags: a NaN sample must make its projections NaN
+    (that is how :func:`postproc.sync.sync_phasors_multi` finds such a row).
     """
     k = x.shape[0]
     for i in range(0, m, 2):

@@ -137,7 +137,7 @@ from postproc.spectra import (
     subsync_peaks,
     whirl_events,
 )
-from postproc.sync import sync_response_multi
+from postproc.sync import sync_phasors_multi, sync_response_multi
 from postproc.tach import TachSettings, estimate_speed
 
 Method = Literal["default", "thesis"]
@@ -469,15 +469,26 @@ def analyse_window(
                                     message=cmsg)
     if fit_rows:
         sel = stack if len(fit_rows) == k_roles else stack[fit_rows]
-        results = sync_response_multi(sel, fs, edges, orders=options.orders,
-                                      method=options.method)
-        for k, res in zip(fit_rows, results, strict=True):
-            c = chans[roles[k]]
-            if res.ok:
-                c.phasors = {o: res.phasors[o].complex for o in options.orders}
-            else:
-                c.flags.append("sync_failed")
-                c.message = res.message
+        if options.method == "default":
+            multi = sync_phasors_multi(sel, fs, edges, orders=options.orders)
+            for j, k in enumerate(fit_rows):
+                c = chans[roles[k]]
+                if multi.ok[j]:
+                    row = multi.phasors[j].tolist()
+                    c.phasors = dict(zip(options.orders, row, strict=True))
+                else:
+                    c.flags.append("sync_failed")
+                    c.message = multi.row_messages[j] or multi.message
+        else:
+            results = sync_response_multi(sel, fs, edges, orders=options.orders,
+                                          method=options.method)
+            for k, res in zip(fit_rows, results, strict=True):
+                c = chans[roles[k]]
+                if res.ok:
+                    c.phasors = {o: res.phasors[o].complex for o in options.orders}
+                else:
+                    c.flags.append("sync_failed")
+                    c.message = res.message
 
     spectra = freq = None
     if roles:

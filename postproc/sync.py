@@ -97,6 +97,8 @@ __all__ = [
     "OrderPhasor",
     "SyncResult",
     "sync_response",
+    "MultiSync",
+    "sync_phasors_multi",
     "sync_response_multi",
     "subsync_residual",
     "wrap_phase",
@@ -577,6 +579,99 @@ def sync_response(x: np.ndarray, fs: float, edges_s: np.ndarray | TachEdges, *,
     return SyncResult(ph, speed, n_revs, method, True, "; ".join(notes))
 
 
+@dataclass(frozen=True)
+class MultiSync:
+    """Phasors of several channels of one window (:func:`sync_phasors_multi`).
+
+    Attributes
+    ----------
+    orders
+        The requested orders, in the order of ``phasors``' columns.
+    phasors
+        Complex ``(k, len(orders))``, ``Re((a − i b) e^{i n θ})`` convention as
+        :attr:`OrderPhasor.complex`; NaN where a row failed or an order was
+        not estimated.
+    ok
+        Per row: estimated (False for a failed window or a row with NaN samples).
+    speed_hz, n_revs
+        Mean speed from the edges and whole revolutions used (as :class:`SyncResult`).
+    message
+        The window's note or, when no row could be fitted, why not.
+    row_messages
+        Per row: why that row failed ("" for the others).
+    """
+
+    orders: tuple[float, ...]
+    phasors: np.ndarray
+    ok: np.ndarray
+    speed_hz: float
+    n_revs: int
+    message: str
+    row_messages: tuple[str, ...]
+
+
+def sync_phasors_multi(x: np.ndarray, fs: float, edges_s: np.ndarray | TachEdges, *,
+                       orders: Sequence[float] = (0.5, 1, 2, 3),
+                       model_orders: Sequence[float] = MODEL_ORDERS) -> MultiSync:
+    """The default estimator for the ``(k, n)`` channels ``x`` of one window, as arrays.
+
+    What :func:`sync_response_multi` computes for ``method="default"``,
+    without building an :class:`OrderPhasor` per value: the batch pipeline's
+    entry point.  A row with NaN samples is found from its projections (a
+    NaN makes them NaN) rather than by a separate pass over the samples.
+    """
+    arr = np.asarray(x)
+    if arr.ndim != 2:
+        raise ValueError(f"x must be 2-D (channels × samples), got shape {arr.shape}")
+    _, ords = _check_inputs(arr[0, :1] if arr.shape[0] else np.zeros(1), fs, orders, "default")
+    mords = tuple(float(o) for o in model_orders)
+    k, n = arr.shape
+    nan_ph = np.full((k, len(ords)), complex(math.nan, math.nan))
+    prep = _window_edges(n, fs, edges_s)
+    if len(prep) == 2:
+        return MultiSync(ords, nan_ph, np.zeros(k, dtype=bool), math.nan, prep[1], prep[0],
+                         ("",) * k)
+    t, r, note, n_revs, speed = prep
+    if k == 0:
+        return MultiSync(ords, nan_ph, np.zeros(0, dtype=bool), speed, n_revs, note, ())
+    if arr.dtype == np.float32:
+        # already float32: centring could not give back what the storage rounded;
+        # contiguous for the kernel (a window's view of a longer block is strided)
+        xs = np.ascontiguousarray(arr)
+    else:
+        # the mean only moves the drift terms (not reported): centred, a large DC
+        # position costs no precision in float32
+        xs = (arr - arr.mean(axis=1, dtype=np.float64)[:, None]).astype(np.float32)
+    fit = _angle_fit(t, r, compiled=True)
+    fit_orders = tuple(sorted({*ords, *mords}))
+    fit_orders = tuple(o for o in fit_orders if o * fit.speed_hz * 1.05 < NYQUIST_FRACTION * fs)
+    q = math.lcm(*(_denominator(o) for o in fit_orders)) if fit_orders else 1
+    steps = np.array([round(o * q) for o in fit_orders], dtype=np.int64)
+    m = 3 + 2 * steps.size
+    g = np.empty((m, m + k))
+    design_fit(fit.coef, fit.tc, fit.half, 1.0 / fs, steps, q, xs, g)
+    coef = spd_solve(g[:, :m], g[:, m:])   # Gram matrix: symmetric positive definite
+    notes = [v for v in (note, fit.note) if v]
+    skipped = [o for o in ords if o not in fit_orders]
+    if skipped:
+        notes.append("not estimated (at or above "
+                     f"{NYQUIST_FRACTION:g}·fs): " + ", ".join(f"{o:g}X" for o in skipped))
+    ph = nan_ph
+    col = [3 + 2 * fit_orders.index(o) for o in ords if o in fit_orders]
+    est = [i for i, o in enumerate(ords) if o in fit_orders]
+    if col:
+        # a cos nθ + b sin nθ = Re((a − i b) e^{i n θ})
+        c = np.asarray(col)
+        ph[:, est] = (coef[c] - 1j * coef[c + 1]).T
+    ok = np.isfinite(g[:, m:]).all(axis=0)
+    row_msgs = [""] * k
+    for i in np.flatnonzero(~ok):
+        n_nan = int(np.count_nonzero(~np.isfinite(arr[i])))
+        row_msgs[i] = f"x contains {n_nan} NaN/inf sample(s)"
+        ph[i] = complex(math.nan, math.nan)
+    return MultiSync(ords, ph, ok, fit.speed_hz, n_revs, "; ".join(notes), tuple(row_msgs))
+
+
 def sync_response_multi(x: np.ndarray, fs: float, edges_s: np.ndarray | TachEdges, *,
                         orders: Sequence[float] = (0.5, 1, 2, 3),
                         method: Literal["default", "thesis"] = "default",
@@ -614,53 +709,18 @@ def sync_response_multi(x: np.ndarray, fs: float, edges_s: np.ndarray | TachEdge
     if method == "thesis" or arr.shape[0] == 0:
         return [sync_response(row, fs, edges_s, orders=orders, method=method,
                               model_orders=model_orders) for row in arr]
-    _, ords = _check_inputs(arr[0, :1], fs, orders, method)  # validation only (one sample)
-    mords = tuple(float(o) for o in model_orders)
-    k, n = arr.shape
-    prep = _window_edges(n, fs, edges_s)
-    if len(prep) == 2:
-        return [_failed(ords, method, prep[0], n_revs=prep[1])] * k
-    t, r, note, n_revs, speed = prep
-    if arr.dtype == np.float32:
-        good = np.isfinite(arr.sum(axis=1))      # NaN check only: float32 rows are fitted as they are
-        means = None
-    else:
-        means = arr.mean(axis=1, dtype=np.float64)
-        good = np.isfinite(means)
-    out: list[SyncResult | None] = [None] * k
-    for i in np.flatnonzero(~good):
-        n_nan = int(np.count_nonzero(~np.isfinite(arr[i])))
-        out[i] = _failed(ords, method, f"x contains {n_nan} NaN/inf sample(s)", speed, n_revs)
-    if good.any():
-        rows = arr[good]
-        if means is None:
-            # already float32: centring could not give back what the storage rounded;
-            # contiguous for the kernel (a window's view of a longer block is strided)
-            xs = np.ascontiguousarray(rows)
-        else:
-            xs = (rows - means[good, None]).astype(np.float32)
-        fit = _angle_fit(t, r, compiled=True)
-        fit_orders = tuple(sorted({*ords, *mords}))
-        fit_orders = tuple(o for o in fit_orders if o * fit.speed_hz * 1.05 < NYQUIST_FRACTION * fs)
-        q = math.lcm(*(_denominator(o) for o in fit_orders)) if fit_orders else 1
-        steps = np.array([round(o * q) for o in fit_orders], dtype=np.int64)
-        m = 3 + 2 * steps.size
-        g = np.empty((m, m + xs.shape[0]))
-        design_fit(fit.coef, fit.tc, fit.half, 1.0 / fs, steps, q, xs, g)
-        coef = spd_solve(g[:, :m], g[:, m:])   # Gram matrix: symmetric positive definite
-        notes = [v for v in (note, fit.note) if v]
-        skipped = [o for o in ords if o not in fit_orders]
-        if skipped:
-            notes.append("not estimated (at or above "
-                         f"{NYQUIST_FRACTION:g}·fs): " + ", ".join(f"{o:g}X" for o in skipped))
-        message = "; ".join(notes)
-        col = {o: 3 + 2 * i for i, o in enumerate(fit_orders)}
-        for c, i in enumerate(np.flatnonzero(good)):
-            # a cos nθ + b sin nθ = Re((a − i b) e^{i n θ})
-            ph = {o: (OrderPhasor.from_complex(complex(coef[col[o], c], -coef[col[o] + 1, c]))
-                      if o in col else _NAN_PHASOR) for o in ords}
-            out[i] = SyncResult(ph, fit.speed_hz, n_revs, method, True, message)
-    return out  # type: ignore[return-value]
+    _check_inputs(arr[0, :1], fs, orders, method)   # the method's validation
+    res = sync_phasors_multi(arr, fs, edges_s, orders=orders, model_orders=model_orders)
+    out = []
+    for i in range(arr.shape[0]):
+        if not res.ok[i]:
+            msg = res.row_messages[i] or res.message
+            out.append(_failed(res.orders, method, msg, res.speed_hz, res.n_revs))
+            continue
+        ph = {o: OrderPhasor.from_complex(complex(res.phasors[i, j]))
+              for j, o in enumerate(res.orders)}
+        out.append(SyncResult(ph, res.speed_hz, res.n_revs, method, True, res.message))
+    return out
 
 
 def subsync_residual(x: np.ndarray, fs: float, edges_s: np.ndarray | TachEdges) -> np.ndarray:
