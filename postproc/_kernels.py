@@ -1006,6 +1006,72 @@ def spd_solve(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return x
 
 
+@njit(cache=True)
+def pulse_fit(t: np.ndarray, r: np.ndarray) -> tuple[float, float]:
+    """Mean speed and speed change across a window from its cleaned tach edges.
+
+    ``t`` edge times (s), ``r`` their revolution numbers (int64), at least
+    two edges.  The speed is revolutions / time between the first and last
+    edge; the change (Hz, last minus first edge) is from the quadratic
+    ``t(k) = c0 + c1 v + c2 v²``, ``v = (k − k_mid) / k_span``, fitted by least
+    squares (speed = 1 / (dt/dk)); NaN with fewer than three edges.
+    Plain-NumPy twin: :func:`pulse_fit_py`.
+    """
+    n = t.size
+    span = t[n - 1] - t[0]
+    r0 = float(r[0])
+    r1 = float(r[n - 1])
+    speed = (r1 - r0) / span if span > 0 else math.nan
+    change = math.nan
+    if n >= 3 and span > 0:
+        k_span = max(r1 - r0, 1.0)
+        mid = 0.5 * (r0 + r1)
+        a = np.zeros((3, 3))
+        b = np.zeros((3, 1))
+        for i in range(n):
+            v = (float(r[i]) - mid) / k_span
+            row0 = 1.0
+            row1 = v
+            row2 = v * v
+            y = t[i] - t[0]
+            a[0, 0] += row0 * row0
+            a[0, 1] += row0 * row1
+            a[0, 2] += row0 * row2
+            a[1, 1] += row1 * row1
+            a[1, 2] += row1 * row2
+            a[2, 2] += row2 * row2
+            b[0, 0] += row0 * y
+            b[1, 0] += row1 * y
+            b[2, 0] += row2 * y
+        a[1, 0] = a[0, 1]
+        a[2, 0] = a[0, 2]
+        a[2, 1] = a[1, 2]
+        c = spd_solve(a, b)
+        v0 = (r0 - mid) / k_span
+        v1 = (r1 - mid) / k_span
+        dtdk0 = (c[1, 0] + 2.0 * c[2, 0] * v0) / k_span
+        dtdk1 = (c[1, 0] + 2.0 * c[2, 0] * v1) / k_span
+        change = 1.0 / dtdk1 - 1.0 / dtdk0
+    return speed, change
+
+
+def pulse_fit_py(t: np.ndarray, r: np.ndarray) -> tuple[float, float]:
+    """Plain-NumPy twin of :func:`pulse_fit`."""
+    rf = np.asarray(r, dtype=np.float64)
+    span = t[-1] - t[0]
+    speed = (rf[-1] - rf[0]) / span if span > 0 else math.nan
+    change = math.nan
+    if t.size >= 3 and span > 0:
+        k_span = max(rf[-1] - rf[0], 1.0)
+        v = (rf - 0.5 * (rf[0] + rf[-1])) / k_span
+        vander = np.stack((np.ones_like(v), v, v * v), axis=1)
+        c = np.linalg.solve(vander.T @ vander, vander.T @ (t - t[0]))
+        dtdk0 = (c[1] + 2 * c[2] * v[0]) / k_span
+        dtdk1 = (c[1] + 2 * c[2] * v[-1]) / k_span
+        change = 1.0 / dtdk1 - 1.0 / dtdk0
+    return float(speed), float(change)
+
+
 def spd_solve_py(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Plain-NumPy twin of :func:`spd_solve` (LU, ``numpy.linalg.solve``)."""
     return np.linalg.solve(a, b)

@@ -49,7 +49,7 @@ from postproc._kernels import (
     edge_refine,
     edge_start,
     interval_median,
-    spd_solve,
+    pulse_fit,
     trigger_rises,
 )
 
@@ -558,22 +558,9 @@ def find_edges(raw: np.ndarray, fs: float, settings: TachSettings) -> TachEdges:
 
 
 def _pulse_speed(edges: TachEdges) -> tuple[float, float]:
-    """Mean speed and speed change across the window from cleaned edges."""
-    t = edges.times_s
-    r = edges.revs.astype(np.float64)
-    span = t[-1] - t[0]
-    speed = (r[-1] - r[0]) / span if span > 0 else math.nan
-    change = math.nan
-    if t.size >= 3 and span > 0:
-        # t(k) = c0 + c1 v + c2 v², v = (k − k_mid) / k_span; speed = 1 / (dt/dk)
-        k_span = max(r[-1] - r[0], 1.0)
-        v = (r - 0.5 * (r[0] + r[-1])) / k_span
-        vander = np.stack((np.ones_like(v), v, v * v), axis=1)
-        # compiled Cholesky: numpy.linalg.solve's wrapper costs 10x this 3 x 3 solve
-        c = spd_solve(vander.T @ vander, (vander.T @ (t - t[0]))[:, None])[:, 0]
-        dtdk0 = (c[1] + 2 * c[2] * v[0]) / k_span
-        dtdk1 = (c[1] + 2 * c[2] * v[-1]) / k_span
-        change = 1.0 / dtdk1 - 1.0 / dtdk0
+    """Mean speed and speed change across the window from cleaned edges (compiled:
+    :func:`postproc._kernels.pulse_fit`, twin ``pulse_fit_py``)."""
+    speed, change = pulse_fit(edges.times_s, edges.revs)
     return float(speed), float(change)
 
 

@@ -356,6 +356,25 @@ def test_interval_median_kernel___matches_its_twin_on_regular_and_holed_edges():
     assert _kernels.interval_median(t, 0.3)[1] and not _kernels.interval_median(np.delete(t, 20), 0.3)[1]
 
 
+def test_pulse_fit_kernel___speed_and_change_match_plain_python_twin():
+    # a 40 s coast-down at 1 kHz over 0.2 s (edges with 20 ns jitter), a missing pulse,
+    # and the two- and three-edge limits
+    rng = np.random.default_rng(3)
+    k = np.arange(200)
+    t = k / 1000.0 * (1 + k / 1000.0 / 80.0) + 2e-8 * rng.standard_normal(k.size)
+    r = k.astype(np.int64)
+    for tt, rr in ((t, r), (np.delete(t, 50), np.delete(r, 50)), (t[:3], r[:3]), (t[:2], r[:2])):
+        fast = _kernels.pulse_fit(tt, rr)
+        slow = _kernels.pulse_fit_py(tt, rr)
+        assert fast[0] == pytest.approx(slow[0], rel=1e-12)
+        if tt.size >= 3:
+            assert fast[1] == pytest.approx(slow[1], rel=1e-6, abs=1e-9)
+        else:
+            assert math.isnan(fast[1]) and math.isnan(slow[1])
+    # the coast-down's own change over the window: f = 1 kHz·(1 − t/40 s) -> about −5 Hz
+    assert _kernels.pulse_fit(t, r)[1] == pytest.approx(-5.0, rel=0.02)
+
+
 def test_estimate_speed___spin_up_from_rest_30_to_150hz_in_a_window___edges_regular_and_exact():
     # the rig's spin-up (5 s to 60 krpm from rest): 0.6-0.8 s after the start the speed
     # rises from ~30 to ~150 Hz within one 0.2 s window -- the edge cleaning used to call
