@@ -92,7 +92,7 @@ def stage_breakdown(path: Path) -> dict[str, float]:
     from postproc._kernels import to_metres, window_sums
     from postproc.recording import open_recording
     from postproc.spectra import amplitude_spectrum, subsync_peaks
-    from postproc.sync import sync_response_multi
+    from postproc.sync import sync_phasors_multi
     from postproc.tach import TachSettings, estimate_speed
 
     cpu = {"read (read_block + to_metres)": 0.0, "tach (estimate_speed)": 0.0,
@@ -123,7 +123,7 @@ def stage_breakdown(path: Path) -> dict[str, float]:
                 window_sums(x, 0, n, sums)
                 c2 = time.process_time()
                 if est.ok and est.edges.n_revs >= 4:
-                    sync_response_multi(x, FS, est.edges, orders=(1.0, 2.0))
+                    sync_phasors_multi(x, FS, est.edges, orders=(1.0, 2.0))
                 c3 = time.process_time()
                 f, a = amplitude_spectrum(x, FS, precision="single")
                 c4 = time.process_time()

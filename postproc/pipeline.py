@@ -5,7 +5,8 @@ in blocks of about a second -- one h5py read per channel, float32 as stored,
 probes converted to metres once per block -- so memory does not grow with the
 recording; spectra go straight to ``spectra.h5``).  Per window the tach runs
 once, the four probes' nX phasors come from one fit
-(:func:`postproc.sync.sync_response_multi`) and their spectra from one FFT
+(:func:`postproc.sync.sync_phasors_multi`; the thesis method goes through
+:func:`postproc.sync.sync_response_multi`) and their spectra from one FFT
 call (``benchmarks/bench_pipeline.py`` prints the throughput and a breakdown):
 
 1. **Windows.**  ``--windows auto`` (default) uses the stored snapshots when
@@ -25,8 +26,8 @@ call (``benchmarks/bench_pipeline.py`` prints the throughput and a breakdown):
    :meth:`~postproc.tach.TachSettings.for_pulse_train`.
 3. **Per probe**: clipping check on the raw volts (any sample with
    ``|v| >= --clip-v``, default 9.95 V of the ±10 V input), NaN check, nX
-   phasors (:func:`postproc.sync.sync_response_multi` over the probes that
-   passed those checks, ``--method``), the sensor
+   phasors (:func:`postproc.sync.sync_phasors_multi` over the probes that
+   passed those checks; ``--method thesis``: ``sync_response_multi``), the sensor
    orientation correction (:func:`postproc.phase.compensate_phase_deg`, ζ from
    the recording's channels unless ``--zeta`` overrides), the mean position
    (over the whole revolutions between the first and last tach edge when there
