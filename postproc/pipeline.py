@@ -435,7 +435,9 @@ def analyse_window(
         for k, role in enumerate(roles):
             stack[k] = data.probes_m[role]
     else:
-        stack = probes
+        # one copy into a contiguous (k, n) array: the compiled passes below (means,
+        # fit, window) vectorise on it, not on the block's strided view (~0.1 ms a window)
+        stack = np.ascontiguousarray(probes)
     # mean over whole revolutions: a non-integer number of them biases the mean by up
     # to A/(π·revs) of the 1X amplitude A (0.1 µm at the critical speed)
     i0 = i1 = 0
