@@ -237,11 +237,18 @@ def subsync_band(
     wide; a fast run-up or coast-down smears 1X over many bins, whose skirts
     must not be taken for whirl).
     """
+    lo, hi = _band_limits(freq_hz, speed_hz, min_ratio, max_ratio, speed_change_hz)
+    return (freq_hz >= lo) & (freq_hz <= hi)
+
+
+def _band_limits(freq_hz: np.ndarray, speed_hz: float, min_ratio: float, max_ratio: float,
+                 speed_change_hz: float) -> tuple[float, float]:
+    """The frequencies bounding :func:`subsync_band` (inclusive)."""
     df = float(freq_hz[1] - freq_hz[0])
     sweep = abs(speed_change_hz) if np.isfinite(speed_change_hz) else 0.0
     lo = max(min_ratio * speed_hz, 4 * df)
     hi = min(max_ratio * speed_hz, speed_hz - 0.5 * sweep - 4 * df)
-    return (freq_hz >= lo) & (freq_hz <= hi)
+    return lo, hi
 
 
 def subsync_peak(
@@ -296,11 +303,13 @@ def subsync_peaks(
     rows = np.atleast_2d(amp)
     if not (np.isfinite(speed_hz) and speed_hz > 0):
         return [nan3] * rows.shape[0]
-    band = np.flatnonzero(subsync_band(freq_hz, speed_hz, min_ratio=min_ratio, max_ratio=max_ratio,
-                                       speed_change_hz=speed_change_hz))
-    if band.size == 0:
+    # the band's bins by binary search on the (increasing) bin frequencies: the
+    # same bins as subsync_band's mask without two passes over the spectrum
+    lo, hi = _band_limits(freq_hz, speed_hz, min_ratio, max_ratio, speed_change_hz)
+    a = int(np.searchsorted(freq_hz, lo, "left"))
+    b = int(np.searchsorted(freq_hz, hi, "right"))
+    if b <= a:
         return [nan3] * rows.shape[0]
-    a, b = int(band[0]), int(band[-1]) + 1
     ks = a + np.argmax(rows[:, a:b], axis=1)
     out = []
     for row, k in zip(rows, ks, strict=True):
