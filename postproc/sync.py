@@ -233,6 +233,9 @@ def _edges_and_revs(edges_s: np.ndarray | TachEdges, t_end: float
         t = np.asarray(edges_s, dtype=np.float64).ravel()
         r = np.zeros(0, dtype=np.int64)
     note = ""
+    if r.size and t.size and 0.0 <= t[0] and t[-1] <= t_end:
+        # TachEdges: increasing finite times; both ends inside = all inside
+        return t, r - r[0], note
     keep = np.isfinite(t) & (t >= 0.0) & (t <= t_end)
     if not keep.all():
         note = f"{int((~keep).sum())} edge(s) outside the window ignored"
@@ -623,17 +626,19 @@ def sync_phasors_multi(x: np.ndarray, fs: float, edges_s: np.ndarray | TachEdges
     arr = np.asarray(x)
     if arr.ndim != 2:
         raise ValueError(f"x must be 2-D (channels × samples), got shape {arr.shape}")
-    _, ords = _check_inputs(arr[0, :1] if arr.shape[0] else np.zeros(1), fs, orders, "default")
+    if not (isinstance(fs, int | float | np.floating) and math.isfinite(fs) and fs > 0):
+        raise ValueError(f"sample rate fs must be > 0 and finite, got {fs!r}")
+    ords = _valid_orders(tuple(float(o) for o in orders))
     mords = tuple(float(o) for o in model_orders)
     k, n = arr.shape
-    nan_ph = np.full((k, len(ords)), complex(math.nan, math.nan))
     prep = _window_edges(n, fs, edges_s)
     if len(prep) == 2:
-        return MultiSync(ords, nan_ph, np.zeros(k, dtype=bool), math.nan, prep[1], prep[0],
-                         ("",) * k)
+        return MultiSync(ords, np.full((k, len(ords)), complex(math.nan, math.nan)),
+                         np.zeros(k, dtype=bool), math.nan, prep[1], prep[0], ("",) * k)
     t, r, note, n_revs, speed = prep
     if k == 0:
-        return MultiSync(ords, nan_ph, np.zeros(0, dtype=bool), speed, n_revs, note, ())
+        return MultiSync(ords, np.zeros((0, len(ords)), dtype=complex), np.zeros(0, dtype=bool),
+                         speed, n_revs, note, ())
     if arr.dtype == np.float32:
         # already float32: centring could not give back what the storage rounded;
         # contiguous for the kernel (a window's view of a longer block is strided)
@@ -643,33 +648,74 @@ def sync_phasors_multi(x: np.ndarray, fs: float, edges_s: np.ndarray | TachEdges
         # position costs no precision in float32
         xs = (arr - arr.mean(axis=1, dtype=np.float64)[:, None]).astype(np.float32)
     fit = _angle_fit(t, r, compiled=True)
-    fit_orders = tuple(sorted({*ords, *mords}))
-    fit_orders = tuple(o for o in fit_orders if o * fit.speed_hz * 1.05 < NYQUIST_FRACTION * fs)
+    plan = _fit_plan(ords, mords, fit.speed_hz * 1.05, NYQUIST_FRACTION * fs)
+    g = np.empty((plan.m, plan.m + k))
+    design_fit(fit.coef, fit.tc, fit.half, 1.0 / fs, plan.steps, plan.q, xs, g)
+    coef = spd_solve(g[:, :plan.m], g[:, plan.m:])   # Gram matrix: symmetric positive definite
+    notes = [v for v in (note, fit.note) if v]
+    if plan.skipped_note:
+        notes.append(plan.skipped_note)
+    # a cos nθ + b sin nθ = Re((a − i b) e^{i n θ})
+    ph = np.empty((k, len(ords)), dtype=complex)
+    ph.real = coef[plan.cos_rows].T
+    ph.imag = coef[plan.cos_rows + 1].T
+    np.negative(ph.imag, out=ph.imag)
+    if plan.missing.size:
+        ph[:, plan.missing] = complex(math.nan, math.nan)
+    ok = np.isfinite(g[0, plan.m:])   # the P0 projection is the sum: a NaN sample makes it NaN
+    row_msgs: tuple[str, ...] = ("",) * k
+    if not ok.all():
+        msgs = list(row_msgs)
+        for i in np.flatnonzero(~ok):
+            n_nan = int(np.count_nonzero(~np.isfinite(arr[i])))
+            msgs[i] = f"x contains {n_nan} NaN/inf sample(s)"
+            ph[i] = complex(math.nan, math.nan)
+        row_msgs = tuple(msgs)
+    return MultiSync(ords, ph, ok, fit.speed_hz, n_revs, "; ".join(notes), row_msgs)
+
+
+@dataclass(frozen=True)
+class _FitPlan:
+    """Which orders a window's fit models, and where the requested ones sit in it."""
+
+    steps: np.ndarray        # harmonic of the base angle θ/q of each modelled order
+    q: int
+    m: int                   # design rows: 3 drift + 2 per modelled order
+    cos_rows: np.ndarray     # design row of each requested order's cosine (sine: +1)
+    missing: np.ndarray      # requested orders not estimated (at or above the limit)
+    skipped_note: str
+
+
+def _fit_plan(ords: tuple[float, ...], mords: tuple[float, ...], f_top: float, limit_hz: float
+              ) -> _FitPlan:
+    """The plan for the orders ``o`` with ``o · f_top < limit_hz`` (``f_top`` = 1.05 × speed).
+
+    Plans are cached by the set of orders kept (a prefix of the sorted orders).
+    """
+    every = _sorted_orders(ords, mords)
+    kept = sum(1 for o in every if o * f_top < limit_hz)
+    return _plan_for(ords, mords, kept)
+
+
+@functools.lru_cache(maxsize=64)
+def _sorted_orders(ords: tuple[float, ...], mords: tuple[float, ...]) -> tuple[float, ...]:
+    return tuple(sorted({*ords, *mords}))
+
+
+@functools.lru_cache(maxsize=256)
+def _plan_for(ords: tuple[float, ...], mords: tuple[float, ...], kept: int) -> _FitPlan:
+    fit_orders = _sorted_orders(ords, mords)[:kept]
     q = math.lcm(*(_denominator(o) for o in fit_orders)) if fit_orders else 1
     steps = np.array([round(o * q) for o in fit_orders], dtype=np.int64)
-    m = 3 + 2 * steps.size
-    g = np.empty((m, m + k))
-    design_fit(fit.coef, fit.tc, fit.half, 1.0 / fs, steps, q, xs, g)
-    coef = spd_solve(g[:, :m], g[:, m:])   # Gram matrix: symmetric positive definite
-    notes = [v for v in (note, fit.note) if v]
+    steps.setflags(write=False)
+    # a requested order not kept points at row 0 (its value is overwritten with NaN)
+    cos_rows = np.array([3 + 2 * fit_orders.index(o) if o in fit_orders else 0 for o in ords],
+                        dtype=np.intp)
+    missing = np.array([i for i, o in enumerate(ords) if o not in fit_orders], dtype=np.intp)
     skipped = [o for o in ords if o not in fit_orders]
-    if skipped:
-        notes.append("not estimated (at or above "
-                     f"{NYQUIST_FRACTION:g}·fs): " + ", ".join(f"{o:g}X" for o in skipped))
-    ph = nan_ph
-    col = [3 + 2 * fit_orders.index(o) for o in ords if o in fit_orders]
-    est = [i for i, o in enumerate(ords) if o in fit_orders]
-    if col:
-        # a cos nθ + b sin nθ = Re((a − i b) e^{i n θ})
-        c = np.asarray(col)
-        ph[:, est] = (coef[c] - 1j * coef[c + 1]).T
-    ok = np.isfinite(g[:, m:]).all(axis=0)
-    row_msgs = [""] * k
-    for i in np.flatnonzero(~ok):
-        n_nan = int(np.count_nonzero(~np.isfinite(arr[i])))
-        row_msgs[i] = f"x contains {n_nan} NaN/inf sample(s)"
-        ph[i] = complex(math.nan, math.nan)
-    return MultiSync(ords, ph, ok, fit.speed_hz, n_revs, "; ".join(notes), tuple(row_msgs))
+    note = ("not estimated (at or above "
+            f"{NYQUIST_FRACTION:g}·fs): " + ", ".join(f"{o:g}X" for o in skipped)) if skipped else ""
+    return _FitPlan(steps, q, 3 + 2 * steps.size, cos_rows, missing, note)
 
 
 def sync_response_multi(x: np.ndarray, fs: float, edges_s: np.ndarray | TachEdges, *,
