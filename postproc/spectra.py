@@ -493,9 +493,15 @@ class CascadeWriter:
             d = self._cols[key]
             d.resize((n1,))
             d[n0:n1] = meta[:, col]
+        whole = k == self._chunk_rows and n0 % self._chunk_rows == 0
         for r, d in self._amp.items():
             d.resize((n1, self._m))
-            d[n0:n1, :] = self._buf[r][:k]
+            if whole:
+                # exactly one chunk (no filters on these datasets): written as it is,
+                # past HDF5's chunk cache -- half the CPU of a selection write
+                d.id.write_direct_chunk((n0, 0), self._buf[r])
+            else:
+                d[n0:n1, :] = self._buf[r][:k]
         self._buf_meta.clear()
         self.n_rows = n1
 
