@@ -49,8 +49,10 @@ __all__ = [
     "cheb_fit_py",
     "interval_median",
     "interval_median_py",
-    "abs_scaled",
-    "abs_scaled_py",
+    "spectrum_finish",
+    "spectrum_finish_py",
+    "pulse_fit",
+    "pulse_fit_py",
     "to_metres",
     "to_metres_py",
     "window_sums",
@@ -899,23 +901,43 @@ def window_sums_py(x: np.ndarray, i0: int, i1: int, out: np.ndarray) -> None:
 
 
 @njit(cache=True, fastmath=True)
-def abs_scaled(spec: np.ndarray, scale: float, out: np.ndarray) -> None:
-    """``out = |spec| · scale`` for a complex64 spectrum (rows × bins), float32 result.
+def spectrum_finish(spec: np.ndarray, scale: float, wk: np.ndarray, wspec: np.ndarray,
+                    means: np.ndarray, halve_last: bool, out: np.ndarray) -> None:
+    """The single-precision spectrum's last steps in one pass: detrend, |.|, scale, DC/Nyquist.
 
-    ``np.abs`` of complex64 goes through ``hypot`` (overflow-safe, ~6× slower);
-    amplitude spectra of metres or volts are nowhere near float32's range.
+    Per row ``c``: ``spec[c, wk] -= means[c] · wspec`` (the row's mean removed
+    after windowing, in the few bins where the window's own spectrum is
+    non-zero; skipped when ``means`` is empty), ``out = |spec| · scale`` (not
+    ``np.abs``: its ``hypot`` guards a range amplitudes never reach, ~6×
+    slower), and the DC bin -- with ``halve_last`` also the last (Nyquist)
+    bin of an even-length transform -- halved, having no mirror image.
+    Plain-NumPy twin: :func:`spectrum_finish_py`.
     """
     k, m = spec.shape
     sc = np.float32(scale)
+    half = np.float32(0.5)
     for c in range(k):
+        if means.size:
+            mu = np.float32(means[c])
+            for i in range(wk.size):
+                spec[c, wk[i]] -= mu * wspec[i]
         for j in range(m):
             v = spec[c, j]
             out[c, j] = np.sqrt(v.real * v.real + v.imag * v.imag) * sc
+        out[c, 0] *= half
+        if halve_last:
+            out[c, m - 1] *= half
 
 
-def abs_scaled_py(spec: np.ndarray, scale: float, out: np.ndarray) -> None:
-    """Plain-NumPy twin of :func:`abs_scaled`."""
+def spectrum_finish_py(spec: np.ndarray, scale: float, wk: np.ndarray, wspec: np.ndarray,
+                       means: np.ndarray, halve_last: bool, out: np.ndarray) -> None:
+    """Plain-NumPy twin of :func:`spectrum_finish`."""
+    if means.size:
+        spec[:, wk] -= means.astype(np.float32)[:, None] * wspec
     out[:] = np.abs(spec) * np.float32(scale)
+    out[:, 0] *= 0.5
+    if halve_last:
+        out[:, -1] *= 0.5
 
 
 # --------------------------------------------------------------------------- tach edge cleaning

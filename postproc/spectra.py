@@ -36,7 +36,7 @@ import numpy as np
 import scipy.fft
 import scipy.signal
 
-from postproc._kernels import abs_scaled, window_rows
+from postproc._kernels import spectrum_finish, window_rows
 
 Window = Literal["hann", "flattop", "rect"]
 _WINDOWS: tuple[str, ...] = ("hann", "flattop", "rect")
@@ -83,6 +83,10 @@ def _single_window(name: str, n: int) -> tuple[np.ndarray, float, np.ndarray, np
     w = _window(name, n)
     wk, wspec = _window_spectrum(name, n)
     return w.astype(np.float32), 2.0 / float(w.sum()), wk, wspec.astype(np.complex64)
+
+
+_NO_MEANS = np.zeros(0)
+"""``means`` for :func:`postproc._kernels.spectrum_finish` when not detrending."""
 
 
 @functools.lru_cache(maxsize=16)
@@ -149,13 +153,8 @@ def amplitude_spectrum(
         row_mean = np.empty(x.shape[0])
         window_rows(x, w32, xw, row_mean)
         spec = scipy.fft.rfft(xw, axis=-1, overwrite_x=True, workers=1)
-        if detrend:
-            spec[:, wk] -= row_mean.astype(np.float32)[:, None] * wspec32
         amp = np.empty(spec.shape, dtype=np.float32)
-        abs_scaled(spec, gain, amp)
-        amp[:, 0] *= 0.5
-        if n % 2 == 0:
-            amp[:, -1] *= 0.5
+        spectrum_finish(spec, gain, wk, wspec32, row_mean if detrend else _NO_MEANS, n % 2 == 0, amp)
         return _rfftfreq(n, float(fs)).copy(), amp
     w = _window(window, n).astype(dtype, copy=False)
     shape = [1] * x.ndim

@@ -149,7 +149,7 @@ def test_subsync_peak___fast_runup_smears_1x___band_stops_below_the_sweep():
     assert pf <= 350.0 - 3.5 * 5.0  # band edge 4 bins below, peak interpolation moves ≤ ½ bin
 
 
-def test_spectrum_kernels___window_rows_and_abs_scaled___match_plain_numpy_twins():
+def test_spectrum_kernels___window_rows_and_spectrum_finish___match_plain_numpy_twins():
     from postproc import _kernels
 
     rng = np.random.default_rng(2)
@@ -162,10 +162,21 @@ def test_spectrum_kernels___window_rows_and_abs_scaled___match_plain_numpy_twins
     np.testing.assert_array_equal(a, b)                     # one float32 product per sample
     np.testing.assert_allclose(ma, mb, rtol=1e-12)          # float64 sums, order differs
     spec = np.fft.rfft(x).astype(np.complex64)
-    fa, fb = np.empty(spec.shape, np.float32), np.empty(spec.shape, np.float32)
-    _kernels.abs_scaled(spec, 0.5, fa)
-    _kernels.abs_scaled_py(spec, 0.5, fb)
-    np.testing.assert_allclose(fa, fb, rtol=1e-6)           # float32 sqrt vs hypot
+    wk = np.array([0, 1, N - 1 - N // 2], dtype=np.intp)
+    wspec = np.array([1.0, -0.5, -0.5j], dtype=np.complex64)
+    for means, halve in ((ma, True), (ma, False), (np.zeros(0), True)):
+        fa, fb = np.empty(spec.shape, np.float32), np.empty(spec.shape, np.float32)
+        sa, sb = spec.copy(), spec.copy()
+        _kernels.spectrum_finish(sa, 0.5, wk, wspec, means, halve, fa)
+        _kernels.spectrum_finish_py(sb, 0.5, wk, wspec, means, halve, fb)
+        np.testing.assert_allclose(fa, fb, rtol=1e-6)       # float32 sqrt vs hypot
+        # the DC bin always halved, the last (Nyquist) bin only when asked
+        np.testing.assert_allclose(fa[:, 0], 0.25 * np.abs(sa[:, 0]), rtol=1e-6)
+        np.testing.assert_allclose(fa[:, -1], (0.25 if halve else 0.5) * np.abs(sa[:, -1]), rtol=1e-6)
+        if means.size:   # the row means removed in the bins of the window's spectrum
+            np.testing.assert_allclose(sa[:, 1], spec[:, 1] + 0.5 * ma.astype(np.float32), rtol=1e-5)
+        else:
+            np.testing.assert_array_equal(sa, spec)
 
 
 def test_amplitude_spectrum___single_precision_rows___match_double_per_row():
