@@ -53,6 +53,8 @@ __all__ = [
     "spectrum_finish_py",
     "pulse_fit",
     "pulse_fit_py",
+    "hann_peaks",
+    "hann_peaks_py",
     "to_metres",
     "to_metres_py",
     "window_sums",
@@ -938,6 +940,66 @@ def spectrum_finish_py(spec: np.ndarray, scale: float, wk: np.ndarray, wspec: np
     out[:, 0] *= 0.5
     if halve_last:
         out[:, -1] *= 0.5
+
+
+@njit(cache=True)
+def hann_peaks(freq_hz: np.ndarray, amp: np.ndarray, a: int, b: int, out: np.ndarray) -> None:
+    """Largest bin of each row of ``amp`` in ``[a, b)``, refined as a Hann-window tone.
+
+    ``out[c] = (frequency, amplitude)`` of the peak: the largest bin ``k``
+    (the first of equal ones), then the offset ``δ = ±(2α − 1)/(α + 1)`` bins
+    from the larger neighbour ``α = a[k±1]/a[k]`` (clipped to ±0.5) and the
+    amplitude ``a[k]·(1 − δ²)/sinc(δ)`` -- :func:`postproc.spectra.interpolate_peak`
+    for a whole spectrum at once.  NaN in the range gives NaN; ``b > a``.
+    Plain-NumPy twin: :func:`hann_peaks_py`.
+    """
+    m = amp.shape[1]
+    df = freq_hz[1] - freq_hz[0]
+    for c in range(amp.shape[0]):
+        k = a
+        best = amp[c, a]
+        bad = best != best
+        for j in range(a + 1, b):
+            v = amp[c, j]
+            if v != v:
+                bad = True
+                break
+            if v > best:
+                best = v
+                k = j
+        if bad:
+            out[c, 0] = math.nan
+            out[c, 1] = math.nan
+            continue
+        ak = float(amp[c, k])
+        if k <= 0 or k >= m - 1 or ak <= 0.0:
+            out[c, 0] = freq_hz[k]
+            out[c, 1] = ak
+            continue
+        left = float(amp[c, k - 1])
+        right = float(amp[c, k + 1])
+        if right >= left:
+            alpha = right / ak
+            delta = (2.0 * alpha - 1.0) / (alpha + 1.0)
+        else:
+            alpha = left / ak
+            delta = -(2.0 * alpha - 1.0) / (alpha + 1.0)
+        delta = min(max(delta, -0.5), 0.5)
+        sinc = math.sin(math.pi * delta) / (math.pi * delta) if delta != 0.0 else 1.0
+        out[c, 0] = freq_hz[k] + delta * df
+        out[c, 1] = ak / (sinc / (1.0 - delta * delta))
+
+
+def hann_peaks_py(freq_hz: np.ndarray, amp: np.ndarray, a: int, b: int, out: np.ndarray) -> None:
+    """Plain-Python twin of :func:`hann_peaks` (``interpolate_peak`` row by row)."""
+    from postproc.spectra import interpolate_peak
+
+    for c, row in enumerate(amp):
+        seg = row[a:b]
+        if not np.all(np.isfinite(seg)):
+            out[c] = math.nan
+            continue
+        out[c] = interpolate_peak(freq_hz, row, a + int(np.argmax(seg)))
 
 
 # --------------------------------------------------------------------------- tach edge cleaning

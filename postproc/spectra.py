@@ -36,7 +36,7 @@ import numpy as np
 import scipy.fft
 import scipy.signal
 
-from postproc._kernels import spectrum_finish, window_rows
+from postproc._kernels import hann_peaks, spectrum_finish, window_rows
 
 Window = Literal["hann", "flattop", "rect"]
 _WINDOWS: tuple[str, ...] = ("hann", "flattop", "rect")
@@ -309,15 +309,9 @@ def subsync_peaks(
     b = int(np.searchsorted(freq_hz, hi, "right"))
     if b <= a:
         return [nan3] * rows.shape[0]
-    ks = a + np.argmax(rows[:, a:b], axis=1)
-    out = []
-    for row, k in zip(rows, ks, strict=True):
-        if not np.isfinite(row[k]):
-            out.append(nan3)
-            continue
-        f, v = interpolate_peak(freq_hz, row, int(k))
-        out.append((f, v, f / speed_hz))
-    return out
+    peaks = np.empty((rows.shape[0], 2))
+    hann_peaks(np.asarray(freq_hz, dtype=np.float64), rows, a, b, peaks)  # compiled; twin hann_peaks_py
+    return [(f, v, f / speed_hz) if f == f else nan3 for f, v in peaks.tolist()]
 
 
 def order_lines(speed_hz: np.ndarray, orders: Sequence[float]) -> dict[float, np.ndarray]:

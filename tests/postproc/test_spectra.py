@@ -197,3 +197,22 @@ def test_amplitude_spectrum___single_precision_rows___match_double_per_row():
     np.testing.assert_allclose(a32[:, 0], a64[:, 0], rtol=0, atol=4 * 2.0**-24 * 4e-4)
     k = int(round(1234.0 * N / FS))
     assert a32[:, k] == pytest.approx(a64[:, k], rel=1e-5)
+
+
+def test_hann_peaks_kernel___matches_interpolate_peak_row_by_row():
+    from postproc import _kernels
+
+    rng = np.random.default_rng(8)
+    t = np.arange(N) / FS
+    x = np.stack([a * np.cos(2 * np.pi * f * t) + 1e-3 * rng.standard_normal(N)
+                  for a, f in ((2.0, 301.3), (0.5, 455.8), (1.0, 120.0))])
+    f, amp = amplitude_spectrum(x, FS, precision="single")
+    amp[2, 40] = np.nan                      # a NaN inside the band: no peak for that row
+    fast, slow = np.empty((3, 2)), np.empty((3, 2))
+    _kernels.hann_peaks(f, amp, 20, 200, fast)
+    _kernels.hann_peaks_py(f, amp, 20, 200, slow)
+    # the twin forms α from float32 amplitudes in float32, the kernel in float64
+    np.testing.assert_allclose(fast, slow, rtol=1e-7)
+    assert fast[0] == pytest.approx((301.3, 2.0), rel=1e-4)
+    assert fast[1] == pytest.approx((455.8, 0.5), rel=1e-4)
+    assert np.isnan(fast[2]).all()
