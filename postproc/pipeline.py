@@ -401,12 +401,15 @@ def analyse_window(
     *,
     speed_est: Any = None,
     probes: np.ndarray | None = None,
+    raw_probes: np.ndarray | None = None,
 ) -> tuple[WindowResult, dict[str, np.ndarray] | None, np.ndarray | None]:
     """Process one window; returns the result, the spectra by role and their frequencies.
 
     ``probes`` may give the probe samples in metres as one ``(len(roles), n)``
     float32 array in ``roles`` order (the block reader's view); otherwise
-    they are stacked from ``data.probes_m``.
+    they are stacked from ``data.probes_m``.  ``raw_probes``, the same rows
+    as stored (``data.raw_v``'s arrays for the probes in volts), lets the
+    clipping check run on all of them in two calls.
     """
     fs = data.sample_rate_hz
     n = data.n_samples
@@ -448,6 +451,10 @@ def analyse_window(
     window_sums(stack, i0, i1, sums)  # one pass: both means and the NaN count
     nan_rows = np.zeros(k_roles, dtype=bool)
     fit_rows: list[int] = []
+    hi = lo = None
+    if raw_probes is not None and raw_probes.shape[0] == k_roles:
+        hi = raw_probes.max(axis=1).tolist()
+        lo = raw_probes.min(axis=1).tolist()
     for k, role in enumerate(roles):
         cflags: list[str] = []
         cmsg = ""
@@ -460,7 +467,9 @@ def analyse_window(
         elif i1 - i0 >= 2:
             mean = float(sums[k, 1]) / (i1 - i0)
         raw = data.raw_v.get(role)
-        if raw is not None and (raw.max() >= options.clip_v or raw.min() <= -options.clip_v):
+        if raw is not None and (
+                (hi[k] >= options.clip_v or lo[k] <= -options.clip_v) if hi is not None
+                else (raw.max() >= options.clip_v or raw.min() <= -options.clip_v)):
             n_clip = int(np.count_nonzero(np.abs(raw) >= options.clip_v))
             cflags.append("clipped")
             rail = f"{n_clip} sample(s) at the ±{options.clip_v:g} V rail"
@@ -557,13 +566,14 @@ class _BlockReader:
         to_metres(self.raw[:k], self.scale, self.offset, self.metres)
         self.b0, self.b1 = start, stop
 
-    def window(self, win: _Window) -> tuple[Any, np.ndarray | None]:
-        """(SnapshotData with float32 views, probes ``(len(roles), n)`` in metres or None)."""
+    def window(self, win: _Window) -> tuple[Any, np.ndarray | None, np.ndarray | None]:
+        """(SnapshotData with float32 views, probes ``(len(roles), n)`` in metres or None,
+        the probes' raw samples ``(len(roles), n)`` as stored or None)."""
         rec = self.rec
         if not self.fast:
             data = (rec.read_snapshot(win.snapshot) if win.snapshot >= 0
                     else rec.read_window(win.start, win.stop))
-            return data, None
+            return data, None, None
         if not (self.b0 <= win.start and win.stop <= self.b1):
             self._load(win.start, win.stop)
         a, b = win.start - self.b0, win.stop - self.b0
@@ -582,7 +592,7 @@ class _BlockReader:
                    if c.raw_units == "V"},
             gaps=tuple(g for g in rec.gaps if win.start < g.index < win.stop),
         )
-        return data, probes
+        return data, probes, raw[:k]
 
 
 def _orbit_window(data: Any, wres: WindowResult) -> dict[str, Any]:
@@ -1162,9 +1172,10 @@ def process_recording(
                             continue
                         if math.isfinite(s_rpm):
                             last_kept_rpm = s_rpm
-                data, probes = reader.window(win)
+                data, probes, raw_probes = reader.window(win)
                 wres, spectra, freq = analyse_window(data, win, options, tach, roles,
-                                                     speed_est=speed_est, probes=probes)
+                                                     speed_est=speed_est, probes=probes,
+                                                     raw_probes=raw_probes)
                 if spectra is not None and out_dir is not None:
                     if writer is None:
                         writer = CascadeWriter(Path(out_dir) / "spectra.h5", grid, roles,

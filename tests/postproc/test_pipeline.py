@@ -555,11 +555,12 @@ def test_block_reader___windows_equal_read_window_and_kernels_match_twins(tmp_pa
         roles = rec.probe_roles
         reader = _BlockReader(rec, roles, 20_000)
         for s in (0, 20_000, 120_000, 40_000):   # inside a block, next block, back again
-            data, probes = reader.window(_Window(0, s, s + 20_000, "", -1))
+            data, probes, raw_probes = reader.window(_Window(0, s, s + 20_000, "", -1))
             ref = rec.read_window(s, s + 20_000)
             np.testing.assert_array_equal(data.tach, ref.tach)
             for k, r in enumerate(roles):
                 np.testing.assert_array_equal(data.raw_v[r], ref.raw_v[r])
+                np.testing.assert_array_equal(raw_probes[k], ref.raw_v[r])
                 # float32 metres: the float64 conversion rounded once (6e-8 relative)
                 np.testing.assert_allclose(probes[k], ref.probes_m[r], rtol=0, atol=1e-11)
             assert data.t0_s == ref.t0_s and data.gaps == ref.gaps
