@@ -47,6 +47,10 @@ __all__ = [
     "spd_solve_py",
     "cheb_fit",
     "cheb_fit_py",
+    "angle_fit",
+    "angle_fit_py",
+    "fit_phasors",
+    "fit_phasors_py",
     "interval_median",
     "interval_median_py",
     "spectrum_finish",
@@ -1192,6 +1196,71 @@ def cheb_fit(u: np.ndarray, r: np.ndarray, deg: int) -> tuple[np.ndarray, float]
             e -= v[i, j] * coef[j]
         ss += e * e
     return coef, math.sqrt(ss / n)
+
+
+@njit(cache=True)
+def angle_fit(t: np.ndarray, r: np.ndarray, rms_tol: float, max_degree: int
+              ) -> tuple[np.ndarray, float, float, float]:
+    """Chebyshev series of revolution number vs edge time, its degree raised until it fits.
+
+    The whole of ``postproc.sync._angle_fit``: ``u = (t − tc) / half`` on
+    ``[−1, 1]`` between the first and last edge, degree 1 with < 4 edges, 2
+    with < 8, else 3, raised while the RMS residual exceeds ``rms_tol``
+    (revolutions), up to ``max_degree`` and a quarter of the edges.
+    Returns ``(coef, tc, half, rms)``.  Plain-NumPy twin: :func:`angle_fit_py`.
+    """
+    n = t.size
+    deg = 1 if n < 4 else (2 if n < 8 else 3)
+    max_deg = max(deg, min(max_degree, n // 4))
+    tc = 0.5 * (t[0] + t[n - 1])
+    half = 0.5 * (t[n - 1] - t[0])
+    u = (t - tc) / half
+    rf = r.astype(np.float64)
+    while True:
+        coef, rms = cheb_fit(u, rf, deg)
+        if rms <= rms_tol or deg >= max_deg:
+            return coef, tc, half, rms
+        deg += 1
+
+
+def angle_fit_py(t: np.ndarray, r: np.ndarray, rms_tol: float, max_degree: int
+                 ) -> tuple[np.ndarray, float, float, float]:
+    """Plain-NumPy twin of :func:`angle_fit`."""
+    n = t.size
+    deg = 1 if n < 4 else (2 if n < 8 else 3)
+    max_deg = max(deg, min(max_degree, n // 4))
+    tc = 0.5 * (t[0] + t[-1])
+    half = 0.5 * (t[-1] - t[0])
+    u = (t - tc) / half
+    rf = np.asarray(r, dtype=np.float64)
+    while True:
+        coef, rms = cheb_fit_py(u, rf, deg)
+        if rms <= rms_tol or deg >= max_deg:
+            return coef, float(tc), float(half), rms
+        deg += 1
+
+
+@njit(cache=True)
+def fit_phasors(g: np.ndarray, m: int, cos_rows: np.ndarray, out: np.ndarray) -> None:
+    """Solve the sync fit's normal equations and assemble the requested phasors.
+
+    ``g = [G | B xᵀ]`` as filled by :func:`design_fit` (``m`` design rows, one
+    column per signal after them); the coefficients ``G⁻¹ B xᵀ`` by
+    :func:`spd_solve`, then ``out[c, i] = a − i·b`` for the cosine/sine rows
+    ``cos_rows[i]``, ``cos_rows[i] + 1`` of signal ``c`` (``a cos nθ + b sin nθ
+    = Re((a − i b) e^{inθ})``).  Plain-NumPy twin: :func:`fit_phasors_py`.
+    """
+    coef = spd_solve(g[:, :m], g[:, m:])
+    for c in range(out.shape[0]):
+        for i in range(cos_rows.size):
+            j = cos_rows[i]
+            out[c, i] = complex(coef[j, c], -coef[j + 1, c])
+
+
+def fit_phasors_py(g: np.ndarray, m: int, cos_rows: np.ndarray, out: np.ndarray) -> None:
+    """Plain-NumPy twin of :func:`fit_phasors`."""
+    coef = np.linalg.solve(g[:, :m], g[:, m:])
+    out[:] = (coef[cos_rows] - 1j * coef[cos_rows + 1]).T
 
 
 def cheb_fit_py(u: np.ndarray, r: np.ndarray, deg: int) -> tuple[np.ndarray, float]:

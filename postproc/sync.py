@@ -89,7 +89,15 @@ from typing import Literal
 import numpy as np
 from scipy import signal
 
-from postproc._kernels import cheb_fit, design_basis, design_fit, gram, project, spd_solve
+from postproc._kernels import (
+    angle_fit,
+    angle_fit_py,
+    design_basis,
+    design_fit,
+    fit_phasors,
+    gram,
+    project,
+)
 from postproc.tach import TachEdges
 
 __all__ = [
@@ -348,27 +356,14 @@ def _angle_fit(t: np.ndarray, r: np.ndarray, *, compiled: bool = False) -> _Angl
     coast-down over 0.2 s leaves < 1e-4 rev of misfit at degree 3).  Should
     the RMS residual exceed 0.002 rev (a run-up, a long window) the degree
     is raised, up to 9 and at most a quarter of the edge count.
-    ``compiled=True`` fits with :func:`postproc._kernels.cheb_fit` (Cholesky
-    instead of LU: the same coefficients to ~1e-15, a tenth of the time).
+    ``compiled=True`` fits with :func:`postproc._kernels.angle_fit` (Cholesky
+    instead of LU: the same coefficients to ~1e-15, a tenth of the time;
+    ``False``: its twin ``angle_fit_py``).
     """
-    deg = 1 if t.size < 4 else (2 if t.size < 8 else 3)
-    max_deg = max(deg, min(_ANGLE_FIT_MAX_DEGREE, t.size // 4))
-    tc = 0.5 * (t[0] + t[-1])
-    half = 0.5 * (t[-1] - t[0])
-    u = (t - tc) / half
-    rf = r.astype(np.float64)
-    cheb = np.polynomial.chebyshev
-    while True:
-        if compiled:
-            coef, rms = cheb_fit(u, rf, deg)
-        else:
-            vander = cheb.chebvander(u, deg)
-            coef = np.linalg.solve(vander.T @ vander, vander.T @ rf)
-            resid = rf - vander @ coef
-            rms = float(np.sqrt(np.mean(resid**2)))
-        if rms <= _ANGLE_FIT_RMS_REV or deg >= max_deg:
-            break
-        deg += 1
+    fit = angle_fit if compiled else angle_fit_py
+    coef, tc, half, rms = fit(np.asarray(t, dtype=np.float64), np.asarray(r, dtype=np.int64),
+                              _ANGLE_FIT_RMS_REV, _ANGLE_FIT_MAX_DEGREE)
+    deg = coef.size - 1
     note = ""
     if rms > _ANGLE_FIT_RMS_REV:
         note = (f"speed not smooth in the window: edge-fit RMS residual {rms * 360:.2f} deg "
@@ -651,15 +646,12 @@ def sync_phasors_multi(x: np.ndarray, fs: float, edges_s: np.ndarray | TachEdges
     plan = _fit_plan(ords, mords, fit.speed_hz * 1.05, NYQUIST_FRACTION * fs)
     g = np.empty((plan.m, plan.m + k))
     design_fit(fit.coef, fit.tc, fit.half, 1.0 / fs, plan.steps, plan.q, xs, g)
-    coef = spd_solve(g[:, :plan.m], g[:, plan.m:])   # Gram matrix: symmetric positive definite
+    # G (symmetric positive definite) solved and the requested phasors assembled
+    ph = np.empty((k, len(ords)), dtype=complex)
+    fit_phasors(g, plan.m, plan.cos_rows, ph)
     notes = [v for v in (note, fit.note) if v]
     if plan.skipped_note:
         notes.append(plan.skipped_note)
-    # a cos nθ + b sin nθ = Re((a − i b) e^{i n θ})
-    ph = np.empty((k, len(ords)), dtype=complex)
-    ph.real = coef[plan.cos_rows].T
-    ph.imag = coef[plan.cos_rows + 1].T
-    np.negative(ph.imag, out=ph.imag)
     if plan.missing.size:
         ph[:, plan.missing] = complex(math.nan, math.nan)
     ok = np.isfinite(g[0, plan.m:])   # the P0 projection is the sum: a NaN sample makes it NaN

@@ -419,3 +419,25 @@ def test_small_solve_kernels___cholesky_and_chebyshev_fit_match_numpy_twins():
         c_slow, rms_slow = _kernels.cheb_fit_py(u, r, deg)
         np.testing.assert_allclose(c_fast, c_slow, rtol=1e-9, atol=1e-10)
         assert rms_fast == pytest.approx(rms_slow, rel=1e-6)
+    # the whole angle fit: a steady window stays at degree 3; a run-up 30 -> 150 Hz in
+    # 0.2 s (revolutions quartic in time) needs a higher degree
+    for t in (np.arange(200) / 1000.0 * (1 + np.arange(200) / 8e4),
+              np.sqrt(np.arange(20) / 20.0) * 0.2 + 1e-3 * np.arange(20) ** 2 / 400):
+        rr = np.arange(t.size, dtype=np.int64)
+        fast = _kernels.angle_fit(t, rr, 0.002, 9)
+        slow = _kernels.angle_fit_py(t, rr, 0.002, 9)
+        assert fast[0].size == slow[0].size
+        np.testing.assert_allclose(fast[0], slow[0], rtol=1e-9, atol=1e-9)
+        assert fast[1:3] == pytest.approx(slow[1:3], rel=1e-15)
+        assert fast[3] == pytest.approx(slow[3], rel=1e-6, abs=1e-12)
+    assert _kernels.angle_fit(t, rr, 0.002, 9)[0].size > 4
+    # solve + phasor assembly: a − i·b from the cosine/sine rows of each signal
+    g = np.hstack([a, rhs])
+    rows = np.array([3, 7], dtype=np.intp)
+    fa = np.empty((4, 2), dtype=complex)
+    fb = np.empty((4, 2), dtype=complex)
+    _kernels.fit_phasors(g, 17, rows, fa)
+    _kernels.fit_phasors_py(g, 17, rows, fb)
+    np.testing.assert_allclose(fa, fb, rtol=1e-10, atol=1e-14)
+    coef = np.linalg.solve(a, rhs)
+    assert fa[2, 1] == pytest.approx(complex(coef[7, 2], -coef[8, 2]), rel=1e-10)
