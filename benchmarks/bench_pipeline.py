@@ -96,7 +96,7 @@ def stage_breakdown(path: Path) -> dict[str, float]:
     from postproc.tach import TachSettings, estimate_speed
 
     cpu = {"read (read_block + to_metres)": 0.0, "tach (estimate_speed)": 0.0,
-           "means/NaN (window_sums)": 0.0, "sync 1X+2X, 4 probes, one fit": 0.0,
+           "window copy + means/NaN": 0.0, "sync 1X+2X, 4 probes, one fit": 0.0,
            "spectra x 4 probes": 0.0, "sub-sync peaks": 0.0}
     keys = list(cpu)
     n = int(round(0.2 * FS))
@@ -117,9 +117,9 @@ def stage_breakdown(path: Path) -> dict[str, float]:
             cpu[keys[0]] += time.process_time() - c
             for s in range(0, b1 - b0 - n + 1, n):
                 c = time.process_time()
-                x = metres[:, s:s + n]
                 est = estimate_speed(raw[4, s:s + n], FS, TachSettings())
                 c1 = time.process_time()
+                x = np.ascontiguousarray(metres[:, s:s + n])   # as the pipeline does
                 window_sums(x, 0, n, sums)
                 c2 = time.process_time()
                 if est.ok and est.edges.n_revs >= 4:
