@@ -1179,7 +1179,8 @@ def process_recording(
                 if spectra is not None and out_dir is not None:
                     if writer is None:
                         writer = CascadeWriter(Path(out_dir) / "spectra.h5", grid, roles,
-                                               window="hann", sample_rate_hz=rec.sample_rate_hz)
+                                               window="hann", sample_rate_hz=rec.sample_rate_hz,
+                                               expected_rows=len(plan) - k)
                     if freq.size != grid.size:
                         spectra = {r: np.interp(grid, freq, a, right=np.nan).astype(np.float32)
                                    for r, a in spectra.items()}

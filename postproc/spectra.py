@@ -420,12 +420,15 @@ class CascadeWriter:
         /amp/<role>             (n, m)          float32 0-pk amplitude, attrs units="m"
         attrs: window, sample_rate_hz, n_fft, amplitude="0-peak", schema="postproc.spectra/1"
 
-    Rows are appended with :meth:`append`; at most ``chunk_rows`` rows are held in memory.
+    Rows are appended with :meth:`append`; at most ``chunk_rows`` spectra are
+    held in memory (the three per-row numbers, 24 bytes a row, until
+    :meth:`close`).  ``expected_rows`` (e.g. the number of windows planned)
+    sizes the spectra datasets once; they are trimmed to the rows written.
     """
 
     def __init__(self, path: str | Path, freq_hz: np.ndarray, roles: Sequence[str], *,
                  window: str, sample_rate_hz: float, chunk_rows: int = 16,
-                 max_freq_hz: float | None = None) -> None:
+                 max_freq_hz: float | None = None, expected_rows: int = 0) -> None:
         import h5py
 
         self.path = Path(path)
@@ -449,8 +452,9 @@ class CascadeWriter:
         self._cols["speed_hz"].attrs["units"] = "Hz"
         g = f.create_group("amp")
         g.attrs["units"] = "m"
+        self._rows_alloc = max(int(expected_rows), 0)
         self._amp = {
-            r: g.create_dataset(r, (0, self._m), "f4", maxshape=(None, self._m),
+            r: g.create_dataset(r, (self._rows_alloc, self._m), "f4", maxshape=(None, self._m),
                                 chunks=(chunk_rows, self._m))
             for r in self.roles
         }
@@ -458,7 +462,8 @@ class CascadeWriter:
             d.attrs["units"] = "m"
         self.n_rows = 0
         self._chunk_rows = max(int(chunk_rows), 1)
-        self._buf_meta: list[tuple[int, float, float]] = []
+        self._meta: list[tuple[int, float, float]] = []
+        self._n_buf = 0
         self._buf = {r: np.empty((self._chunk_rows, self._m), dtype=np.float32) for r in self.roles}
 
     def append(self, snapshot: int, time_s: float, speed_hz: float,
@@ -468,40 +473,47 @@ class CascadeWriter:
         Rows are buffered ``chunk_rows`` at a time (bounded memory) and written
         in one go; :meth:`close` writes the rest.
         """
-        i = len(self._buf_meta)
-        self._buf_meta.append((snapshot, time_s, speed_hz))
+        i = self._n_buf
+        self._meta.append((snapshot, time_s, speed_hz))
         for r in self.roles:
             row = amp.get(r)
             self._buf[r][i] = np.nan if row is None else row[: self._m]
-        if len(self._buf_meta) >= self._chunk_rows:
+        self._n_buf = i + 1
+        if self._n_buf >= self._chunk_rows:
             self._write()
 
     def _write(self) -> None:
-        k = len(self._buf_meta)
+        k = self._n_buf
         if k == 0:
             return
         n0, n1 = self.n_rows, self.n_rows + k
-        meta = np.array(self._buf_meta, dtype=np.float64)
-        for col, key in enumerate(("snapshot", "time_s", "speed_hz")):
-            d = self._cols[key]
-            d.resize((n1,))
-            d[n0:n1] = meta[:, col]
         whole = k == self._chunk_rows and n0 % self._chunk_rows == 0
+        grow = n1 > self._rows_alloc
         for r, d in self._amp.items():
-            d.resize((n1, self._m))
+            if grow:
+                d.resize((n1, self._m))
             if whole:
                 # exactly one chunk (no filters on these datasets): written as it is,
                 # past HDF5's chunk cache -- half the CPU of a selection write
                 d.id.write_direct_chunk((n0, 0), self._buf[r])
             else:
                 d[n0:n1, :] = self._buf[r][:k]
-        self._buf_meta.clear()
+        self._rows_alloc = max(self._rows_alloc, n1)
+        self._n_buf = 0
         self.n_rows = n1
 
     def close(self) -> None:
-        """Write buffered rows and close the file (idempotent)."""
+        """Write buffered rows and the per-row columns, and close the file (idempotent)."""
         if self._f.id.valid:
             self._write()
+            if self._rows_alloc > self.n_rows:
+                for d in self._amp.values():
+                    d.resize((self.n_rows, self._m))
+            meta = np.array(self._meta, dtype=np.float64).reshape(-1, 3)
+            for col, key in enumerate(("snapshot", "time_s", "speed_hz")):
+                d = self._cols[key]
+                d.resize((self.n_rows,))
+                d[:] = meta[:, col]
             self._f.close()
 
     def __enter__(self) -> CascadeWriter:

@@ -123,6 +123,14 @@ def test_cascade_writer___rows_streamed___read_back_identical(tmp_path):
     assert c.speed_rpm[3] == pytest.approx(60 * 1970.0) and c.time_s[10] == pytest.approx(2.1)
     thin = read_cascade(path, max_freq_hz=1000.0, max_rows=4)
     assert thin.freq_hz[-1] == 1000.0 and thin.amp["FH"].shape[0] == 4
+    # sized for more rows than came (skipped windows): trimmed to the rows written
+    with CascadeWriter(path, f, ("FH",), window="hann", sample_rate_hz=FS, chunk_rows=4,
+                       expected_rows=20) as w:
+        for i in range(11):
+            w.append(i, 0.2 * i + 0.1, 2000.0 - 10 * i, {"FH": rows[i]})
+    c2 = read_cascade(path)
+    assert c2.amp["FH"].shape == (11, f.size) and c2.snapshot.tolist() == list(range(11))
+    assert np.allclose(c2.amp["FH"], np.array(rows), rtol=1e-7)
 
 
 def test_amplitude_spectrum___single_precision___matches_double_to_1e_5():
