@@ -37,6 +37,8 @@ __all__ = [
     "design_fit_py",
     "trigger_rises",
     "trigger_rises_py",
+    "offset_count_nan",
+    "offset_count_nan_py",
     "edge_refine",
     "edge_refine_py",
     "gram",
@@ -467,6 +469,28 @@ def design_basis_py(coef: np.ndarray, tc: float, half: float, dt: float, steps: 
 
 
 # --------------------------------------------------------------------------- tach trigger
+
+
+@njit(cache=True)
+def offset_count_nan(raw: np.ndarray, offset: float, out: np.ndarray) -> int:
+    """``out = raw + offset`` in float64 and the number of NaN samples, one pass.
+
+    The tach's first step (the VI's Offset) with the NaN check folded in.
+    Plain-NumPy twin: :func:`offset_count_nan_py`.
+    """
+    n_nan = 0
+    for s in range(raw.size):
+        v = np.float64(raw[s]) + offset
+        out[s] = v
+        if v != v:
+            n_nan += 1
+    return n_nan
+
+
+def offset_count_nan_py(raw: np.ndarray, offset: float, out: np.ndarray) -> int:
+    """Plain-NumPy twin of :func:`offset_count_nan`."""
+    np.add(raw, offset, out=out, dtype=np.float64)
+    return int(np.isnan(out).sum())
 
 
 @njit(cache=True)

@@ -49,6 +49,7 @@ from postproc._kernels import (
     edge_refine,
     edge_start,
     interval_median,
+    offset_count_nan,
     pulse_fit,
     trigger_rises,
 )
@@ -522,7 +523,9 @@ def find_edges(raw: np.ndarray, fs: float, settings: TachSettings) -> TachEdges:
     (20, 0, 0)
     """
     # float64 from here on (a float32 recording's samples are exact in float64)
-    y = np.add(_check_raw_fs(raw, fs, convert=False), settings.offset_v, dtype=np.float64)
+    arr = _check_raw_fs(raw, fs, convert=False)
+    y = np.empty(arr.size)
+    n_nan = offset_count_nan(arr, float(settings.offset_v), y)   # compiled: one pass
     empty = np.zeros(0)
     if y.size < 2:
         return TachEdges(empty, np.zeros(0, dtype=np.int64), stuck=False, raw_times_s=empty,
@@ -550,7 +553,6 @@ def find_edges(raw: np.ndarray, fs: float, settings: TachSettings) -> TachEdges:
         notes.append(f"{n_missing} missing tach pulse(s)")
     if n_extra:
         notes.append(f"{n_extra} extra tach pulse(s) rejected")
-    n_nan = int(np.isnan(y).sum()) if math.isnan(float(np.sum(y))) else 0  # count only if any
     if n_nan:
         notes.append(f"{n_nan} NaN tach samples")
     return TachEdges(times, revs, n_missing=n_missing, n_extra=n_extra, stuck=False,

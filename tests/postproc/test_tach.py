@@ -356,6 +356,14 @@ def test_interval_median_kernel___matches_its_twin_on_regular_and_holed_edges():
     assert _kernels.interval_median(t, 0.3)[1] and not _kernels.interval_median(np.delete(t, 20), 0.3)[1]
 
 
+def test_offset_count_nan_kernel___matches_twin():
+    raw = np.array([-4.78, 0.0, np.nan, 0.01, np.nan, -4.8], dtype=np.float32)
+    fast, slow = np.empty(raw.size), np.empty(raw.size)
+    assert _kernels.offset_count_nan(raw, 4.8, fast) == _kernels.offset_count_nan_py(raw, 4.8, slow) == 2
+    np.testing.assert_array_equal(fast, slow)
+    assert fast[1] == 4.8 and fast[0] == np.float64(np.float32(-4.78)) + 4.8
+
+
 def test_pulse_fit_kernel___speed_and_change_match_plain_python_twin():
     # a 40 s coast-down at 1 kHz over 0.2 s (edges with 20 ns jitter), a missing pulse,
     # and the two- and three-edge limits
