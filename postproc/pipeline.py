@@ -779,11 +779,11 @@ def coastdown_rows(result: ProcessResult) -> list[dict[str, Any]]:
     """Rows of ``coastdown.csv`` (one per window)."""
     fit = result.coastdown
     rows = []
-    for w in result.windows:
-        in_fit = bool(fit is not None and fit.ok and fit.t0_s <= w.time_s <= fit.t_end_s
-                      and math.isfinite(w.speed_hz))
-        fitted = (float(fit.speed_hz(np.array([w.time_s]))[0]) * 60.0
-                  if fit is not None and fit.ok else math.nan)
+    ok = fit is not None and fit.ok
+    times = np.array([w.time_s for w in result.windows], dtype=np.float64)
+    fitted_rpm = (fit.speed_hz(times) * 60.0).tolist() if ok and times.size else [math.nan] * times.size
+    for w, fitted in zip(result.windows, fitted_rpm, strict=True):
+        in_fit = bool(ok and fit.t0_s <= w.time_s <= fit.t_end_s and math.isfinite(w.speed_hz))
         rows.append({
             "snapshot": w.index, "time_s": w.time_s, "speed_rpm": w.speed_rpm,
             "speed_change_rpm": w.speed_change_hz * 60.0, "speed_method": w.speed_method,
@@ -848,22 +848,40 @@ def _write_cells(path: Path, columns: Sequence[str], rows: Iterable[Sequence[Any
 
 
 def _sync_cells(result: ProcessResult) -> Iterator[tuple[Any, ...]]:
-    """The rows of :func:`sync_rows`, formatted as :func:`write_csv` formats them."""
+    """The rows of :func:`sync_rows`, formatted as :func:`write_csv` formats them.
+
+    Amplitudes and phases of every (window, channel, order) at once: the same
+    functions as the row path, vectorised (``np.angle`` = ``cmath.phase``,
+    :func:`postproc.phase.compensate_phase_deg` = :func:`_comp_deg`).
+    """
     orders = result.options.orders
     orders_txt = [_F10(o) for o in orders]
     method = result.options.method
+    roles = result.roles
+    nw, nr, no = len(result.windows), len(roles), len(orders)
+    if nw == 0 or nr == 0:
+        return
+    p = np.array([[[w.channels[r].phasors[o] for o in orders] for r in roles]
+                  for w in result.windows], dtype=np.complex128).reshape(nw, nr, no)
+    finite = np.isfinite(p.real) & np.isfinite(p.imag)
+    with np.errstate(invalid="ignore"):
+        ph = np.where(finite, np.degrees(np.angle(p)) % -360.0 + 0.0, np.nan)
+        zeta = np.array([result.zeta_deg[r] for r in roles])[None, :, None]
+        comp = compensate_phase_deg(ph, np.broadcast_to(zeta, ph.shape))
+    amp_txt = [_F10(v) for v in (np.abs(p) * 1e6).ravel().tolist()]
+    ph_txt = [_F10(v) for v in ph.ravel().tolist()]
+    comp_txt = [_F10(v) for v in np.asarray(comp).ravel().tolist()]
+    i = 0
     for w in result.windows:
         t_txt = _F10(w.time_s)
         s_txt = _F10(w.speed_rpm)
-        for role in result.roles:
+        for role in roles:
             c = w.channels[role]
             flag = _flag_text(w.flags + c.flags, "; ".join(filter(None, [w.message, c.message])))
-            zeta = result.zeta_deg[role]
-            for o, o_txt in zip(orders, orders_txt, strict=True):
-                p = c.phasors[o]
-                ph = _phase_deg(p)
-                yield (w.index, t_txt, s_txt, role, o_txt, _F10(abs(p) * 1e6), _F10(ph),
-                       _F10(_comp_deg(ph, zeta)), method, w.n_revs, w.status, flag)
+            for o_txt in orders_txt:
+                yield (w.index, t_txt, s_txt, role, o_txt, amp_txt[i], ph_txt[i], comp_txt[i],
+                       method, w.n_revs, w.status, flag)
+                i += 1
 
 
 def _ellipses(px: np.ndarray, py: np.ndarray) -> tuple[np.ndarray, ...]:

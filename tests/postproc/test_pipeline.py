@@ -579,3 +579,24 @@ def test_block_reader___windows_equal_read_window_and_kernels_match_twins(tmp_pa
     _kernels.to_metres(x, sc, off, m1)
     _kernels.to_metres_py(x, sc, off, m2)
     np.testing.assert_array_equal(m1, m2)
+
+
+def test_sync_csv_fast_path___same_text_as_the_row_path(tmp_path):
+    # sync.csv is written from vectorised amplitudes/phases; every cell must read as
+    # the documented row path (sync_rows formatted by write_csv) would write it,
+    # NaN phasors (a failed channel) included
+    from postproc import pipeline
+    from postproc.recording import open_recording
+
+    record(tmp_path / "d.h5", replace(SCENARIOS["dwell"], duration_s=1.5))
+    with open_recording(tmp_path / "d.h5") as rec:
+        res = pipeline.process_recording(rec, None, ProcessOptions(figures=False,
+                                                                   orders=(0.5, 1.0, 2.0)))
+    w = res.windows[2]
+    w.channels["FV"].phasors = {o: complex(math.nan, math.nan) for o in res.options.orders}
+    w.channels["FV"].flags.append("sync_failed")
+    fast = [tuple(str(v) for v in row) for row in pipeline._sync_cells(res)]
+    slow = [tuple(str(pipeline._fmt(r[c])) if not isinstance(r[c], str) else r[c]
+                  for c in pipeline.SYNC_COLUMNS) for r in pipeline.sync_rows(res)]
+    assert len(fast) == len(res.windows) * 4 * 3 and fast == slow
+    assert any(row[3] == "FV" and row[5] == "nan" for row in fast)
