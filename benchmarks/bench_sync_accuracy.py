@@ -15,7 +15,9 @@ default's worst case over the sweep against the issue's limits -- both with
 the thesis's statistics per frequency (mean |amplitude error|, 2σ phase
 error) and as the single worst window of all 310 (which at this noise level
 is set by the Cramér–Rao bound: σ = 0.1 %, 0.057°) --, the
-per-frequency ratio thesis/default, the per-snapshot cost (4 probes) as a
+per-frequency ratio thesis/default and the thesis method's RMS error over
+the Cramér–Rao bound (where it is below 10, no unbiased estimator can be 10×
+better than the thesis method), the per-snapshot cost (4 probes) as a
 ratio to the snapshot's duration, and writes ``docs/images/sync_accuracy.png``.
 
 Run:  .venv/bin/python benchmarks/bench_sync_accuracy.py [--quick] [--out PNG]
@@ -259,6 +261,20 @@ def main(argv: list[str] | None = None) -> int:
                  if min(th[i].amp_rms / d[i].amp_rms, th[i].phase_rms / d[i].phase_rms) < 10]
         if below:
             print(f"    ratio < 10x at {', '.join(below)} Hz")
+        # why the 10x cannot hold at every frequency: an unbiased estimator's RMS error
+        # is at least the Cramér–Rao bound, so "10x better than the thesis method" needs
+        # the thesis method's RMS error to be at least 10x that bound
+        crb_amp = 100 * 0.1 * math.sqrt(2 / N)
+        crb_ph = math.degrees(0.1 * math.sqrt(2 / N))
+        head_a = [th[i].amp_rms / crb_amp for i in range(len(freqs))]
+        head_p = [th[i].phase_rms / crb_ph for i in range(len(freqs))]
+        no_room = [f"{f:.0f}" for f, a, q in zip(freqs, head_a, head_p, strict=True) if min(a, q) < 10]
+        print(f"  thesis method's RMS error / Cramér–Rao bound: amplitude min {min(head_a):.1f}x (at "
+              f"{freqs[int(np.argmin(head_a))]:.0f} Hz), phase min {min(head_p):.1f}x (at "
+              f"{freqs[int(np.argmin(head_p))]:.0f} Hz)")
+        if no_room:
+            print(f"    below 10x at {', '.join(no_room)} Hz: there no unbiased estimator can be "
+                  "10x better than the thesis method (an RMS error cannot go below the bound)")
         ft = floor[profile]["thesis"]
         nr_a = min(ft[i].amp_rms / max(fl[i].amp_rms, 1e-12) for i in range(len(freqs)))
         nr_p = min(ft[i].phase_rms / max(fl[i].phase_rms, 1e-12) for i in range(len(freqs)))

@@ -61,7 +61,7 @@ speed and during a 40 s coast-down; without noise its error is < 4e-4 %
 and < 0.008°.  The thesis
 method: mean amplitude error > 5 % below ~170 Hz (80 % at 20 Hz), 0.2–1 %
 from 270 Hz up; phase errors 1–9°.  Cost per 0.2 s window, 4 probes, 1X
-and 2X, tach included: ~2.5 ms CPU (default, one core) vs ~14 ms (thesis).
+and 2X, tach included: ~2.0 ms CPU (default, one core) vs ~8 ms (thesis).
 
 Examples
 --------
