@@ -613,51 +613,57 @@ coast-down at 2 kHz, < 1e-7 rad for a 10 %-per-window run-up)."""
 _FIT_SUBS = _FIT_BLOCK // _FIT_ROT
 
 
-@njit(cache=True, fastmath=True)
+@njit(cache=True, inline="always", fastmath={"reassoc", "contract", "nsz", "arcp"})
+def _tile_2x4(a0: np.ndarray, a1: np.ndarray, b0: np.ndarray, b1: np.ndarray, b2: np.ndarray,
+              b3: np.ndarray, nb: int, g: np.ndarray, i: int, j: int) -> None:
+    """Add the eight products ``a_r · b_c`` over ``nb`` samples to ``g[i + r, j + c]``.
+
+    Six loads feed eight independent float32 accumulators (neither the loads
+    nor one accumulator's chain set the pace; 14 of AVX2's 16 registers);
+    summed in float32 over the block (8-wide SIMD), the block sums added to
+    the float64 ``g`` -- the same scheme as :func:`gram`.  No ``nnan`` in the
+    fastmath flags: a NaN sample makes its sums NaN (that is how
+    :func:`postproc.sync.sync_phasors_multi` finds such a signal).
+    """
+    s0 = s1 = s2 = s3 = np.float32(0.0)
+    t0 = t1 = t2 = t3 = np.float32(0.0)
+    for s in range(nb):
+        u = a0[s]
+        v = a1[s]
+        x0 = b0[s]
+        x1 = b1[s]
+        x2 = b2[s]
+        x3 = b3[s]
+        s0 += u * x0
+        s1 += u * x1
+        s2 += u * x2
+        s3 += u * x3
+        t0 += v * x0
+        t1 += v * x1
+        t2 += v * x2
+        t3 += v * x3
+    g[i, j] += s0
+    g[i, j + 1] += s1
+    g[i, j + 2] += s2
+    g[i, j + 3] += s3
+    g[i + 1, j] += t0
+    g[i + 1, j + 1] += t1
+    g[i + 1, j + 2] += t2
+    g[i + 1, j + 3] += t3
+
+
+@njit(cache=True, fastmath={"reassoc", "contract", "nsz", "arcp"})
 def _gram_tiles(blk: np.ndarray, nb: int, m: int, g: np.ndarray) -> None:
     """Add ``blk[i] · blk[j]`` over the block's ``nb`` samples to ``g[i, j]``, ``i <= j < m``.
 
-    Tiles of two rows ``i`` by four rows ``j`` (six loads feed eight
-    independent products, so neither the loads nor one accumulator's chain
-    set the pace; 14 of AVX2's 16 registers); ``blk`` has zero rows after
-    ``m`` so the tiles need no edge cases, and the products computed below
-    the diagonal or with the padding are never read.  float32 products
-    summed in float32 over the block (8-wide SIMD), block sums added in
-    float64 -- the same scheme as :func:`gram`.
+    Tiles of two rows ``i`` by four rows ``j`` (:func:`_tile_2x4`); ``blk``
+    has zero rows after ``m`` so the tiles need no edge cases, and the
+    products computed below the diagonal or with the padding are never read.
     """
     for i in range(0, m, 2):
-        a0 = blk[i]
-        a1 = blk[i + 1]
         for j0 in range(i, m, 4):
-            b0 = blk[j0]
-            b1 = blk[j0 + 1]
-            b2 = blk[j0 + 2]
-            b3 = blk[j0 + 3]
-            s0 = s1 = s2 = s3 = np.float32(0.0)
-            t0 = t1 = t2 = t3 = np.float32(0.0)
-            for s in range(nb):
-                u = a0[s]
-                v = a1[s]
-                x0 = b0[s]
-                x1 = b1[s]
-                x2 = b2[s]
-                x3 = b3[s]
-                s0 += u * x0
-                s1 += u * x1
-                s2 += u * x2
-                s3 += u * x3
-                t0 += v * x0
-                t1 += v * x1
-                t2 += v * x2
-                t3 += v * x3
-            g[i, j0] += s0
-            g[i, j0 + 1] += s1
-            g[i, j0 + 2] += s2
-            g[i, j0 + 3] += s3
-            g[i + 1, j0] += t0
-            g[i + 1, j0 + 1] += t1
-            g[i + 1, j0 + 2] += t2
-            g[i + 1, j0 + 3] += t3
+            _tile_2x4(blk[i], blk[i + 1], blk[j0], blk[j0 + 1], blk[j0 + 2], blk[j0 + 3], nb, g,
+                      i, j0)
 
 
 @njit(cache=True, fastmath={"reassoc", "contract", "nsz", "arcp"})
@@ -665,10 +671,9 @@ def _proj_tiles(blk: np.ndarray, x: np.ndarray, off: int, nb: int, m: int, g: np
     """Add ``blk[i] · x[c, off:off + nb]`` to ``g[i, m + c]`` for ``i < m`` and every row ``c`` of ``x``.
 
     The signals are read where they are (no copy into the block): tiles of
-    two design rows by four signals, then one signal at a time for the rest.
-    ``x`` should be C-contiguous (a strided view does not vectorise).  No
-    ``nnan`` in the fastmath flags: a NaN sample must make its projections NaN
-    (that is how :func:`postproc.sync.sync_phasors_multi` finds such a row).
+    two design rows by four signals (:func:`_tile_2x4`), then one signal at a
+    time for the rest.  ``x`` should be C-contiguous (a strided view does not
+    vectorise).
     """
     k = x.shape[0]
     for i in range(0, m, 2):
@@ -676,36 +681,8 @@ def _proj_tiles(blk: np.ndarray, x: np.ndarray, off: int, nb: int, m: int, g: np
         a1 = blk[i + 1]
         c0 = 0
         while c0 + 4 <= k:
-            b0 = x[c0, off:off + nb]
-            b1 = x[c0 + 1, off:off + nb]
-            b2 = x[c0 + 2, off:off + nb]
-            b3 = x[c0 + 3, off:off + nb]
-            s0 = s1 = s2 = s3 = np.float32(0.0)
-            t0 = t1 = t2 = t3 = np.float32(0.0)
-            for s in range(nb):
-                u = a0[s]
-                v = a1[s]
-                x0 = b0[s]
-                x1 = b1[s]
-                x2 = b2[s]
-                x3 = b3[s]
-                s0 += u * x0
-                s1 += u * x1
-                s2 += u * x2
-                s3 += u * x3
-                t0 += v * x0
-                t1 += v * x1
-                t2 += v * x2
-                t3 += v * x3
-            j = m + c0
-            g[i, j] += s0
-            g[i, j + 1] += s1
-            g[i, j + 2] += s2
-            g[i, j + 3] += s3
-            g[i + 1, j] += t0
-            g[i + 1, j + 1] += t1
-            g[i + 1, j + 2] += t2
-            g[i + 1, j + 3] += t3
+            _tile_2x4(a0, a1, x[c0, off:off + nb], x[c0 + 1, off:off + nb],
+                      x[c0 + 2, off:off + nb], x[c0 + 3, off:off + nb], nb, g, i, m + c0)
             c0 += 4
         while c0 < k:
             b0 = x[c0, off:off + nb]
