@@ -463,6 +463,12 @@ def test_process___every_rpm___thins_continuous_windows(short_run, tmp_path):
     kept = [w.speed_rpm for w in thin.windows if math.isfinite(w.speed_rpm)]
     assert 10 < len(kept) < 40
     assert np.all(np.abs(np.diff(kept)) >= 5_000.0 - 1e-6)
+    # spectra.h5 was sized for every planned window: trimmed to the windows kept
+    from postproc.spectra import read_cascade
+
+    cas = read_cascade(tmp_path / "o" / "spectra.h5")
+    assert cas.amp["FH"].shape[0] == cas.snapshot.size == len(thin.windows)
+    assert np.all(np.isfinite(cas.amp["FH"]))
 
 
 def test_progress_bar___updates_and_finishes_on_one_line():
