@@ -793,28 +793,20 @@ def design_fit(coef: np.ndarray, tc: float, half: float, dt: float, steps: np.nd
                 br = blk[row]
                 bi = blk[row + 1]
                 while m_done < steps[i]:
-                    if steps[i] - m_done >= 2:
-                        for s in range(nb):
-                            a = pr[s]
-                            b = pi[s]
-                            c_ = a * z2r[s] - b * z2i[s]
-                            d_ = a * z2i[s] + b * z2r[s]
-                            pr[s] = c_
-                            pi[s] = d_
-                            br[s] = c_
-                            bi[s] = d_
-                        m_done += 2
-                    else:
-                        for s in range(nb):
-                            a = pr[s]
-                            b = pi[s]
-                            c_ = a * zr[s] - b * zi[s]
-                            d_ = a * zi[s] + b * zr[s]
-                            pr[s] = c_
-                            pi[s] = d_
-                            br[s] = c_
-                            bi[s] = d_
-                        m_done += 1
+                    # two harmonics at a time by exp(2iθ/q), else one by exp(iθ/q)
+                    two = steps[i] - m_done >= 2
+                    mr = z2r if two else zr
+                    mi = z2i if two else zi
+                    for s in range(nb):
+                        a = pr[s]
+                        b = pi[s]
+                        c_ = a * mr[s] - b * mi[s]
+                        d_ = a * mi[s] + b * mr[s]
+                        pr[s] = c_
+                        pi[s] = d_
+                        br[s] = c_
+                        bi[s] = d_
+                    m_done += 2 if two else 1
         if nb < _FIT_BLOCK:
             blk[:, nb:] = 0.0
         _gram_tiles(blk, nb, m, acc)
