@@ -89,7 +89,7 @@ def stage_breakdown(path: Path) -> dict[str, float]:
     """
     import numpy as np
 
-    from postproc._kernels import to_metres, window_sums
+    from postproc._kernels.block import to_metres, window_sums
     from postproc.recording import open_recording
     from postproc.spectra import amplitude_spectrum, subsync_peaks
     from postproc.sync import sync_phasors_multi

@@ -34,7 +34,7 @@ from pathlib import Path
 import numpy as np
 
 from postproc import synth
-from postproc.sync import _CACHE, sync_response
+from postproc.sync import sync_response
 from postproc.tach import TachSettings, estimate_speed, find_edges
 
 FS = 100_000.0
@@ -134,7 +134,7 @@ def snapshot_cost(repeats: int = 30) -> dict[str, float]:
         times = []
         c0 = time.process_time()
         for _ in range(repeats):
-            _CACHE.clear()   # every snapshot pays its own design matrix
+
             t0 = time.perf_counter()
             run()
             times.append(time.perf_counter() - t0)

@@ -118,7 +118,7 @@ from typing import Any, Literal, TextIO
 
 import numpy as np
 
-from postproc._kernels import to_metres, window_sums
+from postproc._kernels.block import to_metres, window_sums
 from postproc.baseline import (
     DEFAULT_TOLERANCE_RPM,
     BaselineMatch,

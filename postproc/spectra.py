@@ -13,7 +13,7 @@ side lobe, fast side-lobe decay — the right choice for a cascade), below
 0.1 % for ``"flattop"``, up to 36 % for ``"rect"``.
 :func:`interpolate_peak` recovers the true frequency and amplitude of a
 tone from a Hann spectrum exactly (ratio of the two largest bins, the
-closed-form Hann kernel), which :func:`subsync_peak` uses.
+closed-form Hann kernel), which :func:`subsync_peaks` uses.
 
 Cascade vs waterfall
 --------------------
@@ -36,7 +36,8 @@ import numpy as np
 import scipy.fft
 import scipy.signal
 
-from postproc._kernels import hann_peaks, spectrum_finish, window_rows
+from postproc._kernels.block import window_rows
+from postproc._kernels.spectra import hann_peaks, spectrum_finish
 
 Window = Literal["hann", "flattop", "rect"]
 _WINDOWS: tuple[str, ...] = ("hann", "flattop", "rect")
@@ -86,7 +87,7 @@ def _single_window(name: str, n: int) -> tuple[np.ndarray, float, np.ndarray, np
 
 
 _NO_MEANS = np.zeros(0)
-"""``means`` for :func:`postproc._kernels.spectrum_finish` when not detrending."""
+"""``means`` for :func:`postproc._kernels.spectra.spectrum_finish` when not detrending."""
 
 
 @functools.lru_cache(maxsize=16)
@@ -187,8 +188,10 @@ def interpolate_peak(freq_hz: np.ndarray, amp: np.ndarray, k: int) -> tuple[floa
     """Frequency and amplitude of a tone near bin ``k`` of a **Hann** spectrum.
 
     Uses the larger neighbour: with ``α = a[k±1]/a[k]`` the offset is
-    ``δ = ±(2α − 1)/(α + 1)`` bins and the amplitude ``a[k]·(1 − δ²)/sinc(δ)``
-    (the Hann kernel), exact for one tone away from DC and Nyquist.
+    ``δ = ±(2α − 1)/(α + 1)`` bins (clipped to ±0.5: a second tone nearby can
+    push it out) and the amplitude ``a[k]·(1 − δ²)/sinc(δ)`` (the Hann
+    kernel), exact for one tone away from DC and Nyquist.  The same
+    interpolation as :func:`subsync_peaks` (one compiled kernel).
 
     Examples
     --------
@@ -199,93 +202,33 @@ def interpolate_peak(freq_hz: np.ndarray, amp: np.ndarray, k: int) -> tuple[floa
     >>> round(fk, 3), round(ak, 3)
     (100.4, 2.0)
     """
-    if k <= 0 or k >= amp.size - 1 or amp[k] <= 0:
-        return float(freq_hz[k]), float(amp[k])
-    left, right = amp[k - 1], amp[k + 1]
-    if right >= left:
-        alpha = right / amp[k]
-        delta = (2 * alpha - 1) / (alpha + 1)
-    else:
-        alpha = left / amp[k]
-        delta = -(2 * alpha - 1) / (alpha + 1)
-    delta = min(max(float(delta), -0.5), 0.5)  # a second tone nearby can push it out
-    df = float(freq_hz[1] - freq_hz[0])
-    sinc = math.sin(math.pi * delta) / (math.pi * delta) if delta != 0.0 else 1.0
-    gain = sinc / (1.0 - delta * delta)
-    return float(freq_hz[k] + delta * df), float(amp[k] / gain)
+    out = np.empty((1, 2))
+    hann_peaks(np.asarray(freq_hz, dtype=np.float64), np.atleast_2d(amp), int(k), int(k) + 1, out)
+    return float(out[0, 0]), float(out[0, 1])
 
 
-@dataclass(frozen=True)
-class SubsyncPeak:
-    """The largest sub-synchronous peak of one spectrum."""
-
-    freq_hz: float
-    amp: float
-    whirl_ratio: float
-
-
-def subsync_band(
+def subsync_band_hz(
     freq_hz: np.ndarray, speed_hz: float, *, min_ratio: float = 0.1, max_ratio: float = 0.9,
     speed_change_hz: float = 0.0,
-) -> np.ndarray:
-    """Mask of the bins searched for sub-synchronous whirl.
+) -> tuple[float, float]:
+    """The band searched for sub-synchronous whirl, ``(low, high)`` in Hz (inclusive).
 
     ``min_ratio·f_sync ≤ f ≤ max_ratio·f_sync``, at least 4 bins above DC,
     and at least 4 bins below the lowest frequency 1X swept through in the
     window, ``f_sync − |speed_change_hz|/2`` (the Hann main lobe is ±2 bins
     wide; a fast run-up or coast-down smears 1X over many bins, whose skirts
     must not be taken for whirl).
+
+    Examples
+    --------
+    >>> subsync_band_hz(np.arange(0.0, 2000.0, 5.0), 1000.0)
+    (100.0, 900.0)
     """
-    lo, hi = _band_limits(freq_hz, speed_hz, min_ratio, max_ratio, speed_change_hz)
-    return (freq_hz >= lo) & (freq_hz <= hi)
-
-
-def _band_limits(freq_hz: np.ndarray, speed_hz: float, min_ratio: float, max_ratio: float,
-                 speed_change_hz: float) -> tuple[float, float]:
-    """The frequencies bounding :func:`subsync_band` (inclusive)."""
     df = float(freq_hz[1] - freq_hz[0])
     sweep = abs(speed_change_hz) if np.isfinite(speed_change_hz) else 0.0
     lo = max(min_ratio * speed_hz, 4 * df)
     hi = min(max_ratio * speed_hz, speed_hz - 0.5 * sweep - 4 * df)
     return lo, hi
-
-
-def subsync_peak(
-    freq_hz: np.ndarray,
-    amp: np.ndarray,
-    speed_hz: float,
-    *,
-    min_ratio: float = 0.1,
-    max_ratio: float = 0.9,
-    speed_change_hz: float = 0.0,
-) -> tuple[float, float, float]:
-    """Largest sub-synchronous peak: (peak_hz, peak_amp, whirl_ratio).
-
-    The peak is refined by :func:`interpolate_peak` (exact for a Hann
-    spectrum).  Returns NaNs when the speed is unknown or the band is empty.
-
-    Parameters
-    ----------
-    freq_hz, amp
-        A spectrum from :func:`amplitude_spectrum` (``window="hann"``).
-    speed_hz
-        Synchronous frequency.
-    min_ratio, max_ratio
-        Search band as fractions of the synchronous frequency (see
-        :func:`subsync_band`).
-    speed_change_hz
-        Speed change across the window (keeps the band clear of the smeared 1X).
-    """
-    nan3 = (float("nan"),) * 3
-    if not (np.isfinite(speed_hz) and speed_hz > 0):
-        return nan3
-    band = np.flatnonzero(subsync_band(freq_hz, speed_hz, min_ratio=min_ratio, max_ratio=max_ratio,
-                                       speed_change_hz=speed_change_hz))
-    if band.size == 0 or not np.all(np.isfinite(amp[band])):
-        return nan3
-    k = int(band[np.argmax(amp[band])])
-    f, a = interpolate_peak(freq_hz, amp, k)
-    return f, a, f / speed_hz
 
 
 def subsync_peaks(
@@ -296,22 +239,55 @@ def subsync_peaks(
     min_ratio: float = 0.1,
     max_ratio: float = 0.9,
     speed_change_hz: float = 0.0,
-) -> list[tuple[float, float, float]]:
-    """:func:`subsync_peak` for each row of a 2-D ``amp`` (one band, one pass)."""
-    nan3 = (float("nan"),) * 3
+) -> np.ndarray:
+    """Largest sub-synchronous peak of each spectrum: rows ``(peak_hz, peak_amp, whirl_ratio)``.
+
+    The one sub-synchronous rule of the project (batch and live view): the
+    largest bin in :func:`subsync_band_hz`, refined by the Hann-kernel
+    interpolation of :func:`interpolate_peak`.
+
+    Parameters
+    ----------
+    freq_hz, amp
+        Spectra from :func:`amplitude_spectrum` (``window="hann"``); ``amp``
+        1-D (one spectrum) or 2-D (one per row).
+    speed_hz
+        Synchronous frequency.
+    min_ratio, max_ratio
+        Search band as fractions of the synchronous frequency.
+    speed_change_hz
+        Speed change across the window (keeps the band clear of the smeared 1X).
+
+    Returns
+    -------
+    ndarray
+        ``(k, 3)`` float64, one row per spectrum (``(1, 3)`` for 1-D ``amp``);
+        NaN rows when the speed is unknown, the band is empty or the band
+        holds NaN.
+
+    Examples
+    --------
+    >>> fs, n = 10_000.0, 2000
+    >>> t = np.arange(n) / fs
+    >>> x = np.cos(2 * np.pi * 1000.0 * t) + 0.3 * np.cos(2 * np.pi * 420.0 * t)
+    >>> f, a = amplitude_spectrum(x, fs)
+    >>> np.round(subsync_peaks(f, a, 1000.0)[0], 3).tolist()
+    [420.0, 0.3, 0.42]
+    """
     rows = np.atleast_2d(amp)
+    out = np.full((rows.shape[0], 3), np.nan)
     if not (np.isfinite(speed_hz) and speed_hz > 0):
-        return [nan3] * rows.shape[0]
-    # the band's bins by binary search on the (increasing) bin frequencies: the
-    # same bins as subsync_band's mask without two passes over the spectrum
-    lo, hi = _band_limits(freq_hz, speed_hz, min_ratio, max_ratio, speed_change_hz)
+        return out
+    # the band's bins by binary search on the (increasing) bin frequencies
+    lo, hi = subsync_band_hz(freq_hz, speed_hz, min_ratio=min_ratio, max_ratio=max_ratio,
+                             speed_change_hz=speed_change_hz)
     a = int(np.searchsorted(freq_hz, lo, "left"))
     b = int(np.searchsorted(freq_hz, hi, "right"))
     if b <= a:
-        return [nan3] * rows.shape[0]
-    peaks = np.empty((rows.shape[0], 2))
-    hann_peaks(np.asarray(freq_hz, dtype=np.float64), rows, a, b, peaks)  # compiled; twin hann_peaks_py
-    return [(f, v, f / speed_hz) if f == f else nan3 for f, v in peaks.tolist()]
+        return out
+    hann_peaks(np.asarray(freq_hz, dtype=np.float64), rows, a, b, out[:, :2])
+    out[:, 2] = out[:, 0] / speed_hz
+    return out
 
 
 def order_lines(speed_hz: np.ndarray, orders: Sequence[float]) -> dict[float, np.ndarray]:

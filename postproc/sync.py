@@ -24,9 +24,11 @@ second edge after it.
     above 0.45·fs are left out (NaN).  With white noise this is the
     maximum-likelihood estimate; at σ = 0.1·A and 20 000 samples its
     standard error is ≈ 0.1 % in amplitude and 0.06° in phase.  The design
-    matrix (float32, built by a compiled kernel) and the inverse of its Gram
-    matrix are cached per (fs, n, edges, fitted orders), so the four probes
-    of a snapshot pay for them once and each probe costs one projection.
+    (float32) is generated block by block by a compiled kernel straight into
+    its Gram matrix and the projections of every channel of the window, so the
+    four probes of a snapshot share one pass; :func:`sync_response`,
+    :func:`sync_response_multi` and :func:`sync_phasors_multi` are the same
+    fit (the first two wrap the last).
 
 ``method="thesis"`` -- the old MATLAB program, reproduced
     * Butterworth band-pass, pass band ``[0.97, 1.03]·n·f`` (±3 %), prototype
@@ -79,8 +81,6 @@ from __future__ import annotations
 
 import functools
 import math
-import threading
-from collections import OrderedDict
 from collections.abc import Sequence
 from dataclasses import dataclass
 from fractions import Fraction
@@ -89,15 +89,7 @@ from typing import Literal
 import numpy as np
 from scipy import signal
 
-from postproc._kernels import (
-    angle_fit,
-    angle_fit_py,
-    design_basis,
-    design_fit,
-    fit_phasors,
-    gram,
-    project,
-)
+from postproc._kernels.sync import angle_fit, design_fit, fit_phasors
 from postproc.tach import TachEdges
 
 __all__ = [
@@ -201,11 +193,13 @@ class SyncResult:
 
 
 _TWO_PI = 2.0 * math.pi
-_WRAP_EPS = 1e-12
+_WRAP_EPS = 1e-7
+"""Lags this close (rad) to a full turn are 0: the float32 fit resolves phase to ~1e-8 rad,
+so a response peaking at the edge must not read −360°."""
 
 
 def wrap_phase(phase_rad: float | np.ndarray) -> float | np.ndarray:
-    """Wrap a phase to (−2π, 0] (lags within 1e-12 rad of a full turn give 0).
+    """Wrap a phase to (−2π, 0] (lags within 1e-7 rad of a full turn give 0).
 
     Examples
     --------
@@ -218,7 +212,7 @@ def wrap_phase(phase_rad: float | np.ndarray) -> float | np.ndarray:
         lag = math.fmod(-float(phase_rad), _TWO_PI)
         if lag < 0.0:
             lag += _TWO_PI
-        # a lag within rounding of a full turn is no lag: 0, not −2π
+        # a lag within the fit's resolution of a full turn is no lag: 0, not −2π
         return 0.0 if (lag >= _TWO_PI - _WRAP_EPS or lag == 0.0) else -lag
     lag = np.mod(-np.asarray(phase_rad, dtype=np.float64), _TWO_PI)
     out = np.where(lag >= _TWO_PI - _WRAP_EPS, 0.0, -lag) + 0.0  # + 0.0 turns −0.0 into 0.0
@@ -307,27 +301,6 @@ def _failed(orders: tuple[float, ...], method: str, message: str, speed_hz: floa
 # --------------------------------------------------------------------------- default estimator
 
 
-@dataclass(frozen=True)
-class _Design:
-    basis: np.ndarray           # (n_columns, n_samples) design matrix, transposed, float32
-    ginv: np.ndarray            # inverse of basis @ basis.T
-    orders: tuple[float, ...]   # order of each (cos, sin) column pair, after the drift terms
-    n_drift: int
-    speed_hz: float
-    n_revs: int
-    note: str
-
-    def solve(self, x: np.ndarray) -> np.ndarray:
-        """Least-squares coefficients of the basis for the samples ``x``."""
-        return self.ginv @ project(self.basis, x)
-
-
-_CACHE: OrderedDict[tuple, _Design] = OrderedDict()
-_CACHE_LOCK = threading.Lock()
-_CACHE_SIZE = 2
-"""Designs kept: the probes of one snapshot share one (each holds a (~17 × n) basis)."""
-
-
 _ANGLE_FIT_RMS_REV = 0.002
 """Edge-fit RMS residual (revolutions, 0.7°) above which the angle fit's degree is raised."""
 
@@ -348,21 +321,17 @@ class _AngleFit:
         return np.polynomial.chebyshev.chebval((t_s - self.tc) / self.half, self.coef)
 
 
-def _angle_fit(t: np.ndarray, r: np.ndarray, *, compiled: bool = False) -> _AngleFit:
-    """Smooth fit of revolution number vs edge time.
+def _angle_fit(t: np.ndarray, r: np.ndarray) -> _AngleFit:
+    """Smooth fit of revolution number vs edge time (:func:`postproc._kernels.sync.angle_fit`).
 
     Chebyshev series in the scaled time ``u ∈ [−1, 1]`` between the first
     and last edge: degree 1 with < 4 edges, 2 with < 8, else 3 (a 40 s
     coast-down over 0.2 s leaves < 1e-4 rev of misfit at degree 3).  Should
     the RMS residual exceed 0.002 rev (a run-up, a long window) the degree
     is raised, up to 9 and at most a quarter of the edge count.
-    ``compiled=True`` fits with :func:`postproc._kernels.angle_fit` (Cholesky
-    instead of LU: the same coefficients to ~1e-15, a tenth of the time;
-    ``False``: its twin ``angle_fit_py``).
     """
-    fit = angle_fit if compiled else angle_fit_py
-    coef, tc, half, rms = fit(np.asarray(t, dtype=np.float64), np.asarray(r, dtype=np.int64),
-                              _ANGLE_FIT_RMS_REV, _ANGLE_FIT_MAX_DEGREE)
+    coef, tc, half, rms = angle_fit(np.asarray(t, dtype=np.float64), np.asarray(r, dtype=np.int64),
+                                    _ANGLE_FIT_RMS_REV, _ANGLE_FIT_MAX_DEGREE)
     deg = coef.size - 1
     note = ""
     if rms > _ANGLE_FIT_RMS_REV:
@@ -370,56 +339,6 @@ def _angle_fit(t: np.ndarray, r: np.ndarray, *, compiled: bool = False) -> _Angl
                 f"(degree-{deg} fit)")
     speed = float((r[-1] - r[0]) / (t[-1] - t[0]))
     return _AngleFit(coef, float(tc), float(half), deg, speed, note)
-
-
-def _design(fs: float, n: int, t: np.ndarray, r: np.ndarray, orders: tuple[float, ...],
-            model_orders: tuple[float, ...]) -> _Design:
-    key = (float(fs), n, t.tobytes(), r.tobytes(), tuple(sorted({*orders, *model_orders})))
-    with _CACHE_LOCK:
-        hit = _CACHE.get(key)
-        if hit is not None:
-            _CACHE.move_to_end(key)
-            return hit
-    fit = _angle_fit(t, r)
-    speed, note = fit.speed_hz, fit.note
-    f_max = speed * 1.05
-    fit_orders = tuple(sorted({*orders, *model_orders}))
-    fit_orders = tuple(o for o in fit_orders if o * f_max < NYQUIST_FRACTION * fs)
-    q = math.lcm(*(_denominator(o) for o in fit_orders)) if fit_orders else 1
-    steps = np.array([round(o * q) for o in fit_orders], dtype=np.int64)
-    # rows of the design matrix (basis functions x samples): drift as
-    # Legendre P0, P1, P2 of the scaled sample time, then cos, sin per order
-    n_drift = 3
-    # float32 storage: half the memory traffic of the Gram product and the
-    # projections, ~1e-8 relative effect on the fit (the rounding of the basis)
-    basis = np.empty((n_drift + 2 * steps.size, n), dtype=np.float32)
-    design_basis(fit.coef, fit.tc, fit.half, 1.0 / fs, steps, q, basis)
-    # normal equations: the columns are near-orthogonal (cond(G) ~ 10 even
-    # with 4 revolutions), so G = B Bᵀ and its inverse lose nothing against QR
-    ginv = np.linalg.inv(gram(basis))
-    revs = int(r[-1] - r[0])
-    design = _Design(basis, ginv, fit_orders, n_drift, speed, revs, note)
-    with _CACHE_LOCK:
-        _CACHE[key] = design
-        while len(_CACHE) > _CACHE_SIZE:
-            _CACHE.popitem(last=False)
-    return design
-
-
-def _default(x: np.ndarray, fs: float, t: np.ndarray, r: np.ndarray,
-             orders: tuple[float, ...], model_orders: tuple[float, ...]
-             ) -> tuple[dict[float, OrderPhasor], _Design]:
-    d = _design(fs, x.size, t, r, orders, model_orders)
-    coef = d.solve(x)
-    by_order: dict[float, complex] = {}
-    for i, o in enumerate(d.orders):
-        a = coef[d.n_drift + 2 * i]
-        b = coef[d.n_drift + 2 * i + 1]
-        # a cos nθ + b sin nθ = Re((a − i b) e^{i n θ})
-        by_order[o] = complex(a, -b)
-    ph = {o: OrderPhasor.from_complex(by_order[o]) if o in by_order else _NAN_PHASOR
-          for o in orders}
-    return ph, d
 
 
 # --------------------------------------------------------------------------- thesis estimator
@@ -553,7 +472,10 @@ def sync_response(x: np.ndarray, fs: float, edges_s: np.ndarray | TachEdges, *,
         orders) -- not for valid-but-empty windows.
     """
     arr, ords = _check_inputs(x, fs, orders, method)
-    mords = tuple(float(o) for o in model_orders)
+    if method == "default":
+        # the one default estimator: the multi-channel fit with one row
+        return sync_response_multi(arr[None, :], fs, edges_s, orders=ords,
+                                   model_orders=model_orders)[0]
     prep = _window_edges(arr.size, fs, edges_s)
     if len(prep) == 2:
         return _failed(ords, method, prep[0], n_revs=prep[1])
@@ -562,18 +484,8 @@ def sync_response(x: np.ndarray, fs: float, edges_s: np.ndarray | TachEdges, *,
     if n_nan:
         return _failed(ords, method, f"x contains {n_nan} NaN/inf sample(s)", speed, n_revs)
     notes = [note] if note else []
-    if method == "default":
-        ph, d = _default(arr, fs, t, r, ords, mords)
-        if d.note:
-            notes.append(d.note)
-        skipped = [o for o in ords if not math.isfinite(ph[o].amp)]
-    else:
-        ph, speed, tnotes = _thesis(arr, fs, t, r, ords)
-        notes.extend(tnotes)
-        skipped = []
-    if skipped:
-        notes.append("not estimated (at or above "
-                     f"{NYQUIST_FRACTION:g}·fs): " + ", ".join(f"{o:g}X" for o in skipped))
+    ph, speed, tnotes = _thesis(arr, fs, t, r, ords)
+    notes.extend(tnotes)
     return SyncResult(ph, speed, n_revs, method, True, "; ".join(notes))
 
 
@@ -597,6 +509,9 @@ class MultiSync:
         The window's note or, when no row could be fitted, why not.
     row_messages
         Per row: why that row failed ("" for the others).
+    angle
+        The rotor-angle fit the phasors refer to (``None`` when the window
+        could not be fitted); :meth:`revs_at` gives the revolution count.
     """
 
     orders: tuple[float, ...]
@@ -606,6 +521,13 @@ class MultiSync:
     n_revs: int
     message: str
     row_messages: tuple[str, ...]
+    angle: _AngleFit | None = None
+
+    def revs_at(self, t_s: np.ndarray) -> np.ndarray:
+        """Fitted revolution count (0 at the window's first tach edge) at times ``t_s``."""
+        if self.angle is None:
+            return np.full(np.shape(t_s), np.nan)
+        return self.angle.revs_at(np.asarray(t_s, dtype=np.float64))
 
 
 def sync_phasors_multi(x: np.ndarray, fs: float, edges_s: np.ndarray | TachEdges, *,
@@ -614,8 +536,8 @@ def sync_phasors_multi(x: np.ndarray, fs: float, edges_s: np.ndarray | TachEdges
     """The default estimator for the ``(k, n)`` channels ``x`` of one window, as arrays.
 
     What :func:`sync_response_multi` computes for ``method="default"``,
-    without building an :class:`OrderPhasor` per value: the batch pipeline's
-    entry point.  A row with NaN samples is found from its projections (a
+    without building an :class:`OrderPhasor` per value: the entry point of
+    :func:`postproc.window.analyse_window` (batch and live view).  A row with NaN samples is found from its projections (a
     NaN makes them NaN) rather than by a separate pass over the samples.
     """
     arr = np.asarray(x)
@@ -642,7 +564,7 @@ def sync_phasors_multi(x: np.ndarray, fs: float, edges_s: np.ndarray | TachEdges
         # the mean only moves the drift terms (not reported): centred, a large DC
         # position costs no precision in float32
         xs = (arr - arr.mean(axis=1, dtype=np.float64)[:, None]).astype(np.float32)
-    fit = _angle_fit(t, r, compiled=True)
+    fit = _angle_fit(t, r)
     plan = _fit_plan(ords, mords, fit.speed_hz * 1.05, NYQUIST_FRACTION * fs)
     g = np.empty((plan.m, plan.m + k))
     design_fit(fit.coef, fit.tc, fit.half, 1.0 / fs, plan.steps, plan.q, xs, g)
@@ -663,7 +585,7 @@ def sync_phasors_multi(x: np.ndarray, fs: float, edges_s: np.ndarray | TachEdges
             msgs[i] = f"x contains {n_nan} NaN/inf sample(s)"
             ph[i] = complex(math.nan, math.nan)
         row_msgs = tuple(msgs)
-    return MultiSync(ords, ph, ok, fit.speed_hz, n_revs, "; ".join(notes), row_msgs)
+    return MultiSync(ords, ph, ok, fit.speed_hz, n_revs, "; ".join(notes), row_msgs, fit)
 
 
 @dataclass(frozen=True)
@@ -780,19 +702,18 @@ def subsync_residual(x: np.ndarray, fs: float, edges_s: np.ndarray | TachEdges) 
     """
     arr, _ = _check_inputs(x, fs, (1.0,), "default")
     n = arr.size
-    nan = np.full(n, np.nan)
-    if n < 2 or not np.isfinite(arr).all():
-        return nan
-    if isinstance(edges_s, TachEdges) and edges_s.irregular:
-        return nan
-    t, r, _ = _edges_and_revs(edges_s, (n - 1) / fs)
-    if t.size < 2 or int(r[-1] - r[0]) < MIN_REVS:
-        return nan
-    d = _design(fs, n, t, r, (1.0,), MODEL_ORDERS)
-    coef = d.solve(arr)
-    rows = [d.n_drift + 2 * i + j for i, o in enumerate(d.orders) if o >= 1.0 for j in (0, 1)]
-    resid = arr - coef[rows] @ d.basis[rows].astype(np.float64)
-    cutoff = d.speed_hz
+    integer = tuple(o for o in MODEL_ORDERS if o >= 1.0 and o == int(o))
+    fit = sync_phasors_multi(arr[None, :], fs, edges_s, orders=integer, model_orders=MODEL_ORDERS)
+    if not fit.ok[0]:
+        return np.full(n, np.nan)
+    # the fitted synchronous orders, rebuilt on the fitted rotor angle and subtracted
+    theta = 2.0 * np.pi * fit.revs_at(np.arange(n) / fs)
+    resid = arr.copy()
+    for j, o in enumerate(fit.orders):
+        p = complex(fit.phasors[0, j])
+        if math.isfinite(p.real):
+            resid -= np.real(p * np.exp(1j * o * theta))
+    cutoff = fit.speed_hz
     if cutoff >= NYQUIST_FRACTION * fs:
         return resid
     sos = signal.butter(4, cutoff, btype="lowpass", output="sos", fs=fs)

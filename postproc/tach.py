@@ -44,7 +44,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from postproc._kernels import (
+from postproc._kernels.tach import (
     EDGE_HALF_TAPS,
     edge_refine,
     edge_start,
@@ -343,7 +343,7 @@ def _subsample_crossings(y: np.ndarray, k: np.ndarray, threshold: float) -> np.n
     """
     kk = k.astype(np.int64)
     thr = float(threshold)
-    # compiled kernels; plain-Python twins in postproc._kernels
+    # compiled kernels (postproc._kernels.tach)
     return edge_refine(y, kk, edge_start(y, kk, thr), thr, EDGE_HALF_TAPS)
 
 
@@ -354,7 +354,7 @@ def _clean_edges(times: np.ndarray) -> tuple[np.ndarray, np.ndarray, int, int, f
     """
     if times.size < 2:
         return times, np.arange(times.size, dtype=np.int64), 0, 0, math.nan
-    period, regular = interval_median(times, 0.3)   # compiled; twin interval_median_py
+    period, regular = interval_median(times, 0.3)
     if period <= 0:
         return times[:1], np.zeros(1, dtype=np.int64), 0, times.size - 1, math.nan
     if regular:
@@ -531,7 +531,7 @@ def find_edges(raw: np.ndarray, fs: float, settings: TachSettings) -> TachEdges:
         return TachEdges(empty, np.zeros(0, dtype=np.int64), stuck=False, raw_times_s=empty,
                          message=f"window too short ({y.size} samples) for tach edges")
     # Schmitt trigger + minimum pulse width + rising edges in one compiled
-    # pass (twin: _kernels.trigger_rises_py, the same as pulse_train's rules)
+    # pass (the same rules as pulse_train's)
     rises, n_runs, first_high, stop0 = trigger_rises(
         y, float(settings.threshold_v), float(settings.hysteresis_v),
         float(settings.min_pulse_s * fs))
@@ -561,7 +561,7 @@ def find_edges(raw: np.ndarray, fs: float, settings: TachSettings) -> TachEdges:
 
 def _pulse_speed(edges: TachEdges) -> tuple[float, float]:
     """Mean speed and speed change across the window from cleaned edges (compiled:
-    :func:`postproc._kernels.pulse_fit`, twin ``pulse_fit_py``)."""
+    :func:`postproc._kernels.tach.pulse_fit`)."""
     speed, change = pulse_fit(edges.times_s, edges.revs)
     return float(speed), float(change)
 

@@ -551,8 +551,7 @@ def test_cli___bad_option___exit_2_with_one_line_naming_it(tmp_path, capsys, arg
     assert re.search(message, err[0])
 
 
-def test_block_reader___windows_equal_read_window_and_kernels_match_twins(tmp_path):
-    from postproc import _kernels
+def test_block_reader___windows_equal_read_window(tmp_path):
     from postproc.pipeline import _BlockReader, _Window
     from postproc.recording import open_recording
 
@@ -573,18 +572,6 @@ def test_block_reader___windows_equal_read_window_and_kernels_match_twins(tmp_pa
         raw = rec.read_block(0, 1000)
         assert raw.dtype == np.float32
         np.testing.assert_array_equal(raw, rec.read_raw(0, 1000))
-    x = np.random.default_rng(0).standard_normal((3, 5000)).astype(np.float32)
-    x[1, 7] = np.nan
-    a, b = np.empty((3, 3)), np.empty((3, 3))
-    _kernels.window_sums(x, 100, 4000, a)
-    _kernels.window_sums_py(x, 100, 4000, b)
-    np.testing.assert_allclose(a, b, rtol=1e-12)
-    assert np.isnan(a[1, 0]) and a[1, 2] == 1 and a[0, 2] == 0
-    sc, off = np.array([1e-4, -2e-4, 1.0]), np.array([4e-4, 0.0, -1e-3])
-    m1, m2 = np.empty_like(x), np.empty_like(x)
-    _kernels.to_metres(x, sc, off, m1)
-    _kernels.to_metres_py(x, sc, off, m2)
-    np.testing.assert_array_equal(m1, m2)
 
 
 def test_sync_csv_fast_path___same_text_as_the_row_path(tmp_path):

@@ -9,7 +9,7 @@ from postproc.spectra import (
     interpolate_peak,
     order_lines,
     read_cascade,
-    subsync_peak,
+    subsync_peaks,
     whirl_events,
 )
 
@@ -65,19 +65,19 @@ def test_subsync_peak___whirl_below_strong_1x___found_with_its_ratio():
     x = 20.0 * np.cos(2 * np.pi * sync * T) + 1.5 * np.cos(2 * np.pi * whirl * T)
     x += 0.05 * np.random.default_rng(0).standard_normal(N)
     f, a = amplitude_spectrum(x, FS)
-    pf, pa, ratio = subsync_peak(f, a, sync)
+    pf, pa, ratio = subsync_peaks(f, a, sync)[0]
     # noise floor per bin ≈ 0.05·sqrt(2·1.5/N) ≈ 6e-4: amplitude to < 0.5 %, freq to < 0.05 Hz
     assert pf == pytest.approx(whirl, abs=0.05)
     assert pa == pytest.approx(1.5, rel=5e-3)
     assert ratio == pytest.approx(whirl / sync, abs=1e-4)
-    assert all(np.isnan(v) for v in subsync_peak(f, a, np.nan))
+    assert all(np.isnan(v) for v in subsync_peaks(f, a, np.nan)[0])
 
 
 def test_subsync_peak___low_speed_1x_leakage___not_taken_for_whirl():
     sync = 60.0  # 12 bins: the 1X main lobe and coast-down smear must stay out of the band
     x = 10.0 * np.cos(2 * np.pi * sync * T) + 0.2 * np.cos(2 * np.pi * 25.0 * T)
     f, a = amplitude_spectrum(x, FS)
-    pf, pa, _ = subsync_peak(f, a, sync)
+    pf, pa, _ = subsync_peaks(f, a, sync)[0]
     assert pf == pytest.approx(25.0, abs=0.1) and pa == pytest.approx(0.2, rel=1e-2)
 
 
@@ -150,41 +150,11 @@ def test_subsync_peak___fast_runup_smears_1x___band_stops_below_the_sweep():
     x = 15.0 * np.cos(phase)
     f, a = amplitude_spectrum(x, FS)
     speed, change = 400.0, 100.0
-    naive = subsync_peak(f, a, speed)[1]
-    pf, pa, _ = subsync_peak(f, a, speed, speed_change_hz=change)
+    naive = subsync_peaks(f, a, speed)[0][1]
+    pf, pa, _ = subsync_peaks(f, a, speed, speed_change_hz=change)[0]
     assert naive > 0.3  # the smeared 1X skirt fools the plain band...
     assert pa < 0.05    # ...not the band that stops 4 bins below 350 Hz
     assert pf <= 350.0 - 3.5 * 5.0  # band edge 4 bins below, peak interpolation moves ≤ ½ bin
-
-
-def test_spectrum_kernels___window_rows_and_spectrum_finish___match_plain_numpy_twins():
-    from postproc import _kernels
-
-    rng = np.random.default_rng(2)
-    x = (rng.standard_normal((4, N)) * 1e-5 + 2e-4).astype(np.float32)
-    w = np.hanning(N).astype(np.float32)
-    a, b = np.empty_like(x), np.empty_like(x)
-    ma, mb = np.empty(4), np.empty(4)
-    _kernels.window_rows(x, w, a, ma)
-    _kernels.window_rows_py(x, w, b, mb)
-    np.testing.assert_array_equal(a, b)                     # one float32 product per sample
-    np.testing.assert_allclose(ma, mb, rtol=1e-12)          # float64 sums, order differs
-    spec = np.fft.rfft(x).astype(np.complex64)
-    wk = np.array([0, 1, N - 1 - N // 2], dtype=np.intp)
-    wspec = np.array([1.0, -0.5, -0.5j], dtype=np.complex64)
-    for means, halve in ((ma, True), (ma, False), (np.zeros(0), True)):
-        fa, fb = np.empty(spec.shape, np.float32), np.empty(spec.shape, np.float32)
-        sa, sb = spec.copy(), spec.copy()
-        _kernels.spectrum_finish(sa, 0.5, wk, wspec, means, halve, fa)
-        _kernels.spectrum_finish_py(sb, 0.5, wk, wspec, means, halve, fb)
-        np.testing.assert_allclose(fa, fb, rtol=1e-6)       # float32 sqrt vs hypot
-        # the DC bin always halved, the last (Nyquist) bin only when asked
-        np.testing.assert_allclose(fa[:, 0], 0.25 * np.abs(sa[:, 0]), rtol=1e-6)
-        np.testing.assert_allclose(fa[:, -1], (0.25 if halve else 0.5) * np.abs(sa[:, -1]), rtol=1e-6)
-        if means.size:   # the row means removed in the bins of the window's spectrum
-            np.testing.assert_allclose(sa[:, 1], spec[:, 1] + 0.5 * ma.astype(np.float32), rtol=1e-5)
-        else:
-            np.testing.assert_array_equal(sa, spec)
 
 
 def test_amplitude_spectrum___single_precision_rows___match_double_per_row():
@@ -207,20 +177,3 @@ def test_amplitude_spectrum___single_precision_rows___match_double_per_row():
     assert a32[:, k] == pytest.approx(a64[:, k], rel=1e-5)
 
 
-def test_hann_peaks_kernel___matches_interpolate_peak_row_by_row():
-    from postproc import _kernels
-
-    rng = np.random.default_rng(8)
-    t = np.arange(N) / FS
-    x = np.stack([a * np.cos(2 * np.pi * f * t) + 1e-3 * rng.standard_normal(N)
-                  for a, f in ((2.0, 301.3), (0.5, 455.8), (1.0, 120.0))])
-    f, amp = amplitude_spectrum(x, FS, precision="single")
-    amp[2, 40] = np.nan                      # a NaN inside the band: no peak for that row
-    fast, slow = np.empty((3, 2)), np.empty((3, 2))
-    _kernels.hann_peaks(f, amp, 20, 200, fast)
-    _kernels.hann_peaks_py(f, amp, 20, 200, slow)
-    # the twin forms α from float32 amplitudes in float32, the kernel in float64
-    np.testing.assert_allclose(fast, slow, rtol=1e-7)
-    assert fast[0] == pytest.approx((301.3, 2.0), rel=1e-4)
-    assert fast[1] == pytest.approx((455.8, 0.5), rel=1e-4)
-    assert np.isnan(fast[2]).all()

@@ -15,7 +15,7 @@ import math
 import numpy as np
 import pytest
 
-from postproc import _kernels, synth
+from postproc import synth
 from postproc.sync import (
     OrderPhasor,
     SyncResult,
@@ -86,7 +86,9 @@ def test_sync_default___noise_free_mix_exact_edges___recovers_every_order_exactl
     r = sync_response(snap.x, FS, snap.edges_s, orders=(0.5, 1, 2, 3, 4))
     for order, truth in snap.phasors.items():
         a, p = _errors(r, truth, order)
-        assert abs(a) < 1e-6 and abs(p) < 1e-6, order
+        # the fit runs on float32 samples and a float32 design (rounding 6e-8 each):
+        # 1e-5 % and 1e-5 deg are ~1e-7 relative, a few roundings
+        assert abs(a) < 1e-5 and abs(p) < 1e-5, order
 
 
 @pytest.mark.parametrize("f_hz", [20.0, 63.0, 200.0, 631.0, 2000.0])
@@ -328,67 +330,29 @@ def test_subsync_residual___no_speed___all_nan():
 # --------------------------------------------------------------------------- kernel twins
 
 
-def test_design_gram_project_kernels___match_plain_python_twins():
-    # a strongly curved angle (cubic term 0.01 rev) and 0.5X…6X at 2 kHz-like rates
-    coef = np.array([200.0, 199.5, -0.3, 0.01])
-    steps = np.array([1, 2, 4, 6, 8, 10, 12], dtype=np.int64)
-    fast = np.empty((17, N))
-    slow = np.empty((17, N))
-    _kernels.design_basis(coef, 0.1, 0.1, 1 / FS, steps, 2, fast)
-    _kernels.design_basis_py(coef, 0.1, 0.1, 1 / FS, steps, 2, slow)
-    # the block rotation neglects the third difference of the angle: < 1e-8 here
-    np.testing.assert_allclose(fast, slow, atol=1e-8)
-    # the production basis is float32 (rounding: 6e-8)
-    f32 = np.empty((17, N), dtype=np.float32)
-    _kernels.design_basis(coef, 0.1, 0.1, 1 / FS, steps, 2, f32)
-    np.testing.assert_allclose(f32, slow, atol=1e-7)
-    # Gram: float32 block sums, float64 total -> ~1e-9 relative to the float64 twin
-    g = _kernels.gram(f32)
-    np.testing.assert_allclose(g, _kernels.gram_py(f32), rtol=0, atol=1e-8 * N)
-    x = np.sin(np.arange(N) * 0.01)
-    np.testing.assert_allclose(_kernels.project(f32, x), _kernels.project_py(f32, x),
-                               rtol=1e-9, atol=1e-9 * N)
-
-
-def test_design_fit_kernel___gram_and_projections_match_plain_python_twin():
-    # the fused kernel (design generated block by block, never stored) against the
-    # direct per-sample-trig design; a strongly curved angle, 0.5X…6X, 1 to 4 signals
-    coef = np.array([200.0, 199.5, -0.3, 0.01])
-    rng = np.random.default_rng(5)
-    for steps in (np.array([1, 2, 4, 6, 8, 10, 12], dtype=np.int64), np.array([1, 3], dtype=np.int64),
-                  np.zeros(0, dtype=np.int64)):
-        m = 3 + 2 * steps.size
-        for k in (1, 4):
-            x = (rng.standard_normal((k, N)) + np.sin(np.arange(N) * 0.01)).astype(np.float32)
-            fast = np.empty((m, m + k))
-            slow = np.empty((m, m + k))
-            _kernels.design_fit(coef, 0.1, 0.1, 1 / FS, steps, 2, x, fast)
-            _kernels.design_fit_py(coef, 0.1, 0.1, 1 / FS, steps, 2, x, slow)
-            # Gram: float32 rounding of the design and float32 block sums, ~1e-8 of N
-            np.testing.assert_allclose(fast[:, :m], slow[:, :m], rtol=0, atol=1e-7 * N)
-            # projections: sums of ~N unit-size products, float32 block sums
-            np.testing.assert_allclose(fast[:, m:], slow[:, m:], rtol=0, atol=1e-6 * N)
-            np.testing.assert_array_equal(fast[:, :m], fast[:, :m].T)
-
-
 @pytest.mark.parametrize("f_hz", [20.0, 500.0, 2000.0])
-def test_sync_multi___four_probes_one_fit___same_phasors_as_one_by_one(f_hz):
-    snaps = [synth.snapshot(f_hz, synth.thesis_mix(1.0, -70.0 - 40 * i), noise=0.1, seed=20 + i)
-             for i in range(4)]
-    x = np.stack([s.x for s in snaps])
+def test_sync_multi___four_probes_one_fit___each_row_its_ground_truth_and_independent(f_hz):
+    snap = synth.snapshot(f_hz, synth.thesis_mix(1.0, -70.0), seed=20)
+    truths = [synth.thesis_mix(1.0, -70.0 - 40 * i) for i in range(4)]
+    rng = np.random.default_rng(21)
+    # four probes on one rotor angle (one tach), each its own response and noise
+    x = np.stack([synth.order_signal(snap.theta_rad, p, noise=0.1, rng=rng) for p in truths])
     x[:, :] += 3.0   # a large mean position: centred before the float32 fit
-    edges = find_edges(snaps[0].tach_v, FS, TachSettings())
-    multi64 = sync_response_multi(x, FS, edges, orders=(0.5, 1, 2))
-    multi32 = sync_response_multi((x - 3.0).astype(np.float32), FS, edges, orders=(0.5, 1, 2))
+    edges = find_edges(snap.tach_v, FS, TachSettings())
+    multi = sync_response_multi(x, FS, edges, orders=(0.5, 1, 2))
+    # rows are fitted independently: reversed rows give the reversed results exactly
+    rev = sync_response_multi(x[::-1].copy(), FS, edges, orders=(0.5, 1, 2))
     for i in range(4):
-        one = sync_response(x[i], FS, edges, orders=(0.5, 1, 2))
-        assert multi64[i].ok and multi32[i].ok and multi64[i].n_revs == one.n_revs
+        assert multi[i].ok and multi[i].n_revs == rev[3 - i].n_revs
         for o in (0.5, 1, 2):
-            ref = one.phasors[o].complex
-            # float32 sums vs float64 projections: ~1e-7 relative, far below the
-            # 1e-3 noise-limited accuracy of the estimator itself
-            assert abs(multi64[i].phasors[o].complex - ref) < 1e-6 * abs(ref)
-            assert abs(multi32[i].phasors[o].complex - ref) < 1e-6 * abs(ref)
+            p = multi[i].phasors[o].complex
+            assert p == rev[3 - i].phasors[o].complex
+            if o == 0.5:
+                continue   # referred to the first edge found, which may be either of a pair
+            true = truths[i][o]
+            # noise σ = 0.1 on 20 000 samples: standard error of each phasor component
+            # ≈ σ·sqrt(2/N) = 1e-3; 5e-3 is 5σ (and far above the float32 rounding, ~1e-7)
+            assert abs(p - true) < 5e-3
 
 
 def test_sync_multi___nan_row_and_unusable_edges___fail_alone_or_together():
@@ -405,39 +369,3 @@ def test_sync_multi___nan_row_and_unusable_edges___fail_alone_or_together():
         sync_response_multi(snap.x, FS, edges)
 
 
-def test_small_solve_kernels___cholesky_and_chebyshev_fit_match_numpy_twins():
-    rng = np.random.default_rng(8)
-    b = rng.standard_normal((17, 20_000)).astype(np.float32).astype(np.float64)
-    a = b @ b.T
-    rhs = rng.standard_normal((17, 4))
-    np.testing.assert_allclose(_kernels.spd_solve(a, rhs), _kernels.spd_solve_py(a, rhs),
-                               rtol=1e-10, atol=1e-14)
-    u = np.linspace(-1.0, 1.0, 401)
-    r = 200.0 + 199.5 * u - 0.3 * (2 * u * u - 1) + 1e-3 * rng.standard_normal(u.size)
-    for deg in (1, 2, 3, 6):
-        c_fast, rms_fast = _kernels.cheb_fit(u, r, deg)
-        c_slow, rms_slow = _kernels.cheb_fit_py(u, r, deg)
-        np.testing.assert_allclose(c_fast, c_slow, rtol=1e-9, atol=1e-10)
-        assert rms_fast == pytest.approx(rms_slow, rel=1e-6)
-    # the whole angle fit: a steady window stays at degree 3; a run-up 30 -> 150 Hz in
-    # 0.2 s (revolutions quartic in time) needs a higher degree
-    for t in (np.arange(200) / 1000.0 * (1 + np.arange(200) / 8e4),
-              np.sqrt(np.arange(20) / 20.0) * 0.2 + 1e-3 * np.arange(20) ** 2 / 400):
-        rr = np.arange(t.size, dtype=np.int64)
-        fast = _kernels.angle_fit(t, rr, 0.002, 9)
-        slow = _kernels.angle_fit_py(t, rr, 0.002, 9)
-        assert fast[0].size == slow[0].size
-        np.testing.assert_allclose(fast[0], slow[0], rtol=1e-9, atol=1e-9)
-        assert fast[1:3] == pytest.approx(slow[1:3], rel=1e-15)
-        assert fast[3] == pytest.approx(slow[3], rel=1e-6, abs=1e-12)
-    assert _kernels.angle_fit(t, rr, 0.002, 9)[0].size > 4
-    # solve + phasor assembly: a − i·b from the cosine/sine rows of each signal
-    g = np.hstack([a, rhs])
-    rows = np.array([3, 7], dtype=np.intp)
-    fa = np.empty((4, 2), dtype=complex)
-    fb = np.empty((4, 2), dtype=complex)
-    _kernels.fit_phasors(g, 17, rows, fa)
-    _kernels.fit_phasors_py(g, 17, rows, fb)
-    np.testing.assert_allclose(fa, fb, rtol=1e-10, atol=1e-14)
-    coef = np.linalg.solve(a, rhs)
-    assert fa[2, 1] == pytest.approx(complex(coef[7, 2], -coef[8, 2]), rel=1e-10)

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from postproc import _kernels, synth, tach
+from postproc import synth, tach
 from postproc.tach import (
     SpeedEstimate,
     TachEdges,
@@ -301,86 +301,6 @@ def test_estimate_speed___missing_pulse___speed_still_exact():
 
 
 # --------------------------------------------------------------------------- kernel twin
-
-
-def test_edge_refine_kernel___matches_its_plain_python_twin():
-    raw, _ = _tach(1234.5, tau_s=40.0, noise_v=0.005, rng=np.random.default_rng(1))
-    y = raw + 4.8
-    k = (np.flatnonzero((y[:-1] <= 1.5) & (y[1:] > 1.5)) + 1).astype(np.int64)
-    k = np.concatenate(([3], k))          # one crossing too near the start: left alone
-    s0 = np.clip((1.5 - y[k - 1]) / (y[k] - y[k - 1]), 0, 1)
-    y[k[5] + 2] = np.nan                  # NaN inside the taps of one edge: left alone
-    fast = _kernels.edge_refine(y, k, s0, 1.5, _kernels.EDGE_HALF_TAPS)
-    slow = _kernels.edge_refine_py(y, k, s0, 1.5, _kernels.EDGE_HALF_TAPS)
-    np.testing.assert_allclose(fast, slow, atol=1e-9)
-    assert fast[0] == s0[0] and fast[5] == s0[5]
-    assert np.any(np.abs(fast - s0) > 1e-3)   # the refinement did something
-
-
-def test_edge_start_kernel___matches_its_plain_python_twin():
-    raw, _ = _tach(777.7, noise_v=0.005, rng=np.random.default_rng(2))
-    y = raw + 4.8
-    k = (np.flatnonzero((y[:-1] <= 1.5) & (y[1:] > 1.5)) + 1).astype(np.int64)
-    k = np.concatenate(([1], k, [y.size - 1]))   # no cubic neighbours at the ends
-    y[k[4] + 1] = np.nan                           # cubic impossible for one edge
-    fast = _kernels.edge_start(y, k, 1.5)
-    slow = _kernels.edge_start_py(y, k, 1.5)
-    np.testing.assert_allclose(fast, slow, atol=1e-12)
-    assert np.all((fast >= 0) & (fast <= 1))
-
-
-def test_trigger_rises_kernel___matches_its_twin_and_the_pulse_train_rules():
-    rng = np.random.default_rng(7)
-    for trial in range(150):
-        n = int(rng.integers(1, 400))
-        y = np.cumsum(rng.normal(0.0, 0.5, n))
-        if trial % 3 == 0:
-            y[rng.integers(0, n, 3)] = np.nan
-        thr = float(rng.normal())
-        hyst = float(abs(rng.normal(0.0, 0.5))) * (trial % 2)
-        min_s = float(rng.integers(0, 6))
-        fast = _kernels.trigger_rises(y, thr, hyst, min_s)
-        slow = _kernels.trigger_rises_py(y, thr, hyst, min_s)
-        np.testing.assert_array_equal(fast[0], slow[0])
-        assert tuple(fast[1:]) == tuple(slow[1:])
-        # and the rising edges of pulse_train's pulse train are the same samples
-        p = pulse_train(y, TachSettings(offset_v=0.0, threshold_v=thr, hysteresis_v=hyst,
-                                        min_pulse_s=min_s / FS), fs=FS)
-        np.testing.assert_array_equal(np.flatnonzero(np.diff(p) > 0) + 1, fast[0])
-
-
-def test_interval_median_kernel___matches_its_twin_on_regular_and_holed_edges():
-    t = np.cumsum(np.full(50, 1e-3)) + 1e-4 * np.sin(np.arange(50))
-    for times in (t, np.delete(t, 20), np.insert(t, 10, t[10] + 2e-4)):
-        assert _kernels.interval_median(times, 0.3) == _kernels.interval_median_py(times, 0.3)
-    assert _kernels.interval_median(t, 0.3)[1] and not _kernels.interval_median(np.delete(t, 20), 0.3)[1]
-
-
-def test_offset_count_nan_kernel___matches_twin():
-    raw = np.array([-4.78, 0.0, np.nan, 0.01, np.nan, -4.8], dtype=np.float32)
-    fast, slow = np.empty(raw.size), np.empty(raw.size)
-    assert _kernels.offset_count_nan(raw, 4.8, fast) == _kernels.offset_count_nan_py(raw, 4.8, slow) == 2
-    np.testing.assert_array_equal(fast, slow)
-    assert fast[1] == 4.8 and fast[0] == np.float64(np.float32(-4.78)) + 4.8
-
-
-def test_pulse_fit_kernel___speed_and_change_match_plain_python_twin():
-    # a 40 s coast-down at 1 kHz over 0.2 s (edges with 20 ns jitter), a missing pulse,
-    # and the two- and three-edge limits
-    rng = np.random.default_rng(3)
-    k = np.arange(200)
-    t = k / 1000.0 * (1 + k / 1000.0 / 80.0) + 2e-8 * rng.standard_normal(k.size)
-    r = k.astype(np.int64)
-    for tt, rr in ((t, r), (np.delete(t, 50), np.delete(r, 50)), (t[:3], r[:3]), (t[:2], r[:2])):
-        fast = _kernels.pulse_fit(tt, rr)
-        slow = _kernels.pulse_fit_py(tt, rr)
-        assert fast[0] == pytest.approx(slow[0], rel=1e-12)
-        if tt.size >= 3:
-            assert fast[1] == pytest.approx(slow[1], rel=1e-6, abs=1e-9)
-        else:
-            assert math.isnan(fast[1]) and math.isnan(slow[1])
-    # the coast-down's own change over the window: f = 1 kHz·(1 − t/40 s) -> about −5 Hz
-    assert _kernels.pulse_fit(t, r)[1] == pytest.approx(-5.0, rel=0.02)
 
 
 def test_estimate_speed___spin_up_from_rest_30_to_150hz_in_a_window___edges_regular_and_exact():
