@@ -24,7 +24,7 @@ is paired with the baseline explicitly (:func:`pair_by_speed`):
 3. Otherwise the pair is **refused**: the result is NaN and the reason names
    the test speed, the nearest baseline speed and the tolerance.
 
-The batch command (:mod:`postproc.pipeline`) also pairs run-up points only
+The batch driver (:func:`subtract_by_direction`) also pairs run-up points only
 with run-up (or steady) baseline points and coast-down with coast-down,
 judged from the speed change across each window.
 
@@ -231,3 +231,57 @@ def slow_roll_phasor(
 def slow_roll_compensate(phasor: np.ndarray, slow_roll: complex) -> np.ndarray:
     """Subtract the slow-roll phasor from every phasor (same channel and order)."""
     return np.asarray(phasor, dtype=np.complex128) - complex(slow_roll)
+
+
+def run_direction(speed_hz: np.ndarray, speed_change_hz: np.ndarray, rel: float = 1e-3) -> np.ndarray:
+    """+1 run-up, −1 coast-down, 0 steady (``|change| ≤ rel × speed`` or unknown), per point.
+
+    Examples
+    --------
+    >>> run_direction(np.array([1000.0, 1000.0, 1000.0]), np.array([5.0, -5.0, 0.5])).tolist()
+    [1, -1, 0]
+    """
+    s = np.asarray(speed_hz, dtype=np.float64)
+    ch = np.asarray(speed_change_hz, dtype=np.float64)
+    with np.errstate(invalid="ignore"):
+        moving = np.isfinite(ch) & np.isfinite(s) & (np.abs(ch) > rel * s)
+    return np.where(moving, np.sign(ch), 0.0).astype(np.int64)
+
+
+def subtract_by_direction(
+    test_speed_hz: np.ndarray,
+    test_direction: np.ndarray,
+    test_phasor: np.ndarray,
+    base_speed_hz: np.ndarray,
+    base_direction: np.ndarray,
+    base_phasor: np.ndarray,
+    *,
+    tolerance_rpm: float = DEFAULT_TOLERANCE_RPM,
+    method: Literal["interpolate", "nearest"] = "interpolate",
+) -> tuple[np.ndarray, BaselineMatch]:
+    """:func:`subtract_baseline` pairing run-up with run-up and coast-down with coast-down.
+
+    A window swept through quickly is smeared differently each way, so a
+    run-up test point (direction +1, :func:`run_direction`) is paired only
+    with run-up or steady baseline points, a coast-down point (−1) with
+    coast-down or steady ones, a steady point (0) with any.
+    """
+    ts = np.asarray(test_speed_hz, dtype=np.float64)
+    tp = np.asarray(test_phasor, dtype=np.complex128)
+    diff = np.full(ts.size, np.nan + 0j)
+    bph = np.full(ts.size, np.nan + 0j)
+    mism = np.full(ts.size, np.nan)
+    used = np.full(ts.size, np.nan)
+    meth = ["refused"] * ts.size
+    why = ["test point has no speed"] * ts.size
+    for sign in (-1, 0, 1):
+        sel = np.flatnonzero(test_direction == sign)
+        if sel.size == 0:
+            continue
+        ok_base = (base_direction == sign) | (base_direction == 0) | (sign == 0)
+        d, m = subtract_baseline(ts[sel], tp[sel], base_speed_hz[ok_base], base_phasor[ok_base],
+                                 tolerance_rpm=tolerance_rpm, method=method)
+        diff[sel], bph[sel], mism[sel], used[sel] = d, m.phasor, m.mismatch_rpm, m.base_speed_rpm
+        for j, i in enumerate(sel):
+            meth[i], why[i] = m.method[j], m.reason[j]
+    return diff, BaselineMatch(bph, mism, used, tuple(meth), tuple(why))

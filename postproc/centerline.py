@@ -15,14 +15,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-PLANES: dict[str, tuple[str, str]] = {"Front": ("FH", "FV"), "Rear": ("RH", "RV")}
-"""Probe pairs (X, Y) of each measurement plane."""
-
-
-def mean_position(x: np.ndarray) -> float:
-    """Average position of one probe over a snapshot (NaN samples make it NaN)."""
-    return float(np.mean(x))
-
 
 @dataclass(frozen=True)
 class Centerline:

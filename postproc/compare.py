@@ -2,20 +2,22 @@
 
 ``postproc compare MEASURED SIMULATED --out DIR`` puts a measured coast-down
 and the orbit simulator's predicted sweep on the same axes — what the users
-mean by "cascades against the orbit simulator" (postprocessing.md §10,
-orbit-model.md §6).  Each input is
+mean by "cascades against the orbit simulator".  Each input is
 
-* a ``postproc process`` output folder (``sync.csv``, ``major_axis.csv``,
-  ``subsync.csv``, ``spectra.h5`` are read), or
+* a ``postproc process`` output folder: its ``result.json`` (the
+  :class:`~postproc.results.ProcessResult`) and ``spectra.h5`` (the cascade)
+  are read, nothing is recomputed; or
 * a recording (``.h5``, e.g. ``sweep.h5`` from ``rigsim sweep``) or a folder
-  holding one: it is processed by :func:`postproc.pipeline.process_recording`
-  with default options — exactly what ``postproc process`` does — so the
-  measured and the simulated data take the same code path.
+  holding one: it is processed by the batch driver
+  (:func:`postproc.process.process_recording`) with default options —
+  exactly what ``postproc process`` does — so the measured and the simulated
+  data take the same code path, cascade included.
 
 Outputs in DIR:
 
 ``compare_bode_front.png``, ``compare_bode_rear.png``
-    1X amplitude (0-pk, µm) and compensated phase (deg, negative = lag) vs
+    1X amplitude (0-pk, µm) and compensated phase (deg, negative = lag,
+    drawn continuous along speed by :func:`postproc.phase.display_unwrap`) vs
     speed (krpm) of the X and Y probes and the ellipse major axis, measured
     and predicted overlaid on the same axes, plus the sub-synchronous peak.
 ``compare_cascade_<probe>.png``
@@ -30,33 +32,32 @@ Outputs in DIR:
 
 from __future__ import annotations
 
-import argparse
 import csv
+import json
 import math
+import tempfile
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
+import h5py
 import numpy as np
 
-from postproc.centerline import PLANES
-from postproc.model import PROBE_ROLES
-from postproc.spectra import Cascade
-
-if TYPE_CHECKING:  # pragma: no cover
-    from postproc.pipeline import ProcessResult
-    from postproc.recording import Recording
+from postproc.baseline import pair_by_speed
+from postproc.model import PLANES, PROBE_ROLES
+from postproc.phase import compensate_phase_deg, display_unwrap, phasor_phase_deg
+from postproc.plots import phase_limits
+from postproc.process import process_recording
+from postproc.recording import FORMAT_NAME, open_recording
+from postproc.results import ProcessOptions, ProcessResult, result_from_dict
+from postproc.spectra import Cascade, read_cascade
 
 __all__ = [
-    "BodeSet",
-    "add_subparser",
-    "bode_from_result",
-    "bode_from_tables",
-    "cascade_from_recording",
+    "Source",
     "compare",
     "find_recording",
-    "load_bode",
+    "load_source",
     "pair_with_prediction",
     "plot_bode_overlay",
     "plot_cascades",
@@ -68,57 +69,67 @@ _RANGE_SLACK_RPM = 1.0
 """How far outside the predicted speed range a measured point may lie and still be paired."""
 
 
-# --------------------------------------------------------------------------- Bode sets
+# --------------------------------------------------------------------------- inputs
 
 
 @dataclass
-class BodeSet:
-    """The Bode and cascade data of one source (arrays over windows, sorted by speed).
+class Source:
+    """One side of a comparison: its processed result and cascade, and the 1X curves read off it.
 
-    Attributes
-    ----------
-    label
-        Legend text (``"measured"`` / ``"predicted"``).
-    path
-        The recording or folder it came from.
-    speed_rpm
-        Speed of each point.
-    phasor_m
-        Role → complex 1X phasors (measurement convention of
-        :mod:`postproc.sync`, metres).
-    phase_comp_deg
-        Role → compensated phase, degrees in (−360, 0].
-    zeta_deg
-        Role → sensor angle ζ used for the compensation.
-    major_m
-        Plane (``"Front"``/``"Rear"``) → 1X ellipse major semi-axis, m.
-    subsync_m
-        Largest sub-synchronous peak of any probe, m 0-pk.
-    whirl_ratio
-        Its frequency over the synchronous frequency.
-    cascade
-        The spectra stacked by window (common frequency grid), or None.
+    The arrays are the result's windows with a speed, sorted by speed (a view
+    of :class:`~postproc.results.ProcessResult`, not a separate analysis).
     """
 
     label: str
     path: Path
+    result: ProcessResult
+    cascade: Cascade | None
     speed_rpm: np.ndarray
     phasor_m: dict[str, np.ndarray]
-    phase_comp_deg: dict[str, np.ndarray]
-    zeta_deg: dict[str, float]
     major_m: dict[str, np.ndarray]
     subsync_m: np.ndarray
     whirl_ratio: np.ndarray
-    cascade: Cascade | None = None
+
+    @classmethod
+    def of(cls, result: ProcessResult, cascade: Cascade | None, label: str, path: Path) -> Source:
+        """The 1X curves of ``result`` (windows without a speed left out)."""
+        speed = result.speed_hz
+        idx = np.flatnonzero(np.isfinite(speed))
+        idx = idx[np.argsort(speed[idx], kind="stable")]
+        roles = [r for r in PROBE_ROLES if r in result.roles]
+        sub = np.stack([result.subsync(r)[1][idx] for r in roles]) if roles else np.zeros((0, 0))
+        ratio = np.stack([result.subsync(r)[2][idx] for r in roles]) if roles else sub
+        best = np.full(idx.size, math.nan)
+        best_ratio = np.full(idx.size, math.nan)
+        if roles:
+            filled = np.where(np.isfinite(sub), sub, -np.inf)
+            k = np.argmax(filled, axis=0)
+            has = np.isfinite(sub).any(axis=0)
+            cols = np.arange(idx.size)
+            best = np.where(has, sub[k, cols], math.nan)
+            best_ratio = np.where(has, ratio[k, cols], math.nan)
+        return cls(
+            label=label, path=path, result=result, cascade=cascade,
+            speed_rpm=speed[idx] * 60.0,
+            phasor_m={r: result.phasors(r, 1.0)[idx] for r in roles},
+            major_m={pl: result.major_m(pl, 1.0)[idx] for pl, (rx, ry) in PLANES.items()
+                     if rx in roles and ry in roles},
+            subsync_m=best, whirl_ratio=best_ratio,
+        )
 
     @property
     def roles(self) -> tuple[str, ...]:
         """Probe roles present."""
-        return tuple(r for r in PROBE_ROLES if r in self.phasor_m)
+        return tuple(self.phasor_m)
 
     def amp_um(self, role: str) -> np.ndarray:
         """1X amplitude 0-pk of ``role``, µm."""
         return np.abs(self.phasor_m[role]) * 1e6
+
+    def phase_comp_deg(self, role: str) -> np.ndarray:
+        """1X phase after the sensor-orientation correction, degrees in (−360, 0]."""
+        return compensate_phase_deg(phasor_phase_deg(self.phasor_m[role]),
+                                    self.result.zeta_deg[role])
 
 
 def find_recording(path: str | Path) -> Path:
@@ -134,10 +145,6 @@ def find_recording(path: str | Path) -> Path:
     ValueError
         A folder with several recordings.
     """
-    import h5py
-
-    from postproc.recording import FORMAT_NAME
-
     p = Path(path)
     if p.is_file():
         return p
@@ -153,7 +160,7 @@ def find_recording(path: str | Path) -> Path:
             continue
     if not found:
         raise FileNotFoundError(
-            f"{p}: folder holds neither postproc process tables (sync.csv) nor a recording (.h5)"
+            f"{p}: folder holds neither postproc process tables (result.json) nor a recording (.h5)"
         )
     if len(found) > 1:
         raise ValueError(
@@ -163,195 +170,42 @@ def find_recording(path: str | Path) -> Path:
     return found[0]
 
 
-def bode_from_result(result: ProcessResult, label: str, *, cascade: Cascade | None = None
-                     ) -> BodeSet:
-    """Bode data from a processed recording (:func:`postproc.pipeline.process_recording`).
-
-    Windows without a speed are left out.
-    """
-    from postproc.orbit import ellipse_from_phasors
-
-    wins = sorted(
-        (w for w in result.windows if math.isfinite(w.speed_hz)), key=lambda w: w.speed_hz
-    )
-    roles = [r for r in PROBE_ROLES if r in result.roles]
-    phasor = {
-        r: np.array([w.channels[r].phasors.get(1.0, complex(math.nan, math.nan)) for w in wins],
-                    dtype=np.complex128)
-        for r in roles
-    }
-    zeta = {r: float(result.zeta_deg[r]) for r in roles}
-    major = {}
-    for plane, (rx, ry) in PLANES.items():
-        if rx in phasor and ry in phasor:
-            major[plane] = np.array([
-                ellipse_from_phasors(px, py).major if np.isfinite(px) and np.isfinite(py)
-                else math.nan
-                for px, py in zip(phasor[rx], phasor[ry], strict=True)
-            ])
-    sub = np.full(len(wins), math.nan)
-    ratio = np.full(len(wins), math.nan)
-    for i, w in enumerate(wins):
-        best = max(
-            (c for c in w.channels.values() if math.isfinite(c.subsync_amp_m)),
-            key=lambda c: c.subsync_amp_m,
-            default=None,
-        )
-        if best is not None:
-            sub[i], ratio[i] = best.subsync_amp_m, best.whirl_ratio
-    return BodeSet(
-        label=label,
-        path=Path(result.recording_path),
-        speed_rpm=np.array([w.speed_hz * 60.0 for w in wins]),
-        phasor_m=phasor,
-        phase_comp_deg={r: _compensate(phasor[r], zeta[r]) for r in roles},
-        zeta_deg=zeta,
-        major_m=major,
-        subsync_m=sub,
-        whirl_ratio=ratio,
-        cascade=cascade,
-    )
-
-
-def _compensate(phasor: np.ndarray, zeta_deg: float) -> np.ndarray:
-    from postproc.phase import compensate_phase_deg
-
-    ph = np.degrees(np.angle(phasor))
-    return np.asarray(compensate_phase_deg(ph, zeta_deg), dtype=np.float64)
-
-
-def cascade_from_recording(rec: Recording, result: ProcessResult, *,
-                           max_order: float = 4.0) -> Cascade:
-    """Spectra of every processed window on one frequency grid, for cascade plots.
-
-    Each window's Hann amplitude spectrum (:func:`postproc.spectra.amplitude_spectrum`,
-    the one ``postproc process`` computes) is interpolated linearly onto the
-    finest window's frequency grid, up to ``max_order`` × the top speed.  This
-    is what lets snapshots of different lengths — a simulated sweep keeps a
-    fixed number of revolutions, so its snapshots shorten as the speed rises —
-    share one cascade; a 0-pk peak keeps its height (Hann amplitude
-    correction), only its width follows each window's own resolution.
-    """
-    from postproc.spectra import amplitude_spectrum
-
-    wins = [w for w in result.windows if math.isfinite(w.speed_hz)]
-    roles = [r for r in PROBE_ROLES if r in result.roles]
-    if not wins:
-        raise ValueError(f"{rec.path}: no window with a speed to draw a cascade from")
-    fs = rec.sample_rate_hz
-    df = fs / max(w.stop - w.start for w in wins)
-    fmax = min(max_order * max(w.speed_hz for w in wins), fs / 2)
-    freq = np.arange(0.0, fmax + df, df)
-    amp = {r: np.full((len(wins), freq.size), np.nan, dtype=np.float32) for r in roles}
-    for i, w in enumerate(wins):
-        data = rec.read_window(w.start, w.stop)
-        for r in roles:
-            f, a = amplitude_spectrum(data.probes_m[r], fs)
-            amp[r][i] = np.interp(freq, f, a, right=np.nan)
-    return Cascade(
-        freq_hz=freq,
-        snapshot=np.array([w.index for w in wins]),
-        time_s=np.array([w.time_s for w in wins]),
-        speed_hz=np.array([w.speed_hz for w in wins]),
-        amp=amp,
-        window="hann",
-    )
-
-
-def process_for_compare(path: str | Path) -> tuple[ProcessResult, Cascade]:
+def process_for_compare(path: str | Path, options: ProcessOptions | None = None
+                        ) -> tuple[ProcessResult, Cascade]:
     """Process a recording exactly as ``postproc process`` does (default options).
 
-    Returns the result and its cascade (:func:`cascade_from_recording`).
+    Returns the result and its cascade (the driver's own ``spectra.h5``,
+    written to a temporary folder and read back).
     """
-    from postproc.pipeline import ProcessOptions, process_recording
-    from postproc.recording import open_recording
-
-    with open_recording(path) as rec:
-        result = process_recording(rec, None, ProcessOptions(orders=(1.0, 2.0), figures=False))
-        return result, cascade_from_recording(rec, result)
-
-
-def bode_from_tables(folder: str | Path, label: str) -> BodeSet:
-    """Bode data from a ``postproc process`` output folder (``sync.csv`` & co.).
-
-    Reads ``sync.csv`` (1X rows), ``major_axis.csv``, ``subsync.csv`` and,
-    when present, ``spectra.h5``.
-    """
-    from postproc.pipeline import read_csv
-    from postproc.spectra import read_cascade
-
-    folder = Path(folder)
-    sync = [r for r in read_csv(folder / "sync.csv") if float(r["order"]) == 1.0]
-    speeds: dict[int, float] = {}
-    ph: dict[str, dict[int, complex]] = {}
-    comp: dict[str, dict[int, float]] = {}
-    for r in sync:
-        k = int(r["snapshot"])
-        s = float(r["speed_rpm"])
-        if not math.isfinite(s):
-            continue
-        speeds[k] = s
-        amp = float(r["amp_um"]) * 1e-6
-        phase = math.radians(float(r["phase_deg"]))
-        ph.setdefault(r["channel"], {})[k] = amp * complex(math.cos(phase), math.sin(phase))
-        comp.setdefault(r["channel"], {})[k] = float(r["phase_comp_deg"])
-    if not speeds:
-        raise ValueError(f"{folder / 'sync.csv'}: no 1X row with a speed")
-    keys = sorted(speeds, key=lambda k: speeds[k])
-    nan = complex(math.nan, math.nan)
-    roles = [r for r in PROBE_ROLES if r in ph]
-    phasor = {r: np.array([ph[r].get(k, nan) for k in keys]) for r in roles}
-    phase_comp = {r: np.array([comp[r].get(k, math.nan) for k in keys]) for r in roles}
-    zeta = {}
-    for r in roles:
-        ok = np.isfinite(phasor[r]) & np.isfinite(phase_comp[r])
-        if np.any(ok):  # ζ = (φ_resp − ψ) mod 360 with φ_resp = −comp, ψ = −φ
-            i = int(np.flatnonzero(ok)[0])
-            zeta[r] = float((-phase_comp[r][i] + math.degrees(np.angle(phasor[r][i]))) % 360.0)
-        else:
-            zeta[r] = 0.0
-    major: dict[str, dict[int, float]] = {}
-    if (folder / "major_axis.csv").exists():
-        for r in read_csv(folder / "major_axis.csv"):
-            if float(r["order"]) == 1.0 and int(r["snapshot"]) in speeds:
-                major.setdefault(r["plane"], {})[int(r["snapshot"])] = float(r["major_um"]) * 1e-6
-    sub: dict[int, tuple[float, float]] = {}
-    if (folder / "subsync.csv").exists():
-        for r in read_csv(folder / "subsync.csv"):
-            k = int(r["snapshot"])
-            a = float(r["amp_um"]) * 1e-6
-            if k in speeds and math.isfinite(a) and a > sub.get(k, (-1.0, 0.0))[0]:
-                sub[k] = (a, float(r["whirl_ratio"]))
-    cascade = read_cascade(folder / "spectra.h5") if (folder / "spectra.h5").exists() else None
-    return BodeSet(
-        label=label,
-        path=folder,
-        speed_rpm=np.array([speeds[k] for k in keys]),
-        phasor_m=phasor,
-        phase_comp_deg=phase_comp,
-        zeta_deg=zeta,
-        major_m={p: np.array([m.get(k, math.nan) for k in keys]) for p, m in major.items()},
-        subsync_m=np.array([sub.get(k, (math.nan, math.nan))[0] for k in keys]),
-        whirl_ratio=np.array([sub.get(k, (math.nan, math.nan))[1] for k in keys]),
-        cascade=cascade,
-    )
+    options = options or ProcessOptions(orders=(1.0, 2.0), figures=False)
+    with tempfile.TemporaryDirectory(prefix="postproc_compare_") as tmp:
+        with open_recording(path) as rec:
+            result = process_recording(rec, tmp, options)
+        spectra = Path(tmp) / "spectra.h5"
+        if not spectra.exists():
+            raise ValueError(f"{path}: no window of the recording could be analysed")
+        return result, read_cascade(spectra)
 
 
-def load_bode(path: str | Path, label: str) -> BodeSet:
-    """Bode data of a ``postproc process`` folder, a recording, or a folder holding one."""
+def load_source(path: str | Path, label: str) -> Source:
+    """A ``postproc process`` folder, a recording, or a folder holding one, as a :class:`Source`."""
     p = Path(path)
-    if p.is_dir() and (p / "sync.csv").exists():
-        return bode_from_tables(p, label)
-    result, cascade = process_for_compare(find_recording(p))
-    if not any(math.isfinite(w.speed_hz) for w in result.windows):
+    if p.is_dir() and (p / "result.json").exists():
+        result = result_from_dict(json.loads((p / "result.json").read_text(encoding="utf-8")),
+                                  str(p / "result.json"))
+        cascade = read_cascade(p / "spectra.h5") if (p / "spectra.h5").exists() else None
+    else:
+        result, cascade = process_for_compare(find_recording(p))
+    src = Source.of(result, cascade, label, p)
+    if src.speed_rpm.size == 0:
         raise ValueError(f"{p}: no window of the recording gave a speed")
-    return bode_from_result(result, label, cascade=cascade)
+    return src
 
 
 # --------------------------------------------------------------------------- pairing
 
 
-def pair_with_prediction(measured: BodeSet, predicted: BodeSet) -> list[dict[str, Any]]:
+def pair_with_prediction(measured: Source, predicted: Source) -> list[dict[str, Any]]:
     """Each measured point with the prediction at its speed (``compare.csv`` rows).
 
     The predicted phasors are interpolated in the complex plane between the
@@ -360,9 +214,6 @@ def pair_with_prediction(measured: BodeSet, predicted: BodeSet) -> list[dict[str
     the predicted sweep), so amplitude and phase are paired consistently;
     outside the predicted speed range the row has NaNs and says why.
     """
-    from postproc.baseline import pair_by_speed
-    from postproc.phase import compensate_phase_deg
-
     steps = np.diff(predicted.speed_rpm)
     tol = float(np.max(steps)) * 1.001 if steps.size else 0.0
     ms = measured.speed_rpm / 60.0
@@ -384,12 +235,13 @@ def pair_with_prediction(measured: BodeSet, predicted: BodeSet) -> list[dict[str
                 row["pairing"] = match.method[i]
                 row["note"] = match.reason[i]
             first = False
-        pred_phase = np.degrees(np.angle(match.phasor))
-        pred_comp = compensate_phase_deg(pred_phase, predicted.zeta_deg[role])
+        pred_comp = compensate_phase_deg(phasor_phase_deg(match.phasor),
+                                         predicted.result.zeta_deg[role])
+        meas_comp = measured.phase_comp_deg(role)
         for i, row in enumerate(rows):
             row[f"meas_amp_{role}_um"] = abs(measured.phasor_m[role][i]) * 1e6
             row[f"pred_amp_{role}_um"] = abs(match.phasor[i]) * 1e6
-            row[f"meas_phase_comp_{role}_deg"] = measured.phase_comp_deg[role][i]
+            row[f"meas_phase_comp_{role}_deg"] = float(meas_comp[i])
             row[f"pred_phase_comp_{role}_deg"] = float(pred_comp[i])
     for plane in measured.major_m:
         if plane not in predicted.major_m:
@@ -410,8 +262,6 @@ def pair_with_prediction(measured: BodeSet, predicted: BodeSet) -> list[dict[str
 
 def _refuse_outside(match: Any, ms: np.ndarray, ps: np.ndarray) -> Any:
     """No extrapolation: measured points outside the predicted speed range are refused."""
-    from dataclasses import replace
-
     lo, hi = float(np.nanmin(ps)) * 60.0, float(np.nanmax(ps)) * 60.0
     # 1 rpm of slack: a tach-measured speed is not exactly the nominal sweep speed.
     outside = (ms * 60.0 < lo - _RANGE_SLACK_RPM) | (ms * 60.0 > hi + _RANGE_SLACK_RPM)
@@ -447,7 +297,7 @@ def _style(label: str) -> dict[str, Any]:
     return {"color": "C3", "marker": "", "linestyle": "--", "linewidth": 2.0}
 
 
-def plot_bode_overlay(sets: Sequence[BodeSet], plane: str, path: str | Path, *,
+def plot_bode_overlay(sets: Sequence[Source], plane: str, path: str | Path, *,
                       title: str = "") -> Path:
     """Bode plot of one plane with every set overlaid: X, Y, major axis, sub-synchronous peak."""
     from matplotlib.figure import Figure
@@ -463,7 +313,7 @@ def plot_bode_overlay(sets: Sequence[BodeSet], plane: str, path: str | Path, *,
             if role not in b.phasor_m:
                 continue
             axes[0, col].plot(krpm, b.amp_um(role), label=b.label, **st)
-            phase = _display_phase(b.phase_comp_deg[role])
+            phase = display_unwrap(b.phase_comp_deg(role), b.speed_rpm)
             shown[col].append(phase)
             axes[1, col].plot(krpm, phase, label=b.label, **st)
         if plane in b.major_m:
@@ -474,7 +324,7 @@ def plot_bode_overlay(sets: Sequence[BodeSet], plane: str, path: str | Path, *,
         axes[0, col].set_title(f"{role} ({axis}), 1X")
         axes[0, col].set_ylabel("1X amplitude (µm, 0-pk)")
         axes[1, col].set_ylabel("phase vs imbalance (deg, − = lag)")
-        lo, hi = _phase_limits(shown[col])
+        lo, hi = phase_limits(shown[col])
         axes[1, col].set_ylim(lo, hi)
         axes[1, col].set_yticks(np.arange(lo, hi + 1, 45 if hi - lo <= 450 else 90))
     axes[0, 2].set_title(f"{plane} plane, 1X ellipse major axis")
@@ -494,7 +344,7 @@ def plot_bode_overlay(sets: Sequence[BodeSet], plane: str, path: str | Path, *,
     return path
 
 
-def plot_cascades(sets: Sequence[BodeSet], role: str, path: str | Path, *,
+def plot_cascades(sets: Sequence[Source], role: str, path: str | Path, *,
                   max_order: float = 3.5, dynamic_range: float = 1e4) -> Path:
     """Cascades of ``role`` side by side: one colour scale, one frequency range, order lines."""
     from matplotlib.colors import LogNorm
@@ -544,33 +394,6 @@ def plot_cascades(sets: Sequence[BodeSet], role: str, path: str | Path, *,
     return path
 
 
-def _display_phase(phase_comp_deg: np.ndarray) -> np.ndarray:
-    """Compensated phase for the plot, unwrapped along speed.
-
-    The points are in speed order; the curve is made continuous (no 360° jumps
-    where, e.g., runout makes a low-speed "lag" a small lead) and shifted by a
-    whole number of turns so its fastest point lies in (−360°, 0].  compare.csv
-    keeps every phase in (−360°, 0].
-    """
-    p = np.asarray(phase_comp_deg, dtype=np.float64).copy()
-    ok = np.isfinite(p)
-    if not ok.any():
-        return p
-    p[ok] = np.degrees(np.unwrap(np.radians(p[ok])))
-    last = p[ok][-1]
-    p[ok] -= 360.0 * np.ceil(last / 360.0)  # last point into (−360, 0]
-    return p
-
-
-def _phase_limits(axes_curves: Sequence[np.ndarray]) -> tuple[float, float]:
-    vals = np.concatenate([c[np.isfinite(c)] for c in axes_curves] or [np.zeros(0)])
-    if vals.size == 0:
-        return -360.0, 0.0
-    lo = min(-360.0, 45.0 * np.floor(vals.min() / 45.0))
-    hi = max(0.0, 45.0 * np.ceil(vals.max() / 45.0))
-    return float(lo), float(hi)
-
-
 def _edges(c: np.ndarray) -> np.ndarray:
     """Cell edges around sorted centres (half way between neighbours)."""
     c = np.asarray(c, dtype=np.float64)
@@ -608,8 +431,8 @@ def compare(measured: str | Path, simulated: str | Path, out: str | Path) -> lis
     """Write the comparison figures and ``compare.csv`` into ``out``; returns the paths."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    meas = load_bode(measured, "measured")
-    pred = load_bode(simulated, "predicted")
+    meas = load_source(measured, "measured")
+    pred = load_source(simulated, "predicted")
     written = [write_csv(pair_with_prediction(meas, pred), out / "compare.csv")]
     for plane in PLANES:
         if plane in meas.major_m or plane in pred.major_m:
@@ -619,29 +442,3 @@ def compare(measured: str | Path, simulated: str | Path, out: str | Path) -> lis
         if role in meas.roles and role in pred.roles:
             written.append(plot_cascades([meas, pred], role, out / f"compare_cascade_{role}.png"))
     return written
-
-
-def add_subparser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
-    """Register ``postproc compare`` on the subcommand set ``sub``."""
-    p = sub.add_parser(
-        "compare",
-        help="measured vs simulated: Bode plots overlaid, cascades side by side",
-        description=(
-            "Overlay the measured and the predicted (orbit simulator) 1X Bode plots on the same "
-            "axes (amplitude 0-pk µm and compensated phase vs krpm), draw their cascades side by "
-            "side, and write compare.csv pairing each measured point with the prediction at its "
-            "speed. MEASURED and SIMULATED are recordings (.h5) or folders holding one "
-            "(postproc process / rigsim sweep output)."
-        ),
-    )
-    p.add_argument("measured", type=Path, help="measured recording or folder")
-    p.add_argument("simulated", type=Path, help="simulated recording (rigsim sweep) or folder")
-    p.add_argument("--out", type=Path, required=True, help="output folder")
-    p.set_defaults(func=_cmd_compare)
-    return p
-
-
-def _cmd_compare(args: argparse.Namespace) -> int:
-    for path in compare(args.measured, args.simulated, args.out):
-        print(f"wrote {path}")
-    return 0

@@ -54,6 +54,13 @@ train (legacy tach)."""
 ProbeRole = Literal["FH", "FV", "RH", "RV"]
 ChannelRole = Literal["FH", "FV", "RH", "RV", "tach", "spare"]
 
+PLANES: dict[str, tuple[str, str]] = {"Front": ("FH", "FV"), "Rear": ("RH", "RV")}
+"""Measurement planes and their (horizontal X, vertical Y) probe roles."""
+
+CLIP_LEVEL_V: float = 9.95
+"""Probe volts at or beyond this magnitude count as clipped: the PCI-4472's
+input range is ±10 V and the last 50 mV are where it saturates."""
+
 #: Sensor angle ζ of this rig's tach relative to each probe's positive direction
 #: (postprocessing.md §5): the tach looks along −X.
 RIG_ZETA_DEG: dict[str, float] = {"FH": 180.0, "FV": 90.0, "RH": 180.0, "RV": 90.0}

@@ -20,44 +20,57 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 
 @dataclass(frozen=True)
 class Ellipse:
-    """The ellipse traced by one order of an orthogonal probe pair.
+    """The ellipse(s) traced by one order of an orthogonal probe pair.
+
+    Scalars for scalar inputs of :func:`ellipse`, arrays (the inputs'
+    broadcast shape) for array inputs.
 
     Attributes
     ----------
     major, minor
         Semi-axes (0-peak amplitudes) in the units of the inputs; ``minor >= 0``.
-    forward
-        True for forward precession (``xc·ys − xs·yc > 0``); a straight-line
-        orbit (``== 0``) counts as not forward.
     precession
         ``xc·ys − xs·yc``, signed (units²); 0 = straight line.
     angle_rad
         Direction of the major axis from +X toward +Y, in (−π/2, π/2].
     """
 
-    major: float
-    minor: float
-    forward: bool
-    precession: float
-    angle_rad: float
+    major: Any
+    minor: Any
+    precession: Any
+    angle_rad: Any
 
     @property
-    def direction(self) -> str:
-        """``"forward"``, ``"backward"`` or ``"line"``."""
-        scale = self.major * self.major
-        if scale == 0 or abs(self.precession) <= 1e-12 * scale:
-            return "line"
-        return "forward" if self.precession > 0 else "backward"
+    def forward(self) -> Any:
+        """Forward precession (``xc·ys − xs·yc > 0``); a straight line is not forward."""
+        out = np.asarray(self.precession) > 0
+        return bool(out) if out.ndim == 0 else out
+
+    @property
+    def direction(self) -> Any:
+        """``"forward"``, ``"backward"`` or ``"line"`` (an array of them for arrays)."""
+        prec = np.asarray(self.precession)
+        scale = np.asarray(self.major) ** 2
+        with np.errstate(invalid="ignore"):
+            line = (scale == 0) | (np.abs(prec) <= 1e-12 * scale)
+        out = np.where(line, "line", np.where(prec > 0, "forward", "backward"))
+        return str(out) if out.ndim == 0 else out
 
 
-def ellipse(x_amp: float, phase_x_rad: float, y_amp: float, phase_y_rad: float) -> Ellipse:
-    """Major/minor semi-axes and precession of the orbit of one order (Childs).
+def ellipse(x_amp: ArrayLike, phase_x_rad: ArrayLike, y_amp: ArrayLike,
+            phase_y_rad: ArrayLike) -> Ellipse:
+    """Major/minor semi-axes, precession and major-axis angle of one order (Childs).
+
+    Array-first: every argument may be an array (broadcast together); NaN
+    inputs give NaN outputs.
 
     Parameters
     ----------
@@ -77,34 +90,42 @@ def ellipse(x_amp: float, phase_x_rad: float, y_amp: float, phase_y_rad: float) 
     >>> e = ellipse(2.0, 0.0, 2.0, -np.pi / 2)
     >>> round(e.major, 12), round(e.minor, 12), e.forward
     (2.0, 2.0, True)
+
+    A line at 45°: both probes in phase with equal amplitudes.
+
+    >>> round(float(np.degrees(ellipse(1.0, 0.3, 1.0, 0.3).angle_rad)), 9)
+    45.0
     """
-    xc = x_amp * np.cos(phase_x_rad)
-    xs = -x_amp * np.sin(phase_x_rad)
-    yc = y_amp * np.cos(phase_y_rad)
-    ys = -y_amp * np.sin(phase_y_rad)
+    xa, px = np.asarray(x_amp, dtype=np.float64), np.asarray(phase_x_rad, dtype=np.float64)
+    ya, py = np.asarray(y_amp, dtype=np.float64), np.asarray(phase_y_rad, dtype=np.float64)
+    xc = xa * np.cos(px)
+    xs = -xa * np.sin(px)
+    yc = ya * np.cos(py)
+    ys = -ya * np.sin(py)
     a = (xc * xc + yc * yc + xs * xs + ys * ys) / 2.0
     b = (xc * xc + yc * yc - xs * xs - ys * ys) / 2.0
     c = xc * xs + yc * ys
     r = np.hypot(b, c)
-    major = float(np.sqrt(a + r))
-    minor = float(np.sqrt(max(a - r, 0.0)))  # a >= r analytically; clamp rounding
-    prec = float(xc * ys - xs * yc)
+    major = np.sqrt(a + r)
+    minor = np.sqrt(np.maximum(a - r, 0.0))  # a >= r analytically; clamp rounding
+    prec = xc * ys - xs * yc
     # Direction of the major axis: the point (x, y) at the angle nθ* that maximises
     # x² + y²; 2nθ* = atan2(C, B).
     t = 0.5 * np.arctan2(c, b)
-    px = xc * np.cos(t) + xs * np.sin(t)
-    py = yc * np.cos(t) + ys * np.sin(t)
-    ang = float(np.arctan2(py, px)) if major > 0 else 0.0
-    if ang > np.pi / 2:
-        ang -= np.pi
-    elif ang <= -np.pi / 2:
-        ang += np.pi
-    return Ellipse(major=major, minor=minor, forward=prec > 0, precession=prec, angle_rad=ang)
+    ex = xc * np.cos(t) + xs * np.sin(t)
+    ey = yc * np.cos(t) + ys * np.sin(t)
+    with np.errstate(invalid="ignore"):
+        ang = np.where(major > 0, np.arctan2(ey, ex), np.where(np.isnan(major), np.nan, 0.0))
+        ang = np.where(ang > np.pi / 2, ang - np.pi, np.where(ang <= -np.pi / 2, ang + np.pi, ang))
+    if major.ndim == 0:
+        return Ellipse(float(major), float(minor), float(prec), float(ang))
+    return Ellipse(major, minor, prec, ang)
 
 
-def ellipse_from_phasors(px: complex, py: complex) -> Ellipse:
-    """:func:`ellipse` from complex phasors ``A·e^{iφ}`` of X and Y."""
-    return ellipse(abs(px), float(np.angle(px)), abs(py), float(np.angle(py)))
+def ellipse_from_phasors(px: ArrayLike, py: ArrayLike) -> Ellipse:
+    """:func:`ellipse` from complex phasors ``A·e^{iφ}`` of X and Y (scalars or arrays)."""
+    px, py = np.asarray(px, dtype=np.complex128), np.asarray(py, dtype=np.complex128)
+    return ellipse(np.abs(px), np.angle(px), np.abs(py), np.angle(py))
 
 
 @dataclass(frozen=True)

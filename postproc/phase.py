@@ -100,6 +100,68 @@ def compensate_phase_deg(phase_deg: ArrayLike, zeta_deg: ArrayLike) -> np.ndarra
     return wrap_lag_deg(-response_lag_deg(phase_deg, zeta_deg))
 
 
+def phasor_phase_deg(phasor: ArrayLike) -> np.ndarray:
+    """Measured phase φ of complex phasors in degrees, in (−360°, 0] (NaN stays NaN).
+
+    Examples
+    --------
+    >>> phasor_phase_deg([1j, -1.0, complex("nan")]).tolist()
+    [-270.0, -180.0, nan]
+    """
+    p = np.asarray(phasor, dtype=np.complex128)
+    with np.errstate(invalid="ignore"):
+        return np.where(np.isfinite(p), wrap_lag_deg(np.degrees(np.angle(p))), np.nan)
+
+
+def display_unwrap(phase_deg: ArrayLike, speed: ArrayLike) -> np.ndarray:
+    """The one display convention for phase curves: continuous along speed, per run.
+
+    Tables keep every phase in (−360°, 0]; a Bode plot drawn from those values
+    jumps by 360° wherever the phase crosses 0° (e.g. a small lead at low
+    speed from runout, or the lag passing −360° above a second critical).
+    For display the points (in time order) are split at the top speed into
+    the run-up before it and the coast-down after it; each run, ordered by
+    speed, is unwrapped (no step larger than 180° between neighbours) and
+    shifted by whole turns so that its fastest point lies in (−360°, 0].
+    Used by the batch figures, ``postproc compare`` and the live Bode view.
+
+    Parameters
+    ----------
+    phase_deg
+        Phases in degrees (any range), one per point, in time order.
+    speed
+        Speed of each point (any unit); NaN points are left NaN.
+
+    Returns
+    -------
+    ndarray
+        Display phases, same shape; NaN where the phase or the speed is NaN.
+
+    Examples
+    --------
+    A coast-down from above a critical (−170° at the top) to a runout lead of
+    +10° at low speed, stored as −350°:
+
+    >>> display_unwrap([-170.0, -90.0, -20.0, -350.0], [900.0, 600.0, 300.0, 100.0]).tolist()
+    [-170.0, -90.0, -20.0, 10.0]
+    """
+    p = np.asarray(phase_deg, dtype=np.float64)
+    s = np.asarray(speed, dtype=np.float64)
+    if p.shape != s.shape:
+        raise ValueError(f"display_unwrap: phase_deg shape {p.shape} differs from speed {s.shape}")
+    out = np.full(p.shape, np.nan)
+    idx = np.flatnonzero(np.isfinite(p) & np.isfinite(s))
+    if idx.size == 0:
+        return out
+    top = idx[np.argmax(s[idx])]
+    for run in (idx[idx <= top], idx[idx >= top]):
+        order = run[np.argsort(s[run], kind="stable")]
+        u = np.degrees(np.unwrap(np.radians(p[order])))
+        u -= 360.0 * np.ceil(u[-1] / 360.0)   # the fastest point into (−360, 0]
+        out[order] = u + 0.0
+    return out
+
+
 def zeta_from_text(text: str, roles: tuple[str, ...] = ("FH", "FV", "RH", "RV")) -> dict[str, float]:
     """Parse ``"FH=180,FV=90,RH=180,RV=90"`` into a dict.
 

@@ -1,6 +1,6 @@
 """Figures of a processed recording (matplotlib, no pyplot state, no Qt).
 
-Every function takes result data (:class:`postproc.pipeline.ProcessResult`,
+Every function takes result data (:class:`postproc.results.ProcessResult`,
 :class:`postproc.spectra.Cascade`) and returns a
 :class:`matplotlib.figure.Figure`; :func:`write_figures` saves them all as
 PNG (for the report) and SVG (vector, for papers).  The figure code holds no
@@ -23,13 +23,13 @@ import numpy as np
 from matplotlib.colors import LogNorm
 from matplotlib.figure import Figure
 
-from postproc.centerline import PLANES
+from postproc.model import PLANES
 from postproc.orbit import filtered_orbit, raw_orbit
-from postproc.phase import compensate_phase_deg
+from postproc.phase import compensate_phase_deg, display_unwrap, phasor_phase_deg
 from postproc.spectra import Cascade, read_cascade
 
 if TYPE_CHECKING:  # pragma: no cover
-    from postproc.pipeline import ProcessResult
+    from postproc.results import ProcessResult
 
 PLANE_COLOUR = {"Front": "#1f5fbf", "Rear": "#c8102e"}
 """Front blue, Rear red (the rig's colour code), used by every figure."""
@@ -74,50 +74,32 @@ def _segments(speed: np.ndarray) -> list[tuple[np.ndarray, bool]]:
     return [(p, i == main) for i, p in enumerate(parts)]
 
 
-def _break_wraps(y: np.ndarray, jump: float = 180.0) -> np.ndarray:
-    """Insert NaN where a phase curve jumps by more than ``jump`` (a wrap)."""
-    out = y.astype(np.float64).copy()
-    fin = np.flatnonzero(np.isfinite(out))
-    if fin.size > 1:
-        big = fin[1:][np.abs(np.diff(out[fin])) > jump]
-        out[big] = np.nan
-    return out
-
-
 def _curve(ax, x: np.ndarray, y: np.ndarray, style: str, colour: str, label: str,
-           speed: np.ndarray, *, wraps: bool = False, **kw) -> None:
-    """Plot y vs x per run (see :func:`_segments`), NaN points dropped, wraps broken."""
+           speed: np.ndarray, **kw) -> None:
+    """Plot y vs x per run (see :func:`_segments`), NaN points dropped."""
     for part, main in _segments(speed):
         xs, ys = x[part], y[part]
         ok = np.isfinite(xs) & np.isfinite(ys)
         xs, ys = xs[ok], ys[ok]
-        if wraps:
-            ys = _break_wraps(ys)
         ax.plot(xs, ys, style, color=colour, label=label if main else None,
                 alpha=1.0 if main else 0.3, **kw)
 
 
 def _arrays(result: ProcessResult, role: str, order: float) -> tuple[np.ndarray, ...]:
-    """(speed krpm, amp µm, compensated phase deg) over the windows."""
-    speed = np.array([w.speed_hz for w in result.windows]) * 0.06
-    p = np.array([w.channels[role].phasors[order] for w in result.windows], dtype=np.complex128)
-    amp = np.abs(p) * 1e6
-    ph = np.rad2deg(np.angle(p))
-    comp = compensate_phase_deg(ph, result.zeta_deg[role])
-    return speed, amp, comp
+    """(speed krpm, amp µm, compensated phase deg in (−360, 0]) over the windows."""
+    speed = result.speed_hz * 0.06
+    p = result.phasors(role, order)
+    return speed, np.abs(p) * 1e6, compensate_phase_deg(phasor_phase_deg(p), result.zeta_deg[role])
 
 
-def _major(result: ProcessResult, plane: str, order: float) -> tuple[np.ndarray, np.ndarray]:
-    from postproc.orbit import ellipse_from_phasors
-
-    rx, ry = PLANES[plane]
-    speed = np.array([w.speed_hz for w in result.windows]) * 0.06
-    major = np.full(speed.size, np.nan)
-    for i, w in enumerate(result.windows):
-        px, py = w.channels[rx].phasors[order], w.channels[ry].phasors[order]
-        if all(math.isfinite(v) for v in (px.real, px.imag, py.real, py.imag)):
-            major[i] = ellipse_from_phasors(px, py).major * 1e6
-    return speed, major
+def phase_limits(curves: Sequence[np.ndarray]) -> tuple[float, float]:
+    """Phase axis limits for display-unwrapped curves: at least (−360°, 0], in 45° steps."""
+    vals = np.concatenate([c[np.isfinite(c)] for c in curves] or [np.zeros(0)])
+    if vals.size == 0:
+        return -360.0, 0.0
+    lo = min(-360.0, 45.0 * np.floor(vals.min() / 45.0))
+    hi = max(0.0, 45.0 * np.ceil(vals.max() / 45.0))
+    return float(lo), float(hi)
 
 
 def _title(result: ProcessResult, what: str) -> str:
@@ -148,23 +130,27 @@ def bode_figure(result: ProcessResult, order: float = 1.0) -> Figure:
     for col, plane in enumerate(planes):
         colour = PLANE_COLOUR[plane]
         ax_a, ax_p = axes[0, col], axes[1, col]
+        shown: list[np.ndarray] = []
         for role in PLANES[plane]:
             if role not in result.roles:
                 continue
             s, a, ph = _arrays(result, role, order)
             _curve(ax_a, s, a, ROLE_STYLE[role], colour, ROLE_LABEL[role], s, marker=".", ms=3,
                    lw=1.2)
-            _curve(ax_p, s, ph, ROLE_STYLE[role], colour, ROLE_LABEL[role], s, wraps=True,
+            shown.append(display_unwrap(ph, s))
+            _curve(ax_p, s, shown[-1], ROLE_STYLE[role], colour, ROLE_LABEL[role], s,
                    marker=".", ms=3, lw=1.2)
         if all(r in result.roles for r in PLANES[plane]):
-            s, m = _major(result, plane, order)
-            _curve(ax_a, s, m, MAJOR_STYLE, "black", f"{plane} major axis", s, lw=1.8)
+            s = result.speed_hz * 0.06
+            _curve(ax_a, s, result.major_m(plane, order) * 1e6, MAJOR_STYLE, "black",
+                   f"{plane} major axis", s, lw=1.8)
         ax_a.set_title(f"{plane} plane, {_order_label(order)}")
         ax_a.set_ylabel(f"{_order_label(order)} amplitude (µm, 0-pk)")
         ax_p.set_ylabel("phase vs imbalance (deg, − = lag)")
         ax_p.set_xlabel("speed (krpm)")
-        ax_p.set_ylim(-360, 0)
-        ax_p.set_yticks(np.arange(-360, 1, 90))
+        lo, hi = phase_limits(shown)
+        ax_p.set_ylim(lo, hi)
+        ax_p.set_yticks(np.arange(lo, hi + 1, 90))
         for ax in (ax_a, ax_p):
             ax.grid(True, alpha=0.3)
             ax.legend(loc="best", fontsize=8)
@@ -326,12 +312,12 @@ def subsync_figure(result: ProcessResult) -> Figure:
     """Sub-synchronous peak amplitude and whirl-frequency ratio vs speed."""
     fig = Figure(figsize=(9.0, 7.5), layout="constrained")
     ax_a, ax_r = fig.subplots(2, 1, sharex=True)
-    speed = np.array([w.speed_hz for w in result.windows]) * 0.06
+    speed = result.speed_hz * 0.06
     thr = result.options.subsync_threshold_um
     for role in result.roles:
         colour = PLANE_COLOUR[ROLE_PLANE[role]]
-        amp = np.array([w.channels[role].subsync_amp_m for w in result.windows]) * 1e6
-        wfr = np.array([w.channels[role].whirl_ratio for w in result.windows])
+        _, amp, wfr = result.subsync(role)
+        amp = amp * 1e6
         ok = _finite(speed, amp)
         _curve(ax_a, speed, amp, ROLE_STYLE[role], colour, ROLE_LABEL[role], speed, marker=".",
                ms=3, lw=1.0)

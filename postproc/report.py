@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:  # pragma: no cover
-    from postproc.pipeline import ProcessResult
+    from postproc.results import ProcessResult
 
 _CSS = """
 body { font-family: system-ui, sans-serif; margin: 1.5em auto; max-width: 1300px; color: #222; }
@@ -73,7 +73,7 @@ def _figure(png: str) -> str:
 
 def render_report(result: ProcessResult, pngs: Sequence[str], files: Sequence[str]) -> str:
     """The HTML text of the report."""
-    from postproc.pipeline import FAIL_FLAGS, summary_dict
+    from postproc.results import FAIL_FLAGS, summary_dict
 
     s = summary_dict(result)
     counts = s["status_counts"]
@@ -129,10 +129,11 @@ def render_report(result: ProcessResult, pngs: Sequence[str], files: Sequence[st
                      + _table(rows, ("window", "time (s)", "speed (rpm)", "status", "reason")))
         if len(bad) > 200:
             parts.append(f"<p>… and {len(bad) - 200} more (summary.json).</p>")
-    refused = [r for r in result.baseline_rows if r["flag"].startswith("no_baseline")]
     if result.baseline_requested:
-        parts.append(f"<h3>Baseline subtraction</h3><p>{len(result.baseline_rows) - len(refused)} "
-                     f"row(s) subtracted, {len(refused)} refused (outside ±"
+        refused = result.baseline_refused()
+        pairs = result.baseline.pairs() if result.baseline is not None else 0
+        parts.append(f"<h3>Baseline subtraction</h3><p>{pairs - refused} "
+                     f"row(s) subtracted, {refused} refused (outside ±"
                      f"{result.options.tolerance_rpm:g} rpm of any baseline point; "
                      f"pairing: {result.options.pairing}).</p>")
     fit = result.coastdown

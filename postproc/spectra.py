@@ -26,7 +26,6 @@ file (``spectra.h5``) so memory does not grow with the recording.
 from __future__ import annotations
 
 import functools
-import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path

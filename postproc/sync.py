@@ -537,8 +537,9 @@ def sync_phasors_multi(x: np.ndarray, fs: float, edges_s: np.ndarray | TachEdges
 
     What :func:`sync_response_multi` computes for ``method="default"``,
     without building an :class:`OrderPhasor` per value: the entry point of
-    :func:`postproc.window.analyse_window` (batch and live view).  A row with NaN samples is found from its projections (a
-    NaN makes them NaN) rather than by a separate pass over the samples.
+    :func:`postproc.window.analyse_window` (batch and live view).  A row
+    with NaN samples is found from its projections (a NaN makes them NaN)
+    rather than by a separate pass over the samples.
     """
     arr = np.asarray(x)
     if arr.ndim != 2:

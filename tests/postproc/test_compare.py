@@ -177,7 +177,8 @@ def test_compare_csv___predicted_columns___interpolated_in_complex_plane_inside_
 def test_compare___postproc_process_folder_as_measured___same_values_as_recording(
     inputs, compared
 ) -> None:
-    from postproc.pipeline import ProcessOptions, process_inputs
+    from postproc.batch import process_inputs
+    from postproc.results import ProcessOptions
 
     folder = inputs / "processed"
     status, _ = process_inputs([inputs / "measured.h5"], folder,
@@ -217,10 +218,17 @@ def test_postproc_cli_compare___recordings___exit_0_and_prints_written_files(
     assert "postproc compare: error:" in capsys.readouterr().err
 
 
-def test_display_phase___runout_lead_at_low_speed___drawn_continuous_not_wrapped() -> None:
-    # (−360, 0] phases of a curve going from a 30° lead (runout) to −180°: the lead
-    # reads −330° in the table but must be drawn at +30° beside its neighbours.
-    table = np.array([-330.0, -345.0, -359.0, -10.0, -90.0, -170.0, -180.0])
-    shown = compare._display_phase(table)
-    np.testing.assert_allclose(shown, [30.0, 15.0, 1.0, -10.0, -90.0, -170.0, -180.0],
-                               atol=1e-9)
+def test_display_unwrap___runout_lead_at_low_speed___drawn_continuous_not_wrapped() -> None:
+    # (−360, 0] phases of a coast-down going from −180° at the top to a 30° lead (runout)
+    # at low speed: the lead reads −330° in the table but is drawn at +30° beside its
+    # neighbours, the fastest point stays in (−360, 0]
+    from postproc.phase import display_unwrap
+
+    table = np.array([-180.0, -170.0, -90.0, -10.0, -359.0, -345.0, -330.0])
+    speed = np.array([700.0, 600.0, 500.0, 400.0, 300.0, 200.0, 100.0])
+    shown = display_unwrap(table, speed)
+    np.testing.assert_allclose(shown, [-180.0, -170.0, -90.0, -10.0, 1.0, 15.0, 30.0], atol=1e-9)
+    # a run-up before the top speed is unwrapped on its own, the same way
+    both = display_unwrap(np.concatenate([table[::-1], table[1:]]),
+                          np.concatenate([speed[::-1], speed[1:]]))
+    np.testing.assert_allclose(both, np.concatenate([shown[::-1], shown[1:]]), atol=1e-9)

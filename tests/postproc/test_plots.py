@@ -11,9 +11,10 @@ import pytest
 
 from hardware_mock import SCENARIOS, SimulatedRig
 from postproc import plots, report
+from postproc.batch import process_inputs
 from postproc.model import rig_channels
-from postproc.pipeline import ProcessOptions, process_inputs
 from postproc.recording import RecordingWriter
+from postproc.results import ProcessOptions
 from postproc.spectra import read_cascade
 
 FS = 50_000.0  # 60 krpm = 1 kHz: 25 kHz Nyquist still shows 6X; halves the test's samples

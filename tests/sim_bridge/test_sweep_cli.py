@@ -139,7 +139,8 @@ def test_rigsim_sweep___well_above_critical___compensated_phase_near_minus_180(s
 
 
 def test_postproc_process___sweep_recording___every_window_ok_and_same_1x(sweep_out) -> None:
-    from postproc.pipeline import ProcessOptions, process_inputs
+    from postproc.batch import process_inputs
+    from postproc.results import ProcessOptions
 
     out, rows = sweep_out
     status, results = process_inputs([out / "sweep.h5"], out / "processed",

@@ -1,4 +1,4 @@
-"""``postproc process``: the batch pipeline against the simulated rig's ground truth.
+"""``postproc process``: the batch driver against the simulated rig's ground truth.
 
 Recordings are made with ``hardware_mock.SimulatedRig`` (tests only) and the
 real ``RecordingWriter``; the pipeline reads them back through
@@ -19,10 +19,12 @@ import pytest
 
 from hardware_mock import SCENARIOS, SimulatedRig
 from postproc import cli
+from postproc.batch import process_inputs
 from postproc.model import RigMetadata, rig_channels
 from postproc.phase import compensate_phase_deg
-from postproc.pipeline import ProcessOptions, process_inputs, read_csv
 from postproc.recording import RecordingWriter
+from postproc.results import ProcessOptions
+from postproc.tables import read_csv
 
 FS = 100_000.0
 # spin-up to 60 krpm in 5 s (the rig's 200 Hz/s: 120 krpm in ~10 s), τ = 6 s coast-down, ~22 s
@@ -130,9 +132,14 @@ def test_process___coastdown___major_axis_and_centerline_match_ground_truth(shor
     rows = [r for r in _rows(out / "major_axis.csv", plane="Front", order="1")
             if float(r["time_s"]) > 6.6 and float(r["speed_rpm"]) > 30_000]
     truth = rig.truth(_f(rows, "time_s"))
-    major = np.array([ellipse_from_phasors(px, py).major for px, py in
-                      zip(truth.phasor_m["FH"][1], truth.phasor_m["FV"][1], strict=True)]) * 1e6
-    assert _f(rows, "major_um") == pytest.approx(major, rel=0.01)
+    ell = ellipse_from_phasors(truth.phasor_m["FH"][1], truth.phasor_m["FV"][1])
+    assert _f(rows, "major_um") == pytest.approx(ell.major * 1e6, rel=0.01)
+    # the major axis's direction: 1 % on the phasors moves it by well under 1° unless the
+    # orbit is nearly circular (minor/major > 0.9 makes the direction ill-defined)
+    elongated = ell.minor < 0.9 * ell.major
+    assert elongated.sum() >= 5
+    d_ang = (_f(rows, "major_angle_deg") - np.degrees(ell.angle_rad) + 90.0) % 180.0 - 90.0
+    assert np.max(np.abs(d_ang[elongated])) < 2.0
     assert {r["precession"] for r in rows} == {"forward"}
 
     cl = read_csv(out / "centerline.csv")
@@ -432,12 +439,15 @@ def test_process___thesis_method___same_columns_and_amplitude_within_5pct(dwell,
 
 def test_process___slow_roll_band___phasor_subtracted_from_every_window(short_run, tmp_path):
     rig, out, _, res = short_run
-    from postproc.pipeline import apply_slow_roll
+    from postproc.process import apply_slow_roll
+    from postproc.tables import slow_roll_table
 
     res2 = replace(res, options=replace(res.options, slow_roll_rpm=(9_000.0, 11_000.0)),
-                   slow_roll_rows=[], errors=[])
+                   slow_roll=None, errors=[])
     apply_slow_roll(res2)
-    rows = [r for r in res2.slow_roll_rows if r["channel"] == "FH" and r["order"] == 1.0
+    t = slow_roll_table(res2)
+    rows = [{c: t[c][i] for c in t} for i in range(len(t["snapshot"]))]
+    rows = [r for r in rows if r["channel"] == "FH" and r["order"] == 1.0
             and r["status"] == "ok" and r["time_s"] > 6.6 and r["speed_rpm"] > 30_000]
     assert rows and not res2.errors
     assert rows[0]["slow_roll_points"] >= 2
@@ -471,28 +481,25 @@ def test_process___every_rpm___thins_continuous_windows(short_run, tmp_path):
     assert np.all(np.isfinite(cas.amp["FH"]))
 
 
-def test_progress_bar___updates_and_finishes_on_one_line():
-    from postproc.pipeline import ProgressBar
+def test_progress_bar___terminal_stream___tqdm_bar_reaches_total_and_closes():
+    from postproc.batch import progress_bar
 
-    s = io.StringIO()
-    bar = ProgressBar(4, "run.h5", stream=s, min_interval_s=0.0, width=8)
+    class Tty(io.StringIO):
+        def isatty(self) -> bool:
+            return True
+
+    s = Tty()
+    update = progress_bar("run.h5", stream=s)
     for k in range(1, 5):
-        bar.update(k)
-    bar.close()
+        update(k, 4)
     text = s.getvalue()
-    assert text.count("\r") == 4 and text.endswith("\n")
-    assert "run.h5 [########] 4/4 100%" in text
+    assert "run.h5" in text and "4/4" in text and "100%" in text and text.endswith("\n")
 
 
-def test_scalar_phase_twin___random_phases___identical_to_compensate_phase_deg():
-    from postproc.pipeline import _comp_deg
+def test_progress_bar___stream_not_a_terminal___no_bar():
+    from postproc.batch import progress_bar
 
-    rng = np.random.default_rng(3)
-    ph = np.concatenate([rng.uniform(-360, 0, 2000), [0.0, -360.0, -180.0, -90.0, np.nan]])
-    zeta = rng.choice([0.0, 90.0, 180.0, 270.0, 37.5], ph.size)
-    vec = compensate_phase_deg(ph, zeta)
-    twin = np.array([_comp_deg(float(p), float(z)) for p, z in zip(ph, zeta, strict=True)])
-    assert np.array_equal(vec, twin, equal_nan=True)
+    assert progress_bar("run.h5", stream=io.StringIO()) is None
 
 
 def test_process___recording_still_being_written___flushed_part_processed_with_warning(tmp_path):
@@ -551,45 +558,65 @@ def test_cli___bad_option___exit_2_with_one_line_naming_it(tmp_path, capsys, arg
     assert re.search(message, err[0])
 
 
-def test_block_reader___windows_equal_read_window(tmp_path):
-    from postproc.pipeline import _BlockReader, _Window
+def test_block_reader___windows_equal_read_raw_of_probes_and_tach(tmp_path):
+    from postproc.process import BlockReader, Window
     from postproc.recording import open_recording
 
     record(tmp_path / "d.h5", replace(SCENARIOS["dwell"], duration_s=1.5))
     with open_recording(tmp_path / "d.h5") as rec:
-        roles = rec.probe_roles
-        reader = _BlockReader(rec, roles, 20_000)
+        reader = BlockReader(rec, 20_000)
+        assert [c.role for c in reader.channels] == ["FH", "FV", "RH", "RV", "tach"]
         for s in (0, 20_000, 120_000, 40_000):   # inside a block, next block, back again
-            data, probes, raw_probes = reader.window(_Window(0, s, s + 20_000, "", -1))
-            ref = rec.read_window(s, s + 20_000)
-            np.testing.assert_array_equal(data.tach, ref.tach)
-            for k, r in enumerate(roles):
-                np.testing.assert_array_equal(data.raw_v[r], ref.raw_v[r])
-                np.testing.assert_array_equal(raw_probes[k], ref.raw_v[r])
-                # float32 metres: the float64 conversion rounded once (6e-8 relative)
-                np.testing.assert_allclose(probes[k], ref.probes_m[r], rtol=0, atol=1e-11)
-            assert data.t0_s == ref.t0_s and data.gaps == ref.gaps
-        raw = rec.read_block(0, 1000)
-        assert raw.dtype == np.float32
-        np.testing.assert_array_equal(raw, rec.read_raw(0, 1000))
+            raw, t0, n_gaps = reader.window(Window(0, s, s + 20_000, "", -1))
+            ref = rec.read_raw(s, s + 20_000, reader.names)
+            assert raw.dtype == np.float32 and raw.shape == ref.shape
+            np.testing.assert_array_equal(raw.astype(np.float64), ref)
+            assert t0 == s / FS and n_gaps == 0
 
 
-def test_sync_csv_fast_path___same_text_as_the_row_path(tmp_path):
-    # sync.csv is written from vectorised amplitudes/phases; every cell must read as
-    # the documented row path (sync_rows formatted by write_csv) would write it,
-    # NaN phasors (a failed channel) included
-    from postproc import pipeline
+def _spec_compensation_deg(phase_deg: float, zeta_deg: float) -> float:
+    """postprocessing.md §5 written out: φ = ψ + ζ − φcorr, reported as −φ in (−360, 0]."""
+    psi = (-phase_deg) % 360.0
+    total = psi + zeta_deg
+    lag = total - (360.0 if total >= 360.0 else 0.0)
+    out = -(lag % 360.0)
+    return 0.0 if out in (0.0, -360.0) else out
+
+
+def test_sync_csv___every_cell___equals_an_independent_scalar_computation(tmp_path):
+    # each row of sync.csv against the result it came from, computed cell by cell with
+    # cmath and the spec's compensation formula (not the vectorised table code);
+    # a failed channel's NaN phasors included
+    import cmath
+
+    from postproc.process import process_recording
     from postproc.recording import open_recording
+    from postproc.tables import sync_table, write_table
 
     record(tmp_path / "d.h5", replace(SCENARIOS["dwell"], duration_s=1.5))
     with open_recording(tmp_path / "d.h5") as rec:
-        res = pipeline.process_recording(rec, None, ProcessOptions(figures=False,
-                                                                   orders=(0.5, 1.0, 2.0)))
+        res = process_recording(rec, None, ProcessOptions(figures=False, orders=(0.5, 1.0, 2.0)))
     w = res.windows[2]
     w.channels["FV"].phasors = {o: complex(math.nan, math.nan) for o in res.options.orders}
     w.channels["FV"].flags.append("sync_failed")
-    fast = [tuple(str(v) for v in row) for row in pipeline._sync_cells(res)]
-    slow = [tuple(str(pipeline._fmt(r[c])) if not isinstance(r[c], str) else r[c]
-                  for c in pipeline.SYNC_COLUMNS) for r in pipeline.sync_rows(res)]
-    assert len(fast) == len(res.windows) * 4 * 3 and fast == slow
-    assert any(row[3] == "FV" and row[5] == "nan" for row in fast)
+    write_table(tmp_path / "sync.csv", sync_table(res))
+    rows = read_csv(tmp_path / "sync.csv")
+    assert len(rows) == len(res.windows) * 4 * 3
+    i = 0
+    for win in res.windows:
+        for role in res.roles:
+            for o in res.options.orders:
+                r = rows[i]
+                i += 1
+                p = win.channels[role].phasors[o]
+                assert (int(r["snapshot"]), r["channel"], float(r["order"])) == (win.index, role, o)
+                assert float(r["speed_rpm"]) == pytest.approx(win.speed_hz * 60.0, rel=1e-9)
+                if not math.isfinite(p.real):
+                    assert r["amp_um"] == r["phase_deg"] == r["phase_comp_deg"] == "nan"
+                    assert r["flag"].startswith("sync_failed")
+                    continue
+                ph = math.degrees(cmath.phase(p)) % -360.0 + 0.0
+                assert float(r["amp_um"]) == pytest.approx(abs(p) * 1e6, rel=1e-9)
+                assert float(r["phase_deg"]) == pytest.approx(ph, abs=1e-7)
+                assert float(r["phase_comp_deg"]) == pytest.approx(
+                    _spec_compensation_deg(ph, res.zeta_deg[role]), abs=1e-7)

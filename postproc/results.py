@@ -1,0 +1,557 @@
+"""The analysis result model: options, one window's analysis, a processed recording.
+
+Every consumer reads these classes -- the tables, figures and report of
+``postproc process``, ``postproc compare``, the simulator's sweep summary and
+the live view's Bode/cascade/centerline history -- and none of them
+recomputes an analysis.  SI inside (metres, hertz, radians); display units
+only in the tables.
+
+Flags and statuses
+------------------
+Each window and each probe in it carries flags (see ``docs/postproc-process.md``);
+:data:`FAIL_FLAGS` make a row a failure, the others are warnings.  After the
+last window :func:`finalise_status` sets every window's status: ``ok``,
+``warning``, ``partial`` (some probes failed), ``skipped`` (a continuous
+recording's windows before the rotor turns or after it stops) or ``failed``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+import numpy as np
+
+from postproc.baseline import DEFAULT_TOLERANCE_RPM, BaselineMatch
+from postproc.centerline import Centerline
+from postproc.coastdown import CoastdownFit
+from postproc.model import CLIP_LEVEL_V, PLANES, PROBE_ROLES
+from postproc.orbit import Ellipse, ellipse_from_phasors
+from postproc.spectra import WhirlEvent
+from postproc.tach import TachEdges, TachSettings
+
+Method = Literal["default", "thesis"]
+WindowMode = Literal["auto", "snapshots", "continuous"]
+
+STATUSES: tuple[str, ...] = ("ok", "warning", "partial", "skipped", "failed")
+"""Window statuses, best first."""
+
+NAN_PHASOR = complex(math.nan, math.nan)
+
+FAIL_FLAGS = frozenset(
+    {"no_tach_channel", "no_speed", "stuck_tach", "too_few_revs", "gap_in_window", "clipped",
+     "nan_samples", "sync_failed", "no_baseline", "read_error", "error", "no_slow_roll"}
+)
+"""Flags that make a row/window a failure (the others are warnings)."""
+
+
+# --------------------------------------------------------------------------- options
+
+
+@dataclass(frozen=True)
+class ProcessOptions:
+    """Everything ``postproc process`` can be told (validated).
+
+    Attributes
+    ----------
+    method
+        Synchronous estimator, ``"default"`` or ``"thesis"``.
+    orders
+        nX orders to estimate (> 0).
+    probes
+        Probe roles to process; ``None`` = every probe in the recording.
+    zeta_deg
+        Sensor angles ζ overriding the recording's channel settings.
+    windows, window_s, every_rpm
+        Window choice (see the module notes).
+    min_revs
+        Fewer whole revolutions in a window -> ``too_few_revs``.
+    clip_v
+        Probe raw volts at or beyond this magnitude count as clipped.
+    tach
+        Tach settings; ``None`` = from the recording (or defaults; the driver
+        resolves them before the first window).
+    subsync_threshold_um
+        Sub-synchronous peak amplitude (0-pk) above which whirl is "on".
+    subsync_band
+        Sub-synchronous search band as fractions of the synchronous frequency.
+    tolerance_rpm, pairing
+        Baseline pairing (:func:`postproc.baseline.pair_by_speed`).
+    slow_roll_rpm
+        Speed band (rpm) of the slow-roll phasor; ``None`` = no compensation.
+    figures
+        Draw the figures and ``report.html``.
+    figure_formats
+        Files written per figure (``png`` always, plus ``svg`` and/or ``pdf``).
+    """
+
+    method: Method = "default"
+    orders: tuple[float, ...] = (1.0, 2.0)
+    probes: tuple[str, ...] | None = None
+    zeta_deg: Mapping[str, float] = field(default_factory=dict)
+    windows: WindowMode = "auto"
+    window_s: float = 0.2
+    every_rpm: float = 0.0
+    min_revs: int = 4
+    clip_v: float = CLIP_LEVEL_V
+    tach: TachSettings | None = None
+    subsync_threshold_um: float = 1.0
+    subsync_band: tuple[float, float] = (0.1, 0.9)
+    tolerance_rpm: float = DEFAULT_TOLERANCE_RPM
+    pairing: Literal["interpolate", "nearest"] = "interpolate"
+    slow_roll_rpm: tuple[float, float] | None = None
+    figures: bool = True
+    figure_formats: tuple[str, ...] = ("png", "svg")
+
+    def __post_init__(self) -> None:
+        if self.method not in ("default", "thesis"):
+            raise ValueError(f"method {self.method!r} is not one of ('default', 'thesis')")
+        if not self.orders or any(not (math.isfinite(o) and o > 0) for o in self.orders):
+            raise ValueError(f"orders must be positive numbers, got {self.orders}")
+        if self.probes is not None:
+            bad = [p for p in self.probes if p not in PROBE_ROLES]
+            if bad or not self.probes:
+                raise ValueError(f"probes {bad or '[]'} are not among {PROBE_ROLES}")
+        if self.windows not in ("auto", "snapshots", "continuous"):
+            raise ValueError(f"windows {self.windows!r} is not one of ('auto', 'snapshots', 'continuous')")
+        if not (math.isfinite(self.window_s) and 0.001 <= self.window_s <= 60):
+            raise ValueError(f"window_s must be between 0.001 and 60 s, got {self.window_s}")
+        if not (math.isfinite(self.every_rpm) and self.every_rpm >= 0):
+            raise ValueError(f"every_rpm must be >= 0, got {self.every_rpm}")
+        if self.min_revs < 1:
+            raise ValueError(f"min_revs must be >= 1, got {self.min_revs}")
+        if not (0 < self.clip_v):
+            raise ValueError(f"clip_v must be > 0 V, got {self.clip_v}")
+        lo, hi = self.subsync_band
+        if not 0 < lo < hi < 1:
+            raise ValueError(f"subsync_band must satisfy 0 < low < high < 1, got {self.subsync_band}")
+        bad = [f for f in self.figure_formats if f not in ("png", "svg", "pdf")]
+        if bad:
+            raise ValueError(f"figure formats {bad} are not among ('png', 'svg', 'pdf')")
+        if self.slow_roll_rpm is not None and not 0 <= self.slow_roll_rpm[0] < self.slow_roll_rpm[1]:
+            raise ValueError(f"slow_roll_rpm must be LOW-HIGH with 0 <= LOW < HIGH, got {self.slow_roll_rpm}")
+
+
+
+# --------------------------------------------------------------------------- one window
+
+
+@dataclass(slots=True)
+class ChannelAnalysis:
+    """One probe in one window (SI: metres, radians).
+
+    Attributes
+    ----------
+    role
+        Probe role.
+    phasors
+        Order -> complex phasor (metres, measurement convention of
+        :mod:`postproc.sync`); NaN when not estimated.
+    flags, message
+        Flags of this probe (e.g. ``clipped``) and why.
+    mean_m
+        Mean position over the whole revolutions of the window (NaN when
+        clipped or with NaN samples).
+    subsync_hz, subsync_amp_m, whirl_ratio
+        Largest sub-synchronous peak (:func:`postproc.spectra.subsync_peaks`).
+    raw_min, raw_max
+        Extremes of the stored samples (volts for a DAQ channel), NaN if unknown.
+    """
+
+    role: str
+    phasors: dict[float, complex]
+    flags: list[str]
+    mean_m: float
+    subsync_hz: float = math.nan
+    subsync_amp_m: float = math.nan
+    whirl_ratio: float = math.nan
+    message: str = ""
+    raw_min: float = math.nan
+    raw_max: float = math.nan
+
+    @property
+    def failed(self) -> bool:
+        """True when one of the probe's flags is a failure."""
+        return any(f in FAIL_FLAGS for f in self.flags)
+
+
+@dataclass(slots=True)
+class WindowAnalysis:
+    """Everything computed for one window (:func:`postproc.window.analyse_window`).
+
+    ``index``, ``start``, ``stop``, ``label`` place the window in a recording
+    (the driver sets them; the live view leaves the defaults).  ``edges``,
+    ``probes_m`` and ``spectra`` are transient: the driver drops them once the
+    window is written.
+    """
+
+    time_s: float
+    speed_hz: float
+    speed_change_hz: float
+    speed_method: str
+    n_revs: int
+    flags: list[str]
+    message: str
+    channels: dict[str, ChannelAnalysis]
+    orders: tuple[float, ...] = ()
+    ellipses: dict[str, Ellipse] = field(default_factory=dict)
+    n_missing_pulses: int = 0
+    n_extra_pulses: int = 0
+    index: int = 0
+    start: int = 0
+    stop: int = 0
+    label: str = ""
+    status: str = "ok"
+    edges: TachEdges | None = None
+    probes_m: np.ndarray | None = None
+    freq_hz: np.ndarray | None = None
+    spectra: np.ndarray | None = None
+
+    @property
+    def speed_rpm(self) -> float:
+        """Speed in rpm."""
+        return self.speed_hz * 60.0
+
+    @property
+    def roles(self) -> tuple[str, ...]:
+        """Probe roles analysed, in row order of ``probes_m`` and ``spectra``."""
+        return tuple(self.channels)
+
+    @property
+    def edges_s(self) -> np.ndarray:
+        """Tach edge times from the window's first sample (empty without edges)."""
+        return np.zeros(0) if self.edges is None else np.asarray(self.edges.times_s)
+
+    def centre_m(self, plane: str) -> tuple[float, float]:
+        """Centerline point of ``plane``: the mean (X, Y) position, NaN if a probe is missing."""
+        rx, ry = PLANES[plane]
+        cx, cy = self.channels.get(rx), self.channels.get(ry)
+        return (cx.mean_m if cx is not None else math.nan, cy.mean_m if cy is not None else math.nan)
+
+
+def failed_window(orders: tuple[float, ...], roles: tuple[str, ...], kind: str, message: str
+                  ) -> WindowAnalysis:
+    """A window that could not be analysed at all (``read_error`` / ``error``)."""
+    return WindowAnalysis(
+        math.nan, math.nan, math.nan, "none", 0, [kind], message,
+        {r: ChannelAnalysis(r, dict.fromkeys(orders, NAN_PHASOR), [], math.nan) for r in roles},
+        orders=orders)
+
+
+def plane_ellipses(channels: Mapping[str, ChannelAnalysis], orders: tuple[float, ...]
+                   ) -> dict[str, Ellipse]:
+    """The ellipse of every order per plane with both probes (arrays over ``orders``)."""
+    out = {}
+    for plane, (rx, ry) in PLANES.items():
+        if rx in channels and ry in channels:
+            px = np.array([channels[rx].phasors[o] for o in orders], dtype=np.complex128)
+            py = np.array([channels[ry].phasors[o] for o in orders], dtype=np.complex128)
+            out[plane] = ellipse_from_phasors(px, py)
+    return out
+
+
+# --------------------------------------------------------------------------- one recording
+
+
+@dataclass
+class PhasorCorrection:
+    """Baseline-subtracted or slow-roll-compensated phasors of every window.
+
+    Attributes
+    ----------
+    phasors
+        Role -> ``(n_windows, n_orders)`` corrected phasors (metres).
+    match
+        Baseline only: role -> order -> how each window was paired
+        (:class:`postproc.baseline.BaselineMatch`).
+    reference
+        Slow roll only: role -> order -> (the subtracted phasor, points averaged).
+    rate_note
+        Baseline only: the sample-rate mismatch warning ("" if the rates agree).
+    """
+
+    phasors: dict[str, np.ndarray]
+    match: dict[str, dict[float, BaselineMatch]] = field(default_factory=dict)
+    reference: dict[str, dict[float, tuple[complex, int]]] = field(default_factory=dict)
+    rate_note: str = ""
+
+    def pairs(self) -> int:
+        """Number of (window, probe, order) entries paired with the baseline or refused."""
+        return sum(len(m.method) for by in self.match.values() for m in by.values())
+
+
+@dataclass
+class ProcessResult:
+    """The result of processing one recording (tables, figures and comparisons read it)."""
+
+    source: str
+    recording_path: str
+    sample_rate_hz: float
+    duration_s: float
+    metadata: dict[str, Any]
+    device: str
+    rec_source: str
+    mode: str
+    options: ProcessOptions
+    roles: tuple[str, ...]
+    zeta_deg: dict[str, float]
+    windows: list[WindowAnalysis]
+    centerline: Centerline | None = None
+    coastdown: CoastdownFit | None = None
+    whirl: dict[str, list[WhirlEvent]] = field(default_factory=dict)
+    baseline: PhasorCorrection | None = None
+    slow_roll: PhasorCorrection | None = None
+    errors: list[str] = field(default_factory=list)
+    warnings: list[str] = field(default_factory=list)
+    outputs: list[str] = field(default_factory=list)
+    elapsed_s: float = math.nan
+    baseline_requested: bool = False
+    orbit_window: dict[str, Any] | None = None
+    """Samples of the fastest clean window after the first (for the orbit figure)."""
+
+    def count(self, status: str) -> int:
+        """Number of windows with ``status``."""
+        return sum(w.status == status for w in self.windows)
+
+    @property
+    def n_failed(self) -> int:
+        """Failed windows + failed channels in partial windows + refused baseline pairs + errors."""
+        ch = sum(c.failed for w in self.windows if w.status == "partial" for c in w.channels.values())
+        return self.count("failed") + ch + self.baseline_refused() + len(self.errors)
+
+    def baseline_refused(self) -> int:
+        """Baseline pairs refused (``no_baseline``) for windows and probes that did not fail anyway."""
+        if self.baseline is None:
+            return 0
+        n = 0
+        for role, by in self.baseline.match.items():
+            bad = np.array([bool(set(w.flags + w.channels[role].flags) & FAIL_FLAGS)
+                            for w in self.windows], dtype=bool)
+            for m in by.values():
+                n += int(np.count_nonzero((np.array(m.method) == "refused") & ~bad))
+        return n
+
+    @property
+    def ok(self) -> bool:
+        """True when nothing failed."""
+        return self.n_failed == 0
+
+    # ------------------------------------------------------------------ arrays over windows
+    @property
+    def speed_hz(self) -> np.ndarray:
+        """Speed of every window (NaN = no speed)."""
+        return np.array([w.speed_hz for w in self.windows], dtype=np.float64)
+
+    @property
+    def time_s(self) -> np.ndarray:
+        """Centre time of every window from the recording start."""
+        return np.array([w.time_s for w in self.windows], dtype=np.float64)
+
+    def phasors(self, role: str, order: float = 1.0) -> np.ndarray:
+        """Complex phasor of ``role`` and ``order`` in every window (metres)."""
+        return np.array([w.channels[role].phasors[order] for w in self.windows],
+                        dtype=np.complex128)
+
+    def major_m(self, plane: str, order: float = 1.0) -> np.ndarray:
+        """Ellipse major semi-axis of ``plane`` and ``order`` in every window (NaN if absent)."""
+        k = self.options.orders.index(order)
+        return np.array([w.ellipses[plane].major[k] if plane in w.ellipses else math.nan
+                         for w in self.windows], dtype=np.float64)
+
+    def subsync(self, role: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Sub-synchronous peak (Hz, m 0-pk, whirl ratio) of ``role`` in every window."""
+        rows = np.array([(w.channels[role].subsync_hz, w.channels[role].subsync_amp_m,
+                          w.channels[role].whirl_ratio) for w in self.windows], dtype=np.float64)
+        rows = rows.reshape(-1, 3)
+        return rows[:, 0], rows[:, 1], rows[:, 2]
+
+
+def flag_text(flags: list[str], message: str) -> str:
+    """``"flag1;flag2: message"`` as written in the tables' ``flag`` column ("" if no flag)."""
+    if not flags:
+        return ""
+    return ";".join(flags) + (f": {message}" if message else "")
+
+
+# --------------------------------------------------------------------------- statuses
+
+
+def finalise_status(windows: list[WindowAnalysis], mode: str) -> None:
+    """Set each window's status (see the module notes for skipped vs failed).
+
+    In a continuous recording a window that only lacks speed or revolutions is
+    ``skipped`` when it lies before the first or after the last rotating
+    window (the rotor was not turning yet / any more).  If no window rotates
+    at all, a window with a measured speed is ``failed`` (e.g. windows too
+    short for ``min_revs`` revolutions at a constant speed).
+    """
+    not_turning = {"no_speed", "stuck_tach", "too_few_revs"}
+    rotating = [i for i, w in enumerate(windows) if not set(w.flags) & not_turning
+                and math.isfinite(w.speed_hz)]
+    first = rotating[0] if rotating else len(windows)
+    last = rotating[-1] if rotating else -1
+    for i, w in enumerate(windows):
+        window_fail = [f for f in w.flags if f in FAIL_FLAGS]
+        if window_fail:
+            outside = (i < first or i > last) and (rotating or not math.isfinite(w.speed_hz))
+            if mode == "continuous" and set(window_fail) <= not_turning and outside:
+                w.status = "skipped"
+            else:
+                w.status = "failed"
+        elif any(c.failed for c in w.channels.values()):
+            w.status = "failed" if all(c.failed for c in w.channels.values()) else "partial"
+        elif w.flags or any(c.flags for c in w.channels.values()):
+            w.status = "warning"
+        else:
+            w.status = "ok"
+
+
+# --------------------------------------------------------------------------- summary
+
+
+def summary_dict(result: ProcessResult) -> dict[str, Any]:
+    """Machine-readable summary of what was processed and what failed."""
+    problems = []
+    for w in result.windows:
+        if w.status in ("failed", "partial"):
+            bad = {r: c.flags for r, c in w.channels.items() if c.failed}
+            problems.append({"snapshot": w.index, "time_s": w.time_s, "status": w.status,
+                             "flags": w.flags, "message": w.message,
+                             "channels": {r: [*f, w.channels[r].message] for r, f in bad.items()}})
+    fit = result.coastdown
+    return {
+        "source": result.source, "recording": result.recording_path, "mode": result.mode,
+        "sample_rate_hz": result.sample_rate_hz, "duration_s": result.duration_s,
+        "method": result.options.method, "orders": list(result.options.orders),
+        "probes": list(result.roles), "zeta_deg": result.zeta_deg,
+        "windows": len(result.windows),
+        "status_counts": {s: result.count(s) for s in STATUSES},
+        "baseline_pairs_refused": result.baseline_refused(),
+        "n_failed": result.n_failed, "ok": result.ok,
+        "errors": result.errors, "warnings": result.warnings, "problems": problems,
+        "coastdown": None if fit is None else {
+            "ok": fit.ok, "tau_s": fit.tau_s, "tau_std_s": fit.tau_std_s, "n0_rpm": fit.n0_hz * 60,
+            "t0_s": fit.t0_s, "t_end_s": fit.t_end_s, "message": fit.message},
+        "processing_s": result.elapsed_s,
+        "metadata": result.metadata,
+    }
+
+
+def format_summary(result: ProcessResult) -> str:
+    """Human-readable summary for the terminal."""
+    c = {s: result.count(s) for s in STATUSES}
+    lines = [
+        f"{result.source}: {len(result.windows)} window(s) ({result.mode}), "
+        + ", ".join(f"{v} {k}" for k, v in c.items() if v)
+        + f" in {result.elapsed_s:.2f} s"
+    ]
+    shown = 0
+    for w in result.windows:
+        if w.status in ("failed", "partial") and shown < 20:
+            chans = "; ".join(f"{r}: {','.join(ch.flags)} {ch.message}".strip()
+                              for r, ch in w.channels.items() if ch.failed)
+            why = flag_text([f for f in w.flags if f in FAIL_FLAGS], w.message) or chans
+            lines.append(f"  {w.status} window {w.index} at {w.time_s:.2f} s "
+                         f"({w.speed_rpm:.0f} rpm): {why}")
+            shown += 1
+    n_bad = c["failed"] + c["partial"]
+    if n_bad > shown:
+        lines.append(f"  ... and {n_bad - shown} more (see summary.json)")
+    if result.baseline_refused():
+        why = next(r for by in result.baseline.match.values() for m in by.values()
+                   for r, k in zip(m.reason, m.method, strict=True) if k == "refused")
+        lines.append(f"  baseline: {result.baseline_refused()} row(s) refused, "
+                     f"e.g. no_baseline: {why}")
+    lines += [f"  error: {e}" for e in result.errors]
+    lines += [f"  warning: {e}" for e in result.warnings]
+    fit = result.coastdown
+    if fit is not None and fit.ok:
+        lines.append(f"  coast-down: tau = {fit.tau_s:.3f} ± {fit.tau_std_s:.2g} s "
+                     f"({fit.t0_s:.1f}-{fit.t_end_s:.1f} s)")
+    elif fit is not None:
+        lines.append(f"  coast-down: no fit ({fit.message})")
+    for r, evs in result.whirl.items():
+        for e in evs:
+            on = " (already on at the start)" if e.open_start else ""
+            end = " (still on at the end)" if e.open_end else ""
+            lines.append(f"  sub-synchronous {r}: onset {e.onset_rpm:.0f} rpm{on}, "
+                         f"end {e.end_rpm:.0f} rpm{end}")
+    return "\n".join(lines)
+
+
+# --------------------------------------------------------------------------- on disk
+
+RESULT_SCHEMA = "postproc.result/1"
+"""``schema`` of ``result.json``."""
+
+
+def _c(p: complex) -> list[float]:
+    return [p.real, p.imag]
+
+
+def result_to_dict(result: ProcessResult) -> dict[str, Any]:
+    """The windows of ``result`` and what they refer to, as JSON-ready data (``result.json``).
+
+    Holds every per-window number (speeds, flags, statuses, phasors as
+    ``[re, im]`` metres, means, sub-synchronous peaks) and the options; the
+    tables and figures are drawn from the same numbers.
+    """
+    o = result.options
+    return {
+        "schema": RESULT_SCHEMA, "source": result.source, "recording": result.recording_path,
+        "sample_rate_hz": result.sample_rate_hz, "duration_s": result.duration_s,
+        "metadata": result.metadata, "device": result.device, "rec_source": result.rec_source,
+        "mode": result.mode, "roles": list(result.roles), "zeta_deg": result.zeta_deg,
+        "options": {"method": o.method, "orders": list(o.orders), "window_s": o.window_s,
+                    "min_revs": o.min_revs, "clip_v": o.clip_v,
+                    "subsync_threshold_um": o.subsync_threshold_um,
+                    "subsync_band": list(o.subsync_band)},
+        "windows": [{
+            "index": w.index, "start": w.start, "stop": w.stop, "label": w.label,
+            "time_s": w.time_s, "speed_hz": w.speed_hz, "speed_change_hz": w.speed_change_hz,
+            "speed_method": w.speed_method, "n_revs": w.n_revs, "flags": w.flags,
+            "message": w.message, "status": w.status,
+            "channels": {r: {"phasors": [_c(c.phasors[k]) for k in o.orders], "flags": c.flags,
+                             "message": c.message, "mean_m": c.mean_m,
+                             "subsync": [c.subsync_hz, c.subsync_amp_m, c.whirl_ratio]}
+                         for r, c in w.channels.items()},
+        } for w in result.windows],
+        "errors": result.errors, "warnings": result.warnings,
+    }
+
+
+def result_from_dict(data: Mapping[str, Any], where: str = "result.json") -> ProcessResult:
+    """A :class:`ProcessResult` back from :func:`result_to_dict` (windows and options).
+
+    The recording-level analyses (centerline, coast-down fit, whirl events,
+    baseline) are not stored here; their tables are.
+    """
+    if data.get("schema") != RESULT_SCHEMA:
+        raise ValueError(f"{where}: schema {data.get('schema')!r} is not {RESULT_SCHEMA!r} "
+                         "(re-run postproc process)")
+    o = data["options"]
+    opts = ProcessOptions(method=o["method"], orders=tuple(o["orders"]), window_s=o["window_s"],
+                          min_revs=o["min_revs"], clip_v=o["clip_v"],
+                          subsync_threshold_um=o["subsync_threshold_um"],
+                          subsync_band=tuple(o["subsync_band"]), figures=False)
+    windows = []
+    for d in data["windows"]:
+        chans = {r: ChannelAnalysis(r, {k: complex(*p) for k, p in zip(opts.orders, c["phasors"],
+                                                                         strict=True)},
+                                    list(c["flags"]), c["mean_m"], *c["subsync"],
+                                    message=c["message"])
+                 for r, c in d["channels"].items()}
+        windows.append(WindowAnalysis(
+            d["time_s"], d["speed_hz"], d["speed_change_hz"], d["speed_method"], d["n_revs"],
+            list(d["flags"]), d["message"], chans, orders=opts.orders,
+            ellipses=plane_ellipses(chans, opts.orders), index=d["index"], start=d["start"],
+            stop=d["stop"], label=d["label"], status=d["status"]))
+    return ProcessResult(
+        source=data["source"], recording_path=data["recording"],
+        sample_rate_hz=data["sample_rate_hz"], duration_s=data["duration_s"],
+        metadata=data["metadata"], device=data["device"], rec_source=data["rec_source"],
+        mode=data["mode"], options=opts, roles=tuple(data["roles"]),
+        zeta_deg=dict(data["zeta_deg"]), windows=windows, errors=list(data["errors"]),
+        warnings=list(data["warnings"]))

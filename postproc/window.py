@@ -1,0 +1,277 @@
+"""One window's analysis: the single per-window path of the batch and the live view.
+
+:func:`analyse_window` takes a block of samples as stored or acquired (one
+row per channel, volts from a DAQ or metres from the simulator/legacy
+import) with its channel map, and returns a
+:class:`~postproc.results.WindowAnalysis`:
+
+1. **Tach** (:func:`postproc.tach.estimate_speed`): speed, its change across
+   the window, sub-sample edges.  A legacy pulse train (units ``"1"``) uses
+   :meth:`~postproc.tach.TachSettings.for_pulse_train`.
+2. **Per probe**: clipping check on the raw volts (any sample with
+   ``|v| >= options.clip_v``, default :data:`postproc.model.CLIP_LEVEL_V`),
+   NaN check, the mean position over the whole revolutions between the first
+   and last tach edge (a fractional revolution biases the mean by up to
+   A/(π·revs) of the 1X amplitude A) -- the centerline point.
+3. **nX phasors** of every probe that passed those checks in one fit
+   (:func:`postproc.sync.sync_phasors_multi`, the default estimator;
+   ``method="thesis"``: :func:`postproc.sync.sync_response_multi`).
+4. **Spectra** (Hann, single precision, one call for all probes) and the
+   largest sub-synchronous peak of each (:func:`postproc.spectra.subsync_peaks`,
+   band clear of the 1X smeared by the speed change).
+5. **Ellipses** of every order per plane (:func:`postproc.orbit.ellipse`).
+
+``postproc process`` calls it for every window of a recording and the live
+view (:class:`rigdaq.live.LiveModel`) for the newest window of the ring
+buffer, so what the GUI shows during a coast-down is what the batch writes.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from postproc._kernels.block import to_metres, window_sums
+from postproc.model import PROBE_ROLES, ChannelInfo
+from postproc.results import (
+    NAN_PHASOR,
+    ChannelAnalysis,
+    ProcessOptions,
+    WindowAnalysis,
+    plane_ellipses,
+)
+from postproc.spectra import amplitude_spectrum, subsync_peaks
+from postproc.sync import sync_phasors_multi, sync_response_multi
+from postproc.tach import SpeedEstimate, TachSettings, estimate_speed
+
+__all__ = ["ChannelMap", "analyse_window", "channel_map", "speed_of"]
+
+
+class ChannelMap:
+    """Where the probes and the tach sit in a block, and how to convert them (cached per map).
+
+    Attributes
+    ----------
+    roles
+        Probe roles analysed, in :data:`postproc.model.PROBE_ROLES` order.
+    probe_rows, tach_row
+        Block rows of those probes and of the tach (``None``: no tach).
+    scale, offset
+        Per probe: metres = raw · scale + offset.
+    volts
+        Per probe: stored in volts (the clipping check applies).
+    tach_units
+        Stored units of the tach row.
+    """
+
+    def __init__(self, channels: Sequence[ChannelInfo], probes: Sequence[str] | None) -> None:
+        by_role: dict[str, int] = {}
+        for i, ch in enumerate(channels):   # the last channel of a role wins
+            if ch.role in PROBE_ROLES or ch.role == "tach":
+                by_role[ch.role] = i
+        self.roles = tuple(r for r in PROBE_ROLES if r in by_role
+                           and (probes is None or r in probes))
+        self.probe_rows = np.array([by_role[r] for r in self.roles], dtype=np.intp)
+        self.tach_row = by_role.get("tach")
+        chans = [channels[i] for i in self.probe_rows]
+        bad = [c.name for c in chans if c.raw_units not in ("V", "m")]
+        if bad:
+            raise ValueError(f"probe channel(s) {bad}: stored units must be 'V' or 'm' to "
+                             "convert to metres")
+        self.scale = np.array([1.0 / c.volts_per_m if c.raw_units == "V" else 1.0 for c in chans])
+        self.offset = np.array([c.dc_offset_m for c in chans])
+        self.volts = np.array([c.raw_units == "V" for c in chans], dtype=bool)
+        self.tach_units = channels[self.tach_row].raw_units if self.tach_row is not None else ""
+        self.contiguous = bool(self.probe_rows.size) and bool(
+            np.all(np.diff(self.probe_rows) == 1))
+
+
+_MAPS: dict[tuple[Any, ...], ChannelMap] = {}
+
+
+def channel_map(channels: Sequence[ChannelInfo], probes: Sequence[str] | None = None) -> ChannelMap:
+    """The :class:`ChannelMap` of ``channels`` (cached: a recording or a live source has one)."""
+    key = (tuple(channels), None if probes is None else tuple(probes))
+    hit = _MAPS.get(key)
+    if hit is None:
+        if len(_MAPS) > 16:
+            _MAPS.clear()
+        hit = _MAPS[key] = ChannelMap(channels, probes)
+    return hit
+
+
+def speed_of(tach: np.ndarray | None, tach_units: str, fs: float, settings: TachSettings
+             ) -> tuple[SpeedEstimate | None, list[str], str]:
+    """Speed of one window from its tach samples: (estimate or None, flags, message).
+
+    Flags: ``no_tach_channel``, ``no_speed``, ``stuck_tach`` (failures) and
+    ``missing_pulses`` (the edge cleaner bridged missing/extra pulses).
+    """
+    if tach is None:
+        return None, ["no_tach_channel"], "recording has no tach channel"
+    if tach_units == "1":
+        peak = float(np.nanmax(tach)) if np.isfinite(tach).any() else 0.0
+        settings = TachSettings.for_pulse_train(max(peak, 2.0))
+    est = estimate_speed(tach, fs, settings)
+    flags: list[str] = []
+    if not est.ok:
+        flags.append("stuck_tach" if est.edges.stuck else "no_speed")
+    if est.edges.n_missing or est.edges.n_extra:
+        flags.append("missing_pulses")
+    return est, flags, est.message
+
+
+def analyse_window(
+    block: np.ndarray,
+    channels: Sequence[ChannelInfo],
+    fs: float,
+    options: ProcessOptions,
+    *,
+    t0_s: float = 0.0,
+    n_gaps: int = 0,
+    speed: tuple[SpeedEstimate | None, list[str], str] | None = None,
+) -> WindowAnalysis:
+    """Analyse one window of samples (see the module notes).
+
+    Parameters
+    ----------
+    block
+        ``(len(channels), n)`` samples as stored (float32 or float64; volts or
+        metres per channel, see :class:`postproc.model.ChannelInfo`).
+    channels
+        The channel of each row.
+    fs
+        Sample rate, Hz.
+    options
+        Orders, method, probes, ``min_revs``, ``clip_v``, tach settings
+        (``None`` = defaults), sub-synchronous band.
+    t0_s
+        Time of the first sample from the recording start (for ``time_s``).
+    n_gaps
+        Recorded gaps inside the window (> 0: ``gap_in_window``, no phasors).
+    speed
+        The tach result if already computed (:func:`speed_of`; the batch's
+        ``--every-rpm`` thinning measures speed first).
+
+    Returns
+    -------
+    WindowAnalysis
+        With ``probes_m`` (the probes in metres, float32, rows in ``roles``
+        order), ``edges``, ``freq_hz`` and ``spectra`` attached.
+    """
+    if block.ndim != 2 or block.shape[0] != len(channels):
+        raise ValueError(f"block has shape {block.shape}, expected ({len(channels)}, n) "
+                         "(one row per channel)")
+    cmap = channel_map(channels, options.probes)
+    n = block.shape[1]
+    tach = options.tach if options.tach is not None else TachSettings()
+    if speed is None:
+        speed = speed_of(block[cmap.tach_row] if cmap.tach_row is not None else None,
+                         cmap.tach_units, fs, tach)
+    est, flags, message = speed
+    flags = list(flags)
+    sp = est.speed_hz if est is not None else math.nan
+    change = est.speed_change_hz if est is not None else math.nan
+    edges = est.edges if est is not None else None
+    n_revs = edges.n_revs if edges is not None else 0
+    if n_gaps:
+        flags.append("gap_in_window")
+        message = "; ".join(filter(None, [message, f"{n_gaps} recorded gap(s) inside"]))
+    can_sync = est is not None and est.ok and not n_gaps
+    if can_sync and n_revs < options.min_revs:
+        flags.append("too_few_revs")
+        message = "; ".join(filter(None, [message, f"{n_revs} revolution(s) < {options.min_revs}"]))
+        can_sync = False
+
+    roles = cmap.roles
+    k_roles = len(roles)
+    raw = block[cmap.probe_rows[0]:cmap.probe_rows[-1] + 1] if cmap.contiguous else block[cmap.probe_rows]
+    stack = np.empty((k_roles, n), dtype=np.float32)
+    if k_roles:
+        to_metres(raw, cmap.scale, cmap.offset, stack)
+    i0 = i1 = 0
+    if edges is not None and edges.n_edges >= 2:
+        i0 = int(math.ceil(edges.times_s[0] * fs))
+        i1 = int(math.ceil(edges.times_s[-1] * fs))
+    sums = np.empty((k_roles, 3))
+    window_sums(stack, i0, i1, sums)  # one pass: both means and the NaN count
+    hi = raw.max(axis=1).tolist() if k_roles else []
+    lo = raw.min(axis=1).tolist() if k_roles else []
+    nan_rows = np.zeros(k_roles, dtype=bool)
+    fit_rows: list[int] = []
+    clip = options.clip_v
+    chans: dict[str, ChannelAnalysis] = {}
+    for k, role in enumerate(roles):
+        cflags: list[str] = []
+        cmsg = ""
+        mean = float(sums[k, 0]) / n
+        if not math.isfinite(mean):
+            cflags.append("nan_samples")
+            cmsg = f"{int(sums[k, 2])} NaN sample(s)"
+            nan_rows[k] = True
+            mean = math.nan
+        elif i1 - i0 >= 2:
+            mean = float(sums[k, 1]) / (i1 - i0)
+        if cmap.volts[k] and (hi[k] >= clip or lo[k] <= -clip):
+            n_clip = int(np.count_nonzero(np.abs(raw[k]) >= clip))
+            cflags.append("clipped")
+            cmsg = "; ".join(filter(None, [cmsg, f"{n_clip} sample(s) at the ±{clip:g} V rail"]))
+            mean = math.nan  # a clipped signal's mean is not the rotor position
+        if can_sync and not cflags:
+            fit_rows.append(k)
+        chans[role] = ChannelAnalysis(role, dict.fromkeys(options.orders, NAN_PHASOR), cflags, mean,
+                                      message=cmsg, raw_min=lo[k], raw_max=hi[k])
+    if fit_rows:
+        _fit(stack, fit_rows, roles, chans, fs, edges, options)
+
+    freq = amp = None
+    if k_roles:
+        spec_in = stack
+        if nan_rows.any():
+            spec_in = stack.copy()
+            spec_in[nan_rows] = 0.0
+        freq, amp = amplitude_spectrum(spec_in, fs, window="hann", precision="single")
+        if nan_rows.any():
+            amp[nan_rows] = np.nan
+        peaks = subsync_peaks(freq, amp, sp, min_ratio=options.subsync_band[0],
+                              max_ratio=options.subsync_band[1], speed_change_hz=change)
+        for k, role in enumerate(roles):
+            if not nan_rows[k]:
+                c = chans[role]
+                c.subsync_hz, c.subsync_amp_m, c.whirl_ratio = peaks[k].tolist()
+    return WindowAnalysis(
+        time_s=t0_s + 0.5 * n / fs, speed_hz=sp, speed_change_hz=change,
+        speed_method=est.method if est is not None else "none", n_revs=n_revs, flags=flags,
+        message=message, channels=chans, orders=options.orders,
+        ellipses=plane_ellipses(chans, options.orders),
+        n_missing_pulses=int(edges.n_missing) if edges is not None else 0,
+        n_extra_pulses=int(edges.n_extra) if edges is not None else 0,
+        start=0, stop=n, edges=edges, probes_m=stack, freq_hz=freq, spectra=amp,
+    )
+
+
+def _fit(stack: np.ndarray, rows: list[int], roles: tuple[str, ...],
+         chans: dict[str, ChannelAnalysis], fs: float, edges: Any, options: ProcessOptions) -> None:
+    """nX phasors of the probes ``rows`` of ``stack`` into ``chans`` (one fit for all)."""
+    sel = stack if len(rows) == len(roles) else stack[rows]
+    if options.method == "default":
+        multi = sync_phasors_multi(sel, fs, edges, orders=options.orders)
+        for j, k in enumerate(rows):
+            c = chans[roles[k]]
+            if multi.ok[j]:
+                c.phasors = dict(zip(options.orders, multi.phasors[j].tolist(), strict=True))
+            else:
+                c.flags.append("sync_failed")
+                c.message = multi.row_messages[j] or multi.message
+        return
+    results = sync_response_multi(sel, fs, edges, orders=options.orders, method=options.method)
+    for k, res in zip(rows, results, strict=True):
+        c = chans[roles[k]]
+        if res.ok:
+            c.phasors = {o: res.phasors[o].complex for o in options.orders}
+        else:
+            c.flags.append("sync_failed")
+            c.message = res.message
