@@ -1,20 +1,27 @@
-"""Throughput and memory of the ``postproc process`` pipeline.
+"""Throughput and memory of ``postproc process``, timed end to end on the real driver.
 
-What is timed: :func:`postproc.pipeline.process_recording` plus the CSV tables
-(:func:`postproc.pipeline.write_outputs` with ``figures=False``) on a 60 s
-coast-down recorded continuously by the simulated rig: 5 channels (FH, FV,
-RH, RV, tach) at 100 kS/s, consecutive 0.2 s windows, default estimator, 1X
-and 2X, the ellipse, the centerline, the Hann spectra into ``spectra.h5``,
+What is timed, wall clock: :func:`postproc.batch.process_inputs` -- the
+``postproc process INPUT --out DIR --no-figures`` command as a function:
+open the recording, the driver (:func:`postproc.process.process_recording`,
+every window through :func:`postproc.window.analyse_window`), the CSV tables,
+``summary.json`` and ``result.json`` -- on a 60 s coast-down recorded
+continuously by the simulated rig: 5 channels (FH, FV, RH, RV, tach) at
+100 kS/s, consecutive 0.2 s windows, default estimator, 1X and 2X, the
+ellipses, the centerline, the Hann spectra into ``spectra.h5``,
 sub-synchronous peaks and the coast-down fit.  **Figures and report.html are
 not timed** (drawing ~20 figures takes tens of seconds and does not grow with
 the recording).  Everything runs in this one process on one core
 (``OMP_NUM_THREADS=1`` etc. are set before numpy is imported) and the
 process is pinned to one core (``--cpu``, ``os.sched_setaffinity``).
 
-The target (issue 3): processing at least 100× faster than real time, i.e.
-the 60 s recording in under 0.6 s.  The figure printed is the ratio
-recording duration / processing time, both from this run.  The first pass
-(which pays numba's compile/cache load) is reported separately and not used.
+The target: processing at least 100× faster than real time, i.e. the 60 s
+recording in under 0.6 s of wall time.  The figure printed is the ratio
+recording duration / wall time of the best pass, both from this run (the CPU
+time of the process is printed beside it: on a shared machine the wall time
+includes waiting for the core).  The first pass (which pays numba's
+compile/cache load) is reported separately and not used.  The breakdown by
+stage is a ``cProfile`` of one more pass of the same call, so it measures
+the production path, not a copy of its loop.
 
 Memory: the same pipeline on a 1× (60 s) and a 3× (180 s) recording, each in
 a fresh subprocess: peak RSS (``ru_maxrss``) and the tracemalloc peak of the
@@ -63,75 +70,56 @@ def make_recording(path: Path, duration_s: float) -> float:
 
 def run_once(path: Path, out: Path) -> tuple[float, float, int, float]:
     """(wall seconds, recording seconds, windows, CPU seconds) of one timed pass."""
-    from postproc.pipeline import ProcessOptions, process_recording, write_outputs
-    from postproc.recording import open_recording
+    import io
+
+    from postproc.batch import process_inputs
+    from postproc.results import ProcessOptions
 
     out.mkdir(parents=True, exist_ok=True)
     opts = ProcessOptions(figures=False, orders=(1.0, 2.0), method="default")
-    with open_recording(path) as rec:
-        c0 = time.process_time()
-        t0 = time.perf_counter()
-        res = process_recording(rec, out, opts)
-        write_outputs(res, out)
-        dt = time.perf_counter() - t0
-        cpu = time.process_time() - c0
-        return dt, rec.duration_s, len(res.windows), cpu
+    c0 = time.process_time()
+    t0 = time.perf_counter()
+    status, (res,) = process_inputs([path], out, opts, stream=io.StringIO(), progress_bar=False)
+    dt = time.perf_counter() - t0
+    cpu = time.process_time() - c0
+    if status != 0:
+        raise RuntimeError(f"postproc process failed on {path}: {res.errors}")
+    return dt, res.duration_s, len(res.windows), cpu
 
 
-def stage_breakdown(path: Path) -> dict[str, float]:
-    """CPU seconds of each stage over all windows, the stages called one by one.
+STAGES = {
+    "read (Recording.read_block)": ("recording.py", "read_block"),
+    "window analysis, total": ("window.py", "analyse_window"),
+    "  tach (estimate_speed)": ("tach.py", "estimate_speed"),
+    "  sync fit (sync_phasors_multi)": ("sync.py", "sync_phasors_multi"),
+    "  spectra (amplitude_spectrum)": ("spectra.py", "amplitude_spectrum"),
+    "  sub-sync peaks (subsync_peaks)": ("spectra.py", "subsync_peaks"),
+    "  ellipses (plane_ellipses)": ("results.py", "plane_ellipses"),
+    "cascade file (CascadeWriter.append)": ("spectra.py", "append"),
+    "tables (write_tables)": ("tables.py", "write_tables"),
+}
+"""Functions of the production path whose cumulative time the breakdown prints."""
 
-    The same calls as the pipeline: 1 s blocks read as float32 and the probes
-    converted to metres once per block, then per 0.2 s window the tach, the
-    mean/NaN pass, one synchronous fit of the four probes (1X+2X), the spectra
-    of the four probes and the sub-synchronous peaks; the remainder of the
-    pipeline's time is its own bookkeeping, the cascade file and the tables.
-    """
-    import numpy as np
 
-    from postproc._kernels.block import to_metres, window_sums
-    from postproc.recording import open_recording
-    from postproc.spectra import amplitude_spectrum, subsync_peaks
-    from postproc.sync import sync_phasors_multi
-    from postproc.tach import TachSettings, estimate_speed
+def stage_breakdown(path: Path, out: Path) -> tuple[float, dict[str, float]]:
+    """Profiled total and cumulative seconds of each stage of one real pass (cProfile)."""
+    import cProfile
+    import pstats
 
-    cpu = {"read (read_block + to_metres)": 0.0, "tach (estimate_speed)": 0.0,
-           "window copy + means/NaN": 0.0, "sync 1X+2X, 4 probes, one fit": 0.0,
-           "spectra x 4 probes": 0.0, "sub-sync peaks": 0.0}
-    keys = list(cpu)
-    n = int(round(0.2 * FS))
-    block = 5 * n
-    roles = ("FH", "FV", "RH", "RV")
-    with open_recording(path) as rec:
-        chans = [rec.channel(r) for r in roles]
-        names = [c.name for c in chans] + [rec.channel("tach").name]
-        scale = np.array([1.0 / c.volts_per_m for c in chans])
-        offset = np.array([c.dc_offset_m for c in chans])
-        sums = np.empty((4, 3))
-        for b0 in range(0, rec.n_samples - n + 1, block):
-            c = time.process_time()
-            b1 = min(b0 + block, rec.n_samples)
-            raw = rec.read_block(b0, b1, np.float32, names)
-            metres = np.empty((4, b1 - b0), dtype=np.float32)
-            to_metres(raw[:4], scale, offset, metres)
-            cpu[keys[0]] += time.process_time() - c
-            for s in range(0, b1 - b0 - n + 1, n):
-                c = time.process_time()
-                est = estimate_speed(raw[4, s:s + n], FS, TachSettings())
-                c1 = time.process_time()
-                x = np.ascontiguousarray(metres[:, s:s + n])   # as the pipeline does
-                window_sums(x, 0, n, sums)
-                c2 = time.process_time()
-                if est.ok and est.edges.n_revs >= 4:
-                    sync_phasors_multi(x, FS, est.edges, orders=(1.0, 2.0))
-                c3 = time.process_time()
-                f, a = amplitude_spectrum(x, FS, precision="single")
-                c4 = time.process_time()
-                subsync_peaks(f, a, est.speed_hz)
-                c5 = time.process_time()
-                for k, dt in zip(keys[1:], (c1 - c, c2 - c1, c3 - c2, c4 - c3, c5 - c4), strict=True):
-                    cpu[k] += dt
-    return cpu
+    prof = cProfile.Profile()
+    prof.enable()
+    run_once(path, out)
+    prof.disable()
+    st = pstats.Stats(prof)
+    cum: dict[str, float] = {}
+    total = 0.0
+    for (file, _line, func), (_cc, _nc, _tt, ct, _callers) in st.stats.items():
+        if func == "process_inputs" and file.endswith("batch.py"):
+            total = ct
+        for label, (f, fn) in STAGES.items():
+            if file.endswith(f) and func == fn:
+                cum[label] = cum.get(label, 0.0) + ct
+    return total, {k: cum.get(k, 0.0) for k in STAGES}
 
 
 def child(path: str, out: str) -> None:
@@ -179,18 +167,17 @@ def main() -> int:
           "spectra.h5, sub-sync peaks, coast-down fit, CSV tables; NOT timed: figures, report.html")
     print(f"first pass (numba cache load): {first:.3f} s")
     print("timed passes (wall / CPU): " + ", ".join(f"{p[0]:.3f} / {p[3]:.3f} s" for p in passes))
-    print(f"THROUGHPUT: recording duration / processing time = {dur / best:.1f}x real time (wall), "
-          f"{dur / best_cpu:.1f}x (CPU time of this process, i.e. one core; the machine is "
-          f"shared, so wall time includes waiting for the CPU). Best of {len(passes)}.")
-    stages = stage_breakdown(rec1)
-    print("CPU by stage (s for the whole recording; share of the best pass):")
+    print(f"THROUGHPUT: recording duration / processing time = {dur / best:.1f}x real time "
+          f"(wall clock, end to end), {dur / best_cpu:.1f}x by the CPU time of this process "
+          f"(one core; the machine is shared). Best of {len(passes)}.")
+    total, stages = stage_breakdown(rec1, work / "out_profile")
+    print(f"breakdown: cProfile of one more pass ({total:.3f} s under the profiler, which "
+          "slows small calls; shares of that total):")
     for k, v in stages.items():
-        print(f"  {k:32s} {v:6.3f} s  {100 * v / best_cpu:5.1f} %")
-    rest = best_cpu - sum(stages.values())
-    print(f"  {'pipeline bookkeeping + files':32s} {rest:6.3f} s  {100 * rest / best_cpu:5.1f} %")
-    ok = dur / best_cpu >= 100
-    print(f"target >= 100x real time (60 s in < 0.6 s): {'PASS' if ok else 'FAIL'} "
-          f"({best_cpu:.3f} s CPU for {dur:.0f} s)")
+        print(f"  {k:38s} {v:6.3f} s  {100 * v / total:5.1f} %")
+    ok = dur / best >= 100
+    print(f"target >= 100x real time (60 s in < 0.6 s wall): {'PASS' if ok else 'FAIL'} "
+          f"({best:.3f} s wall, {best_cpu:.3f} s CPU for {dur:.0f} s)")
 
     mem = {}
     for name, path in (("1x", rec1), ("3x", rec3)):

@@ -32,7 +32,6 @@ Outputs in DIR:
 
 from __future__ import annotations
 
-import csv
 import json
 import math
 import tempfile
@@ -47,11 +46,12 @@ import numpy as np
 from postproc.baseline import pair_by_speed
 from postproc.model import PLANES, PROBE_ROLES
 from postproc.phase import compensate_phase_deg, display_unwrap, phasor_phase_deg
-from postproc.plots import phase_limits
+from postproc.plots import cell_edges, phase_limits
 from postproc.process import process_recording
 from postproc.recording import FORMAT_NAME, open_recording
 from postproc.results import ProcessOptions, ProcessResult, result_from_dict
 from postproc.spectra import Cascade, read_cascade
+from postproc.tables import write_table
 
 __all__ = [
     "Source",
@@ -373,7 +373,7 @@ def plot_cascades(sets: Sequence[Source], role: str, path: str | Path, *,
         m = int(np.searchsorted(c.freq_hz, fmax, "right"))
         amp = c.amp[role][ok][order][:, :m].astype(np.float64) * 1e6
         amp = np.where(np.isfinite(amp), np.maximum(amp, norm.vmin), np.nan)
-        mesh = ax.pcolormesh(_edges(c.freq_hz[:m]), _edges(spd), amp, norm=norm,
+        mesh = ax.pcolormesh(cell_edges(c.freq_hz[:m]), cell_edges(spd), amp, norm=norm,
                              cmap="viridis", shading="flat", rasterized=True)
         line = np.linspace(0.0, smax * 1.02, 50)
         for n in _ORDER_LINES:
@@ -394,37 +394,15 @@ def plot_cascades(sets: Sequence[Source], role: str, path: str | Path, *,
     return path
 
 
-def _edges(c: np.ndarray) -> np.ndarray:
-    """Cell edges around sorted centres (half way between neighbours)."""
-    c = np.asarray(c, dtype=np.float64)
-    if c.size == 1:
-        return np.array([c[0] - 0.5, c[0] + 0.5])
-    mid = 0.5 * (c[1:] + c[:-1])
-    return np.concatenate([[2 * c[0] - mid[0]], mid, [2 * c[-1] - mid[-1]]])
-
-
 # --------------------------------------------------------------------------- command
 
 
 def write_csv(rows: Sequence[Mapping[str, Any]], path: str | Path) -> Path:
-    """Write rows (union of their keys, first-seen order) as CSV."""
+    """Write ``compare.csv`` (the union of the rows' keys, first-seen order) by the tables' writer."""
     keys: list[str] = []
     for row in rows:
         keys += [k for k in row if k not in keys]
-    path = Path(path)
-    with path.open("w", newline="", encoding="utf-8") as fh:
-        w = csv.DictWriter(fh, fieldnames=keys)
-        w.writeheader()
-        for row in rows:
-            w.writerow({k: _fmt(row.get(k, "")) for k in keys})
-    return path
-
-
-def _fmt(v: Any) -> Any:
-    if isinstance(v, float | np.floating):
-        v = float(v)
-        return "nan" if math.isnan(v) else f"{v:.6g}"
-    return v
+    return write_table(path, {k: [row.get(k, math.nan) for row in rows] for k in keys})
 
 
 def compare(measured: str | Path, simulated: str | Path, out: str | Path) -> list[Path]:

@@ -26,7 +26,7 @@ from matplotlib.figure import Figure
 from postproc.model import PLANES
 from postproc.orbit import filtered_orbit, raw_orbit
 from postproc.phase import compensate_phase_deg, display_unwrap, phasor_phase_deg
-from postproc.spectra import Cascade, read_cascade
+from postproc.spectra import Cascade, pool_bins, read_cascade
 
 if TYPE_CHECKING:  # pragma: no cover
     from postproc.results import ProcessResult
@@ -212,20 +212,19 @@ def _norm(values: np.ndarray) -> LogNorm:
 
 
 def _pool(freq: np.ndarray, amp: np.ndarray, max_bins: int = 900) -> tuple[np.ndarray, np.ndarray]:
-    """Max-pool spectra over groups of bins for display (a peak narrower than a pixel
-    must not vanish in the rendering); returns (bin edges, pooled amplitudes)."""
+    """Spectra max-pooled onto at most ``max_bins`` display bins (a peak narrower than a
+    pixel must not vanish in the rendering); returns (bin edges, pooled amplitudes)."""
     m = freq.size
     k = max(int(np.ceil(m / max_bins)), 1)
-    if k == 1:
-        return _edges(freq), amp
-    n = (m // k) * k
-    pooled = np.nanmax(amp[:, :n].reshape(amp.shape[0], -1, k), axis=2) if amp.size else amp
-    df = freq[1] - freq[0]
-    edges = np.concatenate((freq[:n:k], [freq[n - 1] + df])) - 0.5 * df
-    return edges, pooled
+    if k == 1 or not amp.size:
+        return cell_edges(freq), amp
+    df = float(freq[1] - freq[0])
+    n_bins = int(np.ceil((freq[-1] + 0.5 * df) / (k * df)))
+    return np.arange(n_bins + 1) * k * df, pool_bins(freq, amp, k * df, n_bins)
 
 
-def _edges(v: np.ndarray) -> np.ndarray:
+def cell_edges(v: np.ndarray) -> np.ndarray:
+    """Cell edges around sorted centres (half way between neighbours)."""
     if v.size == 1:
         return np.array([v[0] - 0.5, v[0] + 0.5])
     mid = 0.5 * (v[1:] + v[:-1])
@@ -244,7 +243,7 @@ def cascade_figure(cascade: Cascade, role: str, *, title: str = "") -> Figure:
     amp = cascade.amp[role][ok][order][:, :m].astype(np.float64) * 1e6
     if spd.size:
         f_edges, pooled = _pool(cascade.freq_hz[:m], amp)
-        mesh = ax.pcolormesh(f_edges, _edges(spd), pooled, norm=_norm(amp),
+        mesh = ax.pcolormesh(f_edges, cell_edges(spd), pooled, norm=_norm(amp),
                              cmap="viridis", shading="flat", rasterized=True)
         fig.colorbar(mesh, ax=ax, label="amplitude (µm, 0-pk)")
         line_s = np.linspace(0, spd.max() * 1.02, 50)
@@ -283,7 +282,7 @@ def waterfall_figure(cascade: Cascade, roles: Sequence[str], *, title: str = "")
         amp = cascade.amp[role][:, :m].astype(np.float64) * 1e6
         if t.size:
             f_edges, pooled = _pool(cascade.freq_hz[:m], amp)
-            mesh = ax.pcolormesh(f_edges, _edges(t), pooled, norm=norm,
+            mesh = ax.pcolormesh(f_edges, cell_edges(t), pooled, norm=norm,
                                  cmap="viridis", shading="flat", rasterized=True)
             for o in ORDER_LINES:
                 ax.plot(o * cascade.speed_hz, t, "--", color="white", lw=0.8, alpha=0.55)

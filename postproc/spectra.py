@@ -289,6 +289,44 @@ def subsync_peaks(
     return out
 
 
+def pool_bins(freq_hz: np.ndarray, amp: np.ndarray, bin_hz: float, n_bins: int) -> np.ndarray:
+    """Largest amplitude of each spectrum in the frequency bins ``[k·bin_hz, (k+1)·bin_hz)``.
+
+    The one cascade grid for display: spectra of any resolution (window
+    lengths differ between snapshots, the live view's window is its own) land
+    on bins of ``bin_hz`` from 0 Hz, and a peak narrower than a bin keeps its
+    height (max-pooling, not averaging).  NaN amplitudes are ignored; a bin
+    without any spectrum line reads 0.
+
+    Parameters
+    ----------
+    freq_hz
+        Bin frequencies of the spectra (increasing).
+    amp
+        One spectrum (1-D) or one per row (2-D).
+    bin_hz, n_bins
+        Width and number of the display bins.
+
+    Returns
+    -------
+    ndarray
+        ``(n_bins,)`` or ``(rows, n_bins)``.
+
+    Examples
+    --------
+    >>> pool_bins(np.array([0.0, 5.0, 10.0, 15.0]), np.array([1.0, 3.0, 2.0, 0.5]), 10.0, 2).tolist()
+    [3.0, 2.0]
+    """
+    a = np.atleast_2d(np.asarray(amp))
+    k = (np.asarray(freq_hz) // bin_hz).astype(np.int64)
+    ok = (k >= 0) & (k < n_bins)
+    out = np.zeros((a.shape[0], n_bins))
+    vals = np.where(np.isfinite(a[:, ok]), a[:, ok], 0.0)
+    for row in range(a.shape[0]):
+        np.maximum.at(out[row], k[ok], vals[row])
+    return out[0] if np.ndim(amp) == 1 else out
+
+
 def order_lines(speed_hz: np.ndarray, orders: Sequence[float]) -> dict[float, np.ndarray]:
     """Frequency of each order line at each speed, ``n·f_sync``."""
     s = np.asarray(speed_hz, dtype=np.float64)

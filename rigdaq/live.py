@@ -2,15 +2,19 @@
 
 A :class:`LiveModel` owns one worker thread.  Every ``period_s`` it takes the
 newest window of samples from the acquisition engine's ring buffer
-(``source.ring.latest(n)``), runs the ``postproc`` functions on it — speed
-(:func:`postproc.tach.estimate_speed`), the 1X/nX phasors
-(:func:`postproc.sync.sync_response`), spectra
-(:func:`postproc.spectra.amplitude_spectrum`), the 1X ellipse
-(:func:`postproc.orbit.ellipse`), one tach-triggered revolution and the
-sub-synchronous peak — and accumulates the coast-down history (Bode points,
-cascade rows, shaft centerline).  The result is published as an immutable
-:class:`LiveState`; the GUI *pulls* the latest one from a timer
-(:meth:`LiveModel.latest`), so no widget is ever touched from this thread.
+(``source.ring.latest(n)``) and analyses it with
+:func:`postproc.window.analyse_window` — the same per-window analysis as
+``postproc process``: speed, clip/NaN checks, whole-revolution means, the
+nX phasors of the production estimator, spectra, sub-synchronous peaks,
+ellipses.  What stays here is display: decimated traces, one tach-triggered
+revolution and the synchronous average of the orbit, probe levels, the pacing
+of the traces between DAQ blocks, and the coast-down history (Bode points,
+cascade rows on the display grid of :func:`postproc.spectra.pool_bins`, the
+shaft centerline normalised by :func:`postproc.centerline.centerline`, the
+phase drawn by :func:`postproc.phase.display_unwrap`).  The result is
+published as an immutable :class:`LiveState`; the GUI *pulls* the latest one
+from a timer (:meth:`LiveModel.latest`), so no widget is ever touched from
+this thread.
 
 Everything here is SI inside; the published state carries display units in
 its field names (``_um``, ``_krpm``, ``_deg``, ``_ms``) so the views only copy
@@ -32,15 +36,14 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from postproc.model import PROBE_ROLES, ChannelInfo
-from postproc.orbit import ellipse
-from postproc.phase import compensate_phase_deg
-from postproc.spectra import amplitude_spectrum, subsync_peak
-from postproc.sync import sync_response
-from postproc.tach import TachSettings, estimate_speed, pulse_train
+from postproc.centerline import centerline
+from postproc.model import PLANES, PROBE_ROLES, ChannelInfo
+from postproc.phase import compensate_phase_deg, display_unwrap, phasor_phase_deg
+from postproc.results import ProcessOptions, WindowAnalysis
+from postproc.spectra import amplitude_spectrum, pool_bins
+from postproc.tach import TachSettings, pulse_train
+from postproc.window import analyse_window
 
-#: Measurement planes and their (horizontal X, vertical Y) probe roles.
-PLANES: dict[str, tuple[str, str]] = {"Front": ("FH", "FV"), "Rear": ("RH", "RV")}
 #: Durations the sampled traces may span (s).
 TRACE_SPANS_S: tuple[float, ...] = (0.005, 0.01, 0.02, 0.05, 0.1, 0.2)
 #: Orders whose phasors are computed live (1X for Bode, nX for the table).
@@ -52,7 +55,6 @@ CASCADE_ORDERS: tuple[float, ...] = (0.5, 1.0, 2.0, 3.0)
 NEAR_SATURATION_V = 9.5
 #: Bottom of the cascade's dB colour scale (dB re 1 µm): 0.01 µm.
 CASCADE_FLOOR_DB = -40.0
-CLIPPED_V = 9.95
 
 
 class RingLike(Protocol):
@@ -136,6 +138,7 @@ class LiveHistory:
     t_s: np.ndarray = field(default_factory=_empty)
     speed_krpm: np.ndarray = field(default_factory=_empty)
     amp1x_um: dict[str, np.ndarray] = field(default_factory=dict)
+    #: compensated 1X phase for display (:func:`postproc.phase.display_unwrap`)
     phase1x_deg: dict[str, np.ndarray] = field(default_factory=dict)
     centre_um: dict[str, np.ndarray] = field(default_factory=dict)
     #: mean position shifted so the point at the highest speed is (0, 0) (spec §1)
@@ -185,7 +188,7 @@ class LiveState:
     #: role -> order -> (0-pk amplitude µm, measured phase deg, negative = lag)
     phasors: dict[str, dict[float, tuple[float, float]]]
     #: role -> 1X phase after the tach-orientation correction (deg, negative = lag),
-    #: in (−330°, 30°]
+    #: in (−360°, 0] as in the tables
     phase1x_comp_deg: dict[str, float]
     orbits: dict[str, PlaneOrbit]
     levels: dict[str, ProbeLevel]
@@ -301,17 +304,16 @@ class _History:
                 return v
 
             speed = self.speed[:n]
-            ref = int(np.argmax(speed)) if n else 0
+            # the batch's rules: reference = highest speed after the first point, and the
+            # phase drawn continuous along speed per run
+            cl = centerline(speed, {r: self.centre[r][:n] for r in roles})
             self.snapshot_cache = LiveHistory(
                 t_s=view(self.t),
                 speed_krpm=view(self.speed),
                 amp1x_um={r: view(self.amp[r]) for r in roles},
-                phase1x_deg={r: view(self.phase[r]) for r in roles},
+                phase1x_deg={r: _frozen(display_unwrap(self.phase[r][:n], speed)) for r in roles},
                 centre_um={r: view(self.centre[r]) for r in roles},
-                centerline_um={
-                    r: _frozen(self.centre[r][:n] - self.centre[r][ref]) if n else _EMPTY
-                    for r in roles
-                },
+                centerline_um={r: _frozen(cl.normalised_m[r]) for r in roles},
                 cascade_speed_krpm=self.cascade_speed,
                 cascade_freq_hz=self.cascade_freq,
                 cascade_amp_um={r: self.cascade[r] for r in roles},
@@ -327,15 +329,6 @@ class _History:
                 "centerline_um": _extent(*h.centerline_um.values()),
             })
         return self.snapshot_cache
-
-
-def _pool_max(freq: np.ndarray, amp: np.ndarray, bin_hz: float, n_bins: int) -> np.ndarray:
-    """Largest amplitude of ``amp`` in each frequency bin ``[k·bin_hz, (k+1)·bin_hz)``."""
-    k = (freq // bin_hz).astype(np.int64)
-    ok = (k >= 0) & (k < n_bins)
-    out = np.zeros(n_bins)
-    np.maximum.at(out, k[ok], amp[ok])
-    return out
 
 
 class LiveModel:
@@ -426,6 +419,7 @@ class LiveModel:
         self._thread: threading.Thread | None = None
         self._stop = threading.Event()
         self._reset = threading.Event()
+        self._opts: ProcessOptions | None = None
         self._history = self._new_history()
         self._last_bode_krpm = math.nan
         self._last_end = -1
@@ -619,8 +613,10 @@ class LiveModel:
                 x = ch.to_displacement_m(block[i, ::stride]) * 1e6
                 trace_um[ch.role] = _frozen(x - heavy.levels[ch.role].position_um)
                 if self.paced_spectra and ch.role in heavy.spectrum_um:
-                    _, a = amplitude_spectrum(ch.to_displacement_m(win[i]), fs)
-                    spectrum_um[ch.role] = _frozen(a[:keep] * 1e6)
+                    # as the analysis: float32 metres, single-precision Hann spectrum
+                    x = ch.to_displacement_m(win[i]).astype(np.float32)[None, :]
+                    _, a = amplitude_spectrum(x, fs, precision="single")
+                    spectrum_um[ch.role] = _frozen(a[0, :keep] * 1e6)
         if not spectrum_um:
             spectrum_um = heavy.spectrum_um
         tach_idx = next((i for i, ch in enumerate(channels) if ch.role == "tach"), None)
@@ -654,32 +650,40 @@ class LiveModel:
             orbits={**heavy.orbits, **orbits},
         )
 
+    def _options(self) -> ProcessOptions:
+        """The analysis options of the live window: the batch defaults, the live orders."""
+        if self._opts is None or self._opts.tach is not self._tach:
+            self._opts = ProcessOptions(orders=LIVE_ORDERS, tach=self._tach, figures=False)
+        return self._opts
+
+    def analyse(self, block: np.ndarray, fs: float, channels: Sequence[ChannelInfo]
+                ) -> WindowAnalysis:
+        """The analysis of one window, exactly as ``postproc process`` makes it."""
+        return analyse_window(block, channels, fs, self._options())
+
     def _compute(
         self, block: np.ndarray, fs: float, end: int, channels: Sequence[ChannelInfo]
     ) -> LiveState:
         tach = self._tach
         n = block.shape[1]
-        probes = {ch.role: i for i, ch in enumerate(channels) if ch.is_probe}
-        roles = tuple(r for r in PROBE_ROLES if r in probes)
+        wa = self.analyse(block, fs, channels)
+        roles = wa.roles
+        probes = {r: i for i, r in enumerate(roles)}
+        rows = {ch.role: i for i, ch in enumerate(channels) if ch.is_probe}
         tach_idx = next((i for i, ch in enumerate(channels) if ch.role == "tach"), None)
-        disp_m = {r: channels[probes[r]].to_displacement_m(block[probes[r]]) for r in roles}
-
-        # --- speed from the tach
+        # display traces in float64 from the raw samples (the analysis ran on float32
+        # metres; a −450 µm DC is worth 3e-5 µm of float32 rounding on a trace)
+        disp_m = {r: channels[rows[r]].to_displacement_m(block[rows[r]]) for r in roles}
         messages: list[str] = []
-        speed_hz, method, speed_msg, n_miss, n_extra = math.nan, "none", "no tach channel", 0, 0
-        edges_s = np.zeros(0)
+        speed_hz = wa.speed_hz
+        have_speed = math.isfinite(speed_hz) and speed_hz > 0
+        edges_s = wa.edges_s
         if tach_idx is not None:
             raw_tach = block[tach_idx]
             pulse = pulse_train(raw_tach, tach)
-            est = estimate_speed(raw_tach, fs, tach)
-            speed_hz, method, speed_msg = float(est.speed_hz), est.method, est.message
-            if est.edges is not None:
-                edges_s = np.asarray(est.edges.times_s, dtype=np.float64)
-                n_miss, n_extra = int(est.edges.n_missing), int(est.edges.n_extra)
         else:
             raw_tach = np.zeros(n)
             pulse = np.zeros(n)
-        have_speed = math.isfinite(speed_hz) and speed_hz > 0
 
         # --- sampled traces: at least ``trace_revs`` revolutions, on a 1-2-5 ms grid so
         # the time axis keeps still while the speed changes
@@ -689,8 +693,8 @@ class LiveModel:
         stride = max(1, int(math.ceil(n_disp / self.max_trace_points)))
         sl = slice(n - n_disp, n, stride)
         trace_t_ms = _frozen((np.arange(n - n_disp, n, stride) - n) / fs * 1e3)
-        # traces and orbits are shown about their mean (the average position has its
-        # own views: probe levels and the centerline)
+        # traces and orbits are shown about the window's mean (the average position has
+        # its own views: probe levels and the centerline)
         mean_m = {r: float(disp_m[r].mean()) for r in roles}
         trace_um = {r: _frozen((disp_m[r][sl] - mean_m[r]) * 1e6) for r in roles}
         trace_pulse = _frozen(pulse[sl])
@@ -699,58 +703,49 @@ class LiveModel:
         # --- levels (probe tab)
         levels: dict[str, ProbeLevel] = {}
         for r in roles:
-            ch = channels[probes[r]]
-            v = block[probes[r]]
-            vmin, vmax, vmean = float(v.min()), float(v.max()), float(v.mean())
-            peak = max(abs(vmin), abs(vmax))
+            ch = channels[rows[r]]
+            c = wa.channels[r]
+            vmean = float(block[rows[r]].mean(dtype=np.float64))
+            peak = max(abs(c.raw_min), abs(c.raw_max))
             gap = float(ch.gap_m(np.array([vmean]))[0]) * 1e3 if ch.raw_units == "V" else math.nan
             levels[r] = ProbeLevel(
                 role=r,
                 mean_v=vmean,
-                min_v=vmin,
-                max_v=vmax,
+                min_v=c.raw_min,
+                max_v=c.raw_max,
                 gap_mm=gap,
-                position_um=float(disp_m[r].mean()) * 1e6,
+                position_um=mean_m[r] * 1e6,
                 near_saturation=ch.raw_units == "V" and peak >= NEAR_SATURATION_V,
-                clipped=ch.raw_units == "V" and peak >= CLIPPED_V,
+                clipped="clipped" in c.flags,
             )
 
-        # --- spectra (mean removed)
-        freq_all: np.ndarray | None = None
-        spec_all: dict[str, np.ndarray] = {}
-        for r in roles:
-            x = disp_m[r]
-            f, a = amplitude_spectrum(x - x.mean(), fs)
-            freq_all = np.asarray(f)
-            spec_all[r] = np.asarray(a)
-        if freq_all is None:
-            freq_all = np.zeros(0)
+        # --- spectra (the analysis's Hann spectra)
+        freq_all = wa.freq_hz if wa.freq_hz is not None else np.zeros(0)
         keep = freq_all <= self.spectrum_max_hz
         freq_hz = _frozen(freq_all[keep])
-        spectrum_um = {r: _frozen(spec_all[r][keep] * 1e6) for r in roles}
+        spectrum_um = {r: _frozen(wa.spectra[k][keep] * 1e6) for r, k in probes.items()}
 
         # --- synchronous phasors
         phasors: dict[str, dict[float, tuple[float, float]]] = {}
         comp: dict[str, float] = {}
         cplx: dict[str, complex] = {}
-        if have_speed and edges_s.size >= 3:
-            for r in roles:
-                res = sync_response(disp_m[r], fs, edges_s, orders=LIVE_ORDERS)
-                if not res.ok:
-                    messages.append(f"{r}: {res.message}")
-                    continue
-                phasors[r] = {
-                    float(o): (float(p.amp) * 1e6, math.degrees(float(p.phase_rad)))
-                    for o, p in res.phasors.items()
-                }
-                p1 = res.phasors.get(1.0, res.phasors.get(1))
-                if p1 is not None:
-                    cplx[r] = complex(p1.complex)
-                    zeta = channels[probes[r]].sensor_angle_deg
-                    c = float(compensate_phase_deg(math.degrees(p1.phase_rad), zeta))
-                    # shown in (−330°, 30°] so a response in phase with the imbalance
-                    # (0°, slightly ahead or behind) does not jump to −360°
-                    comp[r] = c + 360.0 if c <= -330.0 else c
+        for r in roles:
+            c = wa.channels[r]
+            p1 = c.phasors.get(1.0, complex(math.nan, math.nan))
+            if not math.isfinite(p1.real):
+                if have_speed and c.message:
+                    messages.append(f"{r}: {c.message}")
+                continue
+            ph = np.array(list(c.phasors.values()), dtype=np.complex128)
+            deg = phasor_phase_deg(ph).tolist()
+            phasors[r] = {float(o): (abs(p) * 1e6, d)
+                          for (o, p), d in zip(c.phasors.items(), deg, strict=True)
+                          if math.isfinite(p.real)}
+            cplx[r] = p1
+            zeta = channels[rows[r]].sensor_angle_deg
+            comp[r] = float(compensate_phase_deg(phasor_phase_deg(p1), zeta))
+        if have_speed and not phasors and wa.message:
+            messages.append(wa.message)
 
         # --- triggered traces (two revolutions from a tach edge) and one revolution
         trig_t_ms, trig_pulse = _EMPTY, _EMPTY
@@ -767,6 +762,7 @@ class LiveModel:
             trig_pulse = _frozen(pulse[idx])
             j0, j1 = int(math.ceil(e1 * fs)), min(int(math.floor(e2 * fs)) + 1, n)
             rev = (e1, e2, j0, j1)
+        k1 = wa.orders.index(1.0)
         for plane, (rx, ry) in PLANES.items():
             if rx not in disp_m or ry not in disp_m:
                 continue
@@ -793,27 +789,22 @@ class LiveModel:
                     keyphasor_um=(float(ax_um[0]), float(ay_um[0])),
                     arrows=_arrows(ax_um, ay_um),
                 )
-            if rx in phasors and ry in phasors and 1.0 in phasors[rx] and 1.0 in phasors[ry]:
-                ax, px = phasors[rx][1.0]
-                ay, py = phasors[ry][1.0]
-                el = ellipse(ax, math.radians(px), ay, math.radians(py))
-                kwargs.update(
-                    major_um=float(el.major), minor_um=float(el.minor), forward=bool(el.forward)
-                )
+            el = wa.ellipses.get(plane)
+            if el is not None and math.isfinite(el.major[k1]):
+                kwargs.update(major_um=float(el.major[k1]) * 1e6,
+                              minor_um=float(el.minor[k1]) * 1e6,
+                              forward=bool(el.precession[k1] > 0))
             orbits[plane] = PlaneOrbit(plane=plane, **kwargs)
 
-        # --- sub-synchronous peak (largest over the probes)
+        # --- sub-synchronous peak: the largest over the probes
         subsync: SubsyncPeak | None = None
-        if have_speed and freq_all.size:
-            for r in roles:
-                pk_hz, pk_amp, ratio = subsync_peak(freq_all, spec_all[r], speed_hz)
-                if math.isfinite(pk_amp) and (subsync is None or pk_amp * 1e6 > subsync.amp_um):
-                    subsync = SubsyncPeak(r, float(pk_hz), float(pk_amp) * 1e6, float(ratio))
+        for r in roles:
+            c = wa.channels[r]
+            if math.isfinite(c.subsync_amp_m) and (subsync is None
+                                                   or c.subsync_amp_m * 1e6 > subsync.amp_um):
+                subsync = SubsyncPeak(r, c.subsync_hz, c.subsync_amp_m * 1e6, c.whirl_ratio)
 
-        # --- history; the average position is taken over whole revolutions
-        rev_span = slice(0, n)
-        if edges_s.size >= 2:
-            rev_span = slice(int(math.ceil(edges_s[0] * fs)), int(math.ceil(edges_s[-1] * fs)))
+        # --- history: Bode point, centerline point (the whole-revolution mean), cascade row
         t_now = end / fs
         hist = self._history
         if have_speed:
@@ -824,18 +815,13 @@ class LiveModel:
                     krpm,
                     {r: abs(c) * 1e6 for r, c in cplx.items()},
                     comp,
-                    {r: float(disp_m[r][rev_span].mean()) * 1e6 for r in roles},
+                    {r: wa.channels[r].mean_m * 1e6 for r in roles},
                 )
                 self._last_bode_krpm = krpm
-            if int(krpm // hist.step) != hist.last_bin:
-                nb = hist.cascade_freq.size
-                hist.add_cascade_row(
-                    krpm,
-                    {
-                        r: _pool_max(freq_all, spec_all[r] * 1e6, self.cascade_bin_hz, nb)
-                        for r in roles
-                    },
-                )
+            if int(krpm // hist.step) != hist.last_bin and wa.spectra is not None:
+                pooled = pool_bins(freq_all, wa.spectra, self.cascade_bin_hz,
+                                   hist.cascade_freq.size) * 1e6
+                hist.add_cascade_row(krpm, {r: pooled[k] for r, k in probes.items()})
 
         return LiveState(
             seq=0,
@@ -843,10 +829,10 @@ class LiveModel:
             sample_rate_hz=fs,
             window_s=n / fs,
             speed_hz=speed_hz if have_speed else math.nan,
-            speed_method=method,
-            speed_message=speed_msg,
-            n_missing_pulses=n_miss,
-            n_extra_pulses=n_extra,
+            speed_method=wa.speed_method,
+            speed_message=wa.message if tach_idx is not None else "no tach channel",
+            n_missing_pulses=wa.n_missing_pulses,
+            n_extra_pulses=wa.n_extra_pulses,
             roles=roles,
             trace_t_ms=trace_t_ms,
             trace_um=trace_um,

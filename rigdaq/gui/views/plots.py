@@ -12,7 +12,7 @@ import numpy as np
 import pyqtgraph as pg
 from PySide6 import QtCore, QtWidgets
 
-from postproc.model import PROBE_ROLES
+from postproc.model import PLANES, PROBE_ROLES
 from rigdaq.gui.style import (
     PLANE_COLOURS,
     ROLE_COLOURS,
@@ -22,7 +22,7 @@ from rigdaq.gui.style import (
     pen,
     setup_plot,
 )
-from rigdaq.live import CASCADE_FLOOR_DB, CASCADE_ORDERS, PLANES, LiveState
+from rigdaq.live import CASCADE_FLOOR_DB, CASCADE_ORDERS, LiveState
 
 _EMPTY = np.zeros(0)
 

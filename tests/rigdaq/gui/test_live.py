@@ -208,9 +208,10 @@ def test_paced_traces___0p1s_blocks_polled_every_40ms___traces_scroll_between_bl
                 # and the spectra are those of the 0.2 s window ending at the cursor
                 win = src.ring.read(st.trace_end_index - 20_000, 20_000)
                 _, a = amplitude_spectrum(ch.to_displacement_m(win[1]), 100_000.0)
-                # (atol: rounding of the −450 µm DC removed before the FFT, ~1e-7 µm)
+                # the live spectra are the analysis's single-precision ones: float32
+                # rounding of the −450 µm DC (2^-24 · 450 µm ≈ 3e-5 µm) sets the floor
                 np.testing.assert_allclose(
-                    st.spectrum_um["FV"], a[: st.freq_hz.size] * 1e6, rtol=1e-9, atol=1e-6
+                    st.spectrum_um["FV"], a[: st.freq_hz.size] * 1e6, rtol=1e-5, atol=1e-4
                 )
             now[0] += 0.02
     ends = np.array(ends)
@@ -249,3 +250,66 @@ def test_worker_thread___computation_fails___error_kept_and_thread_survives(make
         assert model.latest() is not None
     finally:
         model.stop()
+
+
+def test_live_and_batch___same_recorded_block___identical_phasors_ellipses_subsync_centerline(
+        tmp_path):
+    # the promise of one analysis path: a window of a recorded coast-down (with whirl)
+    # analysed by `postproc process` and by the live view gives the same numbers, bit
+    # for bit -- both call postproc.window.analyse_window on the same float32 samples
+    from dataclasses import replace
+
+    from hardware_mock import SCENARIOS, SimulatedRig
+    from postproc.phase import phasor_phase_deg
+    from postproc.process import process_recording
+    from postproc.recording import RecordingWriter, open_recording
+    from postproc.results import ProcessOptions
+    from rigdaq.live import LIVE_ORDERS
+    from rigdaq.ringbuffer import RingBuffer
+
+    fs = 100_000.0
+    rig = SimulatedRig(replace(SCENARIOS["coastdown_short"], spinup_s=5.0, duration_s=9.0),
+                       sample_rate_hz=fs, seed=3)
+    with RecordingWriter(tmp_path / "r.h5", rig.channels, fs, source="mock") as w:
+        for _, block in rig.stream(50_000):
+            w.append(block)
+    n = 20_000
+    with open_recording(tmp_path / "r.h5") as rec:
+        batch = process_recording(rec, None, ProcessOptions(orders=LIVE_ORDERS, figures=False,
+                                                            windows="continuous"))
+        chans = rec.channels
+        picks = [k for k, w in enumerate(batch.windows) if w.status in ("ok", "warning")][::7]
+        assert len(picks) >= 4
+        whirl_seen = False
+        for k in picks:
+            bw = batch.windows[k]
+
+            class Source:
+                channels = chans
+                sample_rate_hz = fs
+                ring = RingBuffer(len(chans), 2 * n)
+
+            Source.ring.write(rec.read_block(bw.start - n if bw.start >= n else 0, bw.stop))
+            st = LiveModel(Source, batch.options.tach or TachSettings()).compute_once()
+            assert st.speed_hz == bw.speed_hz
+            for r in batch.roles:
+                p = np.array([bw.channels[r].phasors[o] for o in LIVE_ORDERS])
+                amp, deg = [abs(x) * 1e6 for x in p], phasor_phase_deg(p).tolist()
+                for j, o in enumerate(LIVE_ORDERS):
+                    if math.isfinite(amp[j]):
+                        assert st.phasors[r][o] == (amp[j], deg[j]), (k, r, o)
+                # the centerline point: the whole-revolution mean of the window
+                assert st.history.centre_um[r][-1] == bw.channels[r].mean_m * 1e6
+            for plane in ("Front", "Rear"):
+                assert st.orbits[plane].major_um == bw.ellipses[plane].major[0] * 1e6
+                assert st.orbits[plane].minor_um == bw.ellipses[plane].minor[0] * 1e6
+            finite = [c for c in bw.channels.values() if math.isfinite(c.subsync_amp_m)]
+            if not finite:
+                assert st.subsync is None
+                continue
+            best = max(finite, key=lambda c: c.subsync_amp_m)
+            assert st.subsync.role == best.role
+            assert (st.subsync.peak_hz, st.subsync.amp_um, st.subsync.whirl_ratio) == (
+                best.subsync_hz, best.subsync_amp_m * 1e6, best.whirl_ratio)
+            whirl_seen |= best.subsync_amp_m > 1e-6
+        assert whirl_seen, "no window with whirl above 1 µm: the sub-synchronous check is empty"
