@@ -12,6 +12,12 @@ Usage::
 Exit codes of ``fit``: 0 accepted, 1 rejected (not linear enough), 2 bad input
 (unreadable CSV, refused point, bad options).  ``gain``: 0 found, 1 no
 accepted calibration, 2 bad record file.
+
+This module is where the wizard (:mod:`calibration.gui`) is composed with its
+collaborators: the simulated probe stage of ``hardware_mock``
+(:func:`simulated_setup`) or the NI card through ``rigdaq``
+(:func:`daq_setup`), and ``rigdaq``'s settings as the gain sink.  Those
+packages and Qt are imported only when the wizard is opened.
 """
 
 from __future__ import annotations
@@ -21,6 +27,8 @@ import json
 import math
 import sys
 from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
 
 from calibration.fit import CalibrationResult, calibrate
 from calibration.points import DEFAULT_SHIM_MM, CalibrationInputError, read_points_csv
@@ -150,6 +158,66 @@ def _gain(args: argparse.Namespace) -> int:
     return 0
 
 
+def simulated_setup(seed: int = 0, **stage_kw: Any) -> dict[str, Any]:
+    """Collaborators of the wizard on the simulated probe stage.
+
+    Returns ``source`` (the stage), ``on_shim`` and ``on_reading`` (hooks that
+    move it), ``multimeter`` (the simulated multimeter: the wizard's ``meter``)
+    and ``stage``.  ``stage_kw`` go to :class:`hardware_mock.probe_stage.ProbeStage`.
+    """
+    from hardware_mock.probe_stage import ProbeStage
+
+    stage = ProbeStage(seed=seed, **stage_kw)
+    return {
+        "source": stage,
+        "on_shim": stage.set_shim,
+        "on_reading": stage.move_to,
+        "multimeter": stage.multimeter_v,
+        "stage": stage,
+    }
+
+
+def daq_setup() -> dict[str, Any]:
+    """Wizard keyword arguments for the DAQ method on the rig (empty without an NI device).
+
+    The voltages come from the NI card through ``rigdaq``'s backend
+    (:class:`rigdaq.probe_calibration.BackendVoltageSource`) with the
+    acquisition settings' channel names; ``close`` releases the card.
+    """
+    from rigdaq.backends import ni_device_available, open_backend
+    from rigdaq.probe_calibration import BackendVoltageSource
+    from rigdaq.settings import AppSettings, SettingsError
+
+    try:
+        settings = AppSettings.load()
+    except SettingsError as exc:
+        print(f"rigcal: DAQ method off, multimeter only: {exc}", file=sys.stderr)
+        return {}
+    ok, why = ni_device_available(settings.daq.device)
+    if not ok:
+        print(f"rigcal: DAQ method off, multimeter only ({why})", file=sys.stderr)
+        return {}
+    names = [c.name for c in settings.channels if c.role != "tach"]
+    source = BackendVoltageSource(open_backend("nidaqmx", settings), names[0])
+    return {"source": source, "on_channel": source.select_channel, "channels": names,
+            "close": source.close}
+
+
+def _wizard(*, simulated: bool, folder: str | Path | None, seed: int = 0) -> int:
+    """Compose and run the wizard: store, voltage source, hooks, the settings gain sink."""
+    from calibration.gui import run_wizard
+    from rigdaq.settings import push_gain_to_settings
+
+    kw: dict[str, Any] = {"pusher": push_gain_to_settings}
+    if simulated:
+        sim = simulated_setup(seed=seed)
+        kw.update(source=sim["source"], on_shim=sim["on_shim"], on_reading=sim["on_reading"],
+                  meter=sim["multimeter"])
+    else:
+        kw.update(daq_setup())
+    return run_wizard(CalibrationStore(folder), **kw)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``rigcal`` console script."""
     args = _parser().parse_args(argv)
@@ -161,9 +229,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         except NoCalibrationError as exc:  # pragma: no cover - latest_accepted returns None
             print(f"rigcal gain: {exc}", file=sys.stderr)
             return EXIT_REJECTED
-    from calibration.wizard import run_wizard  # Qt only when the wizard is wanted
-
-    return run_wizard(simulated=getattr(args, "simulated", False), folder=getattr(args, "dir", None))
+    return _wizard(simulated=getattr(args, "simulated", False), folder=getattr(args, "dir", None))
 
 
 if __name__ == "__main__":

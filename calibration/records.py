@@ -19,8 +19,13 @@ The acquisition program's gains
 >>> rec.gain_v_per_m, rec.id                                        # doctest: +SKIP
 (10812.3, 'FH-0421-20261212T163500Z')
 
-or :func:`probe_gain_v_per_m` / :func:`apply_calibration` which fill
-``ChannelInfo.probe_gain_v_per_m`` and ``ChannelInfo.calibration_id``.
+Applying a record
+-----------------
+:func:`channel_gain` is the one rule for what a record sets on a channel
+(only an accepted record, with a finite positive gain; the gain in V/m, the
+record id as calibration id, the record's probe id).  Every consumer goes
+through it: :func:`apply_calibration` (a recording's ``ChannelInfo``),
+:func:`probe_gain_v_per_m`, and the acquisition program's settings.
 """
 
 from __future__ import annotations
@@ -30,10 +35,10 @@ import math
 import os
 import re
 from collections.abc import Iterator
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from datetime import UTC, datetime
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 from calibration.fit import CalibrationResult, Comparison
 from calibration.points import CalPoint
@@ -46,8 +51,11 @@ __all__ = [
     "CalibrationFormatError",
     "CalibrationRecord",
     "CalibrationStore",
+    "ChannelGain",
     "NoCalibrationError",
+    "RecordLookup",
     "apply_calibration",
+    "channel_gain",
     "default_folder",
     "probe_gain_v_per_m",
 ]
@@ -363,9 +371,55 @@ class CalibrationStore:
 
 
 def _with_id(record: CalibrationRecord, rec_id: str) -> CalibrationRecord:
-    from dataclasses import replace
-
     return replace(record, id=rec_id)
+
+
+class RecordLookup(Protocol):
+    """What a consumer of calibrations needs from a store (:class:`CalibrationStore` has it)."""
+
+    def latest_accepted(self, probe_id: str) -> CalibrationRecord | None:
+        """The newest accepted record of the probe, or ``None``."""
+        ...
+
+
+@dataclass(frozen=True)
+class ChannelGain:
+    """What an accepted calibration record sets on the channel its probe is used on."""
+
+    probe_id: str
+    gain_v_per_m: float
+    calibration_id: str
+
+
+def channel_gain(record: CalibrationRecord) -> ChannelGain:
+    """The gain, record id and probe id that ``record`` puts on a channel.
+
+    Raises
+    ------
+    TypeError
+        If ``record`` is not a :class:`CalibrationRecord`.
+    ValueError
+        If the record was rejected (its gain must never be used) or its gain
+        is not a finite positive number.
+    """
+    if not isinstance(record, CalibrationRecord):
+        raise TypeError(f"expected a CalibrationRecord, got {type(record).__name__}")
+    if not record.accepted:
+        raise ValueError(f"record {record.id} was rejected; its gain must not be used")
+    gain = record.gain_v_per_m
+    if not (math.isfinite(gain) and gain > 0):
+        raise ValueError(f"record {record.id} has unusable gain {gain:g} V/m")
+    return ChannelGain(probe_id=record.probe_id, gain_v_per_m=gain, calibration_id=record.id)
+
+
+def _latest_gain(probe_id: str, folder: str | Path | None) -> ChannelGain:
+    store = CalibrationStore(folder)
+    rec = store.latest_accepted(probe_id)
+    if rec is None:
+        raise NoCalibrationError(
+            f"probe {probe_id!r} has no accepted calibration in {store.folder}"
+        )
+    return channel_gain(rec)
 
 
 def probe_gain_v_per_m(probe_id: str, folder: str | Path | None = None) -> tuple[float, str]:
@@ -376,17 +430,12 @@ def probe_gain_v_per_m(probe_id: str, folder: str | Path | None = None) -> tuple
     NoCalibrationError
         If the folder holds no accepted calibration of ``probe_id``.
     """
-    store = CalibrationStore(folder)
-    rec = store.latest_accepted(probe_id)
-    if rec is None:
-        raise NoCalibrationError(
-            f"probe {probe_id!r} has no accepted calibration in {store.folder}"
-        )
-    return rec.gain_v_per_m, rec.id
+    g = _latest_gain(probe_id, folder)
+    return g.gain_v_per_m, g.calibration_id
 
 
 def apply_calibration(channel: ChannelInfo, probe_id: str,
                       folder: str | Path | None = None) -> ChannelInfo:
     """``channel`` with ``probe_gain_v_per_m`` and ``calibration_id`` from the probe's record."""
-    gain, rec_id = probe_gain_v_per_m(probe_id, folder)
-    return channel.with_(probe_gain_v_per_m=gain, calibration_id=rec_id)
+    g = _latest_gain(probe_id, folder)
+    return channel.with_(probe_gain_v_per_m=g.gain_v_per_m, calibration_id=g.calibration_id)

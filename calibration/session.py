@@ -3,9 +3,16 @@
 The wizard's pages edit a :class:`CalibrationSession` and redraw from it; the
 session validates every reading as it comes (the same rules as the CSV path,
 so a refused point gets the same message) and produces the result and the
-record.  The voltage source is anything with ``measure(n_samples) -> (mean_v,
-std_v, n)`` (:class:`VoltageSource`): the DAQ through an adapter, or the
-simulated probe stage; the session does not know which.
+record.
+
+The wizard's collaborators are defined here as protocols, so the calibration
+core names what it needs without importing who provides it:
+
+* :class:`VoltageSource` — ``measure(n_samples) -> (mean_v, std_v, n)``: the
+  DAQ through an adapter of the acquisition program, or the simulated probe
+  stage; the session does not know which;
+* :class:`GainSink` — ``(record, channel) -> message``: puts an accepted
+  record's gain into the acquisition program's settings.
 """
 
 from __future__ import annotations
@@ -23,7 +30,7 @@ from calibration.points import (
 )
 from calibration.records import CalibrationRecord, CalibrationStore
 
-__all__ = ["CalibrationSession", "Reading", "VoltageSource"]
+__all__ = ["CalibrationSession", "GainSink", "Reading", "VoltageSource"]
 
 
 @runtime_checkable
@@ -36,6 +43,16 @@ class VoltageSource(Protocol):
 
     def describe(self) -> str:
         """One line naming the source for the operator."""
+        ...
+
+
+class GainSink(Protocol):
+    """Where an accepted calibration's gain goes (the acquisition settings)."""
+
+    def __call__(self, record: CalibrationRecord, channel: str) -> str:
+        """Apply ``record`` to ``channel`` (by :func:`calibration.records.channel_gain`);
+        return one sentence for the operator.  Raises ``ValueError`` for a
+        rejected record."""
         ...
 
 

@@ -45,7 +45,8 @@ from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
-from postproc.model import RIG_ZETA_DEG, ChannelInfo, RigMetadata
+from calibration.records import CalibrationRecord, ChannelGain, RecordLookup, channel_gain
+from postproc.model import ChannelInfo, RigMetadata, rig_channels
 from postproc.tach import TachSettings
 
 __all__ = [
@@ -63,6 +64,7 @@ __all__ = [
     "default_config_path",
     "pci4472_coerced_rate",
     "probe_gains_from_calibration",
+    "push_gain_to_settings",
 ]
 
 AI_LINES: tuple[str, ...] = tuple(f"ai{i}" for i in range(8))
@@ -188,22 +190,39 @@ class ChannelSettings:
             sensor_angle_deg=float(self.sensor_angle_deg),
         )
 
+    @classmethod
+    def from_channel_info(cls, info: ChannelInfo) -> ChannelSettings:
+        """Editable settings of a channel description (the line is the part after ``/``)."""
+        return cls(
+            line=info.physical_channel.rsplit("/", 1)[-1],
+            name=info.name,
+            role=info.role,
+            amp_gain=info.amp_gain,
+            inverted=info.inverted,
+            probe_gain_v_per_m=info.probe_gain_v_per_m,
+            dc_offset_m=info.dc_offset_m,
+            calibration_id=info.calibration_id,
+            sensor_angle_deg=info.sensor_angle_deg,
+        )
+
+    def use_calibration(self, record: CalibrationRecord) -> ChannelGain:
+        """Take probe id, gain and calibration id from an accepted record.
+
+        The rule is :func:`calibration.records.channel_gain` (raises
+        ``ValueError`` for a rejected record or an unusable gain, leaving the
+        channel unchanged).
+        """
+        g = channel_gain(record)
+        self.probe_id = g.probe_id
+        self.probe_gain_v_per_m = g.gain_v_per_m
+        self.calibration_id = g.calibration_id
+        return g
+
 
 def _default_channels() -> list[ChannelSettings]:
-    """The rig's map (rig-and-daq.md §2): FH FV RH RV TACH, then spares AI5–AI7."""
-    chans = [
-        ChannelSettings(
-            line=f"ai{i}",
-            name=role,
-            role=role,
-            inverted=role.endswith("H"),
-            sensor_angle_deg=RIG_ZETA_DEG[role],
-        )
-        for i, role in enumerate(("FH", "FV", "RH", "RV"))
-    ]
-    chans.append(ChannelSettings(line="ai4", name="TACH", role="tach"))
-    chans += [ChannelSettings(line=f"ai{i}", name=f"AI{i}", role="spare") for i in (5, 6, 7)]
-    return chans
+    """The rig's channel map (:func:`postproc.model.rig_channels`): FH FV RH RV TACH on
+    ai0–ai4, then the spares AI5–AI7."""
+    return [ChannelSettings.from_channel_info(c) for c in rig_channels(spare=3)]
 
 
 @dataclass
@@ -508,19 +527,17 @@ class AppSettings:
 
 
 def probe_gains_from_calibration(
-    settings: AppSettings, store: Any, *, roles: Sequence[str] = ("FH", "FV", "RH", "RV")
+    settings: AppSettings, store: RecordLookup, *, roles: Sequence[str] = ("FH", "FV", "RH", "RV")
 ) -> list[tuple[str, str]]:
     """Set probe gains from the newest accepted calibration record of each probe.
 
     Parameters
     ----------
     settings
-        Edited in place: ``probe_gain_v_per_m`` and ``calibration_id`` of each
+        Edited in place (:meth:`ChannelSettings.use_calibration`) for each
         probe channel whose ``probe_id`` has an accepted record.
     store
-        A ``calibration.CalibrationStore`` (anything with
-        ``latest_accepted(probe_id)`` returning a record with ``gain_v_per_m``
-        and ``record_id``, or ``None``).
+        Record lookup (a ``calibration.CalibrationStore``).
     roles
         Probe channels to update.
 
@@ -540,14 +557,36 @@ def probe_gains_from_calibration(
         if rec is None:
             report.append((ch.name, f"no accepted calibration for probe {ch.probe_id!r}"))
             continue
-        gain = float(_attr(rec, "gain_v_per_m"))
-        if not (_finite(gain) and gain > 0):
-            report.append((ch.name, f"record of {ch.probe_id!r} has unusable gain {gain:g} V/m"))
+        try:
+            g = ch.use_calibration(rec)
+        except ValueError as exc:
+            report.append((ch.name, f"gain unchanged: {exc}"))
             continue
-        ch.probe_gain_v_per_m = gain
-        ch.calibration_id = str(_attr(rec, "record_id", default=_attr(rec, "id", default="")))
-        report.append((ch.name, f"{gain / 1000:.3f} V/mm from record {ch.calibration_id}"))
+        report.append((ch.name, f"{g.gain_v_per_m / 1000:.3f} V/mm from record {g.calibration_id}"))
     return report
+
+
+def push_gain_to_settings(record: CalibrationRecord, channel: str,
+                          path: str | os.PathLike[str] | None = None) -> str:
+    """Set ``record``'s gain on ``channel`` in the settings file (the wizard's gain sink).
+
+    Loads the settings at ``path`` (default :func:`default_config_path`),
+    applies the record to the channel (:meth:`ChannelSettings.use_calibration`)
+    and saves.  Returns a sentence for the operator.
+
+    Raises
+    ------
+    ValueError
+        If the record was rejected; ``KeyError`` if there is no such channel;
+        :class:`SettingsError` if the file is not valid.
+    """
+    channel_gain(record)  # refuse a rejected record before touching the file
+    settings = AppSettings.load(path)
+    ch = settings.channel(channel)
+    g = ch.use_calibration(record)
+    written = settings.save(path)
+    return (f"channel {ch.name} ({ch.line}) now uses {g.gain_v_per_m / 1000:.4f} V/mm from "
+            f"{g.calibration_id} — saved in {written}")
 
 
 # ----------------------------------------------------------------- helpers
@@ -556,17 +595,6 @@ def _finite(x: Any) -> bool:
         return math.isfinite(float(x))
     except (TypeError, ValueError):
         return False
-
-
-def _attr(obj: Any, name: str, *, default: Any = None) -> Any:
-    if isinstance(obj, Mapping):
-        if name in obj:
-            return obj[name]
-    elif hasattr(obj, name):
-        return getattr(obj, name)
-    if default is None:
-        raise AttributeError(f"calibration record has no {name!r}")
-    return default
 
 
 def _check_keys(data: Any, known: set[str], source: str, where: str) -> None:

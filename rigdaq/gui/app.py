@@ -25,6 +25,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from calibration.records import CalibrationStore
 from rigdaq.settings import AppSettings, SettingsError, default_config_path
 
 
@@ -36,7 +37,7 @@ class World:
     settings_path: Path | None
     engine: Any
     live: Any
-    calibration_store: Any
+    calibration_store: CalibrationStore
     make_engine: Any
     notice: str = ""
 
@@ -115,13 +116,7 @@ def build_world(
         max_speed_krpm=max(10.0, math.ceil(settings.target_speed_krpm * 1.1)),
         **(live_kwargs or {}),
     )
-    try:
-        from calibration.records import CalibrationStore
-
-        store = CalibrationStore()
-    except Exception:  # noqa: BLE001 - the GUI runs without calibration records
-        store = None
-    return World(settings, path, engine, live, store, make_engine, notice)
+    return World(settings, path, engine, live, CalibrationStore(), make_engine, notice)
 
 
 def make_window(world: World, **kwargs: Any) -> Any:

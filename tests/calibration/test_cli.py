@@ -100,9 +100,8 @@ def test_rigcal_fit_save_then_gain___record_stored_and_read_back(tmp_path) -> No
 
 
 def test_rigcal_console_script___installed___runs_fit(tmp_path) -> None:
-    exe = ROOT / ".venv" / "bin" / "rigcal"
-    if not exe.exists():
-        pytest.skip("rigcal console script not installed (run ./dev once)")
+    exe = Path(sys.executable).with_name("rigcal")  # installed with the package
+    assert exe.exists(), f"{exe}: the rigcal console script is not installed"
     out = subprocess.run([str(exe), "fit", str(_write_csv(tmp_path / "p.csv")), "--json"],
                          capture_output=True, text=True, timeout=60)
     assert out.returncode == 0 and json.loads(out.stdout)["accepted"]

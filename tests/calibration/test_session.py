@@ -1,4 +1,4 @@
-"""The wizard's model (no Qt), the DAQ adapter over a rigdaq backend, the settings push."""
+"""The wizard's model (no Qt), rigdaq's voltage sources for it, and the settings push."""
 
 from __future__ import annotations
 
@@ -7,10 +7,11 @@ import pytest
 from calibration.points import CalibrationInputError
 from calibration.records import CalibrationStore
 from calibration.session import CalibrationSession, Reading, VoltageSource
-from calibration.wizard import BackendVoltageSource, push_gain_to_settings
-from hardware_mock.probe_stage import ProbeStage
+from hardware_mock.probe_stage import ProbeCurve, ProbeStage
 from rigdaq.backends import open_backend
-from rigdaq.settings import AppSettings
+from rigdaq.engine import AcquisitionEngine
+from rigdaq.probe_calibration import BackendVoltageSource, EngineVoltageSource
+from rigdaq.settings import AppSettings, probe_gains_from_calibration, push_gain_to_settings
 
 
 def _session_on_stage(stage: ProbeStage, n: int = 20) -> CalibrationSession:
@@ -75,8 +76,6 @@ def test_push_gain___accepted_record___written_to_app_settings(tmp_path) -> None
     assert ch.calibration_id == rec.id and ch.probe_id == "FV-0102"
     assert "channel FV (ai1)" in msg
     # the acquisition side's own loader finds the same gain in the record folder
-    from rigdaq.settings import probe_gains_from_calibration
-
     store = CalibrationStore(tmp_path / "cal")
     store.save(rec)
     fresh = AppSettings()
@@ -87,19 +86,15 @@ def test_push_gain___accepted_record___written_to_app_settings(tmp_path) -> None
 
 
 def test_push_gain___rejected_record___refused(tmp_path) -> None:
-    from hardware_mock.probe_stage import ProbeCurve
-
     stage = ProbeStage(ProbeCurve(bend_per_mm=0.3), seed=2)
     rec = _session_on_stage(stage).record(CalibrationStore(tmp_path))
     assert not rec.accepted
     with pytest.raises(ValueError, match="was rejected"):
         push_gain_to_settings(rec, "FV", tmp_path / "settings.json")
+    assert not (tmp_path / "settings.json").exists()
 
 
 def test_engine_source___running_acquisition_engine___averages_new_samples() -> None:
-    from calibration.wizard import EngineVoltageSource
-    from rigdaq.engine import AcquisitionEngine
-
     settings = AppSettings()
     engine = AcquisitionEngine(open_backend("mock", settings, speed=1.0, seed=4), settings,
                                ring_seconds=2.0)

@@ -6,10 +6,11 @@ import json
 
 import pytest
 
+from calibration.cli import simulated_setup
+from calibration.gui import CalibrationWizard
 from calibration.records import CalibrationStore
-from calibration.wizard import CalibrationWizard, push_gain_to_settings, simulated_setup
 from hardware_mock.probe_stage import ProbeCurve
-from rigdaq.settings import AppSettings
+from rigdaq.settings import AppSettings, push_gain_to_settings
 
 from .wizard_driver import drive, seed_previous
 

@@ -16,10 +16,12 @@ from pathlib import Path
 
 from PySide6 import QtWidgets
 
+from calibration.cli import simulated_setup
 from calibration.fit import calibrate
+from calibration.gui import CalibrationWizard
 from calibration.records import CalibrationRecord, CalibrationStore
-from calibration.wizard import CalibrationWizard, push_gain_to_settings, simulated_setup
 from hardware_mock.probe_stage import ProbeCurve, ProbeStage
+from rigdaq.settings import push_gain_to_settings
 
 from .synthetic import stage_points
 

@@ -3,11 +3,18 @@
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass, replace
+from dataclasses import replace
 
+import numpy as np
 import pytest
 
+from calibration import CalibrationStore
+from calibration.fit import calibrate
+from calibration.points import CalPoint, points_from_micrometer
+from calibration.records import CalibrationRecord
+from hardware_mock.probe_stage import ProbeCurve, ProbeStage
 from rigdaq.settings import (
+    AI_LINES,
     AppSettings,
     SettingsError,
     default_config_path,
@@ -150,10 +157,13 @@ def test_load___wrong_type___error_names_field(tmp_path):
         AppSettings.load(p)
 
 
-@dataclass
-class _Record:
-    record_id: str
-    gain_v_per_m: float
+def _line_record(probe_id: str, gain_v_per_mm: float, bend_per_mm: float = 0.0):
+    """A record fitted to an ideal (or bent) probe line, through the real fit."""
+    gaps = np.arange(0.10, 1.001, 0.05)
+    points = [CalPoint(index=i + 1, gap_mm=float(g),
+                       volts=float(-gain_v_per_mm * g * (1 + bend_per_mm * g) - 0.3))
+              for i, g in enumerate(gaps)]
+    return CalibrationRecord.from_result(calibrate(points), probe_id=probe_id, channel="FH")
 
 
 class _Store:
@@ -170,29 +180,32 @@ def test_probe_gains___store_has_records___gains_and_ids_set():
     s = AppSettings()
     s.channel("FH").probe_id = "P1"
     s.channel("FV").probe_id = "P2"
-    report = dict(probe_gains_from_calibration(s, _Store({"P1": _Record("cal-7", 7_900.0)})))
-    assert s.channel("FH").probe_gain_v_per_m == 7_900.0
-    assert s.channel("FH").calibration_id == "cal-7"
+    rec = _line_record("P1", 7.9)
+    report = dict(probe_gains_from_calibration(s, _Store({"P1": rec})))
+    assert s.channel("FH").probe_gain_v_per_m == pytest.approx(7_900.0, rel=1e-9)
+    assert s.channel("FH").calibration_id == rec.id
     assert s.channel("FV").probe_gain_v_per_m == 11_000.0
     assert "no accepted calibration" in report["FV"]
     assert "no probe id" in report["RH"]
 
 
+def test_probe_gains___rejected_record_or_not_a_record___gain_unchanged_with_reason():
+    s = AppSettings()
+    s.channel("FH").probe_id = "BENT"
+    s.channel("FV").probe_id = "DICT"
+    bent = _line_record("BENT", 10.8, bend_per_mm=0.3)
+    assert not bent.accepted
+    with pytest.raises(TypeError, match="expected a CalibrationRecord, got dict"):
+        probe_gains_from_calibration(s, _Store({"DICT": {"gain_v_per_m": 1.0, "id": "x"}}))
+    s.channel("FV").probe_id = ""
+    report = dict(probe_gains_from_calibration(s, _Store({"BENT": bent})))
+    assert s.channel("FH").probe_gain_v_per_m == 11_000.0 and s.channel("FH").calibration_id == ""
+    assert f"record {bent.id} was rejected" in report["FH"]
+
+
 def test_probe_gains___real_calibration_store___gain_and_record_id_from_latest_accepted(
     tmp_path,
 ):
-    import calibration
-
-    if not hasattr(calibration, "CalibrationStore"):
-        pytest.skip(f"'import calibration' finds {calibration.__file__}: the test package "
-                    "tests/calibration/__init__.py shadows the real calibration package "
-                    "(pytest puts tests/ on sys.path for tests/conftest.py)")
-    from calibration import CalibrationStore
-    from calibration.fit import calibrate
-    from calibration.points import points_from_micrometer
-    from calibration.records import CalibrationRecord
-    from hardware_mock.probe_stage import ProbeCurve, ProbeStage
-
     stage = ProbeStage(ProbeCurve(gain_v_per_mm=10.7), seed=3)
     stage.set_shim(0.0127)
     readings, volts = [], []
@@ -217,3 +230,12 @@ def test_probe_gains___real_calibration_store___gain_and_record_id_from_latest_a
     assert s.channel("FV").calibration_id == accepted.id
     assert accepted.id in report["FV"]
     assert s.channel_infos()[1].calibration_id == accepted.id
+
+
+def test_defaults___channel_map___the_rig_map_of_the_data_model():
+    from postproc.model import rig_channels
+
+    assert AppSettings().channel_infos() == rig_channels()
+    s = AppSettings()
+    s.daq.channels = list(AI_LINES)
+    assert s.channel_infos() == rig_channels(spare=3)

@@ -1,281 +1,27 @@
-"""The probe-calibration wizard (PySide6 ``QWizard`` + pyqtgraph).
+"""The wizard's pages: setup, shim, readings, linear range, verdict, saved.
 
-Pages follow calibration.md: probe / channel / method → shim → readings
-(micrometer reading entered, voltage captured live from the DAQ or typed,
-with a live plot of volts vs gap, the fitted line and the residuals) →
-linear range (automatic or chosen) → verdict and comparison with the last
-calibration → saved (and optionally pushed into the acquisition settings).
-
-The wizard is a view over :class:`calibration.session.CalibrationSession`.
-It is given its collaborators: the record store, a :class:`VoltageSource`
-(or ``None`` for multimeter only), and optional hooks the simulation uses to
-move the simulated stage when the operator sets the shim or enters a reading
-(on the real bench the operator turns the micrometer).  It does not know
-whether the source is the DAQ or the simulated probe.
-
-Sources built here (imported only when used):
-
-* :func:`simulated_setup` — the simulated probe stage of ``hardware_mock``.
-* :class:`BackendVoltageSource` — averages blocks of one channel from a
-  ``rigdaq`` backend (the NI card through the amplifier).
-* :class:`EngineVoltageSource` — the same from a running acquisition
-  engine's ring buffer (calibrate while ``rigdaq`` acquires).
+Each page edits the wizard's :class:`~calibration.session.CalibrationSession`
+and redraws from it; the collaborators (record store, voltage source, hooks,
+gain sink) are the wizard's attributes, given to it by whoever composes it.
 """
 
 from __future__ import annotations
 
-import sys
-from collections.abc import Callable
-from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING
 
 import numpy as np
-import pyqtgraph as pg
 from PySide6 import QtCore, QtGui, QtWidgets
 
-from calibration.fit import CalibrationResult
-from calibration.points import DEFAULT_SHIM_MM, CalibrationInputError, check_voltage
-from calibration.records import CalibrationRecord, CalibrationStore
-from calibration.session import CalibrationSession, Reading, VoltageSource
+from calibration.gui.plot import CalibrationPlot
+from calibration.points import CalibrationInputError, check_voltage
+from calibration.session import Reading
 
-__all__ = [
-    "BackendVoltageSource",
-    "CalibrationWizard",
-    "EngineVoltageSource",
-    "push_gain_to_settings",
-    "run_wizard",
-    "simulated_setup",
-]
+if TYPE_CHECKING:  # pragma: no cover - typing only
+    from calibration.gui.wizard import CalibrationWizard
 
-CHANNELS = ("FH", "FV", "RH", "RV", "AI5", "AI6", "AI7")
-IN_COLOR = (31, 119, 180)
-OUT_COLOR = (230, 120, 0)
-LINE_COLOR = (214, 39, 40)
+__all__ = ["PointsPage", "RangePage", "ResultPage", "SavedPage", "SetupPage", "ShimPage"]
 
 
-# ------------------------------------------------------------------- sources
-class BackendVoltageSource:
-    """Average one channel of a ``rigdaq`` backend (the DAQ method on the rig).
-
-    Parameters
-    ----------
-    backend
-        An opened-or-not ``rigdaq.backends.Backend``; opened on first use and
-        closed by :meth:`close`.
-    channel
-        Channel name (``"FH"``) whose raw volts are averaged.
-    """
-
-    def __init__(self, backend: Any, channel: str) -> None:
-        self.backend = backend
-        self.channel = channel
-        self._opened = False
-        self._row: int | None = None
-
-    def describe(self) -> str:
-        return f"{self.backend.description}, channel {self.channel}"
-
-    def select_channel(self, channel: str) -> None:
-        """Average ``channel`` from now on."""
-        self.channel = channel
-        self._row = None if not self._opened else self._row_of(channel)
-
-    def _row_of(self, channel: str) -> int:
-        names = [c.name for c in self.backend.channels]
-        if channel not in names:
-            raise CalibrationInputError(f"channel {channel!r} is not acquired; have {names}")
-        return names.index(channel)
-
-    def measure(self, n_samples: int) -> tuple[float, float, int]:
-        if not self._opened:
-            self.backend.open()
-            self._opened = True
-        if self._row is None:
-            self._row = self._row_of(self.channel)
-        chunks, have = [], 0
-        while have < n_samples:
-            block = self.backend.read()
-            if block is None:
-                break
-            x = np.array(block.data[self._row], dtype=np.float64)
-            chunks.append(x)
-            have += x.size
-        if not chunks:
-            raise CalibrationInputError(f"{self.describe()}: no data")
-        x = np.concatenate(chunks)[:n_samples]
-        return float(x.mean()), float(x.std(ddof=1)) if x.size > 1 else 0.0, int(x.size)
-
-    def close(self) -> None:
-        if self._opened:
-            self.backend.close()
-            self._opened = False
-
-
-class EngineVoltageSource:
-    """Average one channel from a running ``rigdaq`` acquisition engine's ring buffer.
-
-    Lets a probe be calibrated while ``rigdaq`` acquires: each measurement
-    waits for ``n_samples`` *new* samples (taken after the call, so after the
-    micrometer moved) and averages them.
-
-    Parameters
-    ----------
-    engine
-        A started ``rigdaq.engine.AcquisitionEngine``.
-    channel
-        Channel name averaged.
-    timeout_s
-        Longest wait for the samples.
-    """
-
-    def __init__(self, engine: Any, channel: str, *, timeout_s: float = 5.0) -> None:
-        self.engine = engine
-        self.channel = channel
-        self.timeout_s = float(timeout_s)
-
-    def describe(self) -> str:
-        return f"rigdaq engine ({self.engine.status().backend_description}), channel {self.channel}"
-
-    def select_channel(self, channel: str) -> None:
-        """Average ``channel`` from now on."""
-        self.channel = channel
-
-    def measure(self, n_samples: int) -> tuple[float, float, int]:
-        names = [c.name for c in self.engine.channels]
-        if self.channel not in names:
-            raise CalibrationInputError(f"channel {self.channel!r} is not acquired; have {names}")
-        ring = self.engine.ring
-        start = ring.end
-        if not ring.wait_for(start + n_samples, self.timeout_s) or ring.end < start + n_samples:
-            raise CalibrationInputError(
-                f"{self.describe()}: {n_samples} samples did not arrive within {self.timeout_s:g} s")
-        x = np.asarray(ring.read(start, n_samples)[names.index(self.channel)], dtype=np.float64)
-        return float(x.mean()), float(x.std(ddof=1)) if x.size > 1 else 0.0, int(x.size)
-
-
-def simulated_setup(seed: int = 0, **stage_kw: Any) -> dict[str, Any]:
-    """Collaborators for the wizard on the simulated probe stage.
-
-    Returns ``source``, ``on_shim``, ``on_reading`` (hooks that move the stage),
-    ``multimeter`` (the simulated multimeter, for tests) and ``stage``.
-    """
-    from hardware_mock.probe_stage import ProbeStage  # the mock only when asked for
-
-    stage = ProbeStage(seed=seed, **stage_kw)
-    return {
-        "source": stage,
-        "on_shim": stage.set_shim,
-        "on_reading": stage.move_to,
-        "multimeter": stage.multimeter_v,
-        "stage": stage,
-    }
-
-
-def push_gain_to_settings(record: CalibrationRecord, channel: str,
-                          path: str | Path | None = None) -> str:
-    """Set the record's gain on ``channel`` in the acquisition settings file.
-
-    Uses ``rigdaq.settings.AppSettings`` (load, edit the channel's
-    ``probe_id``, ``probe_gain_v_per_m`` and ``calibration_id``, save).
-    Returns a sentence for the operator.
-    """
-    from rigdaq.settings import AppSettings  # the acquisition app only when asked for
-
-    if not record.accepted:
-        raise ValueError(f"record {record.id} was rejected; its gain must not be used")
-    settings = AppSettings.load(path)
-    ch = settings.channel(channel)
-    ch.probe_id = record.probe_id
-    ch.probe_gain_v_per_m = record.gain_v_per_m
-    ch.calibration_id = record.id
-    written = settings.save(path)
-    return (f"channel {ch.name} ({ch.line}) now uses {record.gain_v_per_mm:.4f} V/mm from "
-            f"{record.id} — saved in {written}")
-
-
-def _settings_available() -> bool:
-    try:
-        import rigdaq.settings  # noqa: F401
-    except ImportError:
-        return False
-    return True
-
-
-# ------------------------------------------------------------------- plotting
-class CalibrationPlot(QtWidgets.QWidget):
-    """Volts vs gap with the fitted line, and the residuals below (mV)."""
-
-    def __init__(self, parent: QtWidgets.QWidget | None = None) -> None:
-        super().__init__(parent)
-        lay = QtWidgets.QVBoxLayout(self)
-        lay.setContentsMargins(0, 0, 0, 0)
-        self.main = pg.PlotWidget(background="w")
-        self.resid = pg.PlotWidget(background="w")
-        for w, ylabel in ((self.main, "voltage (V)"), (self.resid, "residual (mV)")):
-            w.showGrid(x=True, y=True, alpha=0.3)
-            w.setLabel("left", ylabel)
-            w.setLabel("bottom", "gap (mm)")
-            for side in ("left", "bottom"):
-                w.getAxis(side).setTextPen("k")
-                w.getAxis(side).enableAutoSIPrefix(False)  # mm stay mm, not "(x0.001)"
-        self.resid.setXLink(self.main)
-        self.resid.setTitle("residual from the fit (dashed: acceptance limit, 10 µm of gap)",
-                            color="k", size="9pt")
-        self.legend = self.main.addLegend(offset=(10, 10), labelTextColor="k")
-        self.used = self.main.plot([], [], pen=None, symbol="o", symbolSize=8,
-                                   symbolBrush=IN_COLOR, symbolPen="k", name="linear range")
-        self.unused = self.main.plot([], [], pen=None, symbol="o", symbolSize=9,
-                                     symbolBrush=None, symbolPen=pg.mkPen(OUT_COLOR, width=2),
-                                     name="excluded")
-        self.line = self.main.plot([], [], pen=pg.mkPen(LINE_COLOR, width=2), name="fit")
-        self.resid_used = self.resid.plot([], [], pen=None, symbol="o", symbolSize=7,
-                                          symbolBrush=IN_COLOR, symbolPen="k")
-        self.resid_unused = self.resid.plot([], [], pen=None, symbol="o", symbolSize=8,
-                                            symbolBrush=None,
-                                            symbolPen=pg.mkPen(OUT_COLOR, width=2))
-        self.resid.addItem(pg.InfiniteLine(pos=0, angle=0, pen=pg.mkPen("k", width=1)))
-        self.resid_band = [
-            pg.InfiniteLine(pos=0, angle=0, pen=pg.mkPen((120, 120, 120), style=QtCore.Qt.DashLine))
-            for _ in range(2)
-        ]
-        for b in self.resid_band:
-            self.resid.addItem(b)
-        lay.addWidget(self.main, 3)
-        lay.addWidget(self.resid, 2)
-
-    def show_points(self, gaps: np.ndarray, volts: np.ndarray,
-                    result: CalibrationResult | None) -> None:
-        """Draw the points; with a result also the range, the line and the residuals."""
-        if result is None:
-            self.used.setData(gaps, volts)
-            self.unused.setData([], [])
-            self.line.setData([], [])
-            self.resid_used.setData([], [])
-            self.resid_unused.setData([], [])
-            return
-        rng = result.range
-        # the legend goes in the empty corner: top right when the volts fall with the gap
-        corner = (1, 0) if result.fit.slope_v_per_mm < 0 else (0, 0)
-        self.legend.anchor(itemPos=corner, parentPos=corner,
-                           offset=(-10 if corner[0] else 10, 10))
-        inside = np.zeros(gaps.size, dtype=bool)
-        inside[rng.first : rng.last + 1] = True
-        res_mv = np.array(result.residuals_all_v) * 1e3
-        self.used.setData(gaps[inside], volts[inside])
-        self.unused.setData(gaps[~inside], volts[~inside])
-        x = np.array([min(gaps.min(), 0.0), gaps.max()])
-        self.line.setData(x, result.fit.predict(x))
-        self.resid_used.setData(gaps[inside], res_mv[inside])
-        self.resid_unused.setData(gaps[~inside], res_mv[~inside])
-        limit_mm = next(c.limit for c in result.decision.checks if c.name == "worst_residual_mm")
-        tol_mv = limit_mm * result.fit.gain_v_per_mm * 1e3  # acceptance band, ±mV
-        for b, s in zip(self.resid_band, (1, -1), strict=True):
-            b.setValue(s * tol_mv)
-        span = max(np.max(np.abs(res_mv[inside])) * 1.5, tol_mv * 1.3, 5.0)
-        self.resid.setYRange(-span, span)
-
-
-# ---------------------------------------------------------------------- pages
 class SetupPage(QtWidgets.QWizardPage):
     """Probe, channel, operator and method."""
 
@@ -292,7 +38,7 @@ class SetupPage(QtWidgets.QWizardPage):
         self.probe.setCurrentText(wiz.session.probe_id)
         self.probe.lineEdit().setPlaceholderText("e.g. FH-0421")
         self.channel = QtWidgets.QComboBox()
-        self.channel.addItems(CHANNELS)
+        self.channel.addItems(wiz.channels)
         self.operator = QtWidgets.QLineEdit(wiz.session.operator)
         self.multimeter = QtWidgets.QRadioButton("Multimeter after the proximitor (typed in; "
                                                  "sees the full range up to the −24 V supply)")
@@ -742,12 +488,12 @@ class ResultPage(QtWidgets.QWizardPage):
             self.comparison.setStyleSheet("color: #b26a00; font-weight: bold;")
         else:
             self.comparison.setStyleSheet("")
-        can_push = ok and self.wiz.settings_available and s.channel in CHANNELS
+        can_push = ok and self.wiz.pusher is not None and s.channel in self.wiz.channels
         self.push.setText(f"Also set this gain on channel {s.channel} in the acquisition "
                           "settings (rigdaq)")
-        if not self.wiz.settings_available:
-            self.push_label.setText("Acquisition settings not available: the gain is stored "
-                                    "in the calibration record only.")
+        if self.wiz.pusher is None:
+            self.push_label.setText("No acquisition settings were given to the wizard: the "
+                                    "gain is stored in the calibration record only.")
         elif not ok:
             self.push_label.setText("A rejected calibration's gain is never pushed.")
         else:
@@ -795,139 +541,3 @@ class SavedPage(QtWidgets.QWizardPage):
                 "this folder (probe id → latest accepted record)."),
         ]
         self.text.setText("<br>".join(lines))
-
-
-# --------------------------------------------------------------------- wizard
-class CalibrationWizard(QtWidgets.QWizard):
-    """The calibration wizard.
-
-    Parameters
-    ----------
-    store
-        Where records are read (previous calibration) and saved.
-    source
-        DAQ voltage source (``measure(n) -> (mean, std, n)``), or ``None``:
-        multimeter only.
-    on_shim, on_reading, on_channel
-        Optional hooks called with the shim thickness / each entered
-        micrometer reading (the simulation moves its stage with them) / the
-        chosen channel (a DAQ source averages that channel).
-    meter
-        Optional multimeter display: its value pre-fills the typed voltage
-        after each reading is entered (the simulation's multimeter).
-    pusher
-        ``(record, channel) -> message`` that puts an accepted gain into the
-        acquisition settings; default :func:`push_gain_to_settings`.
-    n_samples
-        Default DAQ block size averaged per point.
-    session
-        Start from an existing session (probe id prefilled etc.).
-    """
-
-    def __init__(
-        self,
-        store: CalibrationStore,
-        *,
-        source: VoltageSource | None = None,
-        on_shim: Callable[[float], None] | None = None,
-        on_reading: Callable[[float], None] | None = None,
-        on_channel: Callable[[str], None] | None = None,
-        meter: Callable[[], float] | None = None,
-        pusher: Callable[[CalibrationRecord, str], str] | None = None,
-        n_samples: int = 2000,
-        session: CalibrationSession | None = None,
-        parent: QtWidgets.QWidget | None = None,
-    ) -> None:
-        super().__init__(parent)
-        self.store = store
-        self.source = source
-        self.on_shim = on_shim
-        self.on_reading = on_reading
-        self.on_channel = on_channel
-        self.meter = meter
-        self.pusher = pusher or push_gain_to_settings
-        self.settings_available = pusher is not None or _settings_available()
-        self.push_default = True
-        self.n_samples = n_samples
-        self.session = session or CalibrationSession(shim_mm=DEFAULT_SHIM_MM)
-        self.saved_path: Path | None = None
-        self.saved_record: CalibrationRecord | None = None
-        self.push_report = ""
-        try:
-            self.known_probes = store.probes()
-        except ValueError:
-            self.known_probes = []
-        self.setWindowTitle("rigcal — probe calibration")
-        self.setWizardStyle(QtWidgets.QWizard.ClassicStyle)
-        self.setOption(QtWidgets.QWizard.NoBackButtonOnLastPage, True)
-        self.resize(1100, 720)
-        self.setup_page = SetupPage(self)
-        self.shim_page = ShimPage(self)
-        self.points_page = PointsPage(self)
-        self.range_page = RangePage(self)
-        self.result_page = ResultPage(self)
-        self.saved_page = SavedPage(self)
-        for p in (self.setup_page, self.shim_page, self.points_page, self.range_page,
-                  self.result_page, self.saved_page):
-            self.addPage(p)
-
-    def store_latest(self, probe_id: str) -> CalibrationRecord | None:
-        if not probe_id:
-            return None
-        try:
-            return self.store.latest_accepted(probe_id)
-        except ValueError:
-            return None
-
-    def current_result(self) -> CalibrationResult | None:
-        """Fit with the session's current range, or ``None`` if it cannot be made yet."""
-        try:
-            return self.session.result() if len(self.session.readings) >= 3 else None
-        except CalibrationInputError:
-            return None
-
-    def done(self, result: int) -> None:  # noqa: D102 - stop the live timer on close
-        self.points_page.timer.stop()
-        super().done(result)
-
-
-def run_wizard(*, simulated: bool = False, folder: str | Path | None = None,
-               seed: int = 0) -> int:
-    """Open the wizard (``rigcal`` alone).  Without ``simulated`` the DAQ source is
-    the acquisition backend's default (the NI card if present, else the wizard
-    works with typed multimeter voltages only)."""
-    app = QtWidgets.QApplication.instance() or QtWidgets.QApplication(sys.argv[:1])
-    store = CalibrationStore(folder)
-    kw: dict[str, Any] = {}
-    backend_source: BackendVoltageSource | None = None
-    if simulated:
-        sim = simulated_setup(seed=seed)
-        kw = {"source": sim["source"], "on_shim": sim["on_shim"], "on_reading": sim["on_reading"],
-              "meter": sim["multimeter"]}
-    else:
-        try:
-            from rigdaq.backends import ni_device_available, open_backend
-            from rigdaq.settings import AppSettings
-
-            settings = AppSettings.load()
-            ok, _ = ni_device_available(settings.daq.device)
-            if ok:
-                backend_source = BackendVoltageSource(open_backend("nidaqmx", settings), "FH")
-                kw = {"source": backend_source, "on_channel": backend_source.select_channel}
-        except Exception:  # no acquisition stack: multimeter method only
-            kw = {}
-    wiz = CalibrationWizard(store, **kw)
-    wiz.show()
-    try:
-        return 0 if app.exec() == 0 else 1
-    finally:
-        if backend_source is not None:
-            backend_source.close()
-        # delete the C++ side now: left to Python's cycle collector, pyqtgraph items can
-        # receive Qt calls after their Python state has been cleared
-        wiz.deleteLater()
-        QtCore.QCoreApplication.sendPostedEvents(None, QtCore.QEvent.Type.DeferredDelete)
-
-
-if __name__ == "__main__":  # pragma: no cover
-    raise SystemExit(run_wizard(simulated="--simulated" in sys.argv))
