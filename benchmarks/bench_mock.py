@@ -25,6 +25,7 @@ import numpy as np
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
 
 from hardware_mock import SimulatedRig  # noqa: E402
+from hardware_mock._kernels._twins import synthesise_reference  # noqa: E402
 
 STRETCHES_S = (2.0, 11.0, 30.0, 60.0, 140.0)  # spin-up, dwell, whirl, coast, near touchdown
 
@@ -84,13 +85,13 @@ def main(argv: list[str] | None = None) -> int:
         ("8 ch @ 102.4 kS/s, compiled kernel, bank noise", {"spare_channels": 3,
                                                           "sample_rate_hz": 102_400.0}),
         ("5 ch @ 100 kS/s, compiled kernel, independent PCG64 noise", {"noise": "independent"}),
-        ("5 ch @ 100 kS/s, numpy reference (no kernel)", {"use_kernel": False}),
+        ("5 ch @ 100 kS/s, numpy reference (no kernel)", {"synthesise": synthesise_reference}),
     ]
     results = {}
     for label, kw in configs:
         rig = SimulatedRig("coastdown", **kw)
         rig.read(int(5e5), 10)  # compile / load the kernel cache, build the noise bank
-        s = sec if kw.get("use_kernel", True) else min(sec, 4.0)
+        s = sec if "synthesise" not in kw else min(sec, 4.0)
         results[label] = r = rate(rig, s)
         print(f"{label:58s} {r[0]:8.1f} {r[1]:8.1f}")
     base = results[configs[0][0]][1]

@@ -4,7 +4,7 @@ This module is the *definition* of the ground truth: :class:`RotorModel`
 turns a :class:`~hardware_mock.scenario.Scenario` into SI constants and
 evaluates, at any rotor angle θ and speed ω, the phasors, the whirl, the DC
 position, the probe voltages and the tach voltage.  The fast synthesis kernel
-(:mod:`hardware_mock._kernels`) computes the same formulas sample by sample
+(:mod:`hardware_mock._kernels.synth`) computes the same formulas sample by sample
 and is tested against this module.
 
 Geometry and sign conventions

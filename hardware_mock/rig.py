@@ -35,7 +35,7 @@ import math
 import threading
 import time
 from collections import OrderedDict
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from typing import Literal
 
@@ -159,9 +159,11 @@ class SimulatedRig:
         pattern and the whirl modulation depend on the scenario alone.
     noise
         ``"bank"`` (fast, default) or ``"independent"`` (see the module docstring).
-    use_kernel
-        Synthesise with the compiled kernel (default) or with the vectorised
-        numpy reference (same values to rounding; for tests).
+    synthesise
+        What fills a tile with noise-free volts, with the signature of
+        :func:`hardware_mock._kernels.synthesise` (the compiled kernel, the
+        default); tests and the benchmark pass its numpy twin
+        ``hardware_mock._kernels._twins.synthesise_reference``.
 
     Attributes
     ----------
@@ -194,7 +196,7 @@ class SimulatedRig:
         spare_channels: int = 0,
         seed: int = 0,
         noise: Literal["bank", "independent"] = "bank",
-        use_kernel: bool = True,
+        synthesise: Callable[..., None] = _kernels.synthesise,
     ) -> None:
         self.scenario: Scenario = _scenario(scenario)
         fs = float(sample_rate_hz)
@@ -207,7 +209,7 @@ class SimulatedRig:
         self.sample_rate_hz: float = fs
         self.seed: int = int(seed)
         self.noise: str = noise
-        self.use_kernel: bool = bool(use_kernel)
+        self._synthesise = synthesise
         base = rig_channels(spare=spare_channels)  # validates spare_channels
         self.model = RotorModel(self.scenario)
         self.profile = SpeedProfile(self.scenario)
@@ -445,16 +447,13 @@ class SimulatedRig:
         ]
         offsets = np.array([o1, o2], dtype=np.int64)
         # offsets < 2**20 and the bank holds 2**20 + TILE numbers: always in range
-        _kernels._add_bank_noise(out, self._bank, offsets[0], offsets[1], sigma, float(clip))
+        _kernels.noise._add_bank_noise(out, self._bank, offsets[0], offsets[1], sigma, float(clip))
 
     def _synth_tile(self, m: int, *, clip: bool = True) -> np.ndarray:
         """All channels of tile ``m`` (volts with noise, clipped to the board's range)."""
         t, theta, omega = self.profile.angle_speed_grid(m * TILE, TILE, self.sample_rate_hz)
         out = np.empty((self.n_channels, TILE))
         air = self.profile.air_sorted(t)
-        if self.use_kernel:
-            _kernels.synthesise(self.model, t, theta, omega, out, air)
-        else:
-            _kernels.synthesise_reference(self.model, t, theta, omega, out, air)
+        self._synthesise(self.model, t, theta, omega, out, air)
         self._add_noise(out, m, self._noise_sigma, self.scenario.clip_v if clip else math.inf)
         return out

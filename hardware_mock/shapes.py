@@ -1,6 +1,6 @@
 """Edge and window shapes of the simulated rig's signals (vectorised numpy).
 
-Their scalar twins live in :mod:`hardware_mock._kernels`.
+Their scalar forms, compiled, are in :mod:`hardware_mock._kernels.synth`.
 """
 
 from __future__ import annotations

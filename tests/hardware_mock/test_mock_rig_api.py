@@ -171,7 +171,10 @@ def test_noise___same_seed_same_noise_whatever_the_mode_instance():
 
 def test_numpy_reference_path___same_volts_as_the_kernel_path():
     a = SimulatedRig("coastdown_faults", seed=2).read(3_000_000, 10_000)
-    b = SimulatedRig("coastdown_faults", seed=2, use_kernel=False).read(3_000_000, 10_000)
+    from hardware_mock._kernels._twins import synthesise_reference
+
+    b = SimulatedRig("coastdown_faults", seed=2, synthesise=synthesise_reference).read(3_000_000,
+                                                                                       10_000)
     assert np.max(np.abs(a - b)) < 1e-9
 
 

@@ -1,21 +1,14 @@
-"""Compiled synthesis kernel of the simulated rig, and its numpy reference.
+"""The synthesis kernel of the simulated rig: probe and tach volts, sample by sample.
 
-Rules (as in every ``_kernels`` module of this project):
-
-* the numba kernel takes only float64 / int64 / uint8 arrays and floats, no
-  Python objects; :func:`pack` flattens a :class:`~hardware_mock.response.RotorModel`
-  into such arrays;
-* ``@njit(cache=True)``: the compile cost is paid once per machine, not per run;
-* every kernel has a twin: ``_synth_kernel.py_func`` (the same code, plain
-  Python, for tests on short arrays) and :func:`synthesise_reference`, the
-  vectorised numpy formulas of :mod:`hardware_mock.response` that also define
-  the ground truth.  Tests check all three agree to rounding.
-
-The kernel exists because profiling showed the vectorised numpy synthesis at
-~17× real time per CPU second for 5 channels at 100 kS/s (temporaries of ~20
-complex array operations and two complex exponentials per sample); with
-sin/cos only at recurrence anchors, harmonics by complex multiplication and
-vectorisable passes it reaches ~190× (``benchmarks/bench_mock.py``).
+:func:`synthesise` computes, for every sample, the formulas of
+:mod:`hardware_mock.response` (rotor response, runout, harmonics, whirl,
+probe transfer, tach waveform) without the ~20 complex array temporaries and
+two complex exponentials per sample of the vectorised numpy form: sin/cos only
+at recurrence anchors, harmonics by complex multiplication, and passes the
+compiler vectorises.  :func:`pack` flattens a
+:class:`~hardware_mock.response.RotorModel` into the float arrays the kernel
+takes.  Its twins are in :mod:`hardware_mock._kernels._twins`; the rules in
+:mod:`hardware_mock._kernels`.
 """
 
 from __future__ import annotations
@@ -27,7 +20,7 @@ from numba import njit
 
 from hardware_mock.response import TWO_PI, RotorModel
 
-__all__ = ["pack", "synthesise", "synthesise_reference"]
+__all__ = ["pack", "synthesise"]
 
 ANCHOR = 64
 """Longest run of samples between exact sin/cos evaluations in the kernel."""
@@ -150,28 +143,6 @@ def _edge(x: float, p: float, inv_p: float, inv_q: float) -> float:
         return p * lo * lo * (1.5 - 0.5 * lo)
     hi = (1.0 - x) * inv_q
     return 1.0 - (1.0 - p) * hi * hi * (1.5 - 0.5 * hi)
-
-
-@njit(cache=True, error_model="numpy")
-def _bspline3(x: float) -> float:
-    a = abs(x)
-    if a < 1.0:
-        return 2.0 / 3.0 - a * a + 0.5 * a * a * a
-    if a < 2.0:
-        b = 2.0 - a
-        return b * b * b / 6.0
-    return 0.0
-
-
-@njit(cache=True, error_model="numpy")
-def _whirl_mod(t: float, knots: np.ndarray, knot0: int, wdt: float) -> float:
-    x = t / wdt
-    base = math.floor(x)
-    mod = 0.0
-    for j in range(-1, 3):
-        k = base + j
-        mod += knots[int(k) - knot0] * _bspline3(x - k)
-    return mod
 
 
 @njit(cache=True, error_model="numpy")
@@ -553,82 +524,3 @@ def synthesise(
     p, tab = cache
     knots, knot0, missing, double, rev0 = _patterns(model, t, theta)
     _synth_kernel(t, theta, omega, air, p, tab, knots, knot0, missing, double, rev0, out)
-
-
-def synthesise_plain(
-    model: RotorModel,
-    t: np.ndarray,
-    theta: np.ndarray,
-    omega: np.ndarray,
-    out: np.ndarray,
-    air: np.ndarray | float | None = None,
-) -> None:
-    """:func:`synthesise` run through the kernel's plain-Python twin (slow; tests)."""
-    p, tab = pack(model)
-    air = _air_array(t, air)
-    knots, knot0, missing, double, rev0 = _patterns(model, t, theta)
-    _synth_kernel.py_func(t, theta, omega, air, p, tab, knots, knot0, missing, double, rev0, out)
-
-
-def synthesise_reference(
-    model: RotorModel,
-    t: np.ndarray,
-    theta: np.ndarray,
-    omega: np.ndarray,
-    out: np.ndarray,
-    air: np.ndarray | float | None = None,
-) -> None:
-    """Same as :func:`synthesise` with the vectorised formulas of :mod:`hardware_mock.response`."""
-    disp = model.displacement_m(t, theta, omega, _air_array(t, air))
-    for r, pc in enumerate(model.probes):
-        out[r] = model.probe_volts(disp[pc.role], r)
-    out[4] = model.tach_volts(theta, omega)
-    out[5:] = 0.0
-
-
-@njit(cache=True, error_model="numpy")
-def _add_bank_noise(
-    out: np.ndarray,
-    bank: np.ndarray,
-    o1: np.ndarray,
-    o2: np.ndarray,
-    sigma: np.ndarray,
-    clip: float,
-) -> None:
-    """``out[c, j] = clamp(out[c, j] + σ_c (bank[o1_c + j] + bank[o2_c + j]) / √2)``.
-
-    ``clamp`` limits to ±clip (the board's range); ``clip = inf`` disables it.
-    Slices starting at 0 let the compiler vectorise the loop.
-    """
-    n = out.shape[1]
-    for c in range(out.shape[0]):
-        s = sigma[c] * math.sqrt(0.5)
-        row = out[c]
-        b1 = bank[o1[c] : o1[c] + n]
-        b2 = bank[o2[c] : o2[c] + n]
-        for j in range(n):
-            v = row[j] + s * (b1[j] + b2[j])
-            row[j] = min(max(v, -clip), clip)
-
-
-def add_bank_noise(
-    out: np.ndarray,
-    bank: np.ndarray,
-    o1: np.ndarray,
-    o2: np.ndarray,
-    sigma: np.ndarray,
-    clip: float = math.inf,
-) -> None:
-    """Add one tile of bank noise to every row of ``out`` in place, then clip to ±clip.
-
-    See :mod:`hardware_mock.rig` for how the windows ``o1``, ``o2`` are chosen.
-    """
-    o1 = np.asarray(o1, dtype=np.int64)
-    o2 = np.asarray(o2, dtype=np.int64)
-    sigma = np.asarray(sigma, dtype=np.float64)
-    n = out.shape[1]
-    if not (o1.shape == o2.shape == sigma.shape == (out.shape[0],)):
-        raise ValueError(f"o1, o2, sigma must have shape ({out.shape[0]},)")
-    if np.any(o1 < 0) or np.any(o2 < 0) or max(o1.max(), o2.max()) + n > bank.size:
-        raise ValueError(f"noise windows + {n} samples fall outside the bank ({bank.size})")
-    _add_bank_noise(out, bank, o1, o2, sigma, float(clip))
