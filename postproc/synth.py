@@ -23,12 +23,20 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.special import ndtr, ndtri
 
+from postproc.tach import TachSettings
+
 __all__ = [
+    "TACH_DUTY",
+    "TACH_IDLE_V",
+    "TACH_ON_V",
+    "TACH_RISE_SIGMA_S",
+    "TACH_TRIGGER_V",
     "THESIS_TEST1",
     "SynthSnapshot",
     "snapshot",
     "angle",
     "edge_times",
+    "tach_at",
     "tach_signal",
     "order_signal",
     "thesis_mix",
@@ -58,63 +66,114 @@ def edge_times(t_end_s: float, f0_hz: float, tau_s: float = math.inf,
     return t[(t >= 0) & (t <= t_end_s)]
 
 
-def tach_signal(n: int, fs: float, f0_hz: float, tau_s: float = math.inf,
-                theta0_rad: float = 0.0, *, duty: float = 0.15, low_v: float = -4.78,
-                high_v: float = 0.0, trigger_v: float = 1.5 - 4.8, rise_sigma_s: float = 10e-6,
-                noise_v: float = 0.0, rng: np.random.Generator | None = None
-                ) -> tuple[np.ndarray, np.ndarray]:
-    """Raw tach voltage with Gaussian-smoothed (band-limited) edges.
+_DETECTOR = TachSettings()
+
+TACH_IDLE_V = -4.78
+"""Raw tach level with no target in front of the sensor: the rig's sensor idles
+near −4.78 V (the old VI manual's worked example: raw 0.0 V / −4.78 V, shifted by
+the +4.8 V offset to 4.8 V / 0.02 V)."""
+
+TACH_ON_V = 0.0
+"""Raw tach level while the target passes."""
+
+TACH_DUTY = 0.15
+"""Fraction of a revolution the tach target covers (the rig's ~60° black marker)."""
+
+TACH_TRIGGER_V = _DETECTOR.threshold_v - _DETECTOR.offset_v
+"""Raw level (−3.3 V) at which the default :class:`~postproc.tach.TachSettings`
+fire on a rising signal (threshold − offset; hysteresis only moves the falling
+threshold): the synthetic edge is placed so the continuous signal crosses it
+exactly at the true edge."""
+
+TACH_RISE_SIGMA_S = 10e-6
+"""Standard deviation of the Gaussian-smoothed edges: 10 µs, a 26 µs 10–90 %
+rise whose spectrum is 43 dB down at 50 kHz (one sample at 100 kHz)."""
+
+
+def tach_at(t_s: np.ndarray, f0_hz: float, tau_s: float = math.inf, theta0_rad: float = 0.0,
+            *, duty: float = TACH_DUTY, low_v: float = TACH_IDLE_V, high_v: float = TACH_ON_V,
+            trigger_v: float = TACH_TRIGGER_V, rise_sigma_s: float = TACH_RISE_SIGMA_S
+            ) -> tuple[np.ndarray, np.ndarray]:
+    """Raw tach voltage at times ``t_s``, with Gaussian-smoothed (band-limited) edges.
 
     The signal idles at ``low_v`` and sits at ``high_v`` while the target
-    passes (``duty`` of a revolution, starting at θ = 0).  Each transition is
-    a normal-CDF step of standard deviation ``rise_sigma_s`` (10 µs: a
-    26 µs 10–90 % rise, whose spectrum is 43 dB down at 50 kHz), placed so
-    that the continuous signal crosses ``trigger_v`` exactly at the true edge.
+    passes (``duty`` of a revolution, from θ = 0 mod 2π of :func:`angle`).
+    Each transition is a normal-CDF step of standard deviation
+    ``rise_sigma_s``, placed so that the continuous signal crosses
+    ``trigger_v`` exactly at the true rising edge (and at the end of the
+    target, falling).
 
     Returns
     -------
     raw_v, true_edges_s
-        Samples at ``t = i / fs`` and the true rising-edge times.
+        Volts, same shape as ``t_s``, and the rising-edge times within
+        ``[min(t_s), max(t_s)]``.
+
+    Examples
+    --------
+    >>> v, edges = tach_at(np.array([0.0, 0.075e-3, 0.5e-3]), 1000.0)
+    >>> [round(float(x), 3) + 0.0 for x in v], edges
+    ([-3.3, 0.0, -4.78], array([0.]))
     """
-    t_end = (n - 1) / fs
-    pad = 10 * rise_sigma_s
+    t = np.asarray(t_s, dtype=np.float64)
     p = (trigger_v - low_v) / (high_v - low_v)
     if not 0 < p < 1:
         raise ValueError(f"trigger_v {trigger_v} must lie between low_v and high_v")
+    if not 0 < duty < 1:
+        raise ValueError(f"duty must be 0 < duty < 1, got {duty}")
+    if t.size == 0:
+        return np.zeros(0), np.zeros(0)
     shift = rise_sigma_s * float(ndtri(p))
-    # extend a revolution on each side so truncated pulses are drawn too
-    f_max = f0_hz
-    ext = 1.5 / max(f_max * math.exp(-t_end / tau_s) if math.isfinite(tau_s) else f_max, 1e-9)
-    rises = _edges_window(-ext, t_end + ext, f0_hz, tau_s, theta0_rad, 0.0)
-    falls = _edges_window(-ext, t_end + ext, f0_hz, tau_s, theta0_rad, 2 * np.pi * duty)
-    # rising: crosses trigger at the edge; falling: crosses trigger (going down) there too
-    c_r = rises - shift
-    c_f = falls + shift
-    t = np.arange(n) / fs
-    level = _smooth_count(t, c_r, rise_sigma_s, pad) - _smooth_count(t, c_f, rise_sigma_s, pad)
-    # level is 1 inside a pulse, 0 outside (the window may start inside a pulse)
-    level = level - np.floor(level.min() + 0.5) if level.size else level
+    t_lo, t_hi = float(t.min()), float(t.max())
+    # a revolution and a half of margin at the slowest speed in the span, so every
+    # pulse that overlaps it is drawn whole
+    slowest = f0_hz * (math.exp(-t_hi / tau_s) if math.isfinite(tau_s) else 1.0)
+    ext = 1.5 / max(slowest, 1e-9) + 10 * rise_sigma_s
+    th_lo, th_hi = (float(x) for x in angle(np.array([t_lo - ext, t_hi + ext]), f0_hz, tau_s,
+                                                 theta0_rad))
+    m = np.arange(math.ceil(th_lo / (2 * np.pi)), math.floor(th_hi / (2 * np.pi)) + 1)
+    rises = _angle_times(2 * np.pi * m - theta0_rad, f0_hz, tau_s)
+    falls = _angle_times(2 * np.pi * (m + duty) - theta0_rad, f0_hz, tau_s)
+    # each rise is paired with its own fall, so the difference of the two counts is
+    # the pulse indicator wherever the window starts
+    level = (_smooth_count(t, rises - shift, rise_sigma_s)
+             - _smooth_count(t, falls + shift, rise_sigma_s))
     raw = low_v + (high_v - low_v) * level
+    return raw, rises[(rises >= t_lo) & (rises <= t_hi)]
+
+
+def tach_signal(n: int, fs: float, f0_hz: float, tau_s: float = math.inf,
+                theta0_rad: float = 0.0, *, duty: float = TACH_DUTY, low_v: float = TACH_IDLE_V,
+                high_v: float = TACH_ON_V, trigger_v: float = TACH_TRIGGER_V,
+                rise_sigma_s: float = TACH_RISE_SIGMA_S, noise_v: float = 0.0,
+                rng: np.random.Generator | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`tach_at` sampled at ``t = i / fs`` (``i < n``), plus white noise of ``noise_v`` rms.
+
+    Returns
+    -------
+    raw_v, true_edges_s
+        Samples and the true rising-edge times.
+    """
+    raw, true = tach_at(np.arange(n) / fs, f0_hz, tau_s, theta0_rad, duty=duty, low_v=low_v,
+                        high_v=high_v, trigger_v=trigger_v, rise_sigma_s=rise_sigma_s)
     if noise_v > 0:
         rng = rng if rng is not None else np.random.default_rng(0)
         raw = raw + rng.normal(0.0, noise_v, n)
-    true = rises[(rises >= 0) & (rises <= t_end)]
     return raw, true
 
 
-def _edges_window(t0: float, t1: float, f0: float, tau: float, theta0: float, off: float
-                  ) -> np.ndarray:
-    """Edge times in [t0, t1] (t0 may be negative: the angle law extended backwards)."""
-    th0 = float(angle(np.array([t0]), f0, tau, theta0)[0])
-    th1 = float(angle(np.array([t1]), f0, tau, theta0)[0])
-    m = np.arange(math.ceil((th0 - off) / (2 * np.pi)), math.floor((th1 - off) / (2 * np.pi)) + 1)
-    target = 2 * np.pi * m + off - theta0
+def _angle_times(target_rad: np.ndarray, f0: float, tau: float) -> np.ndarray:
+    """Times at which θ(t) − θ0 = ``target_rad`` (+inf beyond the coast-down's last angle)."""
     if math.isinf(tau):
-        return target / (2 * np.pi * f0)
-    return -tau * np.log1p(-target / (2 * np.pi * f0 * tau))
+        return target_rad / (2 * np.pi * f0)
+    arg = -target_rad / (2 * np.pi * f0 * tau)
+    out = np.full(target_rad.shape, np.inf)
+    ok = arg > -1.0
+    out[ok] = -tau * np.log1p(arg[ok])
+    return out
 
 
-def _smooth_count(t: np.ndarray, centres: np.ndarray, sigma: float, pad: float) -> np.ndarray:
+def _smooth_count(t: np.ndarray, centres: np.ndarray, sigma: float) -> np.ndarray:
     """Σ_k Φ((t − c_k)/σ) for sorted centres, evaluating only the two nearest exactly."""
     i = np.searchsorted(centres, t)
     out = np.maximum(i - 1, 0).astype(np.float64)
@@ -169,7 +228,7 @@ class SynthSnapshot:
     x
         Probe signal (arbitrary units).
     tach_v
-        Raw tach voltage (VI levels: −4.78 V idle, 0 V on the target).
+        Raw tach voltage (:data:`TACH_IDLE_V` idle, :data:`TACH_ON_V` on the target).
     edges_s
         True tach rising-edge times (s from the first sample).
     theta_rad

@@ -11,10 +11,11 @@ reads exactly like a measured coast-down (orbit-model.md §6):
 * probes FH, FV, RH, RV stored in metres (``raw_units="m"``, not inverted),
   ``X_rig = ỹ`` and ``Y_rig = −x̃``; the motion is cylindrical, so the
   rear plane repeats the front plane;
-* a synthetic tach in volts like the rig's sensor (idle −4.8 V, 0 V while the
-  ~15 % target passes, Gaussian-smoothed edges), whose rising edge fires
-  when the imbalance points at −X_rig (the imbalance and the tach target share
-  the 0° mark and the tach sensor looks along −X_rig);
+* a synthetic tach in volts like the rig's sensor — postproc's own synthetic
+  tach (:func:`postproc.synth.tach_at`: idle −4.78 V, 0 V while the ~15 %
+  target passes, Gaussian-smoothed edges) — whose rising edge fires when the
+  imbalance points at −X_rig (the imbalance and the tach target share the 0°
+  mark and the tach sensor looks along −X_rig);
 * one snapshot per speed (reason ``"simulated"``, ``sync_hz`` = the speed),
   with a :class:`~postproc.model.Gap` before each new speed because simulated
   time is not continuous from one speed to the next.
@@ -40,9 +41,9 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from scipy.interpolate import CubicSpline
-from scipy.special import ndtr, ndtri
 
 from postproc.model import PROBE_ROLES, RIG_ZETA_DEG, ChannelInfo, RigMetadata
+from postproc.synth import TACH_DUTY, TACH_IDLE_V, TACH_ON_V, TACH_TRIGGER_V, tach_at
 
 if TYPE_CHECKING:  # pragma: no cover - typing only
     from sim_bridge.orbit import SpeedRun
@@ -65,29 +66,11 @@ __all__ = [
 DEFAULT_SAMPLE_RATE_HZ = 100_000.0
 """Sample rate of simulated recordings: the rig's usual 100 kHz."""
 
-TACH_IDLE_V = -4.8
-"""Tach output while no target is in front of the sensor (rig-and-daq.md §4)."""
-
-TACH_ON_V = 0.0
-"""Tach output while the target passes."""
-
-TACH_DUTY = 0.15
-"""Fraction of a revolution the tach target covers."""
-
 TACH_RISE_SIGMA_SAMPLES = 1.0
-"""Width of the synthetic tach edges: each transition is a normal-CDF step
-(a Gaussian-smoothed, band-limited edge, like the sensor's finite rise) of
-standard deviation one sample period: 10 µs at 100 kHz, a 26 µs 10–90 %
-rise whose spectrum is 43 dB down at the 50 kHz Nyquist frequency.  The same
-edge model postproc's own tests use (``postproc.synth.tach_signal``), which
-its sub-sample edge interpolation is built for."""
-
-TACH_TRIGGER_V = -3.3
-"""Raw level at which the edge is defined to fire: the rising crossing that
-postproc's default tach settings detect (offset 4.8 V, threshold 1.5 V →
-raw −3.3 V; the hysteresis only moves the falling threshold).  The edge is
-placed so the continuous signal crosses this level exactly at the instant the
-imbalance points at −X_rig."""
+"""Width of the synthetic tach edges in sample periods: each transition is a
+normal-CDF step of standard deviation one sample period (10 µs at 100 kHz, the
+edge model of :data:`postproc.synth.TACH_RISE_SIGMA_S`, which postproc's
+sub-sample edge interpolation is built for)."""
 
 _TACH_FIRE_ANGLE_RAD = 1.5 * math.pi
 """Rotor angle ω·t (model frame, from +x̃) at which the imbalance points at −X_rig."""
@@ -145,8 +128,10 @@ def tach_waveform_v(
 ) -> np.ndarray:
     """Synthetic tach voltage at times ``t_s`` for a rotor at constant speed.
 
-    The output idles at ``idle_v`` and sits at ``on_v`` while the target
-    passes (``duty`` of a revolution from each edge); each transition is a
+    :func:`postproc.synth.tach_at` with the rotor angle of the simulator's time
+    base (imbalance at ``ω t``).  The output idles at ``idle_v`` and sits at
+    ``on_v`` while the target passes (``duty`` of a revolution from each
+    edge); each transition is a
     normal-CDF step of standard deviation ``rise_sigma_s`` placed so the
     continuous signal crosses ``trigger_v`` rising exactly at each
     :func:`tach_edge_times` instant (and falling at the end of the target).
@@ -175,7 +160,7 @@ def tach_waveform_v(
     --------
     >>> v = tach_waveform_v(np.array([0.0, 0.75e-3, 0.8e-3]), 1000.0)
     >>> [round(float(x), 3) + 0.0 for x in v]
-    [-4.8, -3.3, 0.0]
+    [-4.78, -3.3, 0.0]
     """
     _check_speed(speed_hz)
     if not 0.0 < duty < 0.5:
@@ -192,14 +177,11 @@ def tach_waveform_v(
             f"the target passage, duty {duty} at {speed_hz:.6g} Hz), got {rise_sigma_s:.3g} s; "
             "raise the sample rate for higher speeds"
         )
-    t = np.asarray(t_s, dtype=np.float64)
-    omega = 2.0 * math.pi * speed_hz
-    # Time since the nearest rising edge, in [−T/2, T/2).
-    tau = (np.mod(omega * t - _TACH_FIRE_ANGLE_RAD + math.pi, 2.0 * math.pi) - math.pi) / omega
-    frac_at_trigger = (trigger_v - idle_v) / (on_v - idle_v)
-    shift = rise_sigma_s * float(ndtri(frac_at_trigger))
-    level = ndtr((tau + shift) / rise_sigma_s) - ndtr((tau - duty * period - shift) / rise_sigma_s)
-    return idle_v + (on_v - idle_v) * level
+    # θ = ω t − 3π/2 is 0 (mod 2π) exactly at the tach_edge_times instants
+    raw, _ = tach_at(np.asarray(t_s, dtype=np.float64), speed_hz, math.inf,
+                     -_TACH_FIRE_ANGLE_RAD, duty=duty, low_v=idle_v, high_v=on_v,
+                     trigger_v=trigger_v, rise_sigma_s=rise_sigma_s)
+    return raw
 
 
 @dataclass(frozen=True)

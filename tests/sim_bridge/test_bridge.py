@@ -66,14 +66,28 @@ def test_tach_edge_times___imbalance_at_minus_x_rig___edges_at_270deg_of_rotor_a
     np.testing.assert_allclose(edges * f, [0.75, 1.75, 2.75], rtol=0, atol=1e-12)
 
 
-def test_tach_waveform___rig_levels___idle_minus_4p8_on_0v_duty_15pct() -> None:
+def test_tach_waveform___rig_levels___idle_minus_4p78_on_0v_duty_15pct() -> None:
     f = 500.0
     t = np.arange(int(FS / f) * 10) / FS
     v = bridge.tach_waveform_v(t, f)
-    assert v.min() == pytest.approx(-4.8)
+    assert v.min() == pytest.approx(-4.78)
     assert v.max() == pytest.approx(0.0)
     # Duty measured at the mid level: 15 % (± one sample per edge over 200 samples/rev).
-    assert np.mean(v > -2.4) == pytest.approx(0.15, abs=2 / 200)
+    assert np.mean(v > -2.39) == pytest.approx(0.15, abs=2 / 200)
+
+
+def test_tach_waveform___is_postprocs_synthetic_tach___same_volts_and_edges() -> None:
+    from postproc import synth
+
+    f, t0 = 1234.5, 0.0371
+    t = t0 + np.arange(20_000) / FS
+    theta0 = 2 * math.pi * f * t0 - 1.5 * math.pi  # the bridge's angle at t = t0
+    raw, edges = synth.tach_signal(t.size, FS, f, theta0_rad=theta0)
+    # the same waveform at the same instants (the shifted time base costs ~1e-12 s of
+    # edge position at the 0.2 V/µs edge slope)
+    np.testing.assert_allclose(bridge.tach_waveform_v(t, f), raw, rtol=0, atol=1e-6)
+    np.testing.assert_allclose(edges + t0, bridge.tach_edge_times(f, t[0], t[-1]), rtol=0,
+                               atol=1e-12)
 
 
 def test_tach_waveform___trigger_level___continuous_signal_crosses_it_at_edge_times() -> None:
@@ -81,7 +95,7 @@ def test_tach_waveform___trigger_level___continuous_signal_crosses_it_at_edge_ti
     edges = bridge.tach_edge_times(f, 0.01, 0.012)
     v = bridge.tach_waveform_v(edges, f)
     # Off only by the tail of the same pulse's falling edge, 5.9 σ away at 140 krpm:
-    # 4.8 V · Φ(−5.9) ≈ 1e-8 V, i.e. 6e-14 s of edge time at the 0.17 V/µs slope.
+    # 4.78 V · Φ(−5.9) ≈ 1e-8 V, i.e. 6e-14 s of edge time at the 0.17 V/µs slope.
     np.testing.assert_allclose(v, bridge.TACH_TRIGGER_V, rtol=0, atol=2e-8)
     slope = bridge.tach_waveform_v(edges + 1e-7, f) - v
     assert np.all(slope > 0)  # rising there
