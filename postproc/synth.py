@@ -37,6 +37,7 @@ __all__ = [
     "angle",
     "edge_times",
     "tach_at",
+    "tach_from_edges",
     "tach_signal",
     "order_signal",
     "thesis_mix",
@@ -116,14 +117,10 @@ def tach_at(t_s: np.ndarray, f0_hz: float, tau_s: float = math.inf, theta0_rad: 
     ([-3.3, 0.0, -4.78], array([0.]))
     """
     t = np.asarray(t_s, dtype=np.float64)
-    p = (trigger_v - low_v) / (high_v - low_v)
-    if not 0 < p < 1:
-        raise ValueError(f"trigger_v {trigger_v} must lie between low_v and high_v")
     if not 0 < duty < 1:
         raise ValueError(f"duty must be 0 < duty < 1, got {duty}")
     if t.size == 0:
         return np.zeros(0), np.zeros(0)
-    shift = rise_sigma_s * float(ndtri(p))
     t_lo, t_hi = float(t.min()), float(t.max())
     # a revolution and a half of margin at the slowest speed in the span, so every
     # pulse that overlaps it is drawn whole
@@ -134,12 +131,38 @@ def tach_at(t_s: np.ndarray, f0_hz: float, tau_s: float = math.inf, theta0_rad: 
     m = np.arange(math.ceil(th_lo / (2 * np.pi)), math.floor(th_hi / (2 * np.pi)) + 1)
     rises = _angle_times(2 * np.pi * m - theta0_rad, f0_hz, tau_s)
     falls = _angle_times(2 * np.pi * (m + duty) - theta0_rad, f0_hz, tau_s)
+    raw = tach_from_edges(t, rises, falls, low_v=low_v, high_v=high_v, trigger_v=trigger_v,
+                          rise_sigma_s=rise_sigma_s)
+    return raw, rises[(rises >= t_lo) & (rises <= t_hi)]
+
+
+def tach_from_edges(t_s: np.ndarray, rises_s: np.ndarray, falls_s: np.ndarray, *,
+                    low_v: float = TACH_IDLE_V, high_v: float = TACH_ON_V,
+                    trigger_v: float = TACH_TRIGGER_V, rise_sigma_s: float = TACH_RISE_SIGMA_S
+                    ) -> np.ndarray:
+    """Raw tach voltage at times ``t_s`` for given target passages.
+
+    Pulse ``k`` rises at ``rises_s[k]`` and falls at ``falls_s[k]`` (both
+    ascending, ``rises_s[k] < falls_s[k] < rises_s[k + 1]``; a fall may be
+    ``inf``).  Each transition is a normal-CDF step of standard deviation
+    ``rise_sigma_s`` placed so the continuous signal crosses ``trigger_v`` at
+    the given instants; the lists must cover every pulse that overlaps the
+    span of ``t_s`` (the signal is ``low_v`` before the first rise).
+    """
+    p = (trigger_v - low_v) / (high_v - low_v)
+    if not 0 < p < 1:
+        raise ValueError(f"trigger_v {trigger_v} must lie between low_v and high_v")
+    rises = np.asarray(rises_s, dtype=np.float64)
+    falls = np.asarray(falls_s, dtype=np.float64)
+    if rises.shape != falls.shape or np.any(falls <= rises):
+        raise ValueError("each rise needs its own later fall (equal-length arrays)")
+    shift = rise_sigma_s * float(ndtri(p))
+    t = np.asarray(t_s, dtype=np.float64)
     # each rise is paired with its own fall, so the difference of the two counts is
-    # the pulse indicator wherever the window starts
+    # the pulse indicator wherever the span starts
     level = (_smooth_count(t, rises - shift, rise_sigma_s)
              - _smooth_count(t, falls + shift, rise_sigma_s))
-    raw = low_v + (high_v - low_v) * level
-    return raw, rises[(rises >= t_lo) & (rises <= t_hi)]
+    return low_v + (high_v - low_v) * level
 
 
 def tach_signal(n: int, fs: float, f0_hz: float, tau_s: float = math.inf,

@@ -20,6 +20,10 @@ reads exactly like a measured coast-down (orbit-model.md §6):
   with a :class:`~postproc.model.Gap` before each new speed because simulated
   time is not continuous from one speed to the next.
 
+A run-up or coast-down (:class:`~sim_bridge.orbit.RampRun`, one constant speed
+per revolution) is written continuously by :func:`write_ramp_recording`, with
+one snapshot per pair of tach revolutions.
+
 Sign chain
 ----------
 The imbalance points along rig angle ``ω t − 90°`` (+x̃ is −Y_rig), so it
@@ -43,10 +47,17 @@ import numpy as np
 from scipy.interpolate import CubicSpline
 
 from postproc.model import PROBE_ROLES, RIG_ZETA_DEG, ChannelInfo, RigMetadata
-from postproc.synth import TACH_DUTY, TACH_IDLE_V, TACH_ON_V, TACH_TRIGGER_V, tach_at
+from postproc.synth import (
+    TACH_DUTY,
+    TACH_IDLE_V,
+    TACH_ON_V,
+    TACH_TRIGGER_V,
+    tach_at,
+    tach_from_edges,
+)
 
 if TYPE_CHECKING:  # pragma: no cover - typing only
-    from sim_bridge.orbit import SpeedRun
+    from sim_bridge.orbit import RampRun, SpeedRun
 
 __all__ = [
     "DEFAULT_SAMPLE_RATE_HZ",
@@ -55,11 +66,14 @@ __all__ = [
     "TACH_ON_V",
     "TACH_RISE_SIGMA_SAMPLES",
     "TACH_TRIGGER_V",
+    "RigFrameRamp",
     "RigFrameRun",
+    "ramp_to_rig_frame",
     "sim_channels",
     "tach_edge_times",
     "tach_waveform_v",
     "to_rig_frame",
+    "write_ramp_recording",
     "write_recording",
 ]
 
@@ -170,13 +184,7 @@ def tach_waveform_v(
             "tach levels must satisfy idle_v < trigger_v < on_v, "
             f"got {idle_v}, {trigger_v}, {on_v}"
         )
-    period = 1.0 / speed_hz
-    if not 0.0 < rise_sigma_s <= duty * period / 4.0:
-        raise ValueError(
-            f"tach rise_sigma_s must be > 0 and <= {duty * period / 4.0:.3g} s (a quarter of "
-            f"the target passage, duty {duty} at {speed_hz:.6g} Hz), got {rise_sigma_s:.3g} s; "
-            "raise the sample rate for higher speeds"
-        )
+    _check_rise(rise_sigma_s, duty, speed_hz)
     # θ = ω t − 3π/2 is 0 (mod 2π) exactly at the tach_edge_times instants
     raw, _ = tach_at(np.asarray(t_s, dtype=np.float64), speed_hz, math.inf,
                      -_TACH_FIRE_ANGLE_RAD, duty=duty, low_v=idle_v, high_v=on_v,
@@ -304,15 +312,7 @@ def write_recording(
         prepared.append((run, rig, note))
     all_settings: dict[str, Any] = dict(settings or {})
     sim_settings = dict(all_settings.get("simulation", {}))
-    sim_settings["frame"] = "X_rig = y_model, Y_rig = -x_model; front plane = rear plane"
-    sim_settings["tach"] = {
-        "fires_when": "imbalance points at -X_rig (model angle omega*t = 270 deg)",
-        "idle_v": TACH_IDLE_V,
-        "on_v": TACH_ON_V,
-        "duty": TACH_DUTY,
-        "rise_sigma_s": TACH_RISE_SIGMA_SAMPLES / sample_rate_hz,
-        "trigger_v": TACH_TRIGGER_V,
-    }
+    sim_settings.update(_frame_settings(sample_rate_hz))
     for run, rig, note in prepared:
         run_table.append(
             {
@@ -357,12 +357,171 @@ def write_recording(
     return path
 
 
+def _frame_settings(sample_rate_hz: float) -> dict[str, Any]:
+    """How the recording was made from the simulation (stored in its settings)."""
+    return {
+        "frame": "X_rig = y_model, Y_rig = -x_model; front plane = rear plane",
+        "tach": {
+            "fires_when": "imbalance points at -X_rig (model angle omega*t = 270 deg)",
+            "idle_v": TACH_IDLE_V,
+            "on_v": TACH_ON_V,
+            "duty": TACH_DUTY,
+            "rise_sigma_s": TACH_RISE_SIGMA_SAMPLES / sample_rate_hz,
+            "trigger_v": TACH_TRIGGER_V,
+        },
+    }
+
+
+@dataclass(frozen=True)
+class RigFrameRamp:
+    """A run-up or coast-down resampled onto the recording's clock, in the rig frame.
+
+    Attributes
+    ----------
+    t_s
+        Sample times in the simulator's time base (uniform at the recording rate).
+    x_m, y_m
+        Rotor centre along +X_rig (= ỹ) and +Y_rig (= −x̃), m.
+    tach_v
+        Synthetic tach, V.
+    edges_s
+        Its rising edges within the span (the imbalance pointing at −X_rig).
+    """
+
+    t_s: np.ndarray
+    x_m: np.ndarray
+    y_m: np.ndarray
+    tach_v: np.ndarray
+    edges_s: np.ndarray
+
+
+def ramp_to_rig_frame(ramp: RampRun,
+                      sample_rate_hz: float = DEFAULT_SAMPLE_RATE_HZ) -> RigFrameRamp:
+    """Resample a speed ramp onto a uniform clock, rotate it into the rig frame, add a tach.
+
+    The motion is resampled as in :func:`to_rig_frame`.  The rotor angle is
+    piecewise linear (one constant speed per revolution), so the tach edges —
+    where the angle is 3π/2 (mod 2π) — and the ends of the target passages
+    are found exactly by linear interpolation of the unwrapped angle, and
+    :func:`postproc.synth.tach_from_edges` draws the waveform.
+
+    Raises
+    ------
+    ValueError
+        Fewer than 4 samples, non-increasing times, non-finite motion, or a
+        speed too high for the sample rate's edge width.
+    """
+    if not (math.isfinite(sample_rate_hz) and sample_rate_hz > 0):
+        raise ValueError(f"sample_rate_hz must be > 0 and finite, got {sample_rate_hz}")
+    t = np.asarray(ramp.t_s, dtype=np.float64)
+    xm = np.asarray(ramp.rotor_x_m, dtype=np.float64)
+    ym = np.asarray(ramp.rotor_y_m, dtype=np.float64)
+    speed_hz = np.asarray(ramp.speed_rpm, dtype=np.float64) / 60.0
+    if t.ndim != 1 or t.size < 4 or xm.shape != t.shape or ym.shape != t.shape:
+        raise ValueError(f"ramp: t_s, rotor_x_m, rotor_y_m must be 1-D of equal length >= 4, "
+                         f"got shapes {t.shape}, {xm.shape}, {ym.shape}")
+    if not np.all(np.diff(t) > 0):
+        raise ValueError("ramp: t_s must be strictly increasing")
+    if not (np.all(np.isfinite(xm)) and np.all(np.isfinite(ym))):
+        raise ValueError("ramp: rotor motion contains non-finite values")
+    for f in (speed_hz.min(), speed_hz.max()):
+        _check_speed(float(f))
+    sigma_s = TACH_RISE_SIGMA_SAMPLES / sample_rate_hz
+    _check_rise(sigma_s, TACH_DUTY, float(speed_hz.max()))
+    n_out = int(math.floor((t[-1] - t[0]) * sample_rate_hz + 1e-9)) + 1
+    t_out = np.minimum(t[0] + np.arange(n_out) / sample_rate_hz, t[-1])
+    x_rig = CubicSpline(t, ym)(t_out)
+    y_rig = -CubicSpline(t, xm)(t_out)
+    ang = np.unwrap(np.asarray(ramp.angle_rad, dtype=np.float64))
+    two_pi = 2.0 * math.pi
+    # one pulse more on each side, so pulses overlapping the ends are drawn whole
+    k = np.arange(math.floor((ang[0] - _TACH_FIRE_ANGLE_RAD) / two_pi) - 1,
+                  math.ceil((ang[-1] - _TACH_FIRE_ANGLE_RAD) / two_pi) + 2)
+    fire = _TACH_FIRE_ANGLE_RAD + two_pi * k
+
+    def time_at(target: np.ndarray) -> np.ndarray:
+        out = np.interp(target, ang, t)
+        before, after = target < ang[0], target > ang[-1]
+        out[before] = t[0] - (ang[0] - target[before]) / (two_pi * speed_hz[0])
+        out[after] = t[-1] + (target[after] - ang[-1]) / (two_pi * speed_hz[-1])
+        return out
+
+    rises = time_at(fire)
+    tach = tach_from_edges(t_out, rises, time_at(fire + two_pi * TACH_DUTY),
+                           rise_sigma_s=sigma_s)
+    edges = rises[(rises >= t_out[0]) & (rises <= t_out[-1])]
+    return RigFrameRamp(t_out, x_rig, y_rig, tach, edges)
+
+
+def write_ramp_recording(
+    ramp: RampRun,
+    path: str | Path,
+    *,
+    sample_rate_hz: float = DEFAULT_SAMPLE_RATE_HZ,
+    metadata: RigMetadata | None = None,
+    settings: Mapping[str, Any] | None = None,
+) -> Path:
+    """Write a speed ramp as one continuous recording, one snapshot per tach revolution.
+
+    Snapshot ``k`` spans the two revolutions from tach edge ``k`` to edge
+    ``k + 2`` (the least the synchronous estimators take) with a tenth of a
+    revolution to spare on each side, so the detector sees the edges whole;
+    it is labelled with its mean speed.
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
+    from postproc.recording import RecordingWriter
+
+    path = Path(path)
+    rig = ramp_to_rig_frame(ramp, sample_rate_hz)
+    all_settings: dict[str, Any] = dict(settings or {})
+    sim_settings = dict(all_settings.get("simulation", {}))
+    sim_settings.update(_frame_settings(sample_rate_hz))
+    sim_settings["ramp"] = {"status": str(ramp.status), "message": str(ramp.message)}
+    all_settings["simulation"] = sim_settings
+    with RecordingWriter(
+        path,
+        sim_channels(),
+        sample_rate_hz,
+        metadata=metadata,
+        source="simulator",
+        device="Orbit simulator (sim_bridge)",
+        requested_rate_hz=sample_rate_hz,
+        settings=all_settings,
+    ) as writer:
+        writer.append(np.vstack([rig.x_m, rig.y_m, rig.x_m, rig.y_m, rig.tach_v]))
+        n = writer.n_samples
+        at = (rig.edges_s - rig.t_s[0]) * sample_rate_hz
+        for a, b in zip(at[:-2], at[2:], strict=True):
+            spare = 0.05 * (b - a)
+            start, stop = int(math.floor(a - spare)), int(math.ceil(b + spare))
+            if start < 0 or stop > n:
+                continue
+            rev_hz = 2.0 * sample_rate_hz / (b - a)
+            writer.add_snapshot(start, stop, "simulated", label=f"{rev_hz * 0.06:.3f} krpm",
+                                sync_hz=rev_hz)
+    return path
+
+
 def _finite_or_none(value: Any) -> float | None:
     try:
         v = float(value)
     except (TypeError, ValueError):
         return None
     return v if math.isfinite(v) else None
+
+
+def _check_rise(rise_sigma_s: float, duty: float, speed_hz: float) -> None:
+    period = 1.0 / speed_hz
+    if not 0.0 < rise_sigma_s <= duty * period / 4.0:
+        raise ValueError(
+            f"tach rise_sigma_s must be > 0 and <= {duty * period / 4.0:.3g} s (a quarter of "
+            f"the target passage, duty {duty} at {speed_hz:.6g} Hz), got {rise_sigma_s:.3g} s; "
+            "raise the sample rate for higher speeds"
+        )
 
 
 def _check_speed(speed_hz: float) -> None:

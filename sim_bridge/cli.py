@@ -6,10 +6,12 @@ Subcommands
     Steady load ``W/(pa L D)`` and attitude angle of a plain 360° gas journal
     with the simulator's film solver.
 ``rigsim run CONFIG --speed-krpm S [--revs N] [--keep-revs K] [--set KEY=VALUE ...] --out DIR``
-    One constant-speed orbit simulation: orbit, pad motion, film thickness and
-    pressure fields (``run.npz``, ``orbit.csv``, ``film_midplane.csv``,
-    ``summary.json``) and a PNG figure. With ``--to-krpm E`` a run-up/coast-down
-    from S to E over N revolutions (``ramp.npz``, ``ramp_1x.csv``, ``ramp.png``).
+    One constant-speed orbit simulation: the rig recording (``recording.h5``),
+    orbit, pad motion, film thickness and pressure fields (``run.npz``,
+    ``orbit.csv``, ``film_midplane.csv``), ``summary.json`` with postproc's 1X of
+    the recording, and a PNG figure. With ``--to-krpm E`` a run-up/coast-down
+    from S to E over N revolutions (``ramp.h5``, ``ramp.npz``, ``ramp_1x.csv`` and
+    the Bode plot ``ramp.png`` through postproc, ``ramp_film.png``).
 ``rigsim sweep ...``
     Speed sweeps (registered by :mod:`sim_bridge.sweep` when that module exists).
 """
@@ -71,11 +73,14 @@ def _add_run(sub: argparse._SubParsersAction) -> None:
                    help="time steps per revolution (default from [solver])")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                    help="override a config key, e.g. --set bearing.clearance_um=35")
-    p.add_argument("--out", required=True, type=Path, help="output directory")
+    p.add_argument("--out", required=True, type=Path,
+                   help="output directory (created; an earlier run's files in it are replaced)")
     p.set_defaults(func=_cmd_run)
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
+    if args.out.exists() and not args.out.is_dir():
+        raise ValueError(f"--out {args.out} is a file; give a directory for the outputs")
     from sim_bridge.orbit import simulate_speed
     from sim_bridge.outputs import write_run
     from sim_bridge.params import apply_overrides, load_config

@@ -29,7 +29,6 @@ def compute() -> dict[str, Any]:
 
     from sim_bridge.journal import plain_journal
     from sim_bridge.orbit import simulate_speed, static_state
-    from sim_bridge.outputs import phasor_1x
     from sim_bridge.params import load_config
 
     out: dict[str, Any] = {"journal_ld1": []}
@@ -42,12 +41,24 @@ def compute() -> dict[str, Any]:
     out["rig_static_60krpm"] = {"q": [float(v) for v in st.q],
                                 "pad_load_n": [float(v) for v in st.pad_load_n]}
     run = simulate_speed(rig, 90_000.0, revs=40, keep_revs=10)
-    X, Y = phasor_1x(run)
+    X, Y = _model_frame_1x(run)
     out["rig_orbit_90krpm_40revs"] = {
         "status": run.status, "x_1x_re": X.real, "x_1x_im": X.imag, "y_1x_re": Y.real,
         "y_1x_im": Y.imag, "min_film_m": run.min_film_m,
         "mean_x_m": float(np.mean(run.rotor_x_m)), "mean_y_m": float(np.mean(run.rotor_y_m))}
     return out
+
+
+def _model_frame_1x(run: Any) -> tuple[complex, complex]:
+    """1X of rotor x̃, ỹ (m) against the imbalance angle ω t, over the kept revolutions.
+
+    A diagnostic of the simulator in its own frame (the golden master pins its
+    dynamics); measured-style 1X goes through postproc (``rigsim run``).
+    """
+    import numpy as np
+
+    e = np.exp(-2j * np.pi * run.speed_rpm / 60.0 * run.t_s)
+    return complex(2.0 * np.mean(run.rotor_x_m * e)), complex(2.0 * np.mean(run.rotor_y_m * e))
 
 
 def load() -> dict[str, Any]:

@@ -212,3 +212,60 @@ def test_sign_chain___rotor_lagging_imbalance___postproc_compensated_phase_is_mi
     assert ell.forward  # the rotor whirls with the rotation (+X toward +Y)
     assert ell.major == pytest.approx(2e-6, rel=1e-3)
     assert ell.minor == pytest.approx(2e-6, rel=1e-3)
+
+
+def circular_ramp(speeds_rpm, lag_deg: float, *, radius_m: float = 2e-6,
+                  samples_per_rev: int = 100):
+    """A RampRun whose rotor centre lags the imbalance by ``lag_deg`` on a circle.
+
+    One constant speed per revolution; the imbalance angle restarts at 0 each
+    revolution (mod 2π), as :func:`sim_bridge.orbit.simulate_ramp` stores it.
+    """
+    from sim_bridge.orbit import RampRun
+
+    t, sp, ang = [], [], []
+    t0 = 0.0
+    for s in speeds_rpm:
+        dt = 60.0 / s / samples_per_rev
+        k = np.arange(samples_per_rev)
+        t.append(t0 + k * dt)
+        sp.append(np.full(samples_per_rev, s))
+        ang.append(2 * np.pi * k / samples_per_rev)
+        t0 += samples_per_rev * dt
+    t, sp, ang = (np.concatenate(a) for a in (t, sp, ang))
+    x = radius_m * np.cos(ang - math.radians(lag_deg))
+    y = radius_m * np.sin(ang - math.radians(lag_deg))
+    zeros = np.zeros_like(t)
+    return RampRun(t_s=t, speed_rpm=sp, angle_rad=ang, rotor_x_m=x, rotor_y_m=y,
+                   shell_x_m=zeros, shell_y_m=zeros, min_film_m=zeros + 1e-5, status="ok",
+                   message="synthetic")
+
+
+@pytest.mark.parametrize("lag_deg", [30.0, 150.0])
+def test_write_ramp_recording___circle_lagging_imbalance___postproc_1x_per_two_revolutions(
+    tmp_path, lag_deg
+) -> None:
+    from postproc.phase import compensate_phase_deg
+    from sim_bridge.outputs import analyse_recording
+
+    speeds = 60_000.0 * (1 - 0.002 * np.arange(12))  # a slow coast-down, 0.2 % per revolution
+    ramp = circular_ramp(speeds, lag_deg)
+    path = bridge.write_ramp_recording(ramp, tmp_path / "ramp.h5")
+    rig = bridge.ramp_to_rig_frame(ramp, FS)
+    assert rig.edges_s.size == 12  # one rising edge per revolution, at ωt ≡ 270°
+    result = analyse_recording(path)
+    assert len(result.windows) == 10  # edges k to k + 2
+    for w in result.windows:
+        for role in ("FH", "FV"):
+            p = w.channels[role].phasors[1.0]
+            comp = float(compensate_phase_deg(math.degrees(np.angle(p)), result.zeta_deg[role]))
+            # the speed steps once inside each tach revolution while the estimator takes
+            # the angle as uniform between edges: measured 5.2e-4 and 0.18° at 0.2 % a turn
+            assert abs(p) == pytest.approx(2e-6, rel=1e-3), (w.index, role)
+            assert abs(_wrapped_diff_deg(comp, -lag_deg)) < 0.3, (w.index, role, comp)
+    # window k runs from edge k (3/4 into revolution k) to edge k + 2: a quarter of
+    # revolution k, all of k + 1 and three quarters of k + 2.  The pipeline's speed is its
+    # tach estimate for the window, not this two-revolution mean: measured within 1e-5.
+    period = 60.0 / speeds
+    truth = 2 * 60.0 / (period[:-2] / 4 + period[1:-1] + 3 * period[2:] / 4)
+    np.testing.assert_allclose([w.speed_rpm for w in result.windows], truth, rtol=2e-5)

@@ -25,6 +25,15 @@ def phasors_1x(run):
     return 2.0 * np.mean(run.rotor_x_m * e), 2.0 * np.mean(run.rotor_y_m * e)
 
 
+def ramp_phasors_1x(ramp):
+    """Per-revolution 1X phasors of x̃ (m) against the imbalance angle: (speed_rpm, X)."""
+    starts = np.concatenate([[0], np.flatnonzero(np.diff(ramp.speed_rpm) != 0.0) + 1])
+    stops = np.concatenate([starts[1:], [ramp.t_s.size]])
+    X = [2.0 * np.mean(ramp.rotor_x_m[a:b] * np.exp(-1j * ramp.angle_rad[a:b]))
+         for a, b in zip(starts, stops, strict=True)]
+    return ramp.speed_rpm[starts], np.asarray(X)
+
+
 def forward(X, Y):
     """orbit-model §4: forward whirl when Re(y)Im(x) − Re(x)Im(y) > 0."""
     return Y.real * X.imag - X.real * Y.imag > 0.0
@@ -234,7 +243,6 @@ def test_simulate_ramp___slow_coast_through_120krpm___1x_matches_constant_speed(
     """Speed changing by 2 krpm over 60 revolutions is quasi-steady: the last
     revolutions' 1X equals the constant-speed 1X; the imbalance angle is continuous."""
     from sim_bridge.orbit import simulate_ramp
-    from sim_bridge.outputs import ramp_1x
 
     ramp = simulate_ramp(rig, 122_000.0, 120_000.0, revs=60)
     assert ramp.status == "ok"
@@ -242,7 +250,7 @@ def test_simulate_ramp___slow_coast_through_120krpm___1x_matches_constant_speed(
     dang = np.diff(np.unwrap(ramp.angle_rad))
     np.testing.assert_allclose(dang, 2 * np.pi * ramp.speed_rpm[1:] / 60.0 * np.diff(ramp.t_s),
                                rtol=1e-9)
-    sp, X, _ = ramp_1x(ramp)
+    sp, X = ramp_phasors_1x(ramp)
     assert sp.size == 60
     const = simulate_speed(rig, float(sp[-1]), revs=60, keep_revs=10)
     Xc, _ = phasors_1x(const)
