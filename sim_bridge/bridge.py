@@ -298,9 +298,6 @@ def write_recording(
     Path
         ``path``.
     """
-    from postproc.recording import RecordingWriter
-
-    path = Path(path)
     run_table: list[dict[str, Any]] = []
     prepared: list[tuple[SpeedRun, RigFrameRun | None, str]] = []
     for run in runs:
@@ -310,9 +307,6 @@ def write_recording(
         except ValueError as exc:
             rig, note = None, str(exc)
         prepared.append((run, rig, note))
-    all_settings: dict[str, Any] = dict(settings or {})
-    sim_settings = dict(all_settings.get("simulation", {}))
-    sim_settings.update(_frame_settings(sample_rate_hz))
     for run, rig, note in prepared:
         run_table.append(
             {
@@ -324,19 +318,8 @@ def write_recording(
                 "written": rig is not None,
             }
         )
-    sim_settings["runs"] = run_table
-    all_settings["simulation"] = sim_settings
-
-    with RecordingWriter(
-        path,
-        sim_channels(),
-        sample_rate_hz,
-        metadata=metadata,
-        source="simulator",
-        device="Orbit simulator (sim_bridge)",
-        requested_rate_hz=sample_rate_hz,
-        settings=all_settings,
-    ) as writer:
+    all_settings = _with_simulation(settings, sample_rate_hz, runs=run_table)
+    with _writer(path, sample_rate_hz, metadata, all_settings) as writer:
         first = True
         for run, rig, _ in prepared:
             if rig is None:
@@ -354,7 +337,27 @@ def write_recording(
                 label=f"{run.speed_rpm / 1000.0:.3f} krpm, {run.status}",
                 sync_hz=rig.speed_hz,
             )
-    return path
+    return Path(path)
+
+
+def _writer(path: str | Path, sample_rate_hz: float, metadata: RigMetadata | None,
+            settings: dict[str, Any]) -> Any:
+    """A :class:`postproc.recording.RecordingWriter` of a simulated recording."""
+    from postproc.recording import RecordingWriter
+
+    return RecordingWriter(Path(path), sim_channels(), sample_rate_hz, metadata=metadata,
+                           source="simulator", device="Orbit simulator (sim_bridge)",
+                           requested_rate_hz=sample_rate_hz, settings=settings)
+
+
+def _with_simulation(settings: Mapping[str, Any] | None, sample_rate_hz: float,
+                     **extra: Any) -> dict[str, Any]:
+    """``settings`` with its ``"simulation"`` entry holding how the recording was made."""
+    out: dict[str, Any] = dict(settings or {})
+    sim = dict(out.get("simulation", {}))
+    sim.update(_frame_settings(sample_rate_hz), **extra)
+    out["simulation"] = sim
+    return out
 
 
 def _frame_settings(sample_rate_hz: float) -> dict[str, Any]:
@@ -473,25 +476,10 @@ def write_ramp_recording(
     Path
         ``path``.
     """
-    from postproc.recording import RecordingWriter
-
-    path = Path(path)
     rig = ramp_to_rig_frame(ramp, sample_rate_hz)
-    all_settings: dict[str, Any] = dict(settings or {})
-    sim_settings = dict(all_settings.get("simulation", {}))
-    sim_settings.update(_frame_settings(sample_rate_hz))
-    sim_settings["ramp"] = {"status": str(ramp.status), "message": str(ramp.message)}
-    all_settings["simulation"] = sim_settings
-    with RecordingWriter(
-        path,
-        sim_channels(),
-        sample_rate_hz,
-        metadata=metadata,
-        source="simulator",
-        device="Orbit simulator (sim_bridge)",
-        requested_rate_hz=sample_rate_hz,
-        settings=all_settings,
-    ) as writer:
+    all_settings = _with_simulation(settings, sample_rate_hz, ramp={
+        "status": str(ramp.status), "message": str(ramp.message)})
+    with _writer(path, sample_rate_hz, metadata, all_settings) as writer:
         writer.append(np.vstack([rig.x_m, rig.y_m, rig.x_m, rig.y_m, rig.tach_v]))
         n = writer.n_samples
         at = (rig.edges_s - rig.t_s[0]) * sample_rate_hz
@@ -503,7 +491,7 @@ def write_ramp_recording(
             rev_hz = 2.0 * sample_rate_hz / (b - a)
             writer.add_snapshot(start, stop, "simulated", label=f"{rev_hz * 0.06:.3f} krpm",
                                 sync_hz=rev_hz)
-    return path
+    return Path(path)
 
 
 def _finite_or_none(value: Any) -> float | None:
