@@ -187,3 +187,19 @@ def test_wizard___mistyped_voltage___verdict_lists_the_suspect_point(qtbot, tmp_
     items = [wiz.result_page.checks.item(i).text() for i in range(wiz.result_page.checks.count())]
     assert wiz.result_page.verdict.text() == "REJECTED"
     assert any(t.startswith("⚠ point 10 departs from its neighbours") for t in items)
+
+
+def test_wizard___no_gain_sink_given___push_off_and_said_so(qtbot, tmp_path):
+    store = CalibrationStore(tmp_path / "cal")
+    sim = simulated_setup(seed=5)
+    wiz = CalibrationWizard(store, source=sim["source"], on_shim=sim["on_shim"],
+                            on_reading=sim["on_reading"], n_samples=1000,
+                            channels=("FH", "FV"))
+    qtbot.addWidget(wiz)
+    wiz.show()
+    assert [wiz.setup_page.channel.itemText(i) for i in range(2)] == ["FH", "FV"]
+    drive(wiz, sim, probe_id="FH-0421", method="daq", step_mm=0.04, n=20, channel="FV")
+    rec = store.load(wiz.saved_path)
+    assert rec.accepted and not wiz.result_page.push.isEnabled()
+    assert "No acquisition settings were given" in wiz.result_page.push_label.text()
+    assert "settings were not changed" in wiz.saved_page.text.text()
