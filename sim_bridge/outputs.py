@@ -82,7 +82,8 @@ def _finite(x: float) -> float | None:
 
 
 def _fresh(path: Path) -> Path:
-    """``path`` with an earlier run's file removed (recordings are never overwritten)."""
+    """``path`` with an earlier run's file there deleted: the recording writer never
+    overwrites a file, and a new run's outputs replace the old ones."""
     path.unlink(missing_ok=True)
     return path
 
@@ -117,10 +118,11 @@ def write_run(run: SpeedRun, params: SimParams, out: Path) -> list[Path]:
     result = analyse_recording(rec)
     window = result.windows[0] if result.windows else None
     one_x = _one_x(result, window)
-    note = "" if window is None else "; ".join(
-        filter(None, [window.message, *(c.message for c in window.channels.values())]))
     if window is None:
-        note = "no motion kept: no recording to analyse"
+        note = "no motion kept: nothing to analyse"
+    else:  # why the 1X is missing, if it is (each reason once)
+        note = "; ".join(dict.fromkeys(filter(None, [
+            window.message, *(c.message for c in window.channels.values())])))
     npz = out / "run.npz"
     np.savez_compressed(npz, t_s=run.t_s, rotor_x_m=run.rotor_x_m, rotor_y_m=run.rotor_y_m,
                         shell_x_m=run.shell_x_m, shell_y_m=run.shell_y_m,
