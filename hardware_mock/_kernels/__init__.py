@@ -23,9 +23,10 @@ checks the last three):
   never a twin: only tests and benchmarks import ``_twins`` (an
   import-linter contract).
 
-The kernels exist because the vectorised numpy synthesis ran at ~17× real time
-per CPU second for 5 channels at 100 kS/s; the compiled one reaches ~190×
-(``benchmarks/bench_mock.py`` measures both in the same run).
+The synthesis kernel exists because the vectorised numpy form (its twin) makes
+5 channels at 100 kS/s only about 15× faster than real time per CPU second,
+short of the 100× the simulated rig needs; the kernel is about ten times
+faster (``benchmarks/bench_mock.py`` measures both in the same run).
 """
 
 from __future__ import annotations
