@@ -66,14 +66,28 @@ def test_tach_edge_times___imbalance_at_minus_x_rig___edges_at_270deg_of_rotor_a
     np.testing.assert_allclose(edges * f, [0.75, 1.75, 2.75], rtol=0, atol=1e-12)
 
 
-def test_tach_waveform___rig_levels___idle_minus_4p8_on_0v_duty_15pct() -> None:
+def test_tach_waveform___rig_levels___idle_minus_4p78_on_0v_duty_15pct() -> None:
     f = 500.0
     t = np.arange(int(FS / f) * 10) / FS
     v = bridge.tach_waveform_v(t, f)
-    assert v.min() == pytest.approx(-4.8)
+    assert v.min() == pytest.approx(-4.78)
     assert v.max() == pytest.approx(0.0)
     # Duty measured at the mid level: 15 % (± one sample per edge over 200 samples/rev).
-    assert np.mean(v > -2.4) == pytest.approx(0.15, abs=2 / 200)
+    assert np.mean(v > -2.39) == pytest.approx(0.15, abs=2 / 200)
+
+
+def test_tach_waveform___is_postprocs_synthetic_tach___same_volts_and_edges() -> None:
+    from postproc import synth
+
+    f, t0 = 1234.5, 0.0371
+    t = t0 + np.arange(20_000) / FS
+    theta0 = 2 * math.pi * f * t0 - 1.5 * math.pi  # the bridge's angle at t = t0
+    raw, edges = synth.tach_signal(t.size, FS, f, theta0_rad=theta0)
+    # the same waveform at the same instants (the shifted time base costs ~1e-12 s of
+    # edge position at the 0.2 V/µs edge slope)
+    np.testing.assert_allclose(bridge.tach_waveform_v(t, f), raw, rtol=0, atol=1e-6)
+    np.testing.assert_allclose(edges + t0, bridge.tach_edge_times(f, t[0], t[-1]), rtol=0,
+                               atol=1e-12)
 
 
 def test_tach_waveform___trigger_level___continuous_signal_crosses_it_at_edge_times() -> None:
@@ -81,7 +95,7 @@ def test_tach_waveform___trigger_level___continuous_signal_crosses_it_at_edge_ti
     edges = bridge.tach_edge_times(f, 0.01, 0.012)
     v = bridge.tach_waveform_v(edges, f)
     # Off only by the tail of the same pulse's falling edge, 5.9 σ away at 140 krpm:
-    # 4.8 V · Φ(−5.9) ≈ 1e-8 V, i.e. 6e-14 s of edge time at the 0.17 V/µs slope.
+    # 4.78 V · Φ(−5.9) ≈ 1e-8 V, i.e. 6e-14 s of edge time at the 0.17 V/µs slope.
     np.testing.assert_allclose(v, bridge.TACH_TRIGGER_V, rtol=0, atol=2e-8)
     slope = bridge.tach_waveform_v(edges + 1e-7, f) - v
     assert np.all(slope > 0)  # rising there
@@ -198,3 +212,60 @@ def test_sign_chain___rotor_lagging_imbalance___postproc_compensated_phase_is_mi
     assert ell.forward  # the rotor whirls with the rotation (+X toward +Y)
     assert ell.major == pytest.approx(2e-6, rel=1e-3)
     assert ell.minor == pytest.approx(2e-6, rel=1e-3)
+
+
+def circular_ramp(speeds_rpm, lag_deg: float, *, radius_m: float = 2e-6,
+                  samples_per_rev: int = 100):
+    """A RampRun whose rotor centre lags the imbalance by ``lag_deg`` on a circle.
+
+    One constant speed per revolution; the imbalance angle restarts at 0 each
+    revolution (mod 2π), as :func:`sim_bridge.orbit.simulate_ramp` stores it.
+    """
+    from sim_bridge.orbit import RampRun
+
+    t, sp, ang = [], [], []
+    t0 = 0.0
+    for s in speeds_rpm:
+        dt = 60.0 / s / samples_per_rev
+        k = np.arange(samples_per_rev)
+        t.append(t0 + k * dt)
+        sp.append(np.full(samples_per_rev, s))
+        ang.append(2 * np.pi * k / samples_per_rev)
+        t0 += samples_per_rev * dt
+    t, sp, ang = (np.concatenate(a) for a in (t, sp, ang))
+    x = radius_m * np.cos(ang - math.radians(lag_deg))
+    y = radius_m * np.sin(ang - math.radians(lag_deg))
+    zeros = np.zeros_like(t)
+    return RampRun(t_s=t, speed_rpm=sp, angle_rad=ang, rotor_x_m=x, rotor_y_m=y,
+                   shell_x_m=zeros, shell_y_m=zeros, min_film_m=zeros + 1e-5, status="ok",
+                   message="synthetic")
+
+
+@pytest.mark.parametrize("lag_deg", [30.0, 150.0])
+def test_write_ramp_recording___circle_lagging_imbalance___postproc_1x_per_two_revolutions(
+    tmp_path, lag_deg
+) -> None:
+    from postproc.phase import compensate_phase_deg
+    from sim_bridge.outputs import analyse_recording
+
+    speeds = 60_000.0 * (1 - 0.002 * np.arange(12))  # a slow coast-down, 0.2 % per revolution
+    ramp = circular_ramp(speeds, lag_deg)
+    path = bridge.write_ramp_recording(ramp, tmp_path / "ramp.h5")
+    rig = bridge.ramp_to_rig_frame(ramp, FS)
+    assert rig.edges_s.size == 12  # one rising edge per revolution, at ωt ≡ 270°
+    result = analyse_recording(path)
+    assert len(result.windows) == 10  # edges k to k + 2
+    for w in result.windows:
+        for role in ("FH", "FV"):
+            p = w.channels[role].phasors[1.0]
+            comp = float(compensate_phase_deg(math.degrees(np.angle(p)), result.zeta_deg[role]))
+            # the speed steps once inside each tach revolution while the estimator takes
+            # the angle as uniform between edges: measured 5.2e-4 and 0.18° at 0.2 % a turn
+            assert abs(p) == pytest.approx(2e-6, rel=1e-3), (w.index, role)
+            assert abs(_wrapped_diff_deg(comp, -lag_deg)) < 0.3, (w.index, role, comp)
+    # window k runs from edge k (3/4 into revolution k) to edge k + 2: a quarter of
+    # revolution k, all of k + 1 and three quarters of k + 2.  The pipeline's speed is its
+    # tach estimate for the window, not this two-revolution mean: measured within 1e-5.
+    period = 60.0 / speeds
+    truth = 2 * 60.0 / (period[:-2] / 4 + period[1:-1] + 3 * period[2:] / 4)
+    np.testing.assert_allclose([w.speed_rpm for w in result.windows], truth, rtol=2e-5)
