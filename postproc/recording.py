@@ -14,6 +14,15 @@ with :func:`open_recording` while it is written (and call
 :meth:`Recording.refresh`), and a writer killed with SIGKILL leaves a file
 that opens and holds every sample up to its last flush.
 
+After every successful flush the writer stores the number of samples per
+channel that reached the file in the scalar dataset ``/valid_samples``; the
+reader never reads past it (a failed flush can leave the dataset extents grown
+over chunks that never reached the disk).  While it writes, the writer keeps a
+small reserve file next to the recording; after a write failure (disk full) it
+deletes the reserve, so the final flush and close have room to finish and the
+file ends at the last sample appended.  :func:`repair_copy` makes a copy of a
+file left by a crashed writer that plain (non-SWMR) HDF5 readers open.
+
 Examples
 --------
 >>> import tempfile, os
@@ -29,8 +38,12 @@ Examples
 
 from __future__ import annotations
 
+import contextlib
+import errno
 import json
 import math
+import os
+import shutil
 import time
 from collections.abc import Iterator, Mapping, Sequence
 from datetime import UTC, datetime
@@ -127,6 +140,15 @@ class RecordingWriter:
     swmr
         Open in SWMR mode (default).  Off only for one-shot writers such as
         the legacy import, which then may add auxiliary datasets.
+    reserve_bytes
+        Size of the reserve file kept next to the recording while it is
+        written (default: twice the chunk cache plus 1 MiB); 0 = none.
+
+    Raises
+    ------
+    OSError
+        With ``errno.ENOSPC`` and a message starting ``"disk full:"`` when
+        there is no room for the reserve; no file is left behind then.
     """
 
     def __init__(
@@ -144,6 +166,7 @@ class RecordingWriter:
         flush_interval_s: float = 1.0,
         chunk_samples: int = 65536,
         swmr: bool = True,
+        reserve_bytes: int | None = None,
     ) -> None:
         self.path = Path(path)
         channels = tuple(channels)
@@ -178,7 +201,15 @@ class RecordingWriter:
 
         # ~4 chunks per channel in the chunk cache keeps partial chunks resident
         cache = max(1 << 20, 4 * chunk_samples * 4 * len(channels))
-        self._file = h5py.File(self.path, "w", libver="latest", rdcc_nbytes=cache)
+        self._reserve: Path | None = None
+        self._make_reserve(2 * cache + (1 << 20) if reserve_bytes is None else int(reserve_bytes))
+        try:
+            self._file = h5py.File(self.path, "w", libver="latest", rdcc_nbytes=cache)
+        except BaseException:
+            self._release_reserve()
+            with contextlib.suppress(OSError):
+                self.path.unlink()  # h5py may have created it before failing
+            raise
         f = self._file
         try:
             f.attrs["format"] = FORMAT_NAME
@@ -222,14 +253,57 @@ class RecordingWriter:
                 {"start": "sample", "stop": "sample", "reason": "text", "label": "text",
                  "sync_hz": "Hz"}
             )
+            # samples per channel known to be in the file (written before SWMR starts,
+            # so its storage exists and later writes go in place)
+            self._valid = f.create_dataset("valid_samples", data=np.int64(0))
+            self._valid.attrs["units"] = "sample"
             self._swmr = swmr
             if swmr:
                 f.swmr_mode = True
             f.flush()
-        except Exception:
-            f.close()
+        except BaseException:
+            with contextlib.suppress(Exception):
+                f.close()
+            self._release_reserve()
+            with contextlib.suppress(OSError):
+                self.path.unlink()
             raise
         self._last_flush = time.monotonic()
+
+    def _make_reserve(self, nbytes: int) -> None:
+        """Claim ``nbytes`` of disk next to the file, given back after a write failure."""
+        if nbytes <= 0:
+            return
+        reserve = self.path.with_name(f".{self.path.name}.reserve")
+        try:
+            fd = os.open(reserve, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
+        except FileExistsError:
+            return  # a reserve left by a crash: leave it, it still reserves the space
+        try:
+            try:
+                os.posix_fallocate(fd, 0, nbytes)
+            except OSError as exc:
+                if exc.errno not in (errno.EOPNOTSUPP, errno.EINVAL):
+                    raise
+                os.write(fd, b"\0" * nbytes)  # file systems without fallocate
+        except OSError as exc:
+            os.close(fd)
+            reserve.unlink()
+            if exc.errno == errno.ENOSPC:
+                raise OSError(
+                    errno.ENOSPC,
+                    f"disk full: no room for a recording in {self.path.parent} "
+                    f"({shutil.disk_usage(self.path.parent).free / 1e6:.0f} MB free)",
+                ) from None
+            raise
+        os.close(fd)
+        self._reserve = reserve
+
+    def _release_reserve(self) -> None:
+        reserve, self._reserve = self._reserve, None
+        if reserve is not None:
+            with contextlib.suppress(OSError):
+                reserve.unlink()
 
     # -- writing -----------------------------------------------------------------
     @property
@@ -312,9 +386,20 @@ class RecordingWriter:
     def flush(self) -> None:
         """Push everything appended so far to the file (readers and crash survivors see it)."""
         self._check_open()
+        self._flush()
+
+    def _flush(self) -> None:
+        # data first; only once they are in the file does /valid_samples cover them
         self._file.flush()
         self._flushed_n = self._n
+        self._valid[()] = self._n
+        self._file.flush()
         self._last_flush = time.monotonic()
+
+    @property
+    def kept_samples(self) -> int:
+        """Samples per channel the file holds for certain (all of them after a clean close)."""
+        return self._flushed_n
 
     def close(self) -> None:
         """Flush, close, and mark the file as closed cleanly."""
@@ -322,36 +407,165 @@ class RecordingWriter:
             return
         self._closed = True
         try:
-            self._file.flush()
-            self._flushed_n = self._n
+            self._flush()
         finally:
             # after a write failure (disk full) the file still holds everything up
             # to the last successful flush; closing must not lose that
             self._file.close()
+            self._release_reserve()
         # SWMR forbids attribute changes while open; mark completion afterwards.
         with h5py.File(self.path, "r+", libver="latest") as f:
             f.attrs["closed_cleanly"] = True
 
     def abort(self) -> None:
-        """Close after a write failure without raising; the file keeps what was flushed."""
+        """Close after a write failure without raising.
+
+        Call it from the thread that wrote.  The reserve file is given back
+        first, so HDF5 has room to write its caches and the file closes
+        consistently; then the datasets and the file are closed in order.  A
+        chunk whose write failed is not written again by HDF5, so the file
+        keeps — and ``/valid_samples`` claims — the samples of the last
+        successful flush (:attr:`kept_samples`); it stays marked as not closed
+        cleanly.
+        """
         if self._closed:
             return
         self._closed = True
-        try:
+        self._release_reserve()
+        with contextlib.suppress(OSError, RuntimeError, ValueError):
+            self._valid[()] = self._flushed_n  # what a successful flush put in the file
             self._file.flush()
-            self._flushed_n = self._n
-        except (OSError, RuntimeError, ValueError):
-            pass
+        self._close_objects()
+
+    def _close_objects(self) -> bool:
+        """Close every dataset, then the file; ``False`` if HDF5 could not write its caches."""
+        ok = True
+        objs = [*self._datasets, self._gaps, self._snaps, self._valid]
+        for obj in objs:
+            try:
+                if obj.id.valid:
+                    obj.id.close()
+            except (OSError, RuntimeError, ValueError):
+                ok = False
         try:
             self._file.close()
         except (OSError, RuntimeError, ValueError):
-            pass
+            ok = False
+        return ok
+
+    def discard_if_empty(self) -> bool:
+        """Close and delete the file if no sample was appended; ``True`` if deleted."""
+        if self._n:
+            return False
+        if not self._closed:
+            self._closed = True
+            self._close_objects()
+            self._release_reserve()
+        with contextlib.suppress(OSError):
+            self.path.unlink()
+        return not self.path.exists()
 
     def __enter__(self) -> RecordingWriter:
         return self
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+_HDF5_SIGNATURE = b"\x89HDF\r\n\x1a\n"
+
+
+def _lookup3(data: bytes, initval: int = 0) -> int:
+    """Bob Jenkins' lookup3 ``hashlittle``: HDF5's metadata checksum."""
+    m = 0xFFFFFFFF
+
+    def rot(x: int, k: int) -> int:
+        return ((x << k) | (x >> (32 - k))) & m
+
+    n = len(data)
+    a = b = c = (0xDEADBEEF + n + initval) & m
+    if n == 0:
+        return c
+    pos = 0
+    while n - pos > 12:
+        a = (a + int.from_bytes(data[pos : pos + 4], "little")) & m
+        b = (b + int.from_bytes(data[pos + 4 : pos + 8], "little")) & m
+        c = (c + int.from_bytes(data[pos + 8 : pos + 12], "little")) & m
+        a = (a - c) & m; a ^= rot(c, 4); c = (c + b) & m  # noqa: E702
+        b = (b - a) & m; b ^= rot(a, 6); a = (a + c) & m  # noqa: E702
+        c = (c - b) & m; c ^= rot(b, 8); b = (b + a) & m  # noqa: E702
+        a = (a - c) & m; a ^= rot(c, 16); c = (c + b) & m  # noqa: E702
+        b = (b - a) & m; b ^= rot(a, 19); a = (a + c) & m  # noqa: E702
+        c = (c - b) & m; c ^= rot(b, 4); b = (b + a) & m  # noqa: E702
+        pos += 12
+    tail = data[pos:].ljust(12, b"\0")  # the last 1..12 bytes, zero-padded
+    a = (a + int.from_bytes(tail[0:4], "little")) & m
+    b = (b + int.from_bytes(tail[4:8], "little")) & m
+    c = (c + int.from_bytes(tail[8:12], "little")) & m
+    c ^= b; c = (c - rot(b, 14)) & m  # noqa: E702
+    a ^= c; a = (a - rot(c, 11)) & m  # noqa: E702
+    b ^= a; b = (b - rot(a, 25)) & m  # noqa: E702
+    c ^= b; c = (c - rot(b, 16)) & m  # noqa: E702
+    a ^= c; a = (a - rot(c, 4)) & m  # noqa: E702
+    b ^= a; b = (b - rot(a, 14)) & m  # noqa: E702
+    c ^= b; c = (c - rot(b, 24)) & m  # noqa: E702
+    return c
+
+
+def repair_copy(src: str | Path, dst: str | Path) -> Path:
+    """Copy a recording left by a crashed writer so that plain HDF5 readers open it.
+
+    A writer that did not close its file (killed, power cut) leaves the SWMR
+    write flag set in the superblock; SWMR readers (:func:`open_recording`)
+    open such a file, plain ones refuse it.  This copies ``src`` to ``dst``
+    and, in the copy only, clears the superblock's consistency flags
+    (what ``h5clear -s`` does) and, if the superblock claims a longer file
+    than was written, extends the copy to that length.  ``src`` is only read.
+    The copy keeps ``@closed_cleanly`` false: it is still an interrupted
+    recording, holding the samples of the last flush.
+
+    Raises
+    ------
+    FileExistsError
+        If ``dst`` exists.
+    FormatError
+        If ``src`` is not an HDF5 file with a version 2/3 superblock.
+    """
+    src, dst = Path(src), Path(dst)
+    if dst.exists():
+        raise FileExistsError(f"{dst}: file exists; give a new name for the repaired copy")
+    with open(src, "rb") as f:
+        head = f.read(1 << 16)
+    base = next((off for off in (0, 512, 1024, 2048, 4096, 8192, 16384, 32768)
+                 if head[off : off + 8] == _HDF5_SIGNATURE), None)
+    if base is None:
+        raise FormatError(f"{src}: not an HDF5 file (no superblock signature)")
+    version, size_off = head[base + 8], head[base + 9]
+    if version not in (2, 3) or size_off not in (4, 8):
+        raise FormatError(
+            f"{src}: HDF5 superblock version {version} has no SWMR flag to clear "
+            f"(only versions 2 and 3, written with libver='latest', do)"
+        )
+    end = base + 12 + 4 * size_off  # signature..root address; the checksum follows
+    sb = bytearray(head[base:end])
+    stored = int.from_bytes(head[end : end + 4], "little")
+    if _lookup3(bytes(sb)) != stored:
+        raise FormatError(f"{src}: HDF5 superblock checksum does not match; not repairable")
+    eof = int.from_bytes(sb[12 + 2 * size_off : 12 + 3 * size_off], "little")
+    sb[11] = 0  # file consistency flags: not open for writing, no SWMR writer
+    tmp = dst.with_name(f".{dst.name}.partial")
+    try:
+        shutil.copyfile(src, tmp)
+        with open(tmp, "r+b") as f:
+            f.seek(base)
+            f.write(bytes(sb) + _lookup3(bytes(sb)).to_bytes(4, "little"))
+            if f.seek(0, os.SEEK_END) < base + eof:
+                f.truncate(base + eof)
+        os.replace(tmp, dst)
+    finally:
+        with contextlib.suppress(OSError):
+            tmp.unlink()
+    return dst
 
 
 def open_recording(path: str | Path) -> Recording:
@@ -469,15 +683,15 @@ class Recording:
             ds.refresh()
         self._file["gaps"].refresh()
         self._file["snapshots"].refresh()
+        self.warnings: list[str] = []
         # after a crash the channels may differ by one unflushed block: use the common part
-        self.n_samples = min((ds.shape[0] for ds in self._datasets), default=0)
+        self.n_samples = self._valid_length(min((ds.shape[0] for ds in self._datasets), default=0))
         rows = self._file["gaps"][()]
         self.gaps = tuple(
             Gap(int(r["index"]), int(r["lost_samples"]), _decode(r["reason"])) for r in rows
         )
         self._lost_before = np.cumsum([max(g.lost_samples, 0) for g in self.gaps])
         snaps = []
-        self.warnings: list[str] = []
         for i, r in enumerate(self._file["snapshots"][()]):
             reason = _decode(r["reason"])
             try:
@@ -497,6 +711,29 @@ class Recording:
             snaps.append(snap)
         self.snapshots: tuple[Snapshot, ...] = tuple(snaps)
         self.complete = bool(self._file.attrs.get("closed_cleanly", False))
+
+    def _valid_length(self, claimed: int) -> int:
+        """Samples per channel to read: the extents, capped by ``/valid_samples``.
+
+        The writer stores ``/valid_samples`` after each successful flush.  A
+        write failure (disk full) or a crash between flushes can leave the
+        extents claiming samples whose chunks never reached the disk; those
+        would read as zeros, so they are dropped with a warning.  Files
+        without ``/valid_samples`` (older writers) use the extents.
+        """
+        ds = self._file.get("valid_samples")
+        if not isinstance(ds, h5py.Dataset) or ds.shape != ():
+            return claimed
+        ds.refresh()
+        valid = int(ds[()])
+        if 0 <= valid < claimed:
+            self.warnings.append(
+                f"{claimed - valid} samples per channel after sample {valid} are claimed by "
+                f"the dataset sizes but were not written (disk full or writer stopped between "
+                f"flushes); ignored"
+            )
+            return valid
+        return claimed
 
     # -- queries ------------------------------------------------------------------
     @property
@@ -647,4 +884,5 @@ __all__ = [
     "Recording",
     "RecordingWriter",
     "open_recording",
+    "repair_copy",
 ]

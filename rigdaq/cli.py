@@ -8,18 +8,28 @@
     rigdaq record --backend replay --replay run.h5 --duration 10 --out copy.h5
     rigdaq record --backend nidaqmx --duration 600 --out coast_0001.h5
 
-``record`` runs the same engine as the GUI, records continuously, marks
-snapshots by speed step (and by timed save with ``--timed``), and prints the
-samples acquired, the gaps and the snapshots at the end.
+``record`` runs the same engine as the GUI, records the first ``--duration``
+seconds of the stream (exactly that many samples, at any speed factor),
+marks snapshots by speed step (and by timed save with ``--timed``), and
+prints the samples acquired, the gaps and the snapshots at the end.
+
+Exit status of ``record``: 0 done; 1 the recording stopped on an error (disk
+full, backend failure; the file keeps what reached the disk); 2 bad arguments
+or a source that cannot start (no file is written); 128 + signal number when
+interrupted by SIGINT (130), SIGTERM (143) or SIGHUP (129) — the recording is
+then closed cleanly and complete up to the interrupt.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
+import signal
 import sys
+import threading
 import time
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import TextIO
 
@@ -63,7 +73,37 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--timed", action="store_true",
                    help="timed save on for the whole run (settings' wait time)")
     r.add_argument("--seed", type=int, default=0, help="mock: noise seed")
+    r.add_argument("--min-free-mb", type=float, default=200.0, metavar="MB",
+                   help="stop the recording when the disk has less free space (default 200)")
     return p
+
+
+#: Signals that end ``rigdaq record`` with the recording closed cleanly.
+_STOP_SIGNALS = tuple(
+    getattr(signal, n) for n in ("SIGINT", "SIGTERM", "SIGHUP") if hasattr(signal, n)
+)
+
+
+@contextlib.contextmanager
+def _interruptible() -> Iterator[list[int]]:
+    """While active, SIGINT/SIGTERM/SIGHUP only note the signal (the list it yields).
+
+    The recording loop polls the list and closes the file before returning, so
+    an interrupt never cuts a write short.  Outside the main thread (tests
+    calling :func:`record` from a worker) nothing is installed.
+    """
+    got: list[int] = []
+    if threading.current_thread() is not threading.main_thread():
+        yield got
+        return
+    previous = {}
+    for sig in _STOP_SIGNALS:
+        previous[sig] = signal.signal(sig, lambda signum, _frame: got.append(signum))
+    try:
+        yield got
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
 
 
 def _load_settings(path: Path | None) -> AppSettings:
@@ -77,13 +117,19 @@ def _load_settings(path: Path | None) -> AppSettings:
 
 
 def record(args: argparse.Namespace, out: TextIO | None = None) -> int:
-    """Run ``rigdaq record``; returns the exit code."""
-    out = sys.stdout if out is None else out
+    """Run ``rigdaq record``; returns the exit code (see the module docstring)."""
+    with _interruptible() as signals:
+        return _record(args, out if out is not None else sys.stdout, signals)
+
+
+def _record(args: argparse.Namespace, out: TextIO, signals: list[int]) -> int:
     from rigdaq.backends import default_backend_name, open_backend
     from rigdaq.engine import AcquisitionEngine
 
     if not (math.isfinite(args.duration) and args.duration > 0):
         raise ValueError(f"--duration must be > 0 s, got {args.duration}")
+    if not (math.isfinite(args.min_free_mb) and args.min_free_mb >= 0):
+        raise ValueError(f"--min-free-mb must be >= 0, got {args.min_free_mb}")
     if args.out.exists():
         raise ValueError(f"--out {args.out}: file exists; recordings are never overwritten")
     settings = _load_settings(args.config)
@@ -97,23 +143,20 @@ def record(args: argparse.Namespace, out: TextIO | None = None) -> int:
                            fast=args.fast, speed=args.speed,
                            duration_s=args.duration if name == "mock" else None,
                            seed=args.seed)
-    eng = AcquisitionEngine(backend, settings)
+    eng = AcquisitionEngine(backend, settings, min_free_bytes=args.min_free_mb * 1e6)
     t0 = time.perf_counter()
     eng.start()
     try:
+        # the first --duration seconds of the stream: from stream index 0 to exactly `target`
         target = round(args.duration * eng.sample_rate_hz)
-        eng.start_recording(args.out, settings.metadata)
+        eng.start_recording(args.out, settings.metadata, start_index=0, stop_index=target)
         if args.timed:
             eng.start_timed_save()
         print(f"recording {args.duration:g} s from {backend.description} "
               f"at {eng.sample_rate_hz:.6g} Hz to {args.out}", file=out)
-        while True:
-            st = eng.status()
-            if st.samples_acquired >= target or not st.running:
-                break
+        while not signals and eng.recording:
             time.sleep(0.02)
-    except KeyboardInterrupt:
-        print("interrupted; closing the recording", file=out)
+        eng.stop_recording(extend=False)
     finally:
         eng.stop()
     wall = time.perf_counter() - t0
@@ -132,8 +175,13 @@ def record(args: argparse.Namespace, out: TextIO | None = None) -> int:
         what = sn.label or (f"{sn.sync_hz * 60:.0f} rpm" if math.isfinite(sn.sync_hz) else "")
         print(f"  {i}: [{sn.start}, {sn.stop}) {sn.reason} {what}".rstrip(), file=out)
     if st.last_error:
-        print(f"error: {st.last_error}", file=out)
+        print(f"rigdaq record: error: {st.last_error}", file=sys.stderr)
         return 1
+    if signals:
+        sig = signal.Signals(signals[0])
+        print(f"rigdaq record: interrupted by {sig.name}: the recording is closed, "
+              f"{st.recording_s:.2f} s kept in {st.recording_path}", file=sys.stderr)
+        return 128 + int(sig)
     return 0
 
 
@@ -147,10 +195,14 @@ def main(argv: Sequence[str] | None = None) -> int:
 
         return int(gui_main(argv[1:] if argv and argv[0] == "gui" else argv) or 0)
     args = _parser().parse_args(argv)
+    from rigdaq.backends import BackendError
+    from rigdaq.engine import EngineError
+
     try:
         return record(args)
-    except (ValueError, FileExistsError, OSError) as exc:
-        print(f"rigdaq record: error: {exc}", file=sys.stderr)
+    except (ValueError, OSError, BackendError, EngineError) as exc:
+        text = " ".join(str(exc).split())  # one line, whatever the source said
+        print(f"rigdaq record: error: {text}", file=sys.stderr)
         return 2
 
 

@@ -31,6 +31,7 @@ import math
 import shutil
 import threading
 import time
+import weakref
 from collections.abc import Callable
 from dataclasses import dataclass
 from datetime import UTC, datetime, timedelta
@@ -52,6 +53,24 @@ log = logging.getLogger("rigdaq.engine")
 
 class EngineError(RuntimeError):
     """The engine cannot do what was asked (message says why)."""
+
+
+def _weak_callback(method: Callable[[str, str], None]) -> Callable[[str, str], None]:
+    """``method`` without a strong reference to its object.
+
+    The recorder keeps its event callback; a bound method would make a
+    reference cycle engine → recorder → engine, and a stopped engine (with
+    its ring of several tens of MB) would then live until a full garbage
+    collection — which the GUI holds off while the engine's threads run.
+    """
+    ref = weakref.WeakMethod(method)
+
+    def call(level: str, text: str) -> None:
+        m = ref()
+        if m is not None:
+            m(level, text)
+
+    return call
 
 
 @dataclass(frozen=True)
@@ -173,6 +192,8 @@ class AcquisitionEngine:
         self._recorder: Recorder | None = None
         self._last_path: Path | None = None
         self._speed_step_on = True
+        self._disk_free = math.nan
+        self._disk_checked = -math.inf
 
     # -------------------------------------------------------------- properties
     @property
@@ -294,13 +315,22 @@ class AcquisitionEngine:
 
     # ------------------------------------------------------------- recording
     def start_recording(
-        self, path: str | Path | None = None, metadata: RigMetadata | None = None
+        self,
+        path: str | Path | None = None,
+        metadata: RigMetadata | None = None,
+        *,
+        start_index: int | None = None,
+        stop_index: int | None = None,
     ) -> Path:
         """Start writing the stream to ``path`` (default: the next numbered file).
 
         The file starts ``saving.pretrigger_s`` before now (the ring holds
         it), so a pre-trigger save right after the start still has its
-        history.  Raises :class:`EngineError` if already recording or not running.
+        history; ``start_index`` instead starts it at that stream index (or
+        the oldest sample the ring still holds).  With ``stop_index`` the
+        recording ends by itself at that stream index (exclusive).  Raises :class:`EngineError`
+        if already recording, not running, or the disk is (nearly) full — no
+        file is created then.
         """
         if self._ring is None:
             raise EngineError("start the engine before recording")
@@ -310,23 +340,32 @@ class AcquisitionEngine:
             s = self._settings
             path = Path(path) if path is not None else s.saving.next_path()
             path.parent.mkdir(parents=True, exist_ok=True)
+            self._refuse_full_disk(path)
             fs = self.sample_rate_hz
             ring = self._ring
             end = ring.end
-            pre = round(s.saving.pretrigger_s * fs)
-            r0 = max(ring.start, end - pre)
+            if start_index is None:
+                r0 = max(ring.start, end - round(s.saving.pretrigger_s * fs))
+            else:
+                r0 = min(max(ring.start, int(start_index)), end)
             meta = metadata if metadata is not None else s.metadata
-            writer = self._writer_factory(
-                path,
-                self.channels,
-                fs,
-                metadata=meta,
-                source=self.backend.source,
-                device=self.backend.device,
-                requested_rate_hz=self.backend.requested_rate_hz,
-                settings={**s.to_dict(), "backend": self.backend.description},
-                start_time=datetime.now(UTC) - timedelta(seconds=(end - r0) / fs),
-            )
+            try:
+                writer = self._writer_factory(
+                    path,
+                    self.channels,
+                    fs,
+                    metadata=meta,
+                    source=self.backend.source,
+                    device=self.backend.device,
+                    requested_rate_hz=self.backend.requested_rate_hz,
+                    settings={**s.to_dict(), "backend": self.backend.description},
+                    start_time=datetime.now(UTC) - timedelta(seconds=(end - r0) / fs),
+                )
+            except OSError as exc:
+                self._refresh_disk_free(path.parent, force=True)
+                msg = str(exc) if str(exc).startswith("disk full") else (
+                    f"cannot create {path}: {exc.strerror or exc}")
+                raise EngineError(msg) from exc
             tach_rows = [i for i, c in enumerate(self.channels) if c.role == "tach"]
             self._recorder = Recorder(
                 ring,
@@ -338,8 +377,9 @@ class AcquisitionEngine:
                 snapshot_s=s.saving.snapshot_s,
                 speed_step_rpm=s.saving.speed_step_rpm,
                 min_free_bytes=self._min_free,
-                on_event=self._event,
+                on_event=_weak_callback(self._event),
                 disk_usage=self._disk_usage,
+                stop_index=stop_index,
             )
             self._recorder.set_speed_step(self._speed_step_on)
             self._last_path = path
@@ -347,12 +387,43 @@ class AcquisitionEngine:
         self._event("info", f"recording to {path}")
         return path
 
-    def stop_recording(self) -> None:
-        """Finish the file (pending snapshots are completed first) and close it."""
+    def _refuse_full_disk(self, path: Path) -> None:
+        free = self._refresh_disk_free(path.parent, force=True)
+        if free < self._min_free:
+            raise EngineError(
+                f"disk full: only {free / 1e6:.0f} MB free on the disk of {path.parent} "
+                f"(a recording needs {self._min_free / 1e6:.0f} MB); recording not started"
+            )
+
+    def _refresh_disk_free(self, folder: Path, *, force: bool = False) -> float:
+        """Free bytes on ``folder``'s disk (re-read at most once a second unless ``force``)."""
+        now = time.monotonic()
+        if force or now - self._disk_checked >= 1.0:
+            self._disk_checked = now
+            try:
+                while not folder.exists() and folder != folder.parent:
+                    folder = folder.parent
+                self._disk_free = float(self._disk_usage(str(folder)).free)
+            except OSError:
+                self._disk_free = math.nan
+        return self._disk_free
+
+    def stop_recording(self, at_index: int | None = None, *, extend: bool = True) -> None:
+        """Finish the file and close it.
+
+        Parameters
+        ----------
+        at_index
+            Last stream index (exclusive) to write; default the ring's end now.
+        extend
+            Write on until the pending snapshots are complete (default); with
+            ``False`` the file ends exactly at ``at_index`` and a snapshot still
+            filling is stored shortened.
+        """
         with self._lock:
             rec = self._recorder
         if rec is not None and not rec.closed:
-            rec.stop()
+            rec.stop(at_index, extend=extend)
             if rec.last_error:
                 self._last_error = rec.last_error
 
@@ -443,15 +514,12 @@ class AcquisitionEngine:
         if rec is not None and rec.last_error:
             last_error = rec.last_error
         recorded = rec.recorded_samples if rec is not None else 0
-        disk = rec.disk_free_bytes if rec is not None else math.nan
-        if rec is None and self._last_path is None:
-            try:
-                folder = Path(self._settings.saving.folder).expanduser()
-                while not folder.exists() and folder != folder.parent:
-                    folder = folder.parent
-                disk = float(self._disk_usage(str(folder)).free)
-            except OSError:
-                disk = math.nan
+        if rec is not None and rec.alive:
+            disk = rec.disk_free_bytes
+        else:  # not recording: the figure of the disk the next file goes to, kept fresh
+            folder = self._last_path.parent if self._last_path is not None else Path(
+                self._settings.saving.folder).expanduser()
+            disk = self._refresh_disk_free(folder)
         return EngineStatus(
             samples_acquired=self._samples,
             gaps=tuple(gaps),

@@ -7,14 +7,17 @@ speed step) as index ranges once their data are in the file.  It runs on its
 own thread, so the reader never waits for the disk.
 
 Failure policy: any error while writing (disk full, I/O error) stops the
-recording cleanly — the writer is closed, which leaves a valid file holding
-everything up to the failure — and is reported through ``last_error``.  The
-acquisition itself goes on.  The recorder also stops on its own when the free
-space on the disk falls below ``min_free_bytes``.
+recording cleanly — the writer is aborted in this thread, which leaves a valid
+file ending at the last sample that reached the disk — and is reported once
+through ``on_event`` and ``last_error`` ("disk full: recording stopped at
+12:03:41, 1.97 s kept in FILE").  The acquisition itself goes on.  The
+recorder also stops on its own when the free space on the disk falls below
+``min_free_bytes``; a recorder refused at the start leaves no file.
 """
 
 from __future__ import annotations
 
+import errno
 import logging
 import math
 import queue
@@ -60,9 +63,13 @@ class Recorder:
     min_free_bytes
         Stop cleanly when the disk has less free space than this.
     on_event
-        Called with ``(level, message)`` for the operator (from this thread).
+        Called with ``(level, message)`` for the operator (from this thread);
+        it reports (logs) them.  Default: the ``rigdaq.recorder`` logger.
     disk_usage
         ``shutil.disk_usage``-like function (injected in tests).
+    stop_index
+        Stream index (exclusive) at which the recording ends by itself
+        (``None``: when stopped); snapshots still filling then are shortened.
     """
 
     def __init__(
@@ -79,6 +86,7 @@ class Recorder:
         min_free_bytes: float = 200e6,
         on_event: Callable[[str, str], None] | None = None,
         disk_usage: Callable[[str], Any] = shutil.disk_usage,
+        stop_index: int | None = None,
     ) -> None:
         self.ring = ring
         self.writer = writer
@@ -95,7 +103,7 @@ class Recorder:
         )
         self._speed_step_on = True
         self.min_free_bytes = float(min_free_bytes)
-        self._on_event = on_event or (lambda level, msg: None)
+        self._on_event = on_event or _log_event
         self._disk_usage = disk_usage
         self._requests: queue.SimpleQueue[Any] = queue.SimpleQueue()
         self._pending: list[SnapshotRequest] = []
@@ -105,23 +113,31 @@ class Recorder:
         self.cursor = self.r0
         self._gaps_written: set[tuple[int, str]] = set()
         self._stop_at: int | None = None
+        self._end = None if stop_index is None else int(stop_index)
+        self._extend = True
         self._stop_evt = threading.Event()
         self.last_error = ""
         self.disk_free_bytes = math.nan
         self.speed_hz = math.nan
         self.closed = False
         self._write_failed = False
+        self._failure: tuple[BaseException, str] | None = None
         self._lost_in_file = 0  # stream samples never stored (recorder overrun)
         self._n_gaps_seen = len(ring.gaps)
         self._old_gaps = [g for g in ring.gaps if g.index > self.r0]
-        self._thread = threading.Thread(target=self._run, name="rigdaq-recorder", daemon=True)
+        # made in start(): a thread never started would keep a cycle through _run
+        self._thread: threading.Thread | None = None
 
     # ------------------------------------------------------------ control
     def start(self) -> None:
-        """Start the thread."""
+        """Start the thread (or, on a (nearly) full disk, delete the empty file and stop)."""
         if not self._check_disk():
-            self._close()  # refuse to start on a (nearly) full disk; the file is empty, valid
+            discard = getattr(self.writer, "discard_if_empty", None)
+            if discard is None or not discard():
+                self._close()
+            self.closed = True
             return
+        self._thread = threading.Thread(target=self._run, name="rigdaq-recorder", daemon=True)
         self._thread.start()
 
     def request(self, req: SnapshotRequest) -> None:
@@ -158,29 +174,39 @@ class Recorder:
         t = self._timed
         return t is not None and t.active(self.cursor)
 
-    def stop(self, at_index: int | None = None, timeout: float = 30.0) -> None:
-        """Write up to ``at_index`` (default: the ring's end now, and pending snapshots), close."""
-        if not self._thread.is_alive() and self.closed:
+    def stop(self, at_index: int | None = None, timeout: float = 30.0, *,
+             extend: bool = True) -> None:
+        """Write up to ``at_index`` (default: the ring's end now), close.
+
+        With ``extend`` the file goes on until the pending snapshots are
+        complete; without, it ends at ``at_index`` and they are shortened.
+        """
+        t = self._thread
+        if (t is None or not t.is_alive()) and self.closed:
             return
+        self._extend = bool(extend)
         self._stop_at = self.ring.end if at_index is None else int(at_index)
         self._stop_evt.set()
-        if self._thread.is_alive():
-            self._thread.join(timeout)
-        if self._thread.is_alive():  # pragma: no cover - disk hung
-            log.error("recorder did not finish within %.0f s", timeout)
+        if t is not None and t.is_alive():
+            t.join(timeout)
+            if t.is_alive():  # pragma: no cover - disk hung
+                log.error("recorder did not finish within %.0f s", timeout)
 
     def join(self, timeout: float | None = None) -> None:
         """Wait for the thread to finish (after the ring closed)."""
-        self._thread.join(timeout)
+        if self._thread is not None:
+            self._thread.join(timeout)
 
     @property
     def alive(self) -> bool:
         """Whether the recorder thread is running."""
-        return self._thread.is_alive()
+        return self._thread is not None and self._thread.is_alive()
 
     @property
     def recorded_samples(self) -> int:
-        """Samples per channel written to the file."""
+        """Samples per channel in the file (after a write failure: those kept)."""
+        if self.closed and self._write_failed:
+            return int(getattr(self.writer, "kept_samples", self.writer.n_samples))
         return int(self.writer.n_samples)
 
     # ----------------------------------------------------------- the loop
@@ -214,25 +240,25 @@ class Recorder:
                         break
         except Exception as exc:
             self._write_failed = True
-            self.last_error = f"recording stopped: {self.path}: {type(exc).__name__}: {exc}"
-            log.error("%s", self.last_error)
-            self._on_event("error", self.last_error)
+            self._failure = (exc, time.strftime("%H:%M:%S"))
         finally:
             self._close()
 
     def _finished(self) -> bool:
-        if self._stop_evt.is_set():
+        if self._stop_evt.is_set() or (self._end is not None and self.cursor >= self._end):
             return True
         return self.ring.closed and self.cursor >= self.ring.end
 
     def _target(self) -> int:
         """Index to write up to: the stop index extended to cover pending snapshots."""
+        want = self.ring.end
         if self._stop_evt.is_set() and self._stop_at is not None:
-            want = max([self._stop_at] + [r.stop for r in self._pending])
+            want = self._stop_at
+            if self._extend:
+                want = max([want] + [r.stop for r in self._pending])
             if self.ring.closed:
                 want = min(want, self.ring.end)
-            return want
-        return self.ring.end
+        return want if self._end is None else min(want, self._end)
 
     def _drain_requests(self) -> None:
         while True:
@@ -346,14 +372,21 @@ class Recorder:
                 f"recording stopped: only {self.disk_free_bytes / 1e6:.0f} MB free on the disk "
                 f"of {self.path} (minimum {self.min_free_bytes / 1e6:.0f} MB)"
             )
-            log.error("%s", self.last_error)
             self._on_event("error", self.last_error)
             return False
         return True
 
+    def _failure_message(self, exc: BaseException, when: str) -> str:
+        kept = self.recorded_samples / self.fs
+        if _is_disk_full(exc):
+            return f"disk full: recording stopped at {when}, {kept:.2f} s kept in {self.path}"
+        first = str(exc).splitlines()[0] if str(exc) else ""
+        return (f"recording stopped at {when}: {type(exc).__name__}: {first}; "
+                f"{kept:.2f} s kept in {self.path}")
+
     def _close(self) -> None:
         try:
-            if not self.last_error:
+            if not self.last_error and not self._write_failed:
                 self._drain_requests()
                 self._flush_pending(final=True)
         except Exception as exc:  # the snapshots are lost, the data are not
@@ -361,8 +394,9 @@ class Recorder:
         failed = self._write_failed
         try:
             if failed and hasattr(self.writer, "abort"):
-                # After a write failure: close without another write; the file
-                # keeps everything up to the last successful flush and opens.
+                # After a write failure: the writer gives back its disk reserve,
+                # flushes what it can and closes its HDF5 objects here, in the
+                # thread that wrote them; the file ends at the last sample on disk.
                 self.writer.abort()
             else:
                 self.writer.close()
@@ -371,3 +405,32 @@ class Recorder:
             self.last_error = f"{self.last_error}; {msg}" if self.last_error else msg
             log.error("%s", msg)
         self.closed = True
+        if self._failure is not None:
+            exc, when = self._failure
+            self.last_error = self._failure_message(exc, when)
+            try:  # the free-space figure after the failure (the reserve is given back)
+                self.disk_free_bytes = float(
+                    self._disk_usage(str(self.path.parent or ".")).free)
+            except OSError:
+                pass
+            self._on_event("error", self.last_error)
+
+
+def _is_disk_full(exc: BaseException) -> bool:
+    """Whether ``exc`` (or its cause) is ENOSPC — also as HDF5's text ("errno = 28")."""
+    seen: BaseException | None = exc
+    for _ in range(5):
+        if seen is None:
+            break
+        if isinstance(seen, OSError) and seen.errno in (errno.ENOSPC, errno.EDQUOT):
+            return True
+        text = str(seen)
+        if f"errno = {errno.ENOSPC}," in text or "No space left on device" in text:
+            return True
+        seen = seen.__cause__ or seen.__context__
+    return False
+
+
+def _log_event(level: str, text: str) -> None:
+    log.log(logging.ERROR if level == "error" else logging.WARNING if level == "warning"
+            else logging.INFO, "%s", text)

@@ -43,7 +43,7 @@ import numpy as np
 from rigdaq.backends.protocol import BackendBase, BackendError, Block
 from rigdaq.settings import PCI4472_RANGE_V, AppSettings
 
-__all__ = ["OVERFLOW_ERROR_CODES", "NidaqmxBackend", "ni_device_available"]
+__all__ = ["NO_DRIVER_MESSAGE", "OVERFLOW_ERROR_CODES", "NidaqmxBackend", "ni_device_available"]
 
 log = logging.getLogger("rigdaq.nidaq")
 
@@ -51,6 +51,14 @@ log = logging.getLogger("rigdaq.nidaq")
 #: −200279 samples no longer available (buffer overflow), −200361 / −200010
 #: input FIFO overflow, −200283 acquisition stopped to prevent a buffer overflow.
 OVERFLOW_ERROR_CODES = frozenset({-200279, -200361, -200010, -200283})
+
+#: What the operator sees when the ``nidaqmx`` package finds no NI driver.
+NO_DRIVER_MESSAGE = (
+    "NI-DAQmx is not installed on this machine (the nidaqmx Python package needs NI's "
+    "driver: install NI-DAQmx from ni.com/downloads, or run 'python -m nidaqmx "
+    "installdriver'); without the card use --backend mock (the simulated rig) or "
+    "--backend replay --replay FILE.h5"
+)
 
 
 def ni_device_available(device: str = "Dev1") -> tuple[bool, str]:
@@ -156,6 +164,9 @@ class NidaqmxBackend(BackendBase):
             self._flat = np.zeros(len(self._channels) * 4 * self._block, dtype=np.float64)
             self._reader = reader_factory(self._task.in_stream)
             self._start_task()
+        except self._errors.DaqNotFoundError as exc:
+            self.close()
+            raise BackendError(NO_DRIVER_MESSAGE) from exc
         except self._errors.DaqError as exc:
             self.close()
             raise BackendError(

@@ -57,13 +57,15 @@ class ReplayBackend(BackendBase):
         self.description = f"Replay: {self.path.name}"
         self.device = f"Replay of {self.path.name}"
         # Read the header now so channels and rate are known before open().
+        if self.path.is_dir():
+            raise BackendError(f"replay: {self.path} is a directory, not a recording (.h5)")
         try:
             with open_recording(self.path) as rec:
                 self._channels = rec.channels
                 self._rate = rec.sample_rate_hz
                 req = rec.requested_rate_hz
         except (OSError, FormatError) as exc:
-            raise BackendError(f"replay: cannot open {self.path}: {exc}") from exc
+            raise BackendError(f"replay: {exc}") from exc
         self._requested = self._rate if req != req else float(req)  # NaN -> actual
 
     def open(self) -> None:

@@ -75,7 +75,7 @@ def test_recording___every_dataset___carries_units(tmp_path: Path) -> None:
     with h5py.File(path, "r") as f:
         seen = []
         f.visititems(lambda name, obj: seen.append(name) if isinstance(obj, h5py.Dataset) else None)
-        assert len(seen) == 8
+        assert len(seen) == 9  # with /valid_samples
         for name in seen:
             assert "units" in f[name].attrs, name
         assert f["channels/FH"].attrs["units"] == "V"

@@ -192,7 +192,8 @@ def test_disk_full___append_raises_enospc___recording_stops_file_valid_acquisiti
         before = eng.status().samples_acquired
         eng.ring.wait_for(before + 50_000, timeout=10)
         st = eng.status()
-        assert "No space left on device" in st.last_error and str(path) in st.last_error
+        assert st.last_error.startswith("disk full: recording stopped at ")
+        assert st.last_error.endswith(f" s kept in {path}")
         assert not st.recording
         assert st.running and st.samples_acquired > before  # the acquisition goes on
         with pytest.raises(EngineError, match="not recording"):
@@ -208,9 +209,15 @@ def test_disk_full___append_raises_enospc___recording_stops_file_valid_acquisiti
 
 def test_low_disk_space___below_minimum___recording_stops_with_message(settings, tmp_path):
     usage = namedtuple("usage", "total used free")
-    be = MockBackend(settings, speed=math.inf, duration_s=3.0, rig=make_rig("dwell"))
-    eng = AcquisitionEngine(be, settings, min_free_bytes=1e9,
-                            disk_usage=lambda p: usage(2e9, 2e9 - 5e8, 5e8))
+    calls = []
+
+    def disk_usage(p):  # enough space at the start, then it runs low
+        calls.append(p)
+        free = 1.5e9 if len(calls) <= 2 else 5e8
+        return usage(2e9, 2e9 - free, free)
+
+    be = MockBackend(settings, speed=1.0, duration_s=3.0, rig=make_rig("dwell"))
+    eng = AcquisitionEngine(be, settings, min_free_bytes=1e9, disk_usage=disk_usage)
     eng.start()
     try:
         eng.start_recording(tmp_path / "low.h5")
@@ -220,7 +227,7 @@ def test_low_disk_space___below_minimum___recording_stops_with_message(settings,
     st = eng.status()
     assert "only 500 MB free" in st.last_error
     with open_recording(tmp_path / "low.h5") as rec:
-        assert rec.complete and rec.n_samples == 0
+        assert rec.complete and 0 < rec.n_samples < 300_000
 
 
 def test_replay___file_with_gaps___same_samples_and_gaps_at_same_indices(settings, tmp_path):
