@@ -174,8 +174,8 @@ def _record(args: argparse.Namespace, out: TextIO, signals: list[int]) -> int:
     for i, sn in enumerate(st.snapshots):
         what = sn.label or (f"{sn.sync_hz * 60:.0f} rpm" if math.isfinite(sn.sync_hz) else "")
         print(f"  {i}: [{sn.start}, {sn.stop}) {sn.reason} {what}".rstrip(), file=out)
-    if st.last_error:
-        print(f"rigdaq record: error: {st.last_error}", file=sys.stderr)
+    if st.last_error:  # already reported once on stderr by the engine's log
+        print(f"error: {st.last_error}", file=out)
         return 1
     if signals:
         sig = signal.Signals(signals[0])

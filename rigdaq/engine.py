@@ -285,8 +285,8 @@ class AcquisitionEngine:
                 self._samples += block.n_samples
         except Exception as exc:
             self._last_error = f"acquisition stopped: {type(exc).__name__}: {exc}"
-            self._event("error", self._last_error)
-            log.exception("reader thread failed")
+            self._event("error", self._last_error)  # reported once, without a traceback
+            log.debug("reader thread failed", exc_info=True)
         finally:
             try:
                 self.backend.close()

@@ -325,6 +325,7 @@ def test_disk_full_real___tmpfs_filled_by_another_process___exact_samples_clean_
         stdout, stderr = p.communicate(timeout=45)
         assert p.returncode == 1, (stdout, stderr)  # an error, not a crash (139) or a hang
         assert "Traceback" not in stderr and "Can't close" not in stderr, stderr
+        assert stderr.count("disk full: recording stopped at") == 1, stderr  # not twice
         assert re.search(r"disk full: recording stopped at \d\d:\d\d:\d\d, [\d.]+ s kept in",
                          stdout + stderr), (stdout, stderr)
         (disk / "filler").unlink()
@@ -336,3 +337,43 @@ def test_disk_full_real___tmpfs_filled_by_another_process___exact_samples_clean_
         assert sorted(q.name for q in disk.iterdir()) == ["run.h5"]  # no reserve file left
     finally:
         subprocess.run(["umount", "-l", str(disk)], capture_output=True, timeout=10)
+
+
+@pytest.mark.timeout(60)
+def test_write_failure___reported_once_on_the_log(settings, tmp_path, caplog):
+    settings.saving.pretrigger_s = 0.0
+    eng = AcquisitionEngine(
+        MockBackend(settings, speed=8.0, duration_s=30, rig=rig()), settings,
+        writer_factory=lambda *a, **k: _EnospcAfter(*a, ok=3, flush_interval_s=0.1, **k),
+        min_free_bytes=0,
+    )
+    path = tmp_path / "once.h5"
+    with caplog.at_level(logging.WARNING):
+        try:
+            _record_until_error(eng, path)
+        finally:
+            eng.stop()
+    errors = [r for r in caplog.records if r.levelno >= logging.ERROR and str(path) in r.getMessage()]
+    assert len(errors) == 1, [r.getMessage() for r in errors]
+
+
+class _DyingBackend(MockBackend):
+    """The simulated rig until its 5th read, then the card is unplugged."""
+
+    def read(self):
+        self.n_reads = getattr(self, "n_reads", 0) + 1
+        if self.n_reads == 5:
+            raise RuntimeError("NI-DAQmx error -201003: device cannot be accessed")
+        return super().read()
+
+
+@pytest.mark.timeout(30)
+def test_backend_failure___reported_once_without_a_traceback(settings, caplog):
+    eng = AcquisitionEngine(_DyingBackend(settings, speed=math.inf, rig=rig()), settings)
+    with caplog.at_level(logging.WARNING):
+        eng.start()
+        assert eng.wait(timeout=20)
+        eng.stop()
+    bad = [r for r in caplog.records if r.levelno >= logging.WARNING]
+    assert len(bad) == 1 and "-201003" in bad[0].getMessage() and bad[0].exc_info is None, [
+        (r.getMessage(), r.exc_info is not None) for r in bad]
