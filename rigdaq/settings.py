@@ -40,6 +40,7 @@ import copy
 import json
 import math
 import os
+import time
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
@@ -80,7 +81,21 @@ _DDS_BITS = 2**29
 
 
 class SettingsError(ValueError):
-    """A settings file or value is not valid; the message names file and field."""
+    """A settings file or value is not valid; the message names file and field.
+
+    Attributes
+    ----------
+    path
+        The settings file concerned (``None`` for a value).
+    backup
+        Where :meth:`AppSettings.load` kept a copy of an unreadable file.
+    """
+
+    def __init__(self, message: str, *, path: Path | None = None,
+                 backup: Path | None = None) -> None:
+        super().__init__(message)
+        self.path = path
+        self.backup = backup
 
 
 def pci4472_coerced_rate(rate_hz: float) -> float:
@@ -478,9 +493,29 @@ class AppSettings:
         return cls(daq=daq, channels=chans, tach=tach, saving=saving,
                    target_speed_krpm=target, metadata=meta)
 
-    def save(self, path: str | os.PathLike[str] | None = None) -> Path:
-        """Write JSON atomically (temp file + rename); returns the path."""
+    def save(
+        self, path: str | os.PathLike[str] | None = None, *, replace_unreadable: bool = False
+    ) -> Path:
+        """Write JSON atomically (temp file + rename); returns the path.
+
+        A file already there that cannot be read as valid settings is not
+        overwritten (it may be the user's only copy of their settings, e.g.
+        damaged by a crash) unless ``replace_unreadable`` — the user's choice.
+
+        Raises
+        ------
+        SettingsError
+            if the existing file is unreadable and ``replace_unreadable`` is false.
+        """
         path = Path(path) if path is not None else default_config_path()
+        if not replace_unreadable and path.exists():
+            problem = _settings_file_problem(path)
+            if problem:
+                raise SettingsError(
+                    f"{path}: not overwritten, it could not be read ({problem}); "
+                    f"replace it explicitly to save the settings there",
+                    path=path,
+                )
         path.parent.mkdir(parents=True, exist_ok=True)
         tmp = path.with_name(path.name + ".tmp")
         text = json.dumps(self.to_dict(), indent=2, allow_nan=True) + "\n"
@@ -490,21 +525,74 @@ class AppSettings:
 
     @classmethod
     def load(cls, path: str | os.PathLike[str] | None = None) -> AppSettings:
-        """Read settings; a missing file gives the defaults.
+        """Read and validate settings; a missing file gives the defaults.
+
+        A file that cannot be used — not JSON, a wrong-typed or unknown field,
+        or a value :meth:`validate` refuses — is copied to
+        ``<name>.unreadable-<YYYYmmdd-HHMMSS>`` next to it (once per distinct
+        content) before the error is raised, and :meth:`save` will not
+        overwrite it unless asked to.
 
         Raises
         ------
         SettingsError
-            if the file is not JSON or a field is wrong (message names the file).
+            naming the file, the field that is wrong and the backup.
         """
         path = Path(path) if path is not None else default_config_path()
         if not path.exists():
             return cls()
         try:
-            data = json.loads(path.read_text(encoding="utf-8"))
-        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-            raise SettingsError(f"{path}: not a readable settings file: {exc}") from exc
-        return cls.from_dict(data, source=str(path))
+            return _read_settings(cls, path)
+        except SettingsError as exc:
+            backup = _keep_backup(path)
+            kept = f"; a copy was kept as {backup.name}" if backup is not None else ""
+            raise SettingsError(f"{exc}{kept}", path=path, backup=backup) from None
+
+
+def _read_settings(cls: type[AppSettings], path: Path) -> AppSettings:
+    """Parse and validate ``path`` (no side effects); :class:`SettingsError` if unusable."""
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except json.JSONDecodeError as exc:
+        raise SettingsError(f"{path}: not a readable settings file: not valid JSON "
+                            f"(line {exc.lineno}, column {exc.colno}: {exc.msg})") from exc
+    except (OSError, UnicodeDecodeError) as exc:
+        raise SettingsError(f"{path}: not a readable settings file: {exc}") from exc
+    settings = cls.from_dict(data, source=str(path))
+    problems = settings.validate()
+    if problems:
+        raise SettingsError(
+            f"{path}: invalid value(s): " + "; ".join(f"{f}: {m}" for f, m in problems)
+        )
+    return settings
+
+
+def _settings_file_problem(path: Path) -> str:
+    """What is wrong with the settings file at ``path`` ("" if it reads and validates)."""
+    try:
+        _read_settings(AppSettings, path)
+    except SettingsError as exc:
+        return str(exc).removeprefix(f"{path}: ")
+    return ""
+
+
+def _keep_backup(path: Path) -> Path | None:
+    """Copy ``path`` to ``<name>.unreadable-<time>`` unless a copy of that content exists."""
+    try:
+        content = path.read_bytes()
+        for old in sorted(path.parent.glob(path.name + ".unreadable-*")):
+            if old.read_bytes() == content:
+                return old
+        stamp = time.strftime("%Y%m%d-%H%M%S")
+        backup = path.with_name(f"{path.name}.unreadable-{stamp}")
+        n = 1
+        while backup.exists():
+            n += 1
+            backup = path.with_name(f"{path.name}.unreadable-{stamp}-{n}")
+        backup.write_bytes(content)
+        return backup
+    except OSError:
+        return None
 
 
 def probe_gains_from_calibration(

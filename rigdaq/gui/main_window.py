@@ -5,6 +5,13 @@ and the settings — and builds none of them (``rigdaq.gui.app`` does), so tests
 drive the real window on the mock backend.  A ``QTimer`` pulls the newest
 :class:`rigdaq.live.LiveState` and the engine status and copies them into the
 visible view; nothing here runs on another thread and nothing here computes.
+
+When the acquisition stops (the operator, the end of a replay, or a failure
+such as an unplugged card) every live value is blanked and greyed until a new
+acquisition delivers fresh ones; the last errors and the last file written
+stay in the status panel until the operator dismisses them.  A settings file
+that could not be read is shown in a banner and never overwritten unless the
+operator chooses to.
 """
 
 from __future__ import annotations
@@ -40,7 +47,7 @@ from rigdaq.gui.views.plots import (
     TimeTraceView,
 )
 from rigdaq.live import LiveModel, LiveState
-from rigdaq.settings import AppSettings, probe_gains_from_calibration
+from rigdaq.settings import AppSettings, SettingsError, probe_gains_from_calibration
 
 #: Names of the main view tabs, in order (screenshots and tests use them).
 VIEW_NAMES = ("Time traces", "Spectra", "Orbits", "Bode", "Cascade", "Centerline")
@@ -143,6 +150,36 @@ class SavingPanel(QtWidgets.QGroupBox):
             self.prefix.setText(self.controller.settings.saving.prefix)
 
 
+class SettingsFileBanner(QtWidgets.QFrame):
+    """What was wrong with the settings file, with the choice to replace it."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.setObjectName("settingsBanner")
+        self.setStyleSheet(
+            "#settingsBanner { background: #fff3cd; border: 1px solid #e0a800; }"
+        )
+        self.text = QtWidgets.QLabel("")
+        self.text.setWordWrap(True)
+        self.text.setTextInteractionFlags(QtCore.Qt.TextInteractionFlag.TextSelectableByMouse)
+        self.replace = QtWidgets.QPushButton("Replace it with the settings in use")
+        self.dismiss = QtWidgets.QPushButton("Dismiss")
+        box = QtWidgets.QHBoxLayout(self)
+        box.setContentsMargins(6, 4, 6, 4)
+        box.addWidget(self.text, 1)
+        box.addWidget(self.replace)
+        box.addWidget(self.dismiss)
+        self.dismiss.clicked.connect(self.hide)
+        self.setVisible(False)
+
+    def show_problem(self, problem: str) -> None:
+        self.text.setText(
+            f"<b>Settings file not used:</b> {problem}. The program runs on the defaults; "
+            "the file is not overwritten when you close the window unless you replace it."
+        )
+        self.setVisible(True)
+
+
 class MainWindow(QtWidgets.QMainWindow):
     """The live acquisition window.
 
@@ -198,6 +235,9 @@ class MainWindow(QtWidgets.QMainWindow):
         self._has_run = False
         self._shut_down = False
         self._started_channels: tuple | None = None
+        self._stale = False  # live values blanked: their source stopped
+        self._was_recording = False
+        self._shown_error = ""
         self.frames = 0  # GUI frames that copied a new LiveState into the visible view
         self.setWindowTitle("rigdaq — rotor rig live acquisition")
 
@@ -284,10 +324,15 @@ class MainWindow(QtWidgets.QMainWindow):
         central = QtWidgets.QWidget()
         grid = QtWidgets.QGridLayout(central)
         grid.setContentsMargins(2, 2, 2, 2)
-        grid.addWidget(header, 0, 0, 1, 2)
-        grid.addWidget(scroll, 1, 0)
-        grid.addWidget(self.tabs, 1, 1)
+        self.settings_banner = SettingsFileBanner()
+        self.settings_banner.replace.clicked.connect(self._replace_settings_file)
+        grid.addWidget(self.settings_banner, 0, 0, 1, 2)
+        grid.addWidget(header, 1, 0, 1, 2)
+        grid.addWidget(scroll, 2, 0)
+        grid.addWidget(self.tabs, 2, 1)
         grid.setColumnStretch(1, 1)
+        grid.setRowStretch(2, 1)
+        self._check_settings_file()
         self.setCentralWidget(central)
         self.statusBar().showMessage("ready")
 
@@ -344,6 +389,8 @@ class MainWindow(QtWidgets.QMainWindow):
             self.refresh_status()
 
     def _refresh_view(self, force: bool = False) -> None:
+        if self._stale:
+            return  # the source stopped: the last state is history, not live
         state = self.live.latest()
         if state is None or (state.seq == self._last_seq and not force):
             return
@@ -372,12 +419,20 @@ class MainWindow(QtWidgets.QMainWindow):
             return
         self.status_panel.update_status(st)
         recording = bool(st.recording)
+        err = getattr(st, "last_error", "") or ""
+        if self._was_recording and not recording:
+            self._recording_ended(st, err)
+        self._was_recording = recording
         self.saving.record_light.set_on(recording)
         self._set_checked(self.saving.record_button, recording)
         self.saving.record_button.setText("Stop recording" if recording else "Start recording")
         for b in (self.saving.snapshot_button, self.saving.timed_button):
             b.setEnabled(recording)
         running = bool(st.running)
+        if not running and not self._stale:
+            self.blank_live("acquisition stopped" + (f": {err}" if err else ""))
+        elif running and self._stale:
+            self._stale = False  # fresh values come with the next live state
         self.run_light.set_on(running)
         self._set_checked(self.run_button, not running)
         self.run_button.setText("Stop acquisition" if running else "Start acquisition")
@@ -386,12 +441,39 @@ class MainWindow(QtWidgets.QMainWindow):
         self._set_checked(self.saving.timed_button, timed)
         self.saving.timed_button.setText("Stop timed save" if timed else "Start timed save")
         step = bool(getattr(self.engine, "speed_step_saving", False))
-        self.saving.step_light.set_on(step and recording)
+        # green only while speed steps can really be saved: a step of 0 rpm means off
+        self.saving.step_light.set_on(step and recording and self._speed_step_possible())
         self._set_checked(self.saving.step_button, step)
         self.saving.snapshot_light.set_on(time.monotonic() < self._snapshot_light_until)
-        err = getattr(st, "last_error", "")
-        if err:
+        if err and err != self._shown_error:
             self.statusBar().showMessage(err)
+        self._shown_error = err
+
+    def _speed_step_possible(self) -> bool:
+        return self.settings.saving.speed_step_rpm > 0 and any(
+            c.role == "tach" for c in getattr(self.engine, "channels", ()))
+
+    def _speed_step_note(self) -> str:
+        if self.saving.step_button.isChecked() and self.settings.saving.speed_step_rpm <= 0:
+            return ("Speed step is 0 rpm (= off): no speed-step snapshots are saved; "
+                    "set a speed step to save one at every step")
+        return ""
+
+    def blank_live(self, reason: str) -> None:
+        """Blank and grey every live value: their source stopped (``reason`` is shown)."""
+        self._stale = True
+        self.speed_panel.clear_live(reason.split(":")[0])
+        self.subsync.clear_live(reason.split(":")[0])
+        for view in self.views.values():
+            view.clear_live()
+        self.live_message.setText(reason)
+
+    def _recording_ended(self, st: Any, err: str) -> None:
+        path = getattr(st, "recording_path", None)
+        text = f"Recording stopped: {path}, {float(getattr(st, 'recording_s', 0.0)):.1f} s"
+        if err:
+            text += f" ({err})"
+        self.saving.message.setText(text)
 
     @staticmethod
     def _set_checked(button: QtWidgets.QAbstractButton, on: bool) -> None:
@@ -421,8 +503,7 @@ class MainWindow(QtWidgets.QMainWindow):
                 self.engine.stop()
                 new = self._restart_engine(self.settings.copy())
             except Exception as exc:  # noqa: BLE001 - shown to the operator
-                self.statusBar().showMessage(f"cannot start: {exc}")
-                self.refresh_status()
+                self._start_refused(exc)
                 return
             self.engine = new
             self.live.set_source(new)
@@ -431,12 +512,21 @@ class MainWindow(QtWidgets.QMainWindow):
         try:
             self.engine.start()
         except Exception as exc:  # noqa: BLE001
-            self.statusBar().showMessage(f"cannot start: {exc}")
+            self._start_refused(exc)
+        else:
+            self.statusBar().showMessage(f"acquisition running: {self._backend_text()}")
+            self._shown_error = ""
         self._has_run = True
         self._started_channels = self._channel_infos()
         self.backend_label.setText(self._backend_text())
         self.daq_tab.backend.setText(f"<b>{self._backend_text()}</b>")
         self.live.start()
+        self.refresh_status()
+
+    def _start_refused(self, exc: BaseException) -> None:
+        text = f"cannot start: {exc}"
+        self.statusBar().showMessage(text)
+        self.status_panel.note_error(text)
         self.refresh_status()
 
     def stop_acquisition(self) -> None:
@@ -465,6 +555,8 @@ class MainWindow(QtWidgets.QMainWindow):
             self.refresh_status()
             return None
         text = f"Recording to {path}"
+        if self._speed_step_note():
+            text += ". " + self._speed_step_note()
         if self.channels_changed():
             text += (
                 ". Note: amplifier/probe settings were changed after the acquisition "
@@ -492,8 +584,7 @@ class MainWindow(QtWidgets.QMainWindow):
 
     def stop_recording(self) -> None:
         self.engine.stop_recording()
-        self.saving.message.setText("Recording stopped")
-        self.refresh_status()
+        self.refresh_status()  # shows "Recording stopped: FILE, N s"
 
     def save_snapshot(self) -> None:
         """Mark a manual snapshot (with the pre-trigger) in the recording."""
@@ -523,6 +614,9 @@ class MainWindow(QtWidgets.QMainWindow):
             self.engine.set_speed_step_saving(on)
         except Exception as exc:  # noqa: BLE001
             self.saving.message.setText(f"Speed-step save: {exc}")
+        else:
+            if self._speed_step_note():
+                self.saving.message.setText(self._speed_step_note())
         self.refresh_status()
 
     def _browse(self) -> None:
@@ -584,7 +678,31 @@ class MainWindow(QtWidgets.QMainWindow):
         self._gc.stop()  # the engine's threads have ended: automatic GC is safe again
         if self.settings_path is not None:
             try:
+                # refuses to overwrite a file that could not be read (see the banner)
                 self.settings.save(self.settings_path)
-            except OSError as exc:
+            except (OSError, SettingsError) as exc:
                 self.statusBar().showMessage(f"settings not saved: {exc}")
+
+    # ------------------------------------------------------------ settings file
+    def _check_settings_file(self) -> None:
+        """Show the banner if the settings file exists but cannot be used."""
+        path = self.settings_path
+        if path is None or not path.exists():
+            return
+        try:
+            AppSettings.load(path)  # keeps a backup copy of an unusable file
+        except SettingsError as exc:
+            self.settings_banner.show_problem(str(exc))
+
+    def _replace_settings_file(self) -> None:
+        """The operator chose to overwrite the unreadable settings file."""
+        if self.settings_path is None:
+            return
+        try:
+            self.settings.save(self.settings_path, replace_unreadable=True)
+        except OSError as exc:
+            self.statusBar().showMessage(f"settings not saved: {exc}")
+            return
+        self.settings_banner.hide()
+        self.statusBar().showMessage(f"settings saved to {self.settings_path}")
 

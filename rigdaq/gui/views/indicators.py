@@ -4,6 +4,7 @@ and the recording status panel."""
 from __future__ import annotations
 
 import math
+import time
 from typing import Any
 
 from PySide6 import QtCore, QtWidgets
@@ -77,7 +78,16 @@ class SpeedPanel(QtWidgets.QGroupBox):
         self.bar.setRange(0, max(1, int(round(self.target_krpm * 10))))
         self.bar.setFormat(f"%p % of {self.target_krpm:g} krpm")
 
+    def clear_live(self, reason: str = "acquisition stopped") -> None:
+        """No live speed: blank and grey every value (the source stopped)."""
+        self.krpm.setText("— krpm")
+        self.hz.setText("— Hz")
+        self.bar.setValue(0)
+        self.method.setText(f"tach: — ({reason})")
+        self.setEnabled(False)
+
     def update_state(self, state: LiveState) -> None:
+        self.setEnabled(True)
         if math.isfinite(state.speed_hz):
             self.krpm.setText(f"{state.speed_krpm:7.2f} krpm")
             self.hz.setText(f"{state.speed_hz:8.1f} Hz")
@@ -119,7 +129,15 @@ class SubsyncIndicator(QtWidgets.QGroupBox):
             f"{warn_um:g} µm, red above {alarm_um:g} µm (onset of whirl)."
         )
 
+    def clear_live(self, reason: str = "acquisition stopped") -> None:
+        """No live spectrum: blank and grey the value, light off."""
+        self.amp.setText("— µm")
+        self.detail.setText(reason)
+        self.light.set_on(False)
+        self.setEnabled(False)
+
     def update_state(self, state: LiveState) -> None:
+        self.setEnabled(True)
         s = state.subsync
         if s is None:
             self.amp.setText("— µm")
@@ -185,9 +203,42 @@ class RecordingStatusPanel(QtWidgets.QGroupBox):
             lab.setWordWrap(True)
             self.values[key] = lab
             form.addRow(names[key] + ":", lab)
+        self.dismiss = QtWidgets.QPushButton("Dismiss error")
+        self.dismiss.setToolTip("Clear 'Last error' (errors stay shown until dismissed)")
+        self.dismiss.setVisible(False)
+        self.dismiss.clicked.connect(self.dismiss_errors)
+        form.addRow(self.dismiss)
+        # kept across engine restarts until the user dismisses them
+        self.errors: list[str] = []
+        self.last_file: str | None = None
+        self._seen: set[str] = set()  # an engine reports its last error on every refresh
+
+    def note_error(self, text: str) -> None:
+        """Keep ``text`` (with the time) in 'Last error' until dismissed; newest first."""
+        text = " ".join(text.split())
+        if not text or text in self._seen:
+            return
+        self._seen.add(text)
+        self.errors.insert(0, f"{time.strftime('%H:%M:%S')} {text}")
+        del self.errors[3:]
+        self._show_errors()
+
+    def dismiss_errors(self) -> None:
+        self.errors.clear()
+        self._show_errors()
+
+    def _show_errors(self) -> None:
+        lab = self.values["error"]
+        lab.setText("\n".join(self.errors) if self.errors else "none")
+        lab.setStyleSheet(f"color: {ALARM_COLOUR}" if self.errors else "")
+        self.dismiss.setVisible(bool(self.errors))
 
     def update_status(self, st: Any) -> None:
-        """Copy an :class:`rigdaq.engine.EngineStatus` into the labels."""
+        """Copy an :class:`rigdaq.engine.EngineStatus` into the labels.
+
+        The last file and the errors survive a new engine (a restart), so the
+        pointer to the file just written is not lost.
+        """
         v = self.values
         v["backend"].setText(str(getattr(st, "backend_description", "—")))
         fs = getattr(st, "sample_rate_hz", math.nan)
@@ -195,7 +246,11 @@ class RecordingStatusPanel(QtWidgets.QGroupBox):
         path = getattr(st, "recording_path", None)
         recording = bool(getattr(st, "recording", False))
         if path:
-            v["file"].setText(str(path) + ("" if recording else "  (closed)"))
+            self.last_file = str(path)
+        if path and recording:
+            v["file"].setText(str(path))
+        elif self.last_file:
+            v["file"].setText(self.last_file + "  (closed)")
         else:
             v["file"].setText("not recording")
         v["duration"].setText(_fmt_duration(getattr(st, "recording_s", 0.0) or 0.0) if path else "—")
@@ -217,6 +272,4 @@ class RecordingStatusPanel(QtWidgets.QGroupBox):
         v["disk"].setText(_fmt_bytes(disk))
         low = disk is not None and math.isfinite(disk) and disk < 2e9
         v["disk"].setStyleSheet(f"color: {ALARM_COLOUR}" if low else "")
-        err = getattr(st, "last_error", "") or ""
-        v["error"].setText(err or "none")
-        v["error"].setStyleSheet(f"color: {ALARM_COLOUR}" if err else "")
+        self.note_error(getattr(st, "last_error", "") or "")

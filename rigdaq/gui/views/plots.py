@@ -2,6 +2,9 @@
 
 Every view builds its curves once and, in :meth:`update_state`, only copies the
 arrays of a :class:`rigdaq.live.LiveState` into them with ``setData``.
+:meth:`clear_live` empties whatever shows the present (traces, spectra, orbits,
+the phasor table, the speed marker) when the acquisition behind it stops; the
+run's history (Bode curves, cascade, centerline) stays.
 """
 
 from __future__ import annotations
@@ -40,6 +43,9 @@ class _LayoutView(QtWidgets.QWidget):
 
     def update_state(self, state: LiveState) -> None:  # pragma: no cover - overridden
         raise NotImplementedError
+
+    def clear_live(self) -> None:
+        """Empty the live curves (the acquisition stopped); history views keep theirs."""
 
 
 class TimeTraceView(_LayoutView):
@@ -110,6 +116,12 @@ class TimeTraceView(_LayoutView):
             else:
                 c.setData(_EMPTY, _EMPTY)
         self.triggered_pulse.setData(state.trig_t_ms, state.trig_pulse)
+
+    def clear_live(self) -> None:
+        for c in (*self.sampled_curves.values(), *self.triggered_curves.values(),
+                  self.sampled_pulse, self.triggered_pulse):
+            c.setData(_EMPTY, _EMPTY)
+        self._shown_trig = None
 
 
 class SpectrumView(_LayoutView):
@@ -187,6 +199,14 @@ class SpectrumView(_LayoutView):
         if state.speed_hz != self._lines_at:
             self._lines_at = state.speed_hz
 
+    def clear_live(self) -> None:
+        for r, c in self.curves.items():
+            c.setData(_EMPTY, _EMPTY)
+            for line in self.order_lines[r]:
+                line.setVisible(False)
+        self._shown = None
+        self._lines_at = math.nan
+
 
 class OrbitView(_LayoutView):
     """Orbits per plane: sampled, and one triggered revolution with keyphasor and direction."""
@@ -248,18 +268,25 @@ class OrbitView(_LayoutView):
             label.setPos(4, 2)
             self.labels[plane] = label
 
+    def _clear_plane(self, plane: str) -> None:
+        self._shown.pop(plane, None)
+        self.sampled_curves[plane].setData(_EMPTY, _EMPTY)
+        self.rev_curves[plane].setData(_EMPTY, _EMPTY)
+        self.avg_curves[plane].setData(_EMPTY, _EMPTY)
+        self.keyphasors[plane].setData([], [])
+        for a in self.arrows[plane]:
+            a.setVisible(False)
+        self.labels[plane].setText("")
+
+    def clear_live(self) -> None:
+        for plane in PLANES:
+            self._clear_plane(plane)
+
     def update_state(self, state: LiveState) -> None:
         for plane in PLANES:
             orb = state.orbits.get(plane)
             if orb is None:
-                self._shown.pop(plane, None)
-                self.sampled_curves[plane].setData(_EMPTY, _EMPTY)
-                self.rev_curves[plane].setData(_EMPTY, _EMPTY)
-                self.avg_curves[plane].setData(_EMPTY, _EMPTY)
-                self.keyphasors[plane].setData([], [])
-                for a in self.arrows[plane]:
-                    a.setVisible(False)
-                self.labels[plane].setText("")
+                self._clear_plane(plane)
                 continue
             ext = state.extents.get(f"orbit_{plane}")
             for rx_, ry_ in self.ranges[plane]:
@@ -373,6 +400,13 @@ class BodeView(QtWidgets.QWidget):
                     text = "—"
                 self.table.item(i, j).setText(text)
 
+    def clear_live(self) -> None:
+        """Blank the live phasor table; the run's Bode curves stay."""
+        for i in range(self.table.rowCount()):
+            for j in range(self.table.columnCount()):
+                self.table.item(i, j).setText("—")
+        self._shown = None
+
 
 class CascadeView(QtWidgets.QWidget):
     """Live cascade: spectra against speed (colour = µm) with order lines."""
@@ -452,6 +486,10 @@ class CascadeView(QtWidgets.QWidget):
         else:
             self.speed_marker.setVisible(False)
         self.rows_label.setText(f"{h.cascade_rows} spectra, one per {h.cascade_step_krpm:g} krpm")
+
+    def clear_live(self) -> None:
+        """Hide the present-speed marker; the cascade (history) stays."""
+        self.speed_marker.setVisible(False)
 
 
 class CenterlineView(_LayoutView):
