@@ -36,7 +36,7 @@ from rigdaq.gui.settings_tabs import (
     TestInfoTab,
     _set_attr,
 )
-from rigdaq.gui.style import configure_pyqtgraph
+from rigdaq.gui.style import WrappedLabel, configure_pyqtgraph
 from rigdaq.gui.views.indicators import Light, RecordingStatusPanel, SpeedPanel, SubsyncIndicator
 from rigdaq.gui.views.plots import (
     BodeView,
@@ -122,8 +122,7 @@ class SavingPanel(QtWidgets.QGroupBox):
             step=100.0,
         )
         form.addRow("Speed step:", self.speed_step)
-        self.message = QtWidgets.QLabel("")
-        self.message.setWordWrap(True)
+        self.message = WrappedLabel("")
         form.addRow(self.message)
 
     @staticmethod

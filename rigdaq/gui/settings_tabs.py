@@ -25,6 +25,7 @@ from rigdaq.gui.style import (
     TACH_COLOUR,
     WARN_COLOUR,
     StickyRange,
+    WrappedLabel,
     configure_pyqtgraph,
     pen,
     setup_plot,
@@ -69,13 +70,12 @@ class SettingsController(QtCore.QObject):
         return []
 
 
-class FieldError(QtWidgets.QLabel):
+class FieldError(WrappedLabel):
     """Red message under a control; empty when the last edit was accepted."""
 
     def __init__(self) -> None:
         super().__init__("")
         self.setStyleSheet(f"color: {ALARM_COLOUR};")
-        self.setWordWrap(True)
         self.setVisible(False)
 
     def show_problems(self, problems: list[str]) -> None:

@@ -1,4 +1,4 @@
-"""Colours and plot defaults shared by every view.
+"""Colours, plot defaults and the wrapped label shared by every view.
 
 Front/Rear colour coding is the same everywhere: Front probes are blue (FH dark,
 FV light), Rear probes are red/orange (RH dark red, RV orange); a plane's own
@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 
 import pyqtgraph as pg
+from PySide6 import QtCore, QtGui, QtWidgets
 
 ROLE_COLOURS: dict[str, str] = {
     "FH": "#0b4f9c",
@@ -130,3 +131,39 @@ class StickyRange:
         else:
             self.plot.setYRange(self.lo, self.hi, padding=0)
         return True
+
+
+class WrappedLabel(QtWidgets.QLabel):
+    """A word-wrapped label that always gets the height its text needs.
+
+    Layouts ask a wrapped label for its height at one width and may then
+    give it another (a form layout inside a scroll area whose scroll bar comes
+    and goes, or a row added below it): the label is left a line or two short
+    and the next row is painted over its text.  So the label does not take
+    part in height-for-width layout at all: it holds its minimum height at
+    ``heightForWidth(width)`` after every text change and (from the event loop,
+    once the layout pass is over) every resize; layouts respect a minimum height.
+    """
+
+    def __init__(self, text: str = "") -> None:
+        super().__init__(text)
+        self.setWordWrap(True)
+        self._fit()
+
+    def setText(self, text: str) -> None:  # noqa: N802 - Qt API
+        super().setText(text)
+        self._fit()
+
+    def resizeEvent(self, event: QtGui.QResizeEvent) -> None:  # noqa: N802 - Qt API
+        super().resizeEvent(event)
+        # not now: a size change requested while the layout is being applied is lost
+        QtCore.QTimer.singleShot(0, self, self._fit)
+
+    def _fit(self) -> None:
+        policy = self.sizePolicy()
+        if policy.hasHeightForWidth():  # QLabel turns it on again with every text
+            policy.setHeightForWidth(False)
+            self.setSizePolicy(policy)
+        need = self.heightForWidth(self.width()) if self.text() else 0
+        if need >= 0 and need != self.minimumHeight():
+            self.setMinimumHeight(need)

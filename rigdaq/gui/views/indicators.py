@@ -15,6 +15,7 @@ from rigdaq.gui.style import (
     OK_COLOUR,
     ROLE_COLOURS,
     WARN_COLOUR,
+    WrappedLabel,
     light_style,
 )
 from rigdaq.live import LiveState
@@ -198,9 +199,8 @@ class RecordingStatusPanel(QtWidgets.QGroupBox):
             "error": "Last error",
         }
         for key in self.FIELDS:
-            lab = QtWidgets.QLabel("—")
+            lab = WrappedLabel("—")
             lab.setTextInteractionFlags(QtCore.Qt.TextInteractionFlag.TextSelectableByMouse)
-            lab.setWordWrap(True)
             self.values[key] = lab
             form.addRow(names[key] + ":", lab)
         self.dismiss = QtWidgets.QPushButton("Dismiss error")

@@ -231,9 +231,34 @@ def _overlaps(panel: QtWidgets.QWidget) -> list[str]:
     return bad
 
 
+def _layout_problems(panel: QtWidgets.QWidget) -> list[str]:
+    """Rows that overlap, and wrapped texts that are cut short or cut off by their parent."""
+    bad = _overlaps(panel)
+    for lab in panel.findChildren(QtWidgets.QLabel):
+        if lab.isVisible() and lab.wordWrap() and lab.text():
+            if lab.height() < lab.heightForWidth(lab.width()):
+                bad.append(f"{lab.text()[:40]!r}: {lab.height()} px < its text's "
+                           f"{lab.heightForWidth(lab.width())} px")
+            if lab.y() + lab.height() > lab.parentWidget().height():
+                bad.append(f"{lab.text()[:40]!r}: cut off by its parent")
+    return bad
+
+
+@pytest.fixture
+def qt_style(qapp, request):
+    """Run the test under the named Qt style (the rig PC uses Windows'), then restore."""
+    before = qapp.style().name()
+    qapp.setStyle(request.param)
+    yield request.param
+    qapp.setStyle(before)
+
+
 @pytest.mark.timeout(60)
 @pytest.mark.parametrize("height", [900, 600])
-def test_saving_panel___refusal_texts___never_overlap_the_next_rows(qtbot, tmp_path, height):
+@pytest.mark.parametrize("qt_style", ["Windows", "Fusion"], indirect=True)
+def test_saving_panel___refusal_texts___never_overlap_the_next_rows(
+    qtbot, tmp_path, height, qt_style
+):
     w = _window(qtbot, tmp_path)
     try:
         w.resize(1400, height)
@@ -246,13 +271,16 @@ def test_saving_panel___refusal_texts___never_overlap_the_next_rows(qtbot, tmp_p
         for field, value in ((p.snapshot_len, -3.0), (p.pretrigger, -1.0), (p.timed_wait, -2.0),
                              (p.timed_duration, -5.0), (p.speed_step, -100.0)):
             assert field.set_value(value)
-        w.start_recording()  # refused: the message row also shows
-        qtbot.wait(100)
-        path = tmp_path / f"saving_panel_{height}.png"
-        p.grab().save(str(path))
-        assert _overlaps(p) == []
-        for lab in p.findChildren(QtWidgets.QLabel):
-            if lab.isVisible() and lab.wordWrap() and lab.text():
-                assert lab.height() >= lab.heightForWidth(lab.width()), lab.text()
+        for refused_recording in (False, True):
+            if refused_recording:
+                w.start_recording()  # refused: the message row shows as well
+            # the layout settles within a few event-loop passes; wait for that, not longer
+            try:
+                qtbot.waitUntil(lambda: not _layout_problems(p), timeout=2000)
+            except qtbot.TimeoutError:
+                pass
+            path = tmp_path / f"saving_panel_{qt_style}_{height}_{refused_recording}.png"
+            p.grab().save(str(path))
+            assert _layout_problems(p) == [], path
     finally:
         w.close()
