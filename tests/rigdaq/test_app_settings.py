@@ -217,3 +217,20 @@ def test_probe_gains___real_calibration_store___gain_and_record_id_from_latest_a
     assert s.channel("FV").calibration_id == accepted.id
     assert accepted.id in report["FV"]
     assert s.channel_infos()[1].calibration_id == accepted.id
+
+
+def test_load___unusable_file___backup_kept_once_and_save_refuses_to_overwrite(tmp_path):
+    p = tmp_path / "settings.json"
+    bad = '{"daq": {"rate_hz": 51200.0}, "target_speed_krpm": -95.0}'
+    p.write_text(bad)
+    for _ in range(2):
+        with pytest.raises(SettingsError, match=r"target_speed_krpm.*kept as settings\.json"
+                                                 r"\.unreadable-") as exc:
+            AppSettings.load(p)
+    backups = list(tmp_path.glob("settings.json.unreadable-*"))
+    assert backups == [exc.value.backup] and backups[0].read_text() == bad
+    with pytest.raises(SettingsError, match="not overwritten"):
+        AppSettings().save(p)
+    assert p.read_text() == bad
+    AppSettings().save(p, replace_unreadable=True)
+    assert AppSettings.load(p).validate() == []
