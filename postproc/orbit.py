@@ -98,10 +98,11 @@ def ellipse(x_amp: ArrayLike, phase_x_rad: ArrayLike, y_amp: ArrayLike,
     """
     xa, px = np.asarray(x_amp, dtype=np.float64), np.asarray(phase_x_rad, dtype=np.float64)
     ya, py = np.asarray(y_amp, dtype=np.float64), np.asarray(phase_y_rad, dtype=np.float64)
-    xc = xa * np.cos(px)
-    xs = -xa * np.sin(px)
-    yc = ya * np.cos(py)
-    ys = -ya * np.sin(py)
+    return _childs(xa * np.cos(px), -xa * np.sin(px), ya * np.cos(py), -ya * np.sin(py))
+
+
+def _childs(xc: np.ndarray, xs: np.ndarray, yc: np.ndarray, ys: np.ndarray) -> Ellipse:
+    """The ellipse from the cosine/sine coefficients (module notes), array-first."""
     a = (xc * xc + yc * yc + xs * xs + ys * ys) / 2.0
     b = (xc * xc + yc * yc - xs * xs - ys * ys) / 2.0
     c = xc * xs + yc * ys
@@ -112,10 +113,10 @@ def ellipse(x_amp: ArrayLike, phase_x_rad: ArrayLike, y_amp: ArrayLike,
     # Direction of the major axis: the point (x, y) at the angle nθ* that maximises
     # x² + y²; 2nθ* = atan2(C, B).
     t = 0.5 * np.arctan2(c, b)
-    ex = xc * np.cos(t) + xs * np.sin(t)
-    ey = yc * np.cos(t) + ys * np.sin(t)
+    ct, st = np.cos(t), np.sin(t)
     with np.errstate(invalid="ignore"):
-        ang = np.where(major > 0, np.arctan2(ey, ex), np.where(np.isnan(major), np.nan, 0.0))
+        ang = np.arctan2(yc * ct + ys * st, xc * ct + xs * st)
+        ang = np.where(major > 0, ang, np.where(np.isnan(major), np.nan, 0.0))
         ang = np.where(ang > np.pi / 2, ang - np.pi, np.where(ang <= -np.pi / 2, ang + np.pi, ang))
     if major.ndim == 0:
         return Ellipse(float(major), float(minor), float(prec), float(ang))
@@ -123,9 +124,18 @@ def ellipse(x_amp: ArrayLike, phase_x_rad: ArrayLike, y_amp: ArrayLike,
 
 
 def ellipse_from_phasors(px: ArrayLike, py: ArrayLike) -> Ellipse:
-    """:func:`ellipse` from complex phasors ``A·e^{iφ}`` of X and Y (scalars or arrays)."""
+    """:func:`ellipse` from complex phasors ``A·e^{iφ}`` of X and Y (scalars or arrays).
+
+    ``xc = Re(px)``, ``xs = −Im(px)`` (and likewise for Y): no trigonometry.
+
+    Examples
+    --------
+    >>> e = ellipse_from_phasors(2.0 + 0j, -2j)   # the forward circle of :func:`ellipse`
+    >>> round(e.major, 12), round(e.minor, 12), e.forward
+    (2.0, 2.0, True)
+    """
     px, py = np.asarray(px, dtype=np.complex128), np.asarray(py, dtype=np.complex128)
-    return ellipse(np.abs(px), np.angle(px), np.abs(py), np.angle(py))
+    return _childs(px.real, -px.imag, py.real, -py.imag)
 
 
 @dataclass(frozen=True)

@@ -196,7 +196,6 @@ class WindowAnalysis:
     message: str
     channels: dict[str, ChannelAnalysis]
     orders: tuple[float, ...] = ()
-    ellipses: dict[str, Ellipse] = field(default_factory=dict)
     n_missing_pulses: int = 0
     n_extra_pulses: int = 0
     index: int = 0
@@ -218,6 +217,15 @@ class WindowAnalysis:
     def roles(self) -> tuple[str, ...]:
         """Probe roles analysed, in row order of ``probes_m`` and ``spectra``."""
         return tuple(self.channels)
+
+    @property
+    def ellipses(self) -> dict[str, Ellipse]:
+        """Plane -> the ellipse of every order (arrays over ``orders``), from the phasors.
+
+        Computed on access by :func:`plane_ellipses` (the batch tables compute every
+        window's at once with the same primitive, :func:`postproc.orbit.ellipse_from_phasors`).
+        """
+        return plane_ellipses(self.channels, self.orders)
 
     @property
     def edges_s(self) -> np.ndarray:
@@ -242,14 +250,20 @@ def failed_window(orders: tuple[float, ...], roles: tuple[str, ...], kind: str, 
 
 def plane_ellipses(channels: Mapping[str, ChannelAnalysis], orders: tuple[float, ...]
                    ) -> dict[str, Ellipse]:
-    """The ellipse of every order per plane with both probes (arrays over ``orders``)."""
-    out = {}
-    for plane, (rx, ry) in PLANES.items():
-        if rx in channels and ry in channels:
-            px = np.array([channels[rx].phasors[o] for o in orders], dtype=np.complex128)
-            py = np.array([channels[ry].phasors[o] for o in orders], dtype=np.complex128)
-            out[plane] = ellipse_from_phasors(px, py)
-    return out
+    """The ellipse of every order per plane with both probes (arrays over ``orders``).
+
+    One :func:`~postproc.orbit.ellipse_from_phasors` call for all planes and orders.
+    """
+    planes = [(pl, rx, ry) for pl, (rx, ry) in PLANES.items() if rx in channels and ry in channels]
+    if not planes:
+        return {}
+    px = np.array([[channels[rx].phasors[o] for o in orders] for _, rx, _ in planes],
+                  dtype=np.complex128)
+    py = np.array([[channels[ry].phasors[o] for o in orders] for _, _, ry in planes],
+                  dtype=np.complex128)
+    e = ellipse_from_phasors(px, py)
+    return {pl: Ellipse(e.major[j], e.minor[j], e.precession[j], e.angle_rad[j])
+            for j, (pl, _, _) in enumerate(planes)}
 
 
 # --------------------------------------------------------------------------- one recording
@@ -354,11 +368,21 @@ class ProcessResult:
         return np.array([w.channels[role].phasors[order] for w in self.windows],
                         dtype=np.complex128)
 
+    def ellipses(self, plane: str) -> Ellipse:
+        """The ellipses of ``plane``, arrays ``(n_windows, n_orders)``, in one vectorised call."""
+        rx, ry = PLANES[plane]
+        if rx not in self.roles or ry not in self.roles:
+            raise KeyError(f"plane {plane!r} needs probes {rx} and {ry}, have {self.roles}")
+        nw, no = len(self.windows), len(self.options.orders)
+        px = np.array([[w.channels[rx].phasors[o] for o in self.options.orders]
+                       for w in self.windows], dtype=np.complex128).reshape(nw, no)
+        py = np.array([[w.channels[ry].phasors[o] for o in self.options.orders]
+                       for w in self.windows], dtype=np.complex128).reshape(nw, no)
+        return ellipse_from_phasors(px, py)
+
     def major_m(self, plane: str, order: float = 1.0) -> np.ndarray:
-        """Ellipse major semi-axis of ``plane`` and ``order`` in every window (NaN if absent)."""
-        k = self.options.orders.index(order)
-        return np.array([w.ellipses[plane].major[k] if plane in w.ellipses else math.nan
-                         for w in self.windows], dtype=np.float64)
+        """Ellipse major semi-axis of ``plane`` and ``order`` in every window."""
+        return self.ellipses(plane).major[:, self.options.orders.index(order)]
 
     def subsync(self, role: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Sub-synchronous peak (Hz, m 0-pk, whirl ratio) of ``role`` in every window."""
@@ -546,7 +570,7 @@ def result_from_dict(data: Mapping[str, Any], where: str = "result.json") -> Pro
         windows.append(WindowAnalysis(
             d["time_s"], d["speed_hz"], d["speed_change_hz"], d["speed_method"], d["n_revs"],
             list(d["flags"]), d["message"], chans, orders=opts.orders,
-            ellipses=plane_ellipses(chans, opts.orders), index=d["index"], start=d["start"],
+            index=d["index"], start=d["start"],
             stop=d["stop"], label=d["label"], status=d["status"]))
     return ProcessResult(
         source=data["source"], recording_path=data["recording"],

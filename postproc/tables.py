@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from postproc.model import PLANES
+from postproc.orbit import Ellipse
 from postproc.phase import compensate_phase_deg, phasor_phase_deg
 from postproc.results import FAIL_FLAGS, PhasorCorrection, ProcessResult, flag_text
 
@@ -131,19 +132,14 @@ def major_table(result: ProcessResult) -> dict[str, Any]:
     no, npl = len(orders), len(planes)
     nw = len(result.windows)
     shape = (nw, npl, no)
-    major, minor, angle = (np.full(shape, np.nan) for _ in range(3))
-    direction = np.full(shape, "", dtype=object)
-    flags = []
-    for i, w in enumerate(result.windows):
-        for j, (pl, rx, ry) in enumerate(planes):
-            e = w.ellipses.get(pl)
-            if e is not None:
-                major[i, j], minor[i, j], angle[i, j] = e.major, e.minor, e.angle_rad
-                direction[i, j] = e.direction
-            cx, cy = w.channels[rx], w.channels[ry]
-            flags.append(flag_text(w.flags + cx.flags + cy.flags, w.message))
+    major, minor, angle, prec = (np.full(shape, np.nan) for _ in range(4))
+    for j, (pl, _, _) in enumerate(planes):
+        e = result.ellipses(pl)
+        major[:, j], minor[:, j], angle[:, j], prec[:, j] = e.major, e.minor, e.angle_rad, e.precession
+    flags = [flag_text(w.flags + w.channels[rx].flags + w.channels[ry].flags, w.message)
+             for w in result.windows for _, rx, ry in planes]
     ok = np.isfinite(major)
-    direction[~ok] = ""
+    direction = np.where(ok, Ellipse(major, minor, prec, angle).direction, "").astype(object)
     return {
         **_window_cols(result, npl * no),
         "plane": np.tile(np.repeat(np.array([p[0] for p in planes], dtype=object), no), nw),

@@ -19,7 +19,9 @@ import) with its channel map, and returns a
 4. **Spectra** (Hann, single precision, one call for all probes) and the
    largest sub-synchronous peak of each (:func:`postproc.spectra.subsync_peaks`,
    band clear of the 1X smeared by the speed change).
-5. **Ellipses** of every order per plane (:func:`postproc.orbit.ellipse`).
+5. **Ellipses** of every order per plane (:attr:`WindowAnalysis.ellipses
+   <postproc.results.WindowAnalysis.ellipses>`, :func:`postproc.orbit.ellipse`,
+   from the phasors on access; the batch tables compute every window's at once).
 
 ``postproc process`` calls it for every window of a recording and the live
 view (:class:`rigdaq.live.LiveModel`) for the newest window of the ring
@@ -41,7 +43,6 @@ from postproc.results import (
     ChannelAnalysis,
     ProcessOptions,
     WindowAnalysis,
-    plane_ellipses,
 )
 from postproc.spectra import amplitude_spectrum, subsync_peaks
 from postproc.sync import sync_phasors_multi, sync_response_multi
@@ -90,16 +91,22 @@ class ChannelMap:
 
 
 _MAPS: dict[tuple[Any, ...], ChannelMap] = {}
+_LAST: list[tuple[Any, Any, Any]] = [(None, None, None)]
+"""(channels object, probes, map) of the last call: one tuple, swapped atomically."""
 
 
 def channel_map(channels: Sequence[ChannelInfo], probes: Sequence[str] | None = None) -> ChannelMap:
     """The :class:`ChannelMap` of ``channels`` (cached: a recording or a live source has one)."""
+    last_channels, last_probes, last_map = _LAST[0]
+    if last_channels is channels and last_probes is probes:
+        return last_map
     key = (tuple(channels), None if probes is None else tuple(probes))
     hit = _MAPS.get(key)
     if hit is None:
         if len(_MAPS) > 16:
             _MAPS.clear()
         hit = _MAPS[key] = ChannelMap(channels, probes)
+    _LAST[0] = (channels, probes, hit)
     return hit
 
 
@@ -246,7 +253,6 @@ def analyse_window(
         time_s=t0_s + 0.5 * n / fs, speed_hz=sp, speed_change_hz=change,
         speed_method=est.method if est is not None else "none", n_revs=n_revs, flags=flags,
         message=message, channels=chans, orders=options.orders,
-        ellipses=plane_ellipses(chans, options.orders),
         n_missing_pulses=int(edges.n_missing) if edges is not None else 0,
         n_extra_pulses=int(edges.n_extra) if edges is not None else 0,
         start=0, stop=n, edges=edges, probes_m=stack, freq_hz=freq, spectra=amp,

@@ -763,6 +763,7 @@ class LiveModel:
             j0, j1 = int(math.ceil(e1 * fs)), min(int(math.floor(e2 * fs)) + 1, n)
             rev = (e1, e2, j0, j1)
         k1 = wa.orders.index(1.0)
+        ellipses = wa.ellipses
         for plane, (rx, ry) in PLANES.items():
             if rx not in disp_m or ry not in disp_m:
                 continue
@@ -789,7 +790,7 @@ class LiveModel:
                     keyphasor_um=(float(ax_um[0]), float(ay_um[0])),
                     arrows=_arrows(ax_um, ay_um),
                 )
-            el = wa.ellipses.get(plane)
+            el = ellipses.get(plane)
             if el is not None and math.isfinite(el.major[k1]):
                 kwargs.update(major_um=float(el.major[k1]) * 1e6,
                               minor_um=float(el.minor[k1]) * 1e6,
