@@ -1,12 +1,16 @@
-"""Accuracy study of the synchronous estimators (postprocessing.md §7, issue 3).
+"""Accuracy study of the synchronous estimators, scored on the production path.
 
-Reproduces the thesis's study -- 100 kHz, 0.2 s windows, the 0.5X…4X mix of
-Tests 1 and 2 -- for the thesis band-pass method and the default
-least-squares estimator, sweeping the synchronous frequency from 20 Hz to
-2 kHz (1.2–120 krpm), at constant speed and during a coast-down with a 40 s
-time constant.  Every window gets Gaussian noise σ = 0.1 × its 1X amplitude;
-the tach is a synthetic raw tach with band-limited edges (10 µs Gaussian
-smoothing, 2 mV noise) whose edges are found by ``postproc.tach.find_edges``.
+Reproduces the thesis's study (docs/postproc-process.md, "Accuracy of the
+estimators") -- 100 kHz, 0.2 s windows, the 0.5X…4X mix of Tests 1 and 2 --
+for the thesis band-pass method and the default least-squares estimator,
+sweeping the synchronous frequency from 20 Hz to 2 kHz (1.2–120 krpm), at
+constant speed and during a coast-down with a 40 s time constant.  Every
+window gets Gaussian noise σ = 0.1 × its 1X amplitude; the tach is a
+synthetic raw tach with band-limited edges (10 µs Gaussian smoothing, 2 mV
+noise).  Each window goes through :func:`postproc.window.analyse_window` --
+what ``postproc process`` and the live view run: the tach processing, the
+float32 probe block, the fit -- with ``min_revs=2`` (the estimator's own
+minimum; the batch default of 4 would leave 20 Hz windows unestimated).
 
 Per frequency, 10 windows: Test 1 (1X amplitude 0.2, 0.6, 1.0, 1.4, 1.8 at
 −90°) and Test 2 (1X amplitude 1 at −5°, −95°, −185°, −275°, −355°).  The
@@ -18,7 +22,9 @@ is set by the Cramér–Rao bound: σ = 0.1 %, 0.057°) --, the
 per-frequency ratio thesis/default and the thesis method's RMS error over
 the Cramér–Rao bound (where it is below 10, no unbiased estimator can be 10×
 better than the thesis method), the per-snapshot cost (4 probes) as a
-ratio to the snapshot's duration, and writes ``docs/images/sync_accuracy.png``.
+ratio to the snapshot's duration, and draws the errors into ``--out`` (a file
+in the temporary folder unless given; the tracked ``docs/images`` figure is
+only rewritten when asked for explicitly).
 
 Run:  .venv/bin/python benchmarks/bench_sync_accuracy.py [--quick] [--out PNG]
 """
@@ -27,6 +33,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -34,16 +41,18 @@ from pathlib import Path
 import numpy as np
 
 from postproc import synth
-from postproc.sync import sync_response
-from postproc.tach import TachSettings, estimate_speed, find_edges
+from postproc.model import ChannelInfo
+from postproc.results import ProcessOptions
+from postproc.tach import TachSettings, estimate_speed
+from postproc.window import analyse_window
 
 FS = 100_000.0
 N = 20_000
 TAU_COAST_S = 40.0
 TEST1_AMPS = (0.2, 0.6, 1.0, 1.4, 1.8)
 TEST2_PHASES = (-5.0, -95.0, -185.0, -275.0, -355.0)
-LIMITS = {"constant": (0.3, 0.2), "coastdown": (0.5, 0.5)}   # (amp %, phase deg), issue 3
-REPO = Path(__file__).resolve().parents[1]
+LIMITS = {"constant": (0.3, 0.2), "coastdown": (0.5, 0.5)}
+"""Targets of the default estimator's worst window, (amp %, phase deg)."""
 
 
 @dataclass
@@ -84,18 +93,25 @@ def _cases() -> list[tuple[float, float]]:
     return [(a, -90.0) for a in TEST1_AMPS] + [(1.0, p) for p in TEST2_PHASES]
 
 
+PROBES = tuple(ChannelInfo(r, r, raw_units="m") for r in ("FH", "FV", "RH", "RV"))
+TACH = ChannelInfo("TACH", "tach")
+OPTIONS = {m: ProcessOptions(method=m, orders=(1.0, 2.0), min_revs=2, tach=TachSettings(),
+                             figures=False) for m in ("default", "thesis")}
+
+
 def _one(f_hz: float, tau_s: float, amp: float, phase_deg: float, seed: int, noise: bool
          ) -> dict[str, tuple[float, float]]:
     snap = synth.snapshot(f_hz, synth.thesis_mix(amp, phase_deg), tau_s=tau_s,
                           noise=0.1 * amp if noise else 0.0, seed=seed,
                           tach_noise_v=0.002 if noise else 0.0)
-    edges = find_edges(snap.tach_v, FS, TachSettings())
+    # one probe channel in metres (the signal's units) and the raw tach, as stored
+    block = np.vstack([snap.x, snap.tach_v]).astype(np.float32)
     truth = snap.phasors[1.0]
     out = {}
-    for method in ("default", "thesis"):
-        p = sync_response(snap.x, FS, edges, orders=(1, 2), method=method).phasors[1]
-        amp_err = 100.0 * (p.amp - abs(truth)) / abs(truth)
-        ph_err = (math.degrees(p.phase_rad - np.angle(truth)) + 180.0) % 360.0 - 180.0
+    for method, opts in OPTIONS.items():
+        p = analyse_window(block, (PROBES[0], TACH), FS, opts).channels["FH"].phasors[1.0]
+        amp_err = 100.0 * (abs(p) - abs(truth)) / abs(truth)
+        ph_err = (math.degrees(np.angle(p) - np.angle(truth)) + 180.0) % 360.0 - 180.0
         out[method] = (amp_err, ph_err)
     return out
 
@@ -114,7 +130,7 @@ def sweep(freqs: np.ndarray, tau_s: float, *, noise: bool = True, seed0: int = 0
 
 
 def snapshot_cost(repeats: int = 30) -> dict[str, float]:
-    """Per-snapshot cost (ms) of speed + 1X/2X of 4 probes, each method, at 1 kHz.
+    """Per-snapshot cost (ms) of analyse_window on 4 probes + tach (1X/2X), each method, at 1 kHz.
 
     CPU time of this process (the machine is shared, so wall time is noisy;
     the code is single-threaded) and the median wall time.
@@ -122,19 +138,16 @@ def snapshot_cost(repeats: int = 30) -> dict[str, float]:
     snaps = [synth.snapshot(1000.0, synth.thesis_mix(1.0, -30.0 * i), tau_s=TAU_COAST_S,
                             noise=0.1, seed=i) for i in range(4)]
     tach_v = snaps[0].tach_v
-    xs = [s.x for s in snaps]
+    block = np.vstack([*(s.x for s in snaps), tach_v]).astype(np.float32)
     out = {}
     for method in ("default", "thesis"):
         def run(method: str = method) -> None:
-            est = estimate_speed(tach_v, FS, TachSettings())
-            for x in xs:
-                sync_response(x, FS, est.edges, orders=(1, 2), method=method)
+            analyse_window(block, (*PROBES, TACH), FS, OPTIONS[method])
 
         run()  # compile / warm up
         times = []
         c0 = time.process_time()
         for _ in range(repeats):
-
             t0 = time.perf_counter()
             run()
             times.append(time.perf_counter() - t0)
@@ -197,7 +210,8 @@ def plot(freqs: np.ndarray, results: dict[str, dict[str, list[Errors]]], path: P
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="9 frequencies instead of 31")
-    ap.add_argument("--out", type=Path, default=REPO / "docs" / "images" / "sync_accuracy.png")
+    ap.add_argument("--out", type=Path, default=Path(tempfile.gettempdir()) / "sync_accuracy.png",
+                    help="figure of the errors (default: %(default)s)")
     args = ap.parse_args(argv)
     freqs = np.geomspace(20.0, 2000.0, 9 if args.quick else 31)
     t0 = time.perf_counter()
@@ -289,7 +303,8 @@ def main(argv: list[str] | None = None) -> int:
 
     cost = snapshot_cost()
     snap_ms = 1e3 * N / FS
-    print("\nper-snapshot cost (0.2 s window, speed + 1X/2X of 4 probes, 1 kHz coast-down):")
+    print("\nper-snapshot cost (analyse_window on a 0.2 s window of 4 probes and the tach: speed, "
+          "1X/2X, spectra, sub-sync peaks; 1 kHz coast-down):")
     print(f"  tach (estimate_speed) alone: {cost['tach_cpu']:.2f} ms CPU")
     for m in ("default", "thesis"):
         print(f"  {m:8s} {cost[m + '_cpu']:6.2f} ms CPU ({cost[m]:6.2f} ms wall, median) = "

@@ -91,10 +91,22 @@ def test_bode_figure___axes___krpm_units_legends_and_plane_colours(rendered):
     assert rear and all(ln.get_color() == plots.PLANE_COLOUR["Rear"] for ln in rear)
     labels = {ln.get_label() for ln in axes[0].get_lines()}
     assert {"FH (front horizontal)", "FV (front vertical)", "Front major axis"} <= labels
-    # the plotted amplitudes are the table's (µm) on a krpm axis
+    # the plotted amplitudes are the result's 1X amplitudes (µm) at its speeds (krpm),
+    # point for point, and the main curve reaches the top speed
     main = next(ln for ln in axes[0].get_lines() if ln.get_label() == "FH (front horizontal)")
-    x, y = main.get_data()
-    assert 30 < np.max(x) < 70 and 1 < np.max(y) < 30  # 60 krpm top; 1X 2–16 µm
+    x, y = (np.asarray(v) for v in main.get_data())
+    speed = res.speed_hz * 0.06
+    amp = np.abs(res.phasors("FH", 1.0)) * 1e6
+    idx = np.array([int(np.flatnonzero(speed == v)[0]) for v in x])
+    np.testing.assert_array_equal(y, amp[idx])
+    assert np.max(x) == np.nanmax(speed)
+    # the phase curve is the display convention: continuous along speed, no ±360° jumps
+    # (0.2 s windows of a τ = 6 s coast-down are ~3 % of speed apart, where the 1X phase
+    # moves by far less than 90° even through the critical)
+    ph = next(ln for ln in axes[2].get_lines() if ln.get_label() == "FH (front horizontal)")
+    xp, yp = (np.asarray(v) for v in ph.get_data())
+    assert xp.size == x.size and np.max(np.abs(np.diff(yp))) < 90.0
+    assert -360.0 < yp[np.argmax(xp)] <= 0.0
 
 
 def test_cascade_figure___order_lines_at_n_times_speed(rendered):
