@@ -1,4 +1,4 @@
-"""Baseline subtraction and slow-roll compensation (postprocessing.md §6).
+"""Baseline subtraction and slow-roll compensation (docs/postproc-process.md, "Methods").
 
 Both are complex-phasor subtractions, probe by probe and order by order:
 ``R_added(ω) = R_with(ω) − R_baseline(ω)`` with phasors ``A·e^{iφ}`` in the

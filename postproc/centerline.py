@@ -1,4 +1,4 @@
-"""Shaft average centerline (postprocessing.md §1).
+"""Shaft average centerline (docs/postproc-process.md, "Methods").
 
 The mean of each probe signal over a snapshot is the average rotor position
 at that speed.  Positions are shifted so that the position at the **highest

@@ -1,4 +1,4 @@
-"""Coast-down time constant: fit ``N(t) = N0 · exp(−(t − t0)/τ)`` (postprocessing.md §9).
+"""Coast-down time constant: fit ``N(t) = N0 · exp(−(t − t0)/τ)`` (docs/postproc-process.md, "Methods").
 
 Method
 ------

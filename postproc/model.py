@@ -62,7 +62,7 @@ CLIP_LEVEL_V: float = 9.95
 input range is ±10 V and the last 50 mV are where it saturates."""
 
 #: Sensor angle ζ of this rig's tach relative to each probe's positive direction
-#: (postprocessing.md §5): the tach looks along −X.
+#: (docs/postproc-process.md, "Methods"): the tach looks along −X.
 RIG_ZETA_DEG: dict[str, float] = {"FH": 180.0, "FV": 90.0, "RH": 180.0, "RV": 90.0}
 
 
@@ -101,7 +101,7 @@ class ChannelInfo:
         Id of the calibration record the probe gain came from ("" if none).
     sensor_angle_deg
         ζ, angle of the tach sensor measured from the probe's positive
-        direction in the direction of rotation (postprocessing.md §5).
+        direction in the direction of rotation (docs/postproc-process.md, "Methods").
     """
 
     name: str
@@ -187,7 +187,7 @@ class ChannelInfo:
 
 
 def rig_channels(*, spare: int = 0) -> tuple[ChannelInfo, ...]:
-    """The rig's default channel map (rig-and-daq.md §2).
+    """The rig's default channel map.
 
     ai0–ai3 the probes FH, FV, RH, RV (horizontal channels inverted), ai4 the
     tach, and ``spare`` extra channels ai5… (at most 3).

@@ -1,6 +1,6 @@
 """Orbits: the nX ellipse of an orthogonal probe pair, filtered and raw orbits.
 
-Conventions (postprocessing.md §4, the measurement convention of
+Conventions (docs/postproc-process.md, "Methods", the measurement convention of
 :mod:`postproc.sync`): a probe's order-n component is
 ``x(t) = X cos(nθ(t) + φx)`` with θ the rotor angle, 0 at each tach rising
 edge, and ``φx`` the measured phase (negative = lag).  Writing

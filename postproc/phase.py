@@ -1,6 +1,6 @@
 """Phase of the response relative to the imbalance (sensor-orientation correction).
 
-Two phase definitions meet here (postprocessing.md §5):
+Two phase definitions meet here (docs/postproc-process.md, "Methods"):
 
 * the **measured phase** ``φ_meas`` that the synchronous estimators return:
   the phase angle of ``x(t) = A cos(nθ(t) + φ_meas)`` with the rotor angle θ
@@ -20,7 +20,7 @@ Sign convention of the outputs
 The batch tables write every phase as an angle *angle* with **negative = lag**,
 in (−360°, 0]: ``phase_deg = φ_meas`` and ``phase_comp_deg = −φ_resp``.
 So a rigid symmetric rotor well above its critical speed reads
-``phase_comp_deg → −180°`` and well below it ``0°``.  The spec's formula gives
+``phase_comp_deg → −180°`` and well below it ``0°``.  The formula gives
 the positive lag φ_resp; :func:`compensate_phase_deg` returns its negative.
 """
 
@@ -51,7 +51,7 @@ def measured_lag_deg(phase_deg: ArrayLike) -> np.ndarray:
 
 
 def response_lag_deg(phase_deg: ArrayLike, zeta_deg: ArrayLike) -> np.ndarray:
-    """Response lag angle φ_resp in [0°, 360°) (spec §5 formula, positive = lag).
+    """Response lag angle φ_resp in [0°, 360°) (the formula above, positive = lag).
 
     Parameters
     ----------

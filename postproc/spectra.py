@@ -1,4 +1,4 @@
-"""Amplitude spectra, cascade/waterfall data, sub-synchronous whirl (postprocessing.md §8).
+"""Amplitude spectra, cascade/waterfall data, sub-synchronous whirl (docs/postproc-process.md, "Methods").
 
 Window and amplitude correction
 -------------------------------

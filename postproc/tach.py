@@ -480,7 +480,7 @@ def pulse_train(raw: np.ndarray, settings: TachSettings, fs: float | None = None
 
     Examples
     --------
-    The worked example of the VI's manual (rig-and-daq.md §4): raw 0.0 V
+    The worked example of the VI's manual (docs/postproc-process.md, "Methods"): raw 0.0 V
     triggered / −4.78 V untriggered, Offset +4.8 V, Threshold 1.5 V, Scale 5.
 
     >>> import numpy as np

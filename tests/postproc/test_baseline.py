@@ -1,4 +1,4 @@
-"""Baseline subtraction and slow-roll compensation (postprocessing.md §6)."""
+"""Baseline subtraction and slow-roll compensation (docs/postproc-process.md, "Methods")."""
 
 import numpy as np
 import pytest

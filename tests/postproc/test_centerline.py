@@ -1,4 +1,4 @@
-"""Shaft centerline normalisation (postprocessing.md §1)."""
+"""Shaft centerline normalisation (docs/postproc-process.md, "Methods")."""
 
 import numpy as np
 import pytest

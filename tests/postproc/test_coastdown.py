@@ -1,4 +1,4 @@
-"""Coast-down exponential fit (postprocessing.md §9)."""
+"""Coast-down exponential fit (docs/postproc-process.md, "Methods")."""
 
 import numpy as np
 import pytest

@@ -32,7 +32,7 @@ def response(speed_rpm: np.ndarray | float, natural_hz: float, zeta: float) -> n
 
 
 def measured_phasor(p_resp: complex, zeta_deg: float) -> complex:
-    """Tach-referenced phasor of a probe (postprocessing.md §5 inverted: ψ = φ_resp − ζ)."""
+    """Tach-referenced phasor of a probe (docs/postproc-process.md, "Methods" inverted: ψ = φ_resp − ζ)."""
     lag = -math.degrees(np.angle(p_resp))  # φ_resp, 0…180°
     psi = lag - zeta_deg
     return abs(p_resp) * np.exp(-1j * math.radians(psi))

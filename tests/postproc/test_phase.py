@@ -1,4 +1,4 @@
-"""Sensor-orientation phase correction (postprocessing.md §5)."""
+"""Sensor-orientation phase correction (docs/postproc-process.md, "Methods")."""
 
 import numpy as np
 import pytest

@@ -575,7 +575,7 @@ def test_block_reader___windows_equal_read_raw_of_probes_and_tach(tmp_path):
 
 
 def _spec_compensation_deg(phase_deg: float, zeta_deg: float) -> float:
-    """postprocessing.md §5 written out: φ = ψ + ζ − φcorr, reported as −φ in (−360, 0]."""
+    """docs/postproc-process.md, "Methods" written out: φ = ψ + ζ − φcorr, reported as −φ in (−360, 0]."""
     psi = (-phase_deg) % 360.0
     total = psi + zeta_deg
     lag = total - (360.0 if total >= 360.0 else 0.0)

@@ -55,7 +55,7 @@ def test_tach_settings___bad_value___raises_naming_the_field(kwargs, field):
 
 def test_pulse_train___vi_manual_worked_example___gives_5_and_0():
     # raw triggered 0.0 V / untriggered -4.78 V; Offset +4.8 V -> 4.8 / 0.02 V;
-    # Threshold 1.5 V -> 1 / 0; Scale 5 -> 5 / 0 (rig-and-daq.md §4)
+    # Threshold 1.5 V -> 1 / 0; Scale 5 -> 5 / 0 (docs/postproc-process.md, "Methods")
     raw = np.array([0.0, -4.78, 0.0, -4.78])
     settings = TachSettings(offset_v=4.8, threshold_v=1.5, scale=5.0, hysteresis_v=0.0)
     shifted = raw + settings.offset_v
