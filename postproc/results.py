@@ -533,13 +533,14 @@ def result_to_dict(result: ProcessResult) -> dict[str, Any]:
                     "subsync_threshold_um": o.subsync_threshold_um,
                     "subsync_band": list(o.subsync_band)},
         "windows": [{
-            "index": w.index, "start": w.start, "stop": w.stop, "label": w.label,
-            "time_s": w.time_s, "speed_hz": w.speed_hz, "speed_change_hz": w.speed_change_hz,
-            "speed_method": w.speed_method, "n_revs": w.n_revs, "flags": w.flags,
-            "message": w.message, "status": w.status,
-            "channels": {r: {"phasors": [_c(c.phasors[k]) for k in o.orders], "flags": c.flags,
-                             "message": c.message, "mean_m": c.mean_m,
-                             "subsync": [c.subsync_hz, c.subsync_amp_m, c.whirl_ratio]}
+            "index": int(w.index), "start": int(w.start), "stop": int(w.stop), "label": w.label,
+            "time_s": float(w.time_s), "speed_hz": float(w.speed_hz),
+            "speed_change_hz": float(w.speed_change_hz), "speed_method": w.speed_method,
+            "n_revs": int(w.n_revs), "flags": w.flags, "message": w.message, "status": w.status,
+            "channels": {r: {"phasors": [_c(complex(c.phasors[k])) for k in o.orders],
+                             "flags": c.flags, "message": c.message, "mean_m": float(c.mean_m),
+                             "subsync": [float(c.subsync_hz), float(c.subsync_amp_m),
+                                         float(c.whirl_ratio)]}
                          for r, c in w.channels.items()},
         } for w in result.windows],
         "errors": result.errors, "warnings": result.warnings,

@@ -80,7 +80,8 @@ def test_process___continuous_coastdown___windows_of_0p2s_and_clean_exit(short_r
     skipped = [w for w in res.windows if w.status == "skipped"]
     assert skipped and all(w.time_s < 1.0 or w.time_s > 20.0 for w in skipped)
     for name in ("sync.csv", "major_axis.csv", "centerline.csv", "subsync.csv", "coastdown.csv",
-                 "coastdown_fit.csv", "subsync_events.csv", "spectra.h5", "summary.json"):
+                 "coastdown_fit.csv", "subsync_events.csv", "spectra.h5", "summary.json",
+                 "result.json"):
         assert (out / name).is_file(), name
     assert not (out / "sync_minus_baseline.csv").exists()
 
@@ -620,3 +621,24 @@ def test_sync_csv___every_cell___equals_an_independent_scalar_computation(tmp_pa
                 assert float(r["phase_deg"]) == pytest.approx(ph, abs=1e-7)
                 assert float(r["phase_comp_deg"]) == pytest.approx(
                     _spec_compensation_deg(ph, res.zeta_deg[role]), abs=1e-7)
+
+
+def test_result_json___written_by_process___reads_back_the_same_windows(short_run):
+    import json
+
+    from postproc.results import result_from_dict
+
+    _, out, _, res = short_run
+    back = result_from_dict(json.loads((out / "result.json").read_text(encoding="utf-8")))
+    assert back.roles == res.roles and back.zeta_deg == res.zeta_deg
+    assert back.options.orders == res.options.orders and back.mode == res.mode
+    assert len(back.windows) == len(res.windows)
+    for a, b in zip(res.windows, back.windows, strict=True):
+        assert (a.index, a.status, a.flags, a.n_revs) == (b.index, b.status, b.flags, b.n_revs)
+        np.testing.assert_equal([a.speed_hz, a.time_s], [b.speed_hz, b.time_s])
+        for r in res.roles:
+            ca, cb = a.channels[r], b.channels[r]
+            np.testing.assert_equal(list(ca.phasors.values()), list(cb.phasors.values()))
+            np.testing.assert_equal([ca.mean_m, ca.subsync_amp_m], [cb.mean_m, cb.subsync_amp_m])
+    # the ellipses drawn from the read-back phasors are the tables' ellipses
+    np.testing.assert_array_equal(back.major_m("Front"), res.major_m("Front"))

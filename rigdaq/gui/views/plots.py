@@ -319,7 +319,7 @@ class BodeView(QtWidgets.QWidget):
             y="1X phase vs imbalance (deg, − = lag)",
         )
         self.phase.setXLink(self.amp)
-        self.phase.setYRange(-330, 30)
+        self.phase.setYRange(-360, 45)  # display_unwrap: fastest point in (−360, 0], leads above 0
         self.amp_curves = {r: self.amp.plot(pen=pen(r, width=2), name=r) for r in PROBE_ROLES}
         self.phase_curves = {
             r: self.phase.plot(pen=None, symbol="o", symbolSize=3,
