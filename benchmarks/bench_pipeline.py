@@ -94,9 +94,9 @@ STAGES = {
     "  sync fit (sync_phasors_multi)": ("sync.py", "sync_phasors_multi"),
     "  spectra (amplitude_spectrum)": ("spectra.py", "amplitude_spectrum"),
     "  sub-sync peaks (subsync_peaks)": ("spectra.py", "subsync_peaks"),
-    "  ellipses (plane_ellipses)": ("results.py", "plane_ellipses"),
     "cascade file (CascadeWriter.append)": ("spectra.py", "append"),
     "tables (write_tables)": ("tables.py", "write_tables"),
+    "  ellipses, all windows (ProcessResult.ellipses)": ("results.py", "ellipses"),
 }
 """Functions of the production path whose cumulative time the breakdown prints."""
 
@@ -174,10 +174,16 @@ def main() -> int:
     print(f"breakdown: cProfile of one more pass ({total:.3f} s under the profiler, which "
           "slows small calls; shares of that total):")
     for k, v in stages.items():
-        print(f"  {k:38s} {v:6.3f} s  {100 * v / total:5.1f} %")
-    ok = dur / best >= 100
-    print(f"target >= 100x real time (60 s in < 0.6 s wall): {'PASS' if ok else 'FAIL'} "
-          f"({best:.3f} s wall, {best_cpu:.3f} s CPU for {dur:.0f} s)")
+        print(f"  {k:48s} {v:6.3f} s  {100 * v / total:5.1f} %")
+    load = os.getloadavg()[0]
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else 1
+    share = min(p[3] / p[0] for p in passes if p[0] == best)
+    print(f"target >= 100x real time (60 s in < 0.6 s): wall clock "
+          f"{'PASS' if dur / best >= 100 else 'FAIL'} ({best:.3f} s); CPU time "
+          f"{'PASS' if dur / best_cpu >= 100 else 'FAIL'} ({best_cpu:.3f} s). During the "
+          f"best pass the process ran {100 * share:.0f} % of the wall time (load average "
+          f"{load:.1f}, {os.cpu_count()} CPUs, pinned to {cores}): below ~90 % the wall "
+          "figure measures the other load, not the code")
 
     mem = {}
     for name, path in (("1x", rec1), ("3x", rec3)):
