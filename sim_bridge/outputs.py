@@ -3,7 +3,7 @@
 Each run is also written as a rig recording (:mod:`sim_bridge.bridge`:
 ``recording.h5`` for one speed, ``ramp.h5`` for a run-up or coast-down) and
 that recording is analysed by postproc's pipeline
-(:func:`postproc.pipeline.process_recording`), so the 1X numbers in
+(:func:`postproc.process.process_recording`), so the 1X numbers in
 ``summary.json`` and ``ramp_1x.csv`` and the ramp's Bode plot are what
 ``postproc process`` reports for a measured run: probes FH = +X_rig and
 FV = +Y_rig, phase as measured from the tach edge and compensated for the tach
@@ -36,7 +36,7 @@ from sim_bridge.orbit import RampRun, SpeedRun
 from sim_bridge.params import SimParams
 
 if TYPE_CHECKING:  # pragma: no cover - typing only
-    from postproc.pipeline import ProcessResult, WindowResult
+    from postproc.results import ProcessResult, WindowAnalysis
 
 __all__ = ["analyse_recording", "plot_ramp_film", "plot_run", "write_ramp", "write_run"]
 
@@ -47,15 +47,16 @@ ONE_X_COLUMNS = ("speed_rpm", "amp_1x_fh_um", "phase_1x_fh_deg", "phase_comp_1x_
 
 def analyse_recording(path: str | Path) -> ProcessResult:
     """A simulated recording through postproc's pipeline: 1X of every snapshot."""
-    from postproc.pipeline import ProcessOptions, process_recording
+    from postproc.process import process_recording
     from postproc.recording import open_recording
+    from postproc.results import ProcessOptions
 
     options = ProcessOptions(orders=(1.0,), windows="snapshots", min_revs=2, figures=False)
     with open_recording(path) as rec:
         return process_recording(rec, None, options, source=str(path))
 
 
-def _one_x(result: ProcessResult, window: WindowResult | None) -> dict[str, float | None]:
+def _one_x(result: ProcessResult, window: WindowAnalysis | None) -> dict[str, float | None]:
     """The :data:`ONE_X_COLUMNS` of one window (``None`` where the pipeline found none)."""
     from postproc.phase import compensate_phase_deg
 

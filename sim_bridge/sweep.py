@@ -338,7 +338,7 @@ SUMMARY_COLUMNS: tuple[str, ...] = (
 def summarize_recording(path: str | Path) -> list[dict[str, Any]]:
     """One summary row per speed of a simulated recording, computed through postproc.
 
-    The recording is processed by :func:`postproc.pipeline.process_recording`
+    The recording is processed by :func:`postproc.process.process_recording`
     with default options — what ``postproc process`` does to a measured
     recording — and the rows are read off its result by :func:`summary_rows`.
     """
@@ -357,10 +357,10 @@ def summary_rows(result: Any, runs_info: Sequence[dict[str, Any]]) -> list[dict[
     Parameters
     ----------
     result
-        :class:`postproc.pipeline.ProcessResult` of the recording (windows =
+        :class:`postproc.results.ProcessResult` of the recording (windows =
         its snapshots): its tach edges, 1X phasors
         (:func:`postproc.sync.sync_response`) and sub-synchronous spectral
-        peaks (:func:`postproc.spectra.subsync_peak`); the compensated phase is
+        peaks (:func:`postproc.spectra.subsync_peaks`); the compensated phase is
         :func:`postproc.phase.compensate_phase_deg` and the major axis
         :func:`postproc.orbit.ellipse_from_phasors` of FH/FV.
     runs_info
