@@ -6,12 +6,18 @@
     rigdaq gui --backend mock --scenario dwell   # also: rigdaq --backend mock ...
     rigdaq record --backend mock --scenario coastdown --duration 30 --out run.h5 --fast
     rigdaq record --backend replay --replay run.h5 --duration 10 --out copy.h5
-    rigdaq record --backend nidaqmx --duration 600 --out coast_0001.h5
+    rigdaq record --backend nidaqmx --duration 600 --out coast_0001.h5 \\
+        --test-id coast-07 --operator "A. Lab" --notes "new rear bearing, 30 mg·mm at 0°"
 
 ``record`` runs the same engine as the GUI, records the first ``--duration``
 seconds of the stream (exactly that many samples, at any speed factor),
 marks snapshots by speed step (and by timed save with ``--timed``), and
 prints the samples acquired, the gaps and the snapshots at the end.
+``--test-id``, ``--operator`` and ``--notes`` replace those fields of the
+settings' test metadata for this recording (the settings file is not
+changed); ``postproc process`` shows them in its report.  The channels, with
+each probe's gain and the calibration record it came from, are printed
+before the recording starts.
 
 Exit status of ``record``: 0 done; 1 the recording stopped on an error (disk
 full, backend failure; the file keeps what reached the disk); 2 bad arguments
@@ -24,6 +30,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import dataclasses
 import math
 import signal
 import sys
@@ -33,7 +40,8 @@ from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import TextIO
 
-from rigdaq.settings import AppSettings, SettingsError
+from postproc.model import ChannelInfo, RigMetadata
+from rigdaq.settings import METADATA_TEXT_LIMITS, AppSettings, SettingsError, metadata_problems
 
 __all__ = ["main", "record"]
 
@@ -75,7 +83,47 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--seed", type=int, default=0, help="mock: noise seed")
     r.add_argument("--min-free-mb", type=float, default=200.0, metavar="MB",
                    help="stop the recording when the disk has less free space (default 200)")
+    for option, what in _METADATA_OPTIONS.items():
+        limit = METADATA_TEXT_LIMITS[option[2:].replace("-", "_")]
+        r.add_argument(option, default=None, metavar="TEXT",
+                       help=f"{what} stored in the recording's metadata, at most {limit} "
+                            "printable characters (default: the settings' Test info)")
     return p
+
+
+#: ``rigdaq record`` options that set a text field of the recording's metadata
+_METADATA_OPTIONS = {
+    "--test-id": "test id",
+    "--operator": "operator's name",
+    "--notes": "free-text notes",
+}
+
+
+def _metadata(args: argparse.Namespace, settings: AppSettings) -> RigMetadata:
+    """The settings' metadata with the ``--test-id/--operator/--notes`` given.
+
+    Raises ``ValueError`` naming the option whose text is refused
+    (:func:`rigdaq.settings.metadata_problems`: length, printable).
+    """
+    given = {opt[2:].replace("-", "_"): getattr(args, opt[2:].replace("-", "_"))
+             for opt in _METADATA_OPTIONS}
+    meta = dataclasses.replace(settings.metadata,
+                               **{k: v for k, v in given.items() if v is not None})
+    for field, message in metadata_problems(meta):
+        name = field.removeprefix("metadata.")
+        if given.get(name) is not None:
+            raise ValueError(f"--{name.replace('_', '-')}: {message}")
+    return meta
+
+
+def _channel_lines(channels: Sequence[ChannelInfo]) -> list[str]:
+    """One line per probe channel: its gain and the calibration record it came from."""
+    return [
+        f"  {c.name:<4} {c.physical_channel:<10} {c.probe_gain_v_per_m / 1000:.4f} V/mm, "
+        f"amp ×{c.amp_gain:g} {'INV' if c.inverted else 'NOR'}, "
+        + (f"calibration {c.calibration_id}" if c.calibration_id else "no calibration record")
+        for c in channels if c.is_probe
+    ]
 
 
 #: Signals that end ``rigdaq record`` with the recording closed cleanly.
@@ -133,6 +181,7 @@ def _record(args: argparse.Namespace, out: TextIO, signals: list[int]) -> int:
     if args.out.exists():
         raise ValueError(f"--out {args.out}: file exists; recordings are never overwritten")
     settings = _load_settings(args.config)
+    meta = _metadata(args, settings)
     name = args.backend
     if name is None:
         name, why = default_backend_name(settings)
@@ -149,11 +198,17 @@ def _record(args: argparse.Namespace, out: TextIO, signals: list[int]) -> int:
     try:
         # the first --duration seconds of the stream: from stream index 0 to exactly `target`
         target = round(args.duration * eng.sample_rate_hz)
-        eng.start_recording(args.out, settings.metadata, start_index=0, stop_index=target)
+        eng.start_recording(args.out, meta, start_index=0, stop_index=target)
         if args.timed:
             eng.start_timed_save()
         print(f"recording {args.duration:g} s from {backend.description} "
               f"at {eng.sample_rate_hz:.6g} Hz to {args.out}", file=out)
+        test = ", ".join(f"{k} {v!r}" for k, v in (("test id", meta.test_id),
+                                                   ("operator", meta.operator)) if v)
+        print(f"test:             {test or 'no test id or operator set'}", file=out)
+        print("probes:", file=out)
+        for line in _channel_lines(eng.channels):
+            print(line, file=out)
         while not signals and eng.recording:
             time.sleep(0.02)
         eng.stop_recording(extend=False)

@@ -62,7 +62,9 @@ __all__ = [
     "SavingSettings",
     "SettingsError",
     "TachSettings",
+    "METADATA_TEXT_LIMITS",
     "default_config_path",
+    "metadata_problems",
     "pci4472_coerced_rate",
     "probe_gains_from_calibration",
     "push_gain_to_settings",
@@ -285,6 +287,49 @@ class SavingSettings:
 MIN_TIMED_S = 0.1
 """Shortest timed-save wait and duration (the old VI's minimum)."""
 
+METADATA_TEXT_LIMITS: dict[str, int] = {
+    "test_id": 64,
+    "operator": 64,
+    "rig": 128,
+    "front_bearing_id": 64,
+    "rear_bearing_id": 64,
+    "notes": 2000,
+}
+"""Longest accepted text (characters) of each text field of the recording metadata.
+
+Ids and names are short labels (they head the report and its figures); the notes
+are a paragraph."""
+
+
+def metadata_problems(metadata: RigMetadata) -> list[tuple[str, str]]:
+    """Problems of the recording metadata's text fields as ``(field, message)``.
+
+    Each text field must be text of at most :data:`METADATA_TEXT_LIMITS`
+    characters with no control characters (the notes may hold line breaks).
+    ``field`` is ``"metadata.<name>"``.
+
+    Examples
+    --------
+    >>> metadata_problems(RigMetadata(test_id="coast-07", operator="A. Lab"))
+    []
+    >>> metadata_problems(RigMetadata(test_id="x" * 65))
+    [('metadata.test_id', 'must be at most 64 characters, got 65')]
+    """
+    p: list[tuple[str, str]] = []
+    for name, limit in METADATA_TEXT_LIMITS.items():
+        value = getattr(metadata, name)
+        key = f"metadata.{name}"
+        if not isinstance(value, str):
+            p.append((key, f"must be text, got {value!r}"))
+            continue
+        if len(value) > limit:
+            p.append((key, f"must be at most {limit} characters, got {len(value)}"))
+        body = value.replace("\r\n", "\n").replace("\n", "") if name == "notes" else value
+        if not body.isprintable():
+            shown = value if len(value) <= 40 else value[:37] + "..."
+            p.append((key, f"must be printable text without control characters, got {shown!r}"))
+    return p
+
 
 @dataclass
 class AppSettings:
@@ -454,6 +499,7 @@ class AppSettings:
             ))
         if not _finite(self.target_speed_krpm) or self.target_speed_krpm <= 0:
             p.append(("target_speed_krpm", f"must be > 0 krpm, got {self.target_speed_krpm:g}"))
+        p += metadata_problems(self.metadata)
         return p
 
     # ------------------------------------------------------------ persistence
@@ -655,12 +701,16 @@ def probe_gains_from_calibration(
 
 
 def push_gain_to_settings(record: CalibrationRecord, channel: str,
-                          path: str | os.PathLike[str] | None = None) -> str:
-    """Set ``record``'s gain on ``channel`` in the settings file (the wizard's gain sink).
+                          path: str | os.PathLike[str] | None = None, *,
+                          settings: AppSettings | None = None) -> str:
+    """Set ``record``'s gain on ``channel`` (the calibration wizard's gain sink).
 
-    Loads the settings at ``path`` (default :func:`default_config_path`),
-    applies the record to the channel (:meth:`ChannelSettings.use_calibration`)
-    and saves.  Returns a sentence for the operator.
+    Without ``settings``: loads the settings file at ``path`` (default
+    :func:`default_config_path`), applies the record to the channel
+    (:meth:`ChannelSettings.use_calibration`) and saves it.  With
+    ``settings`` (those of a running ``rigdaq``): applies the record to them
+    in place and touches no file — the program saves its settings itself
+    (``path`` must then be ``None``).  Returns a sentence for the operator.
 
     Raises
     ------
@@ -668,7 +718,14 @@ def push_gain_to_settings(record: CalibrationRecord, channel: str,
         If the record was rejected; ``KeyError`` if there is no such channel;
         :class:`SettingsError` if the file is not valid.
     """
-    channel_gain(record)  # refuse a rejected record before touching the file
+    channel_gain(record)  # refuse a rejected record before touching anything
+    if settings is not None:
+        if path is not None:
+            raise ValueError("give the settings in use or a settings file, not both")
+        ch = settings.channel(channel)
+        g = ch.use_calibration(record)
+        return (f"channel {ch.name} ({ch.line}) now uses {g.gain_v_per_m / 1000:.4f} V/mm from "
+                f"{g.calibration_id} in the running acquisition program")
     settings = AppSettings.load(path)
     ch = settings.channel(channel)
     g = ch.use_calibration(record)

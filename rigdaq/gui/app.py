@@ -2,8 +2,9 @@
 
 Here — and only here — the settings are loaded, the backend is chosen (the NI
 card when its driver and device are present, else the simulated rig running
-the coast-down), and the engine, the live model and the calibration store are
-made and handed to :class:`rigdaq.gui.main_window.MainWindow`.
+the coast-down), and the engine, the live model, the calibration store and
+the factory of the calibration wizard are made and handed to
+:class:`rigdaq.gui.main_window.MainWindow`.
 
 ::
 
@@ -20,13 +21,13 @@ import os
 import signal
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from calibration.records import CalibrationStore
-from rigdaq.settings import AppSettings, SettingsError, default_config_path
+from rigdaq.settings import AppSettings, SettingsError, default_config_path, push_gain_to_settings
 
 
 @dataclass
@@ -40,6 +41,45 @@ class World:
     calibration_store: CalibrationStore
     make_engine: Any
     notice: str = ""
+    make_calibration_wizard: Callable[..., Any] | None = None
+
+
+def calibration_wizard_factory(store: CalibrationStore) -> Callable[..., Any]:
+    """The window's "Calibrate a probe…": the calibration wizard composed over the running rig.
+
+    The returned callable takes ``engine`` (the running acquisition engine),
+    ``settings`` (the settings in use), ``on_gain`` (called with the channel
+    name after an accepted gain was set) and ``parent``, and returns a
+    :class:`calibration.gui.CalibrationWizard` that reads its DAQ-method
+    volts from the engine (:class:`rigdaq.probe_calibration.EngineVoltageSource`),
+    keeps its records in ``store`` and puts an accepted gain into the settings
+    in use (:func:`rigdaq.settings.push_gain_to_settings`), so the live views
+    and the next acquisition use it; the window saves the settings as usual.
+    """
+
+    def make(*, engine: Any, settings: AppSettings, on_gain: Callable[[str], None],
+             parent: Any = None) -> Any:
+        from calibration.gui import CalibrationWizard
+        from calibration.session import CalibrationSession
+        from rigdaq.probe_calibration import EngineVoltageSource
+
+        known = {c.name for c in settings.channels}
+        names = [c.name for c in engine.channels if c.role != "tach" and c.name in known]
+        if not names:
+            raise ValueError("no probe channel of the settings is being acquired")
+        source = EngineVoltageSource(engine, names[0])
+
+        def pusher(record: Any, channel: str) -> str:
+            text = push_gain_to_settings(record, channel, settings=settings)
+            on_gain(channel)
+            return text
+
+        session = CalibrationSession(probe_id=settings.channel(names[0]).probe_id,
+                                     operator=settings.metadata.operator)
+        return CalibrationWizard(store, source=source, on_channel=source.select_channel,
+                                 pusher=pusher, channels=names, session=session, parent=parent)
+
+    return make
 
 
 def parser() -> argparse.ArgumentParser:
@@ -116,7 +156,9 @@ def build_world(
         max_speed_krpm=max(10.0, math.ceil(settings.target_speed_krpm * 1.1)),
         **(live_kwargs or {}),
     )
-    return World(settings, path, engine, live, CalibrationStore(), make_engine, notice)
+    store = CalibrationStore()
+    return World(settings, path, engine, live, store, make_engine, notice,
+                 calibration_wizard_factory(store))
 
 
 def make_window(world: World, **kwargs: Any) -> Any:
@@ -130,6 +172,7 @@ def make_window(world: World, **kwargs: Any) -> Any:
         settings_path=world.settings_path,
         calibration_store=world.calibration_store,
         restart_engine=world.make_engine,
+        calibration_wizard=world.make_calibration_wizard,
         **kwargs,
     )
     if world.notice:

@@ -35,6 +35,7 @@ from rigdaq.gui.settings_tabs import (
     TachTab,
     TestInfoTab,
     _set_attr,
+    metadata_field,
 )
 from rigdaq.gui.style import WrappedLabel, configure_pyqtgraph
 from rigdaq.gui.views.indicators import Light, RecordingStatusPanel, SpeedPanel, SubsyncIndicator
@@ -77,6 +78,11 @@ class SavingPanel(QtWidgets.QGroupBox):
         form.addRow("File prefix:", self.prefix)
         self.prefix_error = FieldError()
         form.addRow(self.prefix_error)
+        # the two labels of every run, next to its Record button (all fields: Test info tab)
+        self.test_id = metadata_field(controller, "test_id", placeholder="e.g. coast-07")
+        form.addRow("Test id:", self.test_id)
+        self.operator = metadata_field(controller, "operator", placeholder="who runs the test")
+        form.addRow("Operator:", self.operator)
 
         self.record_button = QtWidgets.QPushButton("Start recording")
         self.record_button.setCheckable(True)
@@ -198,6 +204,11 @@ class MainWindow(QtWidgets.QMainWindow):
     restart_engine
         Called with the settings to build a new engine when DAQ settings
         changed (Stop → Start); ``None`` = restart the same engine.
+    calibration_wizard
+        Makes the probe-calibration wizard of "Tools → Calibrate a probe…"
+        (:func:`rigdaq.gui.app.calibration_wizard_factory`): called with
+        ``engine``, ``settings``, ``on_gain`` and ``parent`` keywords;
+        ``None`` disables the action.
     refresh_ms
         GUI refresh period.
     status_every
@@ -213,6 +224,7 @@ class MainWindow(QtWidgets.QMainWindow):
         settings_path: str | Path | None = None,
         calibration_store: Any = None,
         restart_engine: Callable[[AppSettings], Any] | None = None,
+        calibration_wizard: Callable[..., QtWidgets.QWizard] | None = None,
         refresh_ms: int = 30,
         status_every: int = 5,
     ) -> None:
@@ -224,6 +236,8 @@ class MainWindow(QtWidgets.QMainWindow):
         self.settings_path = Path(settings_path) if settings_path is not None else None
         self.calibration_store = calibration_store
         self._restart_engine = restart_engine
+        self._make_wizard = calibration_wizard
+        self.wizard: QtWidgets.QWizard | None = None  # the open calibration wizard
         self.controller = SettingsController(settings, self)
         self.controller.changed.connect(self._settings_changed)
         self._last_seq = -1
@@ -302,7 +316,8 @@ class MainWindow(QtWidgets.QMainWindow):
         self.daq_tab = DaqTab(self.controller, self._backend_text())
         self.amp_tab = AmplifierTab(self.controller)
         self.probe_tab = ProbeTab(
-            self.controller, self._load_calibration if calibration_store is not None else None
+            self.controller, self._load_calibration if calibration_store is not None else None,
+            calibrate=self.open_calibration_wizard if calibration_wizard is not None else None,
         )
         self.tach_tab = TachTab(self.controller)
         self.checklist_tab = ChecklistTab()
@@ -334,6 +349,16 @@ class MainWindow(QtWidgets.QMainWindow):
         self._check_settings_file()
         self.setCentralWidget(central)
         self.statusBar().showMessage("ready")
+
+        # ---- menu
+        tools = self.menuBar().addMenu("&Tools")
+        self.calibrate_action = QtGui.QAction("&Calibrate a probe…", self)
+        self.calibrate_action.setStatusTip(
+            "Calibrate a proximity probe with the micrometer stage; an accepted gain is set on "
+            "its channel")
+        self.calibrate_action.setEnabled(calibration_wizard is not None)
+        self.calibrate_action.triggered.connect(self.open_calibration_wizard)
+        tools.addAction(self.calibrate_action)
 
         # ---- actions
         self.run_button.toggled.connect(self._run_toggled)
@@ -631,6 +656,43 @@ class MainWindow(QtWidgets.QMainWindow):
         self.controller.changed.emit("channels")
         return "\n".join(f"{name}: {msg}" for name, msg in report)
 
+    def open_calibration_wizard(self) -> QtWidgets.QWizard | None:
+        """Open the calibration wizard over the running acquisition (one at a time).
+
+        The wizard is window-modal: the acquisition cannot be stopped or
+        restarted under it while it averages the engine's samples.
+        """
+        if self._make_wizard is None:
+            return None
+        if self.wizard is not None:
+            self.wizard.raise_()
+            return self.wizard
+        try:
+            wiz = self._make_wizard(engine=self.engine, settings=self.settings,
+                                    on_gain=self._gain_calibrated, parent=self)
+        except Exception as exc:  # noqa: BLE001 - shown to the operator
+            self.statusBar().showMessage(f"cannot calibrate: {exc}")
+            return None
+        wiz.setWindowModality(QtCore.Qt.WindowModality.WindowModal)
+        wiz.finished.connect(self._wizard_closed)
+        self.wizard = wiz
+        wiz.open()
+        return wiz
+
+    def _wizard_closed(self, _result: int) -> None:
+        wiz, self.wizard = self.wizard, None
+        if wiz is not None:
+            wiz.deleteLater()
+
+    def _gain_calibrated(self, channel: str) -> None:
+        """The wizard set an accepted gain on ``channel``: show it and apply it like an edit."""
+        name = self.settings.channel(channel).name
+        self.controller.changed.emit(f"channels.{name}.probe_gain_v_per_m")
+        ch = self.settings.channel(name)
+        self.statusBar().showMessage(
+            f"{name}: probe gain {ch.probe_gain_v_per_m / 1000:.4f} V/mm from calibration "
+            f"{ch.calibration_id}")
+
     def _settings_changed(self, path: str) -> None:
         """Push accepted edits to the live model and the engine where they apply now."""
         s = self.settings
@@ -665,6 +727,8 @@ class MainWindow(QtWidgets.QMainWindow):
             return
         self._shut_down = True
         self.timer.stop()
+        if self.wizard is not None:
+            self.wizard.reject()  # its live readout reads the engine stopped below
         try:
             self.live.stop()
         finally:

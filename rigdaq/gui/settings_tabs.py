@@ -31,7 +31,7 @@ from rigdaq.gui.style import (
     setup_plot,
 )
 from rigdaq.live import LiveState
-from rigdaq.settings import AI_LINES, AppSettings, pci4472_coerced_rate
+from rigdaq.settings import AI_LINES, METADATA_TEXT_LIMITS, AppSettings, pci4472_coerced_rate
 
 Setter = Callable[[AppSettings, Any], None]
 
@@ -145,6 +145,76 @@ class NumberField(QtWidgets.QWidget):
             self.refresh()
 
 
+class TextField(QtWidgets.QWidget):
+    """A line edit bound to one text field of the settings, refusing invalid text with a message.
+
+    Several ``TextField`` widgets may show the same field (the Saving panel and
+    the Test info tab both show the test id): each shows the model's text again
+    after any accepted edit.
+    """
+
+    def __init__(
+        self,
+        controller: SettingsController,
+        path: str,
+        getter: Callable[[AppSettings], str],
+        setter: Setter,
+        *,
+        placeholder: str = "",
+        max_length: int | None = None,
+    ) -> None:
+        super().__init__()
+        self.controller, self.path = controller, path
+        self._getter, self._setter = getter, setter
+        self._last: list[str] = []
+        self.edit = QtWidgets.QLineEdit()
+        self.edit.setPlaceholderText(placeholder)
+        if max_length is not None:
+            self.edit.setToolTip(f"at most {max_length} printable characters")
+        self.error = FieldError()
+        box = QtWidgets.QVBoxLayout(self)
+        box.setContentsMargins(0, 0, 0, 0)
+        box.setSpacing(1)
+        box.addWidget(self.edit)
+        box.addWidget(self.error)
+        self.refresh()
+        self.edit.editingFinished.connect(lambda: self.set_text(self.edit.text()))
+        controller.changed.connect(self._changed)
+
+    def refresh(self) -> None:
+        """Show the model's text."""
+        text = self._getter(self.controller.settings)
+        if self.edit.text() != text:
+            self.edit.setText(text)
+
+    def set_text(self, text: str) -> list[str]:
+        """Edit as if typed (surrounding blanks dropped); returns the problems."""
+        value = text.strip()
+        if value == self._getter(self.controller.settings):
+            problems: list[str] = []
+        else:
+            problems = self.controller.try_set(self.path, self._setter, value)
+        self._last = problems
+        self.error.show_problems(problems)
+        self.edit.setStyleSheet(f"border: 2px solid {ALARM_COLOUR};" if problems else "")
+        if problems:
+            self.refresh()
+        return problems
+
+    def _changed(self, path: str) -> None:
+        if path == self.path:
+            self.refresh()
+
+
+def metadata_field(controller: SettingsController, key: str, **kw: Any) -> TextField:
+    """A :class:`TextField` for the text field ``key`` of the recording metadata."""
+    return TextField(
+        controller, f"metadata.{key}", lambda s: str(getattr(s.metadata, key)),
+        lambda s, v: setattr(s, "metadata", dataclasses.replace(s.metadata, **{key: v})),
+        max_length=METADATA_TEXT_LIMITS.get(key), **kw,
+    )
+
+
 def _set_attr(obj_getter: Callable[[AppSettings], Any], name: str) -> Setter:
     def setter(s: AppSettings, v: Any) -> None:
         setattr(obj_getter(s), name, v)
@@ -155,6 +225,16 @@ def _set_attr(obj_getter: Callable[[AppSettings], Any], name: str) -> Setter:
 def _set_tach(name: str) -> Setter:
     def setter(s: AppSettings, v: Any) -> None:
         s.tach = dataclasses.replace(s.tach, **{name: float(v)})
+
+    return setter
+
+
+def _set_probe_gain(name: str) -> Setter:
+    """A typed probe gain: it no longer comes from a calibration record, so the id is cleared."""
+    def setter(s: AppSettings, v: Any) -> None:
+        ch = s.channel(name)
+        ch.probe_gain_v_per_m = v
+        ch.calibration_id = ""
 
     return setter
 
@@ -315,7 +395,8 @@ class ProbeTab(QtWidgets.QWidget):
                "Gap", "Position", "Input range"]
 
     def __init__(
-        self, controller: SettingsController, load_calibration: Callable[[], str] | None = None
+        self, controller: SettingsController, load_calibration: Callable[[], str] | None = None,
+        *, calibrate: Callable[[], object] | None = None,
     ) -> None:
         super().__init__()
         self.controller = controller
@@ -344,8 +425,7 @@ class ProbeTab(QtWidgets.QWidget):
             self.gain[role] = NumberField(
                 controller, f"channels.{name}.probe_gain_v_per_m",
                 lambda s, n=name: s.channel(n).probe_gain_v_per_m,
-                lambda s, v, n=name: setattr(s.channel(n), "probe_gain_v_per_m", v),
-                suffix="V/mm", decimals=3, scale=1e-3, step=0.1,
+                _set_probe_gain(name), suffix="V/mm", decimals=3, scale=1e-3, step=0.1,
             )
             grid.addWidget(self.gain[role], i, 2)
             self.offset[role] = NumberField(
@@ -368,7 +448,15 @@ class ProbeTab(QtWidgets.QWidget):
         self._load_calibration = load_calibration
         self.load_button.setEnabled(load_calibration is not None)
         self.load_button.clicked.connect(self._load)
-        outer.addWidget(self.load_button)
+        self.calibrate_button = QtWidgets.QPushButton("Calibrate a probe…")
+        self.calibrate_button.setEnabled(calibrate is not None)
+        if calibrate is not None:
+            self.calibrate_button.clicked.connect(lambda: calibrate())
+        buttons = QtWidgets.QHBoxLayout()
+        buttons.addWidget(self.load_button)
+        buttons.addWidget(self.calibrate_button)
+        buttons.addStretch(1)
+        outer.addLayout(buttons)
         outer.addWidget(self.load_report)
         note = QtWidgets.QLabel(
             "position = V / (G_amp · G_probe) + DC offset.  The PCI-4472 clips at ±10 V: "
@@ -538,24 +626,21 @@ class TestInfoTab(QtWidgets.QWidget):
     """Rig and test metadata written into the next recording."""
 
     TEXT_FIELDS = (
-        ("test_id", "Test id"),
-        ("operator", "Operator"),
-        ("front_bearing_id", "Front bearing"),
-        ("rear_bearing_id", "Rear bearing"),
-        ("notes", "Notes"),
+        ("test_id", "Test id", "e.g. coast-07"),
+        ("operator", "Operator", "who runs the test"),
+        ("front_bearing_id", "Front bearing", ""),
+        ("rear_bearing_id", "Rear bearing", ""),
+        ("notes", "Notes", "anything the report should carry"),
     )
 
     def __init__(self, controller: SettingsController) -> None:
         super().__init__()
         self.controller = controller
         form = QtWidgets.QFormLayout(self)
-        md = controller.settings.metadata
-        self.edits: dict[str, QtWidgets.QLineEdit] = {}
-        for key, label in self.TEXT_FIELDS:
-            e = QtWidgets.QLineEdit(str(getattr(md, key)))
-            e.editingFinished.connect(lambda k=key, w=e: self._set(k, w.text()))
-            self.edits[key] = e
-            form.addRow(label + ":", e)
+        self.fields: dict[str, TextField] = {}
+        for key, label, hint in self.TEXT_FIELDS:
+            self.fields[key] = metadata_field(controller, key, placeholder=hint)
+            form.addRow(label + ":", self.fields[key])
         self.imbalance = NumberField(
             controller, "metadata.imbalance_kg_m", lambda s: s.metadata.imbalance_kg_m,
             lambda s, v: setattr(s, "metadata", dataclasses.replace(s.metadata, imbalance_kg_m=v)),
@@ -570,10 +655,8 @@ class TestInfoTab(QtWidgets.QWidget):
             suffix="deg", decimals=1,
         )
         form.addRow("Imbalance angle:", self.imbalance_angle)
-
-    def _set(self, key: str, text: str) -> None:
-        self.controller.try_set(
-            f"metadata.{key}",
-            lambda s, v: setattr(s, "metadata", dataclasses.replace(s.metadata, **{key: v})),
-            text,
+        note = QtWidgets.QLabel(
+            "A recording stores these as they are when it starts; postproc's report shows them."
         )
+        note.setWordWrap(True)
+        form.addRow(note)

@@ -25,9 +25,10 @@ WAIT_MS = 15_000  # generous: 2 shared cores, other test suites running
 
 
 @pytest.fixture
-def make(qtbot, tmp_path):
+def make(qtbot, tmp_path, monkeypatch):
     """Factory: a started window on the mock rig (scenario, speed × real time)."""
     windows = []
+    monkeypatch.setenv("RIGCAL_DIR", str(tmp_path / "cal"))  # never the user's records
 
     def factory(scenario: str = "dwell", speed: float = 4.0, settings: AppSettings | None = None,
                 config=None):
@@ -350,3 +351,93 @@ def test_replay___recorded_file___backend_named_and_views_update(make, qtbot, tm
         assert st.speed_krpm == pytest.approx(60.0, rel=1e-3)
     finally:
         w.close()
+
+
+def test_test_info___saving_panel_and_tab___one_field_refused_when_bad_stored_in_recording(
+        make, qtbot):
+    w = make("dwell")
+    _wait_state(qtbot, w)
+    assert w.saving.test_id.set_text("  coast-07 ") == []
+    assert w.settings.metadata.test_id == "coast-07"
+    # the Test info tab shows the same field
+    assert w.test_tab.fields["test_id"].edit.text() == "coast-07"
+    assert w.test_tab.fields["operator"].set_text("A. Lab") == []
+    assert w.saving.operator.edit.text() == "A. Lab"
+    assert w.test_tab.fields["notes"].set_text("new rear bearing") == []
+    # too long, or a control character: refused at the control, model unchanged
+    problems = w.saving.test_id.set_text("x" * 65)
+    assert problems == ["must be at most 64 characters, got 65"]
+    assert "Refused: must be at most 64 characters" in w.saving.test_id.error.text()
+    assert w.saving.test_id.edit.text() == "coast-07" == w.settings.metadata.test_id
+    assert w.saving.operator.set_text("A.\x07Lab")
+    assert w.settings.metadata.operator == "A. Lab"
+    assert w.saving.operator.set_text("B. Lab") == []
+    assert not w.saving.operator.error.isVisible()
+    path = w.start_recording()
+    assert path is not None
+    qtbot.waitUntil(lambda: w.engine.status().recorded_samples > 20_000, timeout=WAIT_MS)
+    w.stop_recording()
+    with open_recording(path) as rec:
+        md = rec.metadata
+    assert (md.test_id, md.operator, md.notes) == ("coast-07", "B. Lab", "new rear bearing")
+
+
+def test_probe_tab___typed_gain___calibration_id_cleared(make, qtbot):
+    w = make("dwell")
+    ch = w.settings.channel("RH")
+    ch.calibration_id = "RH-1-20260302T093000Z"
+    w.probe_tab.refresh()
+    assert w.probe_tab.cal["RH"].text() == "RH-1-20260302T093000Z"
+    assert w.probe_tab.gain["RH"].set_value(9.5) == []
+    # the typed gain did not come from that record: the recording must not say it did
+    assert ch.probe_gain_v_per_m == pytest.approx(9500.0) and ch.calibration_id == ""
+    assert w.probe_tab.cal["RH"].text() == "none"
+
+
+# QWizard asks the window system to propagate size hints (and to raise it when opened
+# again); the offscreen platform cannot and says so: a platform artefact.
+@pytest.mark.qt_log_ignore(r"This plugin does not support (propagateSizeHints|raise)")
+def test_calibrate_action___wizard_on_the_running_rig___accepted_gain_in_the_live_settings(
+        make, qtbot):
+    from calibration.cli import simulated_setup
+    from hardware_mock.probe_stage import ProbeCurve
+    from tests.calibration.wizard_driver import drive
+
+    w = make("dwell")
+    st0 = _wait_state(qtbot, w, lambda st: "FV" in st.phasors)
+    amp0 = st0.phasors["FV"][1.0][0]
+    gain0 = w.engine.channels[1].probe_gain_v_per_m  # the live view starts on these channels
+    assert w.calibrate_action.isEnabled() and w.probe_tab.calibrate_button.isEnabled()
+    qtbot.mouseClick(w.probe_tab.calibrate_button, QtCore.Qt.MouseButton.LeftButton)
+    wiz = w.wizard
+    assert wiz is not None and wiz.isVisible()
+    assert wiz.windowModality() == QtCore.Qt.WindowModality.WindowModal
+    w.calibrate_action.trigger()
+    assert w.wizard is wiz  # one wizard at a time
+    assert wiz.channels == ("FH", "FV", "RH", "RV")
+    assert wiz.source.describe().startswith("rigdaq engine (Simulated rig")
+    # the bench: an 8 V/mm probe on the simulated stage, read with the multimeter
+    bench = simulated_setup(seed=5, curve=ProbeCurve(gain_v_per_mm=8.0))
+    drive(wiz, bench, probe_id="FV-0042", method="multimeter", step_mm=0.1, n=20, channel="FV")
+    # the DAQ readout of the points page averaged the running engine's FV samples
+    live_v = float(wiz.points_page.live.text().split()[0])
+    assert live_v == pytest.approx(w.live.latest().levels["FV"].mean_v, abs=0.02)
+    rec = wiz.saved_record
+    assert rec.accepted, rec.reason
+    assert rec.gain_v_per_mm == pytest.approx(8.0, rel=0.02)
+    ch = w.settings.channel("FV")
+    assert ch.probe_gain_v_per_m == rec.gain_v_per_m
+    assert ch.calibration_id == rec.id and ch.probe_id == "FV-0042"
+    assert w.calibration_store.latest_accepted("FV-0042").id == rec.id  # the app's store
+    assert "now uses" in wiz.saved_page.text.text()
+    assert w.probe_tab.cal["FV"].text() == rec.id
+    assert w.probe_tab.gain["FV"].spin.value() == pytest.approx(rec.gain_v_per_mm, abs=5e-4)
+    assert rec.id in w.statusBar().currentMessage()
+    # the live view converts FV with the new gain at once: the amplitude scales by the ratio
+    seq = w.live.latest().seq
+    st = _wait_state(qtbot, w, lambda st: st.seq > seq + 1 and "FV" in st.phasors)
+    # the dwell's 1X is steady; 2 % covers noise and window-to-window change
+    assert st.phasors["FV"][1.0][0] == pytest.approx(amp0 * gain0 / rec.gain_v_per_m, rel=2e-2)
+    assert w.engine.settings.channel("FV").calibration_id == rec.id
+    wiz.accept()
+    assert w.wizard is None
