@@ -12,7 +12,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from PySide6 import QtCore, QtGui, QtWidgets
 
-from calibration.gui.plot import CalibrationPlot
+from calibration.gui.plot import CalibrationPlot, residual_limit
 from calibration.points import CalibrationInputError, check_voltage
 from calibration.session import Reading
 
@@ -401,13 +401,15 @@ class RangePage(QtWidgets.QWizardPage):
         self.error.setText("")
         f, r = result.fit, result.range
         used = result.used_points
+        limit_mm, tol_mv = residual_limit(result)
         self.summary.setText(
             f"<b>slope</b> {f.slope_v_per_mm:+.4f} V/mm (gain {f.gain_v_per_mm:.4f} V/mm)<br>"
             f"<b>intercept</b> {f.intercept_v:+.4f} V<br><b>R²</b> {f.r2:.6f}<br>"
             f"<b>range</b> {r.gap_min_mm:.4f}–{r.gap_max_mm:.4f} mm, points "
             f"{used[0].index}–{used[-1].index} of {len(pts)}<br>"
             f"<b>residuals</b> rms {f.rms_residual_v * 1e3:.1f} mV, worst "
-            f"{f.worst_residual_v * 1e3:.1f} mV<br><i>{r.rule}</i>")
+            f"{f.worst_residual_v * 1e3:.1f} mV (limit {tol_mv:.0f} mV = "
+            f"{limit_mm * 1e3:.1f} µm of gap for this range)<br><i>{r.rule}</i>")
         self.plot.show_points(g, v, result)
         self._ok = True
         self.completeChanged.emit()

@@ -8,11 +8,25 @@ from PySide6 import QtCore, QtWidgets
 
 from calibration.fit import CalibrationResult
 
-__all__ = ["CalibrationPlot"]
+__all__ = ["CalibrationPlot", "residual_limit"]
 
 IN_COLOR = (31, 119, 180)
 OUT_COLOR = (230, 120, 0)
 LINE_COLOR = (214, 39, 40)
+
+
+RESIDUAL_TITLE = "residual from the fit"
+
+
+def residual_limit(result: CalibrationResult) -> tuple[float, float]:
+    """The worst-residual acceptance limit of ``result``'s range: ``(mm of gap, ±mV)``.
+
+    The limit is the one the decision applied (its ``worst_residual_mm``
+    check, computed for this range by :mod:`calibration.fit`), turned into
+    volts with the fitted gain.
+    """
+    limit_mm = next(c.limit for c in result.decision.checks if c.name == "worst_residual_mm")
+    return limit_mm, limit_mm * result.fit.gain_v_per_mm * 1e3
 
 
 class CalibrationPlot(QtWidgets.QWidget):
@@ -32,8 +46,7 @@ class CalibrationPlot(QtWidgets.QWidget):
                 w.getAxis(side).setTextPen("k")
                 w.getAxis(side).enableAutoSIPrefix(False)  # mm stay mm, not "(x0.001)"
         self.resid.setXLink(self.main)
-        self.resid.setTitle("residual from the fit (dashed: acceptance limit, 10 µm of gap)",
-                            color="k", size="9pt")
+        self._title(RESIDUAL_TITLE)
         self.legend = self.main.addLegend(offset=(10, 10), labelTextColor="k")
         self.used = self.main.plot([], [], pen=None, symbol="o", symbolSize=8,
                                    symbolBrush=IN_COLOR, symbolPen="k", name="linear range")
@@ -65,6 +78,7 @@ class CalibrationPlot(QtWidgets.QWidget):
             self.line.setData([], [])
             self.resid_used.setData([], [])
             self.resid_unused.setData([], [])
+            self._title(RESIDUAL_TITLE)
             return
         rng = result.range
         # the legend goes in the empty corner: top right when the volts fall with the gap
@@ -80,9 +94,18 @@ class CalibrationPlot(QtWidgets.QWidget):
         self.line.setData(x, result.fit.predict(x))
         self.resid_used.setData(gaps[inside], res_mv[inside])
         self.resid_unused.setData(gaps[~inside], res_mv[~inside])
-        limit_mm = next(c.limit for c in result.decision.checks if c.name == "worst_residual_mm")
-        tol_mv = limit_mm * result.fit.gain_v_per_mm * 1e3  # acceptance band, ±mV
+        limit_mm, tol_mv = residual_limit(result)  # acceptance band
+        self._title(f"{RESIDUAL_TITLE} — dashed: acceptance limit ±{tol_mv:.0f} mV "
+                    f"= {limit_mm * 1e3:.1f} µm of gap for this range")
         for b, s in zip(self.resid_band, (1, -1), strict=True):
             b.setValue(s * tol_mv)
         span = max(np.max(np.abs(res_mv[inside])) * 1.5, tol_mv * 1.3, 5.0)
         self.resid.setYRange(-span, span)
+
+    def _title(self, text: str) -> None:
+        self.resid.setTitle(text, color="k", size="9pt")
+
+    @property
+    def residual_title(self) -> str:
+        """The residual plot's title as shown (plain text)."""
+        return self.resid.getPlotItem().titleLabel.text

@@ -203,3 +203,18 @@ def test_wizard___no_gain_sink_given___push_off_and_said_so(qtbot, tmp_path):
     assert rec.accepted and not wiz.result_page.push.isEnabled()
     assert "No acquisition settings were given" in wiz.result_page.push_label.text()
     assert "settings were not changed" in wiz.saved_page.text.text()
+
+
+def test_wizard___residual_limit___computed_for_the_range_shown_in_title_band_and_summary(
+        qtbot, tmp_path):
+    wiz, sim, store, _ = _wizard(qtbot, tmp_path)
+    drive(wiz, sim, probe_id="FH-0421", method="multimeter", step_mm=0.1, n=20)
+    result = wiz.current_result()
+    check = next(c for c in result.decision.checks if c.name == "worst_residual_mm")
+    limit_um = check.limit * 1e3
+    tol_mv = check.limit * result.fit.gain_v_per_mm * 1e3
+    for plot in (wiz.range_page.plot, wiz.result_page.plot):
+        title = plot.residual_title
+        assert f"±{tol_mv:.0f} mV = {limit_um:.1f} µm of gap for this range" in title, title
+        assert sorted(b.value() for b in plot.resid_band) == pytest.approx([-tol_mv, tol_mv])
+    assert f"limit {tol_mv:.0f} mV = {limit_um:.1f} µm of gap" in wiz.range_page.summary.text()

@@ -84,3 +84,97 @@ def test_default_backend___no_ni_driver_or_device___simulated_rig_with_reason(tm
     assert cli.main(["record", "--duration", "0.5", "--out", str(out), "--fast"]) == 0
     text = capsys.readouterr().out
     assert "backend: mock (" in text and "Simulated rig (coastdown)" in text
+
+
+def test_record___test_id_operator_notes___stored_in_the_metadata_with_the_settings_rest(
+        tmp_path, capsys):
+    import dataclasses
+
+    from rigdaq.settings import AppSettings
+
+    cfg = tmp_path / "settings.json"
+    s = AppSettings()
+    s.metadata = dataclasses.replace(s.metadata, test_id="from-settings", operator="nobody",
+                                     front_bearing_id="FB-3", notes="settings notes")
+    s.save(cfg)
+    out = tmp_path / "run.h5"
+    code = cli.main(["record", "--backend", "mock", "--scenario", "dwell", "--duration", "0.3",
+                     "--fast", "--config", str(cfg), "--out", str(out), "--test-id", "coast-07",
+                     "--operator", "A. Lab", "--notes", "rear bearing new; 30 mg·mm at 0°"])
+    text = capsys.readouterr().out
+    assert code == 0, text
+    assert "test:             test id 'coast-07', operator 'A. Lab'" in text
+    with open_recording(out) as rec:
+        md = rec.metadata
+    assert (md.test_id, md.operator, md.notes) == (
+        "coast-07", "A. Lab", "rear bearing new; 30 mg·mm at 0°")
+    assert md.front_bearing_id == "FB-3"  # what no option replaced comes from the settings
+    assert AppSettings.load(cfg).metadata.test_id == "from-settings"  # the file is not changed
+
+
+@pytest.mark.parametrize(
+    ("option", "value", "message"),
+    [
+        ("--test-id", "x" * 65, "--test-id: must be at most 64 characters, got 65"),
+        ("--operator", "A.\tLab", "--operator: must be printable text without control characters"),
+        ("--notes", "n" * 2001, "--notes: must be at most 2000 characters, got 2001"),
+        ("--notes", "bell\x07", "--notes: must be printable text"),
+    ],
+)
+def test_record___bad_metadata_text___exit_2_one_line_naming_the_option(
+        tmp_path, capsys, option, value, message):
+    out = tmp_path / "x.h5"
+    code = cli.main(["record", "--backend", "mock", "--duration", "0.2", "--fast",
+                     "--out", str(out), option, value])
+    err = capsys.readouterr().err
+    assert code == 2
+    assert err.startswith(f"rigdaq record: error: {message}")
+    assert err.count("\n") == 1 and "Traceback" not in err
+    assert not out.exists()
+
+
+def test_record___gains_from_calibration_records___every_probe_channel_stores_gain_and_id(
+        tmp_path, capsys, monkeypatch):
+    """Calibration store -> settings -> ``rigdaq record`` -> the recording's channels."""
+    from calibration.fit import calibrate
+    from calibration.records import CalibrationRecord, CalibrationStore
+    from hardware_mock.probe_stage import ProbeCurve, ProbeStage
+    from rigdaq import backends
+    from rigdaq.settings import AppSettings, probe_gains_from_calibration
+    from tests.calibration.synthetic import stage_points
+
+    store = CalibrationStore(tmp_path / "cal")
+    records = {}
+    for k, (role, gain) in enumerate({"FH": 7.6, "FV": 7.9, "RH": 8.2, "RV": 8.5}.items()):
+        stage = ProbeStage(ProbeCurve(gain_v_per_mm=gain), seed=k)
+        res = calibrate(stage_points(stage, method="multimeter", step_mm=0.1, n=22))
+        rec = CalibrationRecord.from_result(res, probe_id=f"P-{role}", channel=role)
+        assert rec.accepted, rec.reason
+        store.save(rec)
+        records[role] = rec
+    s = AppSettings()
+    for role in records:
+        s.channel(role).probe_id = f"P-{role}"
+    report = probe_gains_from_calibration(s, store)
+    assert all("V/mm from record" in msg for _, msg in report), report
+    cfg = tmp_path / "settings.json"
+    s.save(cfg)
+
+    # the mock normally records the simulated rig's own gains; here it records the
+    # settings' channels, as the NI card does
+    def open_like_ni(name, settings, **kw):
+        return backends.MockBackend(settings, scenario=kw["scenario"], speed=float("inf"),
+                                    duration_s=kw["duration_s"], channels_from="settings")
+
+    monkeypatch.setattr(backends, "open_backend", open_like_ni)
+    out = tmp_path / "run.h5"
+    assert cli.main(["record", "--backend", "mock", "--scenario", "dwell", "--duration", "0.3",
+                     "--config", str(cfg), "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    with open_recording(out) as rec:
+        probes = {c.role: c for c in rec.channels if c.is_probe}
+    assert set(probes) == set(records)
+    for role, cal in records.items():
+        assert probes[role].probe_gain_v_per_m == cal.gain_v_per_m
+        assert probes[role].calibration_id == cal.id
+        assert f"{cal.gain_v_per_mm:.4f} V/mm" in text and f"calibration {cal.id}" in text
