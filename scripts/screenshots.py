@@ -36,6 +36,7 @@ SHOTS = {
     "rigdaq_probes": "Probes",
     "rigdaq_tachometer": "Tachometer",
     "rigdaq_daq": "DAQ",
+    "rigdaq_test_info": "Test info",
 }
 #: plus ``rigdaq_spectra_whirl.png``: the spectra inside the whirl band (~65 krpm)
 
@@ -72,7 +73,9 @@ def main(argv: list[str] | None = None) -> int:
     settings = AppSettings()
     settings.saving.folder = str(tmp)
     settings.saving.prefix = "coastdown"
-    settings.metadata = type(settings.metadata)(test_id="screenshot run", operator="mock")
+    settings.metadata = type(settings.metadata)(
+        test_id="coast-07", operator="A. Operator",
+        notes="simulated rig, coast-down scenario (screenshot run)")
     world = build_world(
         parser().parse_args(["--backend", "mock", "--scenario", "coastdown",
                              "--speed", str(args.speed)]),

@@ -78,11 +78,9 @@ class SavingPanel(QtWidgets.QGroupBox):
         form.addRow("File prefix:", self.prefix)
         self.prefix_error = FieldError()
         form.addRow(self.prefix_error)
-        # the two labels of every run, next to its Record button (all fields: Test info tab)
+        # the label of every run next to its Record button (operator, notes…: Test info tab)
         self.test_id = metadata_field(controller, "test_id", placeholder="e.g. coast-07")
         form.addRow("Test id:", self.test_id)
-        self.operator = metadata_field(controller, "operator", placeholder="who runs the test")
-        form.addRow("Operator:", self.operator)
 
         self.record_button = QtWidgets.QPushButton("Start recording")
         self.record_button.setCheckable(True)

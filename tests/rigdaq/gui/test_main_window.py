@@ -362,24 +362,27 @@ def test_test_info___saving_panel_and_tab___one_field_refused_when_bad_stored_in
     # the Test info tab shows the same field
     assert w.test_tab.fields["test_id"].edit.text() == "coast-07"
     assert w.test_tab.fields["operator"].set_text("A. Lab") == []
-    assert w.saving.operator.edit.text() == "A. Lab"
     assert w.test_tab.fields["notes"].set_text("new rear bearing") == []
     # too long, or a control character: refused at the control, model unchanged
     problems = w.saving.test_id.set_text("x" * 65)
     assert problems == ["must be at most 64 characters, got 65"]
     assert "Refused: must be at most 64 characters" in w.saving.test_id.error.text()
     assert w.saving.test_id.edit.text() == "coast-07" == w.settings.metadata.test_id
-    assert w.saving.operator.set_text("A.\x07Lab")
-    assert w.settings.metadata.operator == "A. Lab"
-    assert w.saving.operator.set_text("B. Lab") == []
-    assert not w.saving.operator.error.isVisible()
+    operator = w.test_tab.fields["operator"]
+    assert operator.set_text("A.\x07Lab")
+    assert w.settings.metadata.operator == "A. Lab" == operator.edit.text()
+    assert operator.set_text("B. Lab") == []
+    assert not operator.error.isVisible()
+    # an edit in the tab shows in the Saving panel
+    assert w.test_tab.fields["test_id"].set_text("coast-08") == []
+    assert w.saving.test_id.edit.text() == "coast-08"
     path = w.start_recording()
     assert path is not None
     qtbot.waitUntil(lambda: w.engine.status().recorded_samples > 20_000, timeout=WAIT_MS)
     w.stop_recording()
     with open_recording(path) as rec:
         md = rec.metadata
-    assert (md.test_id, md.operator, md.notes) == ("coast-07", "B. Lab", "new rear bearing")
+    assert (md.test_id, md.operator, md.notes) == ("coast-08", "B. Lab", "new rear bearing")
 
 
 def test_probe_tab___typed_gain___calibration_id_cleared(make, qtbot):
@@ -403,7 +406,7 @@ def test_calibrate_action___wizard_on_the_running_rig___accepted_gain_in_the_liv
     from hardware_mock.probe_stage import ProbeCurve
     from tests.calibration.wizard_driver import drive
 
-    w = make("dwell")
+    w = make("dwell", speed=1.0)  # the dwell's 20 s of signal outlast the wizard
     st0 = _wait_state(qtbot, w, lambda st: "FV" in st.phasors)
     amp0 = st0.phasors["FV"][1.0][0]
     gain0 = w.engine.channels[1].probe_gain_v_per_m  # the live view starts on these channels
@@ -434,6 +437,7 @@ def test_calibrate_action___wizard_on_the_running_rig___accepted_gain_in_the_liv
     assert w.probe_tab.gain["FV"].spin.value() == pytest.approx(rec.gain_v_per_mm, abs=5e-4)
     assert rec.id in w.statusBar().currentMessage()
     # the live view converts FV with the new gain at once: the amplitude scales by the ratio
+    assert w.engine.running
     seq = w.live.latest().seq
     st = _wait_state(qtbot, w, lambda st: st.seq > seq + 1 and "FV" in st.phasors)
     # the dwell's 1X is steady; 2 % covers noise and window-to-window change
