@@ -719,19 +719,17 @@ def push_gain_to_settings(record: CalibrationRecord, channel: str,
         :class:`SettingsError` if the file is not valid.
     """
     channel_gain(record)  # refuse a rejected record before touching anything
-    if settings is not None:
-        if path is not None:
-            raise ValueError("give the settings in use or a settings file, not both")
-        ch = settings.channel(channel)
-        g = ch.use_calibration(record)
-        return (f"channel {ch.name} ({ch.line}) now uses {g.gain_v_per_m / 1000:.4f} V/mm from "
-                f"{g.calibration_id} in the running acquisition program")
-    settings = AppSettings.load(path)
+    if settings is not None and path is not None:
+        raise ValueError("give the settings in use or a settings file, not both")
+    in_use = settings is not None
+    if settings is None:
+        settings = AppSettings.load(path)
     ch = settings.channel(channel)
     g = ch.use_calibration(record)
-    written = settings.save(path)
+    where = ("in the running acquisition program" if in_use
+             else f"— saved in {settings.save(path)}")
     return (f"channel {ch.name} ({ch.line}) now uses {g.gain_v_per_m / 1000:.4f} V/mm from "
-            f"{g.calibration_id} — saved in {written}")
+            f"{g.calibration_id} {where}")
 
 
 # ----------------------------------------------------------------- helpers
