@@ -178,3 +178,22 @@ def test_record___gains_from_calibration_records___every_probe_channel_stores_ga
         assert probes[role].probe_gain_v_per_m == cal.gain_v_per_m
         assert probes[role].calibration_id == cal.id
         assert f"{cal.gain_v_per_mm:.4f} V/mm" in text and f"calibration {cal.id}" in text
+
+
+def test_record___settings_file_with_bad_metadata___refused_naming_file_and_field(
+        tmp_path, capsys):
+    import json
+
+    from rigdaq.settings import AppSettings
+
+    cfg = tmp_path / "settings.json"
+    data = AppSettings().to_dict()
+    data["metadata"]["operator"] = "o" * 65
+    cfg.write_text(json.dumps(data), encoding="utf-8")
+    out = tmp_path / "x.h5"
+    code = cli.main(["record", "--backend", "mock", "--duration", "0.2", "--fast",
+                     "--config", str(cfg), "--out", str(out)])
+    err = capsys.readouterr().err
+    assert code == 2 and not out.exists()
+    assert str(cfg) in err
+    assert "metadata.operator: must be at most 64 characters, got 65" in err
