@@ -24,7 +24,8 @@ signal every time — only the HDF5 files' creation time differs):
 ``calibration/<probe>_<method>.csv``
     Calibration points of the four probes (FH, FV, RH, RV) on the simulated
     micrometer stage, read with a multimeter (every 0.1 mm) and through the
-    DAQ (every 0.05 mm, stopped at the ±10 V input limit).
+    DAQ (every 0.05 mm, stopped at the ±10 V input limit), and
+    ``failed_multimeter.csv`` of a failed probe (its gain falls with the gap).
 ``README.txt``
     This list, and the command that made it.
 
@@ -69,7 +70,10 @@ PROBE_CURVES = {
     "RH": ProbeCurve(gain_v_per_mm=11.1, offset_v=0.5),
     "RV": ProbeCurve(gain_v_per_mm=11.05, saturation_v=19.5),
 }
-"""The simulated probes (their gains are the ones the sample recordings use)."""
+"""The simulated probes of the calibration points (good probes, 10.9–11.1 V/mm)."""
+
+FAILED_PROBE = ProbeCurve(gain_v_per_mm=10.8, bend_per_mm=0.12)
+"""A probe whose gain falls with the gap (``failed_multimeter.csv``): it must be rejected."""
 
 #: µm and pulse columns to 1 pm / 1e-6, time columns to 10 ns (exact at 25.6 kS/s)
 _TSIG_FMT = ["%.6f", "%.6f", "%.8f", "%.6f"] + ["%.8f", "%.6f"] * 4
@@ -200,28 +204,32 @@ def write_calibration_points(folder: Path, *, seed: int = 11) -> list[Path]:
     0.1 mm from the 0.0127 mm shim.  ``<probe>_daq.csv``:
     ``micrometer_mm,volts,std_v,n_samples``, every 0.05 mm, 1000-sample
     blocks, stopped before the first reading at the ±10 V input limit.
+    ``failed_multimeter.csv``: a probe whose gain falls by 12 % per mm of gap
+    (a failed probe: the calibration must reject it).
     """
     folder.mkdir(parents=True, exist_ok=True)
     written = []
-    for i, role in enumerate(PROBES):
-        for method, step, n in (("multimeter", 0.10, 22), ("daq", 0.05, 40)):
-            stage = ProbeStage(PROBE_CURVES[role], seed=seed + 10 * i + (method == "daq"))
-            stage.set_shim(0.0127)
-            lines = [f"# probe {role}, simulated stage, {method} readings every {step} mm",
-                     "micrometer_mm,volts" + (",std_v,n_samples" if method == "daq" else "")]
-            for k in range(n):
-                if k:
-                    stage.step(step)
-                if method == "daq":
-                    mean, std, count = stage.measure(1000)
-                    if abs(mean) >= 9.95:
-                        break
-                    lines.append(f"{stage.reading_mm:.4f},{mean:.5f},{std:.5f},{count}")
-                else:
-                    lines.append(f"{stage.reading_mm:.4f},{stage.multimeter_v():.3f}")
-            path = folder / f"{role}_{method}.csv"
-            path.write_text("\n".join(lines) + "\n", encoding="utf-8")
-            written.append(path)
+    plans = [(role, PROBE_CURVES[role], method, step, n) for role in PROBES
+             for method, step, n in (("multimeter", 0.10, 22), ("daq", 0.05, 40))]
+    plans.append(("failed", FAILED_PROBE, "multimeter", 0.10, 22))
+    for i, (role, curve, method, step, n) in enumerate(plans):
+        stage = ProbeStage(curve, seed=seed + i)
+        stage.set_shim(0.0127)
+        lines = [f"# probe {role}, simulated stage, {method} readings every {step} mm",
+                 "micrometer_mm,volts" + (",std_v,n_samples" if method == "daq" else "")]
+        for k in range(n):
+            if k:
+                stage.step(step)
+            if method == "daq":
+                mean, std, count = stage.measure(1000)
+                if abs(mean) >= 9.95:
+                    break
+                lines.append(f"{stage.reading_mm:.4f},{mean:.5f},{std:.5f},{count}")
+            else:
+                lines.append(f"{stage.reading_mm:.4f},{stage.multimeter_v():.3f}")
+        path = folder / f"{role}_{method}.csv"
+        path.write_text("\n".join(lines) + "\n", encoding="utf-8")
+        written.append(path)
     return written
 
 
