@@ -71,3 +71,4 @@ suppress_warnings = ["ref.python"]
 # free-form headings some docstrings use (rendered as rubrics by rigdocs).
 warnings.filterwarnings("ignore", message=r"(Unknown section|potentially wrong underline)",
                         category=UserWarning)
+smartquotes = False  # options like --out must stay as typed

@@ -59,6 +59,7 @@ import math
 import os
 import pkgutil
 import re
+import shlex
 import typing
 from collections.abc import Callable, Iterable
 from pathlib import Path
@@ -389,7 +390,7 @@ def gen_settings_json(spec: str) -> str:
     text = json.dumps(obj.to_dict(), indent=2, ensure_ascii=False, allow_nan=True)
     home = str(Path.home())
     text = text.replace(home, "~")
-    return "```json\n" + text + "\n```\n"
+    return "```text\n" + text + "\n```\n"
 
 
 def gen_channel_map(spec: str) -> str:
@@ -567,7 +568,7 @@ def generate(kind: str, args: list[str]) -> str:
 def expand(text: str, where: str = "") -> str:
     """Replace every ``{rigdocs}`` block of a page by its generated Markdown."""
     def repl(m: re.Match[str]) -> str:
-        kind, *args = m.group("args").split()
+        kind, *args = shlex.split(m.group("args"))
         try:
             return generate(kind, args)
         except Exception as exc:  # a build error naming the page and the block

@@ -11,5 +11,6 @@ def pytest_terminal_summary(terminalreporter, exitstatus, config) -> None:  # no
     if STATS["ran"] or STATS["not_run"]:
         terminalreporter.write_line(
             f"docs: {STATS['ran']} code block(s) ran in {STATS['seconds']:.1f} s, "
-            f"{STATS['failed']} failed, {STATS['not_run']} marked not-run"
+            f"{STATS['failed']} failed, {STATS['known_broken']} known broken (KNOWN_BROKEN), "
+            f"{STATS['not_run']} marked not-run"
         )

@@ -35,15 +35,19 @@ KNOWN_BROKEN: dict[tuple[str, str], str] = {
 }
 
 BLOCKS = all_blocks()
-STATS = {"ran": 0, "not_run": 0, "failed": 0, "seconds": 0.0}
+STATS = {"ran": 0, "not_run": 0, "failed": 0, "known_broken": 0, "seconds": 0.0}
 _WORKDIRS: dict[str, Path] = {}
+
+
+def _known_broken(b: Block) -> str | None:
+    first = next((ln.strip() for ln in b.code.splitlines() if ln.strip()), "")
+    return KNOWN_BROKEN.get((b.page, first))
 
 
 def _params() -> list:
     out = []
     for b in BLOCKS:
-        first = next((ln.strip() for ln in b.code.splitlines() if ln.strip()), "")
-        reason = KNOWN_BROKEN.get((b.page, first))
+        reason = _known_broken(b)
         marks = [pytest.mark.xfail(strict=True, reason=reason)] if reason else []
         out.append(pytest.param(b, id=b.id, marks=marks))
     return out
@@ -123,7 +127,7 @@ def test_doc_block___runs_as_written(block: Block, sample_data: Path,
     STATS["seconds"] += time.perf_counter() - t0
     STATS["ran"] += 1
     if result.returncode != block.exit_code:
-        STATS["failed"] += 1
+        STATS["known_broken" if _known_broken(block) else "failed"] += 1
     assert result.returncode == block.exit_code, (
         f"{block.id} ({block.language}) exited {result.returncode}, documented "
         f"{block.exit_code}\n--- block ---\n{block.code}--- stdout (end) ---\n"

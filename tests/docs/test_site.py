@@ -12,6 +12,7 @@ from __future__ import annotations
 import html
 import os
 import re
+import shlex
 import subprocess
 import sys
 from pathlib import Path
@@ -66,7 +67,7 @@ def _cli_specs() -> list[tuple[str, dict[str, str]]]:
     text = (ROOT / "docs/reference/cli.md").read_text(encoding="utf-8")
     specs = []
     for m in re.finditer(r"^`{3,}\{rigdocs\}\s+cli\s+(.+)$", text, re.M):
-        spec, *rest = m.group(1).split()
+        spec, *rest = shlex.split(m.group(1))
         specs.append((spec, dict(a.split("=", 1) for a in rest if "=" in a)))
     return specs
 
