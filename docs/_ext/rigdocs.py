@@ -42,7 +42,8 @@ without anybody editing it.  Kinds:
 At the start of every build the sample coast-down is processed and its
 figures copied to ``docs/_generated/figures/`` (config value
 ``rigdocs_sample_figures``), so the guide's plots are those of the current
-code.
+code.  The sample set is written for it, or taken from the folder in the
+environment variable ``RIGDOCS_SAMPLE_DATA``.
 
 The generators are plain functions of this module (``generate(kind, args)``),
 so the test suite can call them without Sphinx.
@@ -349,9 +350,8 @@ def render_settings(cls: type, *, prefix: str = "", level: int = 3,
     seen.add(cls)
     hints = typing.get_type_hints(cls)
     desc = _describe_fields(cls, fallbacks)
-    title = prefix or cls.__name__
-    parts = [_heading(level, _code(title) + f" ({_code(cls.__qualname__)}, "
-                      f"{_code(cls.__module__)})"), ""]
+    title = _code(prefix) if prefix else "Top level"
+    parts = [_heading(level, title + f" ({_code(cls.__qualname__)}, {_code(cls.__module__)})"), ""]
     summary = _summary(cls.__doc__)
     if summary:
         parts += [_rst_to_md(summary), ""]
@@ -607,10 +607,11 @@ def _rubric_sections(app: Any, what: str, name: str, obj: Any, options: Any,
         i += 1
 
 
-def make_sample_figures(out_dir: Path) -> list[Path]:
-    """Process the sample coast-down (with its baseline) and copy its PNG figures to ``out_dir``.
+def make_sample_figures(out_dir: Path, sample_data: Path | None = None) -> list[Path]:
+    """Process the sample coast-down and copy its PNG figures to ``out_dir``.
 
     The guide shows these, so its figures are those of the current code.
+    ``sample_data`` is an existing sample set to use (default: write one).
     """
     import contextlib
     import io
@@ -622,8 +623,10 @@ def make_sample_figures(out_dir: Path) -> list[Path]:
 
     out_dir.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix="rigdocs-") as tmp:
-        data = Path(tmp) / "sample-data"
-        write_sample_data(data)
+        data = sample_data
+        if data is None:
+            data = Path(tmp) / "sample-data"
+            write_sample_data(data)
         results = Path(tmp) / "results"
         with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):
             status = postproc_main(["process", str(data / "coastdown.h5"), "--out", str(results),
@@ -639,7 +642,9 @@ def make_sample_figures(out_dir: Path) -> list[Path]:
 def _builder_inited(app: Any) -> None:
     folder = app.config.rigdocs_sample_figures
     if folder:
-        make_sample_figures(Path(app.srcdir) / folder)
+        # RIGDOCS_SAMPLE_DATA: a sample set already written (the doc tests share theirs)
+        given = os.environ.get("RIGDOCS_SAMPLE_DATA")
+        make_sample_figures(Path(app.srcdir) / folder, Path(given) if given else None)
 
 
 def setup(app: Any) -> dict[str, Any]:

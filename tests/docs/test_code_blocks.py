@@ -53,17 +53,6 @@ def _params() -> list:
     return out
 
 
-@pytest.fixture(scope="session")
-def sample_data(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """The sample set, written once by the documented command."""
-    out = tmp_path_factory.mktemp("docs-sample") / "sample-data"
-    proc = subprocess.run([sys.executable, "-m", "hardware_mock.sample_data", str(out)],
-                          capture_output=True, text=True, timeout=300, cwd=ROOT,
-                          env={**os.environ, "PYTHONPATH": str(ROOT)})
-    assert proc.returncode == 0, proc.stderr
-    return out
-
-
 def _page_makes_sample_data(page: str) -> bool:
     return any(b.page == page and b.runs and "hardware_mock.sample_data" in b.code
                for b in BLOCKS)

@@ -35,9 +35,9 @@ KNOWN_WARNINGS: dict[str, str] = {
 
 
 @pytest.fixture(scope="session")
-def site(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, list[str], int]:
+def site(tmp_path_factory: pytest.TempPathFactory, sample_data: Path) -> tuple[Path, list[str], int]:
     out = tmp_path_factory.mktemp("site")
-    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "RIGDOCS_SAMPLE_DATA": str(sample_data)}
     proc = subprocess.run(
         [sys.executable, "-m", "sphinx", "-W", "--keep-going", "-q", "-b", "html",
          "-d", str(out / ".doctrees"), str(ROOT / "docs"), str(out / "html")],
