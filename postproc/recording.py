@@ -368,6 +368,94 @@ def open_recording(path: str | Path) -> Recording:
     return Recording(path)
 
 
+_HDF5_SIGNATURE = b"\x89HDF\r\n\x1a\n"
+_SWMR_WRITE_FLAG = 0x04
+"""Superblock v3 file-consistency flag: a writer has the file open in SWMR mode."""
+_GROWTH_RECHECK_S = 0.25
+"""How long a short file flagged as SWMR-written is watched for growth before it is
+called truncated (a live writer flushes at least every second; see ``flush_interval_s``)."""
+
+
+def _superblock_end(head: bytes) -> tuple[int, int] | None:
+    """``(end of file address, consistency flags)`` from the HDF5 superblock, or None.
+
+    The superblock sits at offset 0 or at 512, 1024, 2048 ... (after a user
+    block).  Versions 0/1 and 2/3 store the base address and the end-of-file
+    address at different offsets (HDF5 File Format Specification, "Superblock").
+    HDF5 itself compares that address with the file's size (user block
+    included).  Returns None when no superblock is found in ``head`` (then it
+    is not HDF5, and h5py says so without retrying).
+    """
+    offsets = [0] + [512 << k for k in range(12)]
+    for off in offsets:
+        if off + 8 > len(head):
+            break
+        if head[off:off + 8] != _HDF5_SIGNATURE:
+            continue
+        sb = head[off:]
+        version = sb[8] if len(sb) > 8 else -1
+        if version in (0, 1):
+            if len(sb) < 16:
+                return -1, 0
+            size_o = sb[13]
+            p = 24 + (4 if version == 1 else 0)
+            flags = 0
+        elif version in (2, 3):
+            if len(sb) < 12:
+                return -1, 0
+            size_o = sb[9]
+            flags = sb[11]
+            p = 12
+        else:
+            return None
+        if size_o not in (2, 4, 8) or len(sb) < p + 3 * size_o:
+            return -1, flags
+        fields = [int.from_bytes(sb[p + k * size_o:p + (k + 1) * size_o], "little")
+                  for k in range(3)]
+        eof = fields[2]  # after base address and free-space/extension address
+        if eof == (1 << (8 * size_o)) - 1:  # "undefined address"
+            return None
+        return eof, flags
+    return None
+
+
+def _check_complete_file(path: Path) -> None:
+    """Refuse a file shorter than its HDF5 superblock says, before h5py opens it.
+
+    h5py's SWMR read mode skips HDF5's own truncation check and then retries
+    reads of the missing metadata without end (a truncated copy used to hang
+    every reader).  A file that a live SWMR writer is extending is recognised
+    by its consistency flag and by its size or stored end changing within
+    :data:`_GROWTH_RECHECK_S`; it is opened as before.
+    """
+    size = path.stat().st_size
+    if size == 0:
+        raise FormatError(f"{path}: empty file (0 bytes), not a recording")
+    with path.open("rb") as fh:
+        head = fh.read(1 << 20)
+    info = _superblock_end(head)
+    if info is None:
+        return
+    end, flags = info
+    if end < 0:
+        raise FormatError(
+            f"{path}: truncated recording: {size} bytes, too short to hold its HDF5 superblock"
+        )
+    if size >= end:
+        return
+    if flags & _SWMR_WRITE_FLAG:
+        time.sleep(_GROWTH_RECHECK_S)
+        with path.open("rb") as fh:
+            again = _superblock_end(fh.read(1 << 20))
+        if again is not None and (again[0] != end or path.stat().st_size != size):
+            return  # growing: a writer is at work
+    raise FormatError(
+        f"{path}: truncated recording: the file has {size} bytes but its HDF5 superblock "
+        f"says {end} ({100.0 * size / end:.3g} % present); it was cut short "
+        "(interrupted copy or download?) - copy it again from the original"
+    )
+
+
 class Recording:
     """Read access to a recording; see :func:`open_recording`."""
 
@@ -375,6 +463,10 @@ class Recording:
         self.path = Path(path)
         if not self.path.is_file():
             raise FileNotFoundError(f"{self.path}: no such recording file")
+        try:
+            _check_complete_file(self.path)
+        except OSError as err:
+            raise FormatError(f"{self.path}: cannot read ({err.strerror or err})") from None
         try:
             self._file = h5py.File(self.path, "r", libver="latest", swmr=True)
         except OSError as err:

@@ -257,3 +257,89 @@ def test_open_recording___snapshot_past_the_data___ignored_with_warning(tmp_path
     with open_recording(path) as rec:
         assert len(rec.snapshots) == 1
         assert "reaches past the 1000 stored samples" in rec.warnings[0]
+
+
+# -- truncated files: refused at once, never a hang in HDF5's SWMR retry loop --------------
+
+_OPEN_SNIPPET = (
+    "import sys\n"
+    "from postproc.model import FormatError\n"
+    "from postproc.recording import open_recording\n"
+    "try:\n"
+    "    with open_recording(sys.argv[1]) as rec:\n"
+    "        rec.read_raw(0, rec.n_samples) if rec.n_samples else None\n"
+    "except FormatError as err:\n"
+    "    print(err)\n"
+    "    sys.exit(3)\n"
+)
+
+
+def _open_in_subprocess(path: Path, timeout_s: float = 30.0) -> subprocess.CompletedProcess[str]:
+    """open_recording in a child process: a hang inside HDF5 ignores signals, so it
+    can only be bounded from outside (the timeout fails the test instead of the run)."""
+    return subprocess.run([sys.executable, "-c", _OPEN_SNIPPET, str(path)],
+                          capture_output=True, text=True, timeout=timeout_s,
+                          cwd=HERE.parents[1], env={**os.environ, "PYTHONPATH": str(HERE.parents[2])})
+
+
+@pytest.mark.parametrize("fraction", [0.5, 0.1, 0.01])
+def test_open_recording___truncated_copy___format_error_naming_file_and_sizes(
+    tmp_path: Path, fraction: float
+) -> None:
+    good = tmp_path / "good.h5"
+    _write_demo(good)
+    cut = tmp_path / "trunc.h5"
+    cut.write_bytes(good.read_bytes()[: int(good.stat().st_size * fraction)])
+    t0 = time.monotonic()
+    res = _open_in_subprocess(cut)
+    assert res.returncode == 3, res.stderr
+    line = res.stdout.strip()
+    assert "\n" not in line and "Traceback" not in res.stderr
+    assert line.startswith(f"{cut}: truncated recording: the file has {cut.stat().st_size} bytes")
+    assert f"says {good.stat().st_size}" in line
+    assert time.monotonic() - t0 < 20
+
+
+def test_open_recording___truncated_copy_of_crashed_swmr_file___refused_after_short_watch(
+    tmp_path: Path,
+) -> None:
+    """A writer killed mid-run leaves the SWMR-write flag set; a cut copy of that file
+    does not grow, so it is truncated too (after the short growth watch)."""
+    path = tmp_path / "killed.h5"
+    proc = _start_writer(path)
+    _wait_flushed(proc, 100_000)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.communicate(timeout=30)
+    cut = tmp_path / "cut.h5"
+    cut.write_bytes(path.read_bytes()[: path.stat().st_size // 2])
+    with open(cut, "rb") as fh:
+        assert fh.read(12)[11] & 0x04  # the SWMR-write flag is still set
+    res = _open_in_subprocess(cut)
+    assert res.returncode == 3 and "truncated recording" in res.stdout, res.stderr
+
+
+def test_open_recording___zero_byte_file___format_error(tmp_path: Path) -> None:
+    path = tmp_path / "empty.h5"
+    path.write_bytes(b"")
+    with pytest.raises(FormatError, match=r"empty\.h5: empty file \(0 bytes\)"):
+        open_recording(path)
+
+
+def test_open_recording___file_being_written___opens_every_time_while_it_grows(
+    tmp_path: Path,
+) -> None:
+    """The truncation check must never mistake a live SWMR file for a cut one."""
+    path = tmp_path / "live.h5"
+    proc = _start_writer(path, seconds=30.0)
+    try:
+        _wait_flushed(proc, 20_000)
+        seen = []
+        deadline = time.monotonic() + 2.0
+        while time.monotonic() < deadline:
+            with open_recording(path) as rec:
+                assert not rec.complete
+                seen.append(rec.n_samples)
+        assert len(seen) >= 5 and seen[-1] > seen[0]
+    finally:
+        proc.kill()
+        proc.communicate(timeout=30)
