@@ -29,6 +29,7 @@ ones are still imported.
 from __future__ import annotations
 
 import math
+import os
 import re
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -46,6 +47,39 @@ _FFT_RE = re.compile(r"^FFT_data_(\d+)\.txt$", re.IGNORECASE)
 _TIME_COLS = (2, 4, 6, 8, 10)  # zero-based: t before Tach, FH, FV, RH, RV
 _PROBES = ("FH", "FV", "RH", "RV")
 _RATE_RTOL = 1e-4
+
+FLOAT32_MAX = float(np.finfo(np.float32).max)
+"""Largest magnitude a recording's float32 samples hold (3.4e38); larger text values
+would be stored as inf."""
+
+PROBE_LIMIT_UM = 10_000.0
+"""Largest probe reading (µm) accepted from a legacy file.  The ±10 V DAQ input at
+the probes' ~11 V/mm sensitivity spans ±0.9 mm; ten times that (10 mm) leaves room
+for any amplifier gain down to 0.1 and any DC offset the VI applied, yet no probe of
+the rig can report it: a larger number is a corrupt file, not a displacement."""
+
+TACH_LIMIT = 100.0
+"""Largest magnitude of the VI's re-created tach pulse train (no unit).  The train
+is 0 / Scale, Scale a few units (5 in the VI's manual) chosen against the ±10 V tach
+signal; 100, ten times the card's range, is beyond any setting the VI was used with."""
+
+MAX_RATE_HZ = 204_800.0
+"""Highest sample rate accepted from a TSIG time column: twice the 102.4 kS/s of the
+VI's NI PCI-4472, so only a corrupt time column is refused."""
+
+# Column names and physical limits, one entry per column (1-based in messages).
+_TSIG_SPEC: tuple[tuple[str, str, float], ...] = (
+    ("0", "", math.inf), ("Sync", "Hz", math.inf), ("t", "s", math.inf),
+    ("Tach", "", TACH_LIMIT), ("t", "s", math.inf), ("FH", "µm", PROBE_LIMIT_UM),
+    ("t", "s", math.inf), ("FV", "µm", PROBE_LIMIT_UM), ("t", "s", math.inf),
+    ("RH", "µm", PROBE_LIMIT_UM), ("t", "s", math.inf), ("RV", "µm", PROBE_LIMIT_UM),
+)
+_FFT_SPEC: tuple[tuple[str, str, float], ...] = (
+    ("0", "", math.inf), ("Sync", "Hz", math.inf), ("f", "Hz", math.inf),
+    ("FH", "µm", PROBE_LIMIT_UM), ("f", "Hz", math.inf), ("FV", "µm", PROBE_LIMIT_UM),
+    ("f", "Hz", math.inf), ("RH", "µm", PROBE_LIMIT_UM), ("f", "Hz", math.inf),
+    ("RV", "µm", PROBE_LIMIT_UM),
+)
 
 
 class LegacyFileError(ValueError):
@@ -129,7 +163,32 @@ def _scan_for_error(path: Path, text: str, n_columns: int) -> LegacyFileError:
     return LegacyFileError(path, None, "unreadable table")
 
 
-def _read_table(path: Path, n_columns: int) -> np.ndarray:
+def _check_range(path: Path, text: str, table: np.ndarray,
+                 spec: Sequence[tuple[str, str, float]]) -> None:
+    """Refuse values float32 cannot hold and readings no probe or tach can give."""
+    limits = np.array([min(limit, FLOAT32_MAX) for _, _, limit in spec])
+    bad = ~(np.abs(table) <= limits)
+    if not bad.any():
+        return
+    row, col = np.unravel_index(int(np.argmax(bad)), bad.shape)
+    name, unit, limit = spec[col]
+    lines = [line for line in text.splitlines() if line.split()]
+    token = lines[row].split()[col]
+    where = f"column {col + 1} ({name})"
+    if abs(table[row, col]) > FLOAT32_MAX:
+        reason = (f"{where}: {token!r} does not fit the recording's float32 samples "
+                  f"(|value| <= {FLOAT32_MAX:.3g})")
+    elif unit == "µm":
+        reason = (f"{where}: {token!r} µm is beyond ±{limit:g} µm "
+                  "(no probe reads that far through the ±10 V card)")
+    else:
+        reason = (f"{where}: {token!r} is beyond ±{limit:g} "
+                  "(no pulse train the VI made from the ±10 V tach signal is that large)")
+    raise LegacyFileError(path, int(row) + 1, reason)
+
+
+def _read_table(path: Path, n_columns: int,
+                spec: Sequence[tuple[str, str, float]] | None = None) -> np.ndarray:
     try:
         raw = path.read_bytes()
     except OSError as err:
@@ -152,7 +211,10 @@ def _read_table(path: Path, n_columns: int) -> np.ndarray:
         raise _scan_for_error(path, text, n_columns) from None
     if not np.all(np.isfinite(values)):
         raise _scan_for_error(path, text, n_columns)
-    return values.reshape(-1, n_columns)
+    table = values.reshape(-1, n_columns)
+    if spec is not None:
+        _check_range(path, text, table, spec)
+    return table
 
 
 def read_tsig(path: str | Path) -> TsigData:
@@ -166,7 +228,7 @@ def read_tsig(path: str | Path) -> TsigData:
     path = Path(path)
     match = _TSIG_RE.match(path.name)
     number = int(match.group(1)) if match else -1
-    table = _read_table(path, TSIG_COLUMNS)
+    table = _read_table(path, TSIG_COLUMNS, _TSIG_SPEC)
     if table.shape[0] < 3:
         raise LegacyFileError(path, None, f"only {table.shape[0]} rows; need at least 3 samples")
     sync_hz = float(table[0, 1])
@@ -185,6 +247,16 @@ def read_tsig(path: str | Path) -> TsigData:
         bad = int(np.argmax(jitter > tol)) + 2
         raise LegacyFileError(path, bad, f"time column 3 is not uniformly sampled (step {dt[bad - 2]:g} s "
                               f"vs mean {dt_mean:g} s)")
+    if 1.0 / dt_mean > MAX_RATE_HZ:
+        raise LegacyFileError(
+            path, 2, f"time column 3 steps by {dt_mean:g} s, a sample rate of {1.0 / dt_mean:g} Hz; "
+            f"the VI's card samples at most 102.4 kHz (limit {MAX_RATE_HZ:g} Hz)"
+        )
+    if sync_hz > 0.5 / dt_mean:
+        raise LegacyFileError(
+            path, 1, f"column 2 (Sync) {sync_hz:g} Hz is above the Nyquist frequency "
+            f"{0.5 / dt_mean:g} Hz of the file's own time column; no tach reading can be"
+        )
     spread = np.abs(times - t[:, None])
     if np.any(spread > tol):
         row, col = np.unravel_index(int(np.argmax(spread > tol)), spread.shape)
@@ -206,7 +278,7 @@ def read_fft(path: str | Path) -> FftData:
     path = Path(path)
     match = _FFT_RE.match(path.name)
     number = int(match.group(1)) if match else -1
-    table = _read_table(path, FFT_COLUMNS)
+    table = _read_table(path, FFT_COLUMNS, _FFT_SPEC)
     freqs = table[:, 2::2]
     f0 = freqs[:, 0]
     spread = np.abs(freqs - f0[:, None])
@@ -269,13 +341,14 @@ def import_legacy_folder(
         If ``folder`` is not a directory.
     FileExistsError
         If ``out`` exists.
+    ValueError
+        If ``out`` cannot be created (see :func:`check_output_file`) or writing fails.
     """
     folder = Path(folder)
     out = Path(out)
     if not folder.is_dir():
         raise FileNotFoundError(f"{folder}: not a folder of legacy TSIG/FFT files")
-    if out.exists():
-        raise FileExistsError(f"{out}: file exists; recordings are never overwritten")
+    check_output_file(out)
     report = ImportReport(out=None)
     tsig_files = _numbered(folder, _TSIG_RE)
     if not tsig_files:
@@ -307,6 +380,53 @@ def import_legacy_folder(
 
     fs = good[0].sample_rate_hz
     meta = metadata or RigMetadata(notes=f"imported from {folder}")
+    try:
+        _write_import(out, good, ffts, fs, meta, report)
+    except OSError as err:
+        out.unlink(missing_ok=True)  # a half-written recording is worse than none
+        raise ValueError(f"{out}: cannot write the recording ({_os_reason(err)})") from None
+    report.out = out
+    report.sample_rate_hz = fs
+    return report
+
+
+def check_output_file(out: Path) -> None:
+    """Refuse an output file that cannot be created, before any input is read.
+
+    Raises
+    ------
+    FileExistsError
+        ``out`` exists (recordings are never overwritten).
+    FileNotFoundError
+        Its folder does not exist.
+    ValueError
+        A path component is a file, or the folder is not writable.
+    """
+    out = Path(out)
+    if out.exists() or out.is_symlink():
+        raise FileExistsError(f"{out}: file exists; recordings are never overwritten")
+    parent = out.parent
+    for p in (parent, *parent.parents):
+        if p.exists():
+            if not p.is_dir():
+                raise ValueError(f"{out}: {p} is a file, not a folder")
+            break
+    if not parent.exists():
+        raise FileNotFoundError(f"{out}: folder {parent} does not exist; create it first")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise ValueError(f"{out}: folder {parent} is not writable")
+
+
+def _os_reason(err: OSError) -> str:
+    """The operating system's reason inside an OSError, also when h5py wraps it."""
+    found = re.search(r"error message = '([^']+)'", str(err))
+    if found:  # h5py: "Unable to ... (unable to open file: name = ..., error message = '...')"
+        return found.group(1)
+    return err.strerror or str(err).split(" (")[0]
+
+
+def _write_import(out: Path, good: list[TsigData], ffts: list[FftData], fs: float,
+                  meta: RigMetadata, report: ImportReport) -> None:
     chans = legacy_channels()
     with RecordingWriter(out, chans, fs, metadata=meta, source="legacy",
                          device="LabVIEW VI text files", swmr=False) as w:
@@ -334,9 +454,6 @@ def import_legacy_folder(
                     d = sub.create_dataset(f"{name}_um", data=amp)
                     d.attrs["units"] = "um"
                 report.fft_imported.append(fft.path)
-    report.out = out
-    report.sample_rate_hz = fs
-    return report
 
 
 def _estimated_gap(prev: TsigData, nxt: TsigData, fs: float) -> int:

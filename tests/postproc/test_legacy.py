@@ -75,15 +75,32 @@ BAD_CASES = {
                   r"TSIG_data_0002\.txt, line \d+: truncated last row: \d+ columns, expected 12"),
     "time_columns": (lambda t: _text(_shift_time(t)),
                      r"TSIG_data_0002\.txt, line 51: inconsistent time columns: column 9"),
+    # finite in float64 but inf in the float32 recording: refused, not stored as inf
+    "beyond_float32": (lambda t: _text(t, cell=(7, 5, "1e308")),
+                       r"TSIG_data_0002\.txt, line 8: column 6 \(FH\): '1e308' does not fit the "
+                       r"recording's float32 samples"),
+    "beyond_float32_time": (lambda t: _text(t, cell=(0, 2, "-4e38")),
+                            r"line 1: column 3 \(t\): '-4e38' does not fit"),
+    "probe_beyond_card": (lambda t: _text(t, cell=(20, 11, "-25000")),
+                          r"line 21: column 12 \(RV\): '-25000' µm is beyond ±10000 µm"),
+    "tach_beyond_card": (lambda t: _text(t, cell=(3, 3, "1e30")),
+                         r"line 4: column 4 \(Tach\): '1e30' is beyond ±100 "),
+    "sync_above_nyquist": (lambda t: _text(t, cell=(0, 1, "60000")),
+                           r"line 1: column 2 \(Sync\) 60000 Hz is above the Nyquist "
+                           r"frequency 50000 Hz"),
 }
 
 
-def _text(table: np.ndarray, nan_row: int | None = None) -> str:
+def _text(table: np.ndarray, nan_row: int | None = None,
+          cell: tuple[int, int, str] | None = None) -> str:
     rows = ["\t".join(f"{v:.6f}" for v in row) for row in table]
     if nan_row is not None:
-        cells = rows[nan_row].split("\t")
-        cells[7] = "nan"
-        rows[nan_row] = "\t".join(cells)
+        cell = (nan_row, 7, "nan")
+    if cell is not None:
+        row, col, text = cell
+        cells = rows[row].split("\t")
+        cells[col] = text
+        rows[row] = "\t".join(cells)
     return "\n".join(rows) + "\n"
 
 
@@ -155,3 +172,67 @@ def test_postproc_import_legacy_command___existing_output___clear_error_exit_2(t
     assert proc.returncode == 2
     assert "out.h5: file exists; recordings are never overwritten" in proc.stderr
     assert out.read_text() == "keep me"
+
+
+def test_read_fft___amplitude_beyond_float32___refused_with_line_and_column(tmp_path: Path) -> None:
+    from postproc.legacy import read_fft
+
+    rows = ["\t".join(f"{v:.6f}" for v in row) for row in fft_table()]
+    cells = rows[4].split("\t")
+    cells[5] = "1e308"
+    rows[4] = "\t".join(cells)
+    path = tmp_path / "FFT_data_0001.txt"
+    path.write_text("\n".join(rows) + "\n")
+    with pytest.raises(LegacyFileError, match=r"FFT_data_0001\.txt, line 5: column 6 \(FV\): "
+                       r"'1e308' does not fit"):
+        read_fft(path)
+
+
+def test_read_tsig___time_step_faster_than_any_card___refused(tmp_path: Path) -> None:
+    path = write_table(tmp_path / "TSIG_data_0001.txt", tsig_table(fs=1e6, sync_hz=50.0))
+    with pytest.raises(LegacyFileError, match=r"a sample rate of 1e\+06 Hz; the VI's card samples at most"):
+        read_tsig(path)
+
+
+def _import_cli(tmp_path: Path, out: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, "-m", "postproc.cli", "import-legacy", str(tmp_path / "in"), "--out", out],
+        capture_output=True, text=True, cwd=tmp_path, timeout=120,
+        env={**os.environ, "PYTHONPATH": str(ROOT)},
+    )
+
+
+@pytest.mark.parametrize(
+    ("out", "message"),
+    [
+        ("afile/x.h5", "afile/x.h5: afile is a file, not a folder"),
+        ("nodir/sub/x.h5", "nodir/sub/x.h5: folder nodir/sub does not exist; create it first"),
+        ("afile", "afile: file exists; recordings are never overwritten"),
+    ],
+)
+def test_postproc_import_legacy_command___unusable_out___one_line_error_before_reading(
+    tmp_path: Path, out: str, message: str
+) -> None:
+    _good_folder(tmp_path / "in", n_files=1)
+    (tmp_path / "afile").write_text("keep")
+    proc = _import_cli(tmp_path, out)
+    assert proc.returncode == 2, proc.stderr
+    assert proc.stderr == f"postproc import-legacy: error: {message}\n"
+    assert proc.stdout == ""
+    assert (tmp_path / "afile").read_text() == "keep"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["afile", "in"]
+
+
+def test_postproc_import_legacy_command___read_only_folder___one_line_error(tmp_path: Path) -> None:
+    _good_folder(tmp_path / "in", n_files=1)
+    ro = tmp_path / "ro"
+    ro.mkdir()
+    ro.chmod(0o555)
+    try:
+        if os.access(ro, os.W_OK):
+            pytest.skip("running as root: a read-only folder is still writable")
+        proc = _import_cli(tmp_path, "ro/x.h5")
+    finally:
+        ro.chmod(0o755)
+    assert proc.returncode == 2
+    assert proc.stderr == "postproc import-legacy: error: ro/x.h5: folder ro is not writable\n"
