@@ -32,6 +32,8 @@ __all__ = [
     "DAQ_LIMIT_MARGIN_V",
     "DAQ_RANGE_V",
     "DEFAULT_SHIM_MM",
+    "MAX_GAP_MM",
+    "MIN_STEP_MM",
     "MULTIMETER_MAX_V",
     "CalPoint",
     "CalibrationInputError",
@@ -57,6 +59,22 @@ DAQ_LIMIT_MARGIN_V = 0.05
 
 MULTIMETER_MAX_V = 25.0
 """Largest plausible multimeter reading: the proximitor's supply is −24 V."""
+
+
+MAX_GAP_MM = 100.0
+"""Largest gap or micrometer reading (mm) accepted.  The probes are linear over
+~0.1–2 mm and lab micrometer stages travel 25–50 mm; 100 mm is beyond any real
+stop, so a larger number is a typing error (and would overflow the fit)."""
+
+
+MIN_STEP_MM = 0.001
+"""Smallest accepted step between points (mm): 1 µm, a fifth of the micrometer's 5 µm
+vernier; a smaller step cannot be set on the stage and would blow up the fitted slope."""
+
+
+def _num(value: float) -> str:
+    """A number for messages: fixed-point when moderate, short scientific otherwise."""
+    return f"{value:+.3f}" if abs(value) < 1e6 else f"{value:+.4g}"
 
 
 class CalibrationInputError(ValueError):
@@ -131,6 +149,14 @@ def _finite(value: float, what: str, where: str) -> float:
     return value
 
 
+def _check_mm(value: float, what: str, where: str) -> None:
+    if abs(value) > MAX_GAP_MM:
+        raise CalibrationInputError(
+            f"{where}: {what} {_num(value)} mm is beyond {MAX_GAP_MM:g} mm (probes are linear "
+            "over ~2 mm and micrometer stages travel 25-50 mm); check the entry"
+        )
+
+
 def check_voltage(volts: float, method: Method, where: str) -> float:
     """Check one voltage for the method; return it as float.
 
@@ -143,13 +169,13 @@ def check_voltage(volts: float, method: Method, where: str) -> float:
     v = _finite(volts, "voltage", where)
     if method == "daq" and abs(v) >= DAQ_RANGE_V - DAQ_LIMIT_MARGIN_V:
         raise CalibrationInputError(
-            f"{where}: DAQ voltage {v:+.3f} V is at the ±{DAQ_RANGE_V:g} V input limit "
+            f"{where}: DAQ voltage {_num(v)} V is at the ±{DAQ_RANGE_V:g} V input limit "
             f"(|V| >= {DAQ_RANGE_V - DAQ_LIMIT_MARGIN_V:g} V): the board clipped and cannot "
             "see beyond it; stop the DAQ calibration here or read this point with a multimeter"
         )
     if method == "multimeter" and abs(v) > MULTIMETER_MAX_V:
         raise CalibrationInputError(
-            f"{where}: multimeter voltage {v:+.3f} V is beyond the proximitor's −24 V supply "
+            f"{where}: multimeter voltage {_num(v)} V is beyond the proximitor's −24 V supply "
             f"(|V| <= {MULTIMETER_MAX_V:g} V); check the entry"
         )
     return v
@@ -173,6 +199,11 @@ def _extras(
                 s = _finite(s, "std_v", _label(i, lines))
                 if s < 0:
                     raise CalibrationInputError(f"{_label(i, lines)}: std_v {s} is negative")
+                if s > DAQ_RANGE_V:
+                    raise CalibrationInputError(
+                        f"{_label(i, lines)}: std_v {_num(s)} V exceeds {DAQ_RANGE_V:g} V, "
+                        f"impossible for samples inside the ±{DAQ_RANGE_V:g} V input range"
+                    )
                 stds[i] = s
     if n_samples is not None:
         if len(n_samples) != n:
@@ -229,12 +260,15 @@ def points_from_micrometer(
     if n == 0:
         raise CalibrationInputError("no calibration points")
     g0 = _finite(initial_gap_mm, "initial gap (mm)", "initial gap")
+    _check_mm(g0, "initial gap", _label(0, lines))
     if g0 < 0:
         raise CalibrationInputError(
             f"{_label(0, lines)}: initial gap {g0} mm is negative; the gap at the shim "
             "must be >= 0 (a 0.0005 in shim is 0.0127 mm)"
         )
     r = [_finite(x, "micrometer reading", _label(i, lines)) for i, x in enumerate(readings_mm)]
+    for i, x in enumerate(r):
+        _check_mm(x, "micrometer reading", _label(i, lines))
     v = _check_volts(volts, method, lines)
     stds, counts = _extras(n, std_v, n_samples, lines)
     direction = 0.0
@@ -245,6 +279,11 @@ def points_from_micrometer(
             raise CalibrationInputError(
                 f"{_label(i, lines)}: micrometer reading {r[i]:g} mm repeats the previous "
                 "reading; every step must move the probe"
+            )
+        if abs(d) < MIN_STEP_MM:
+            raise CalibrationInputError(
+                f"{_label(i, lines)}: micrometer reading {r[i]:g} mm moves {abs(d):.3g} mm from "
+                f"the previous one; steps below {MIN_STEP_MM:g} mm cannot be set on the stage"
             )
         if direction == 0:
             direction = math.copysign(1.0, d)
@@ -285,6 +324,7 @@ def points_from_gaps(
         raise CalibrationInputError("no calibration points")
     g = [_finite(x, "gap", _label(i, lines)) for i, x in enumerate(gaps_mm)]
     for i, gi in enumerate(g):
+        _check_mm(gi, "gap", _label(i, lines))
         if gi < 0:
             raise CalibrationInputError(
                 f"{_label(i, lines)}: gap {gi:g} mm is negative; a gap must be >= 0"
@@ -294,6 +334,11 @@ def points_from_gaps(
             raise CalibrationInputError(
                 f"{_label(i, lines)}: gap {gi:g} mm {what} the previous gap {g[i - 1]:g} mm; "
                 "gaps must increase from point to point"
+            )
+        if i and gi - g[i - 1] < MIN_STEP_MM:
+            raise CalibrationInputError(
+                f"{_label(i, lines)}: gap {gi:g} mm is only {gi - g[i - 1]:.3g} mm above the "
+                f"previous gap; steps below {MIN_STEP_MM:g} mm cannot be set on the stage"
             )
     v = _check_volts(volts, method, lines)
     stds, counts = _extras(n, std_v, n_samples, lines)

@@ -380,13 +380,18 @@ def _validate(p: SimParams, source: str) -> None:
     def fail(key: str, msg: str) -> None:
         raise ConfigError(f"{_where(source, key)} {msg}")
 
+    def shown(key: str, v: float) -> str:
+        # the offending value in the key's own unit (clearance_um: µm), not in SI
+        sec, name = key.split(".")
+        return f"{v / SCHEMA[sec][name][1]:.6g}"
+
     def positive(key: str, v: float) -> None:
         if not (v > 0.0 and math.isfinite(v)):
-            fail(key, f"must be finite and > 0 (got {v!r})")
+            fail(key, f"must be finite and > 0 (got {shown(key, v)})")
 
     def nonneg(key: str, v: float, allow_inf: bool = False) -> None:
         if not (v >= 0.0) or (math.isinf(v) and not allow_inf):
-            fail(key, f"must be >= 0 (got {v!r})")
+            fail(key, f"must be >= 0 (got {shown(key, v)})")
 
     r, b, pads, sh = p.rotor, p.bearing, p.pads, p.shell
     positive("rotor.mass_kg", r.mass)
