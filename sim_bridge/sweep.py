@@ -17,9 +17,13 @@ from __future__ import annotations
 
 import argparse
 import csv
+import dataclasses
+import json
 import math
 import multiprocessing
 import os
+import shutil
+import signal
 import sys
 import time
 from collections.abc import Callable, Sequence
@@ -36,6 +40,8 @@ if TYPE_CHECKING:  # pragma: no cover - typing only
 __all__ = [
     "ProgressBar",
     "SUMMARY_COLUMNS",
+    "SweepInterrupted",
+    "SweepStop",
     "add_subparser",
     "parse_speeds_krpm",
     "run_sweep",
@@ -45,6 +51,34 @@ __all__ = [
 
 ProgressFn = Callable[[int, int, "SpeedRun"], None]
 SimulateFn = Callable[..., "SpeedRun"]
+ResultFn = Callable[[int, "SpeedRun"], None]
+
+
+class SweepStop(KeyboardInterrupt):
+    """Raised in the main thread by a stop signal (SIGINT, SIGTERM) during a sweep."""
+
+    def __init__(self, signum: int = signal.SIGINT) -> None:
+        super().__init__(signal.Signals(signum).name)
+        self.signum = int(signum)
+
+
+class SweepInterrupted(Exception):
+    """A sweep stopped by a signal; carries the runs that had finished.
+
+    Attributes
+    ----------
+    finished
+        ``{index into speeds_rpm: SpeedRun}`` of every run that completed.
+    signum
+        The signal that stopped it (``SIGINT`` for Ctrl-C).
+    """
+
+    def __init__(self, finished: dict[int, SpeedRun], total: int, signum: int) -> None:
+        name = signal.Signals(signum).name
+        super().__init__(f"sweep interrupted by {name} after {len(finished)} of {total} speeds")
+        self.finished = finished
+        self.total = total
+        self.signum = signum
 
 
 # --------------------------------------------------------------------------- progress
@@ -148,6 +182,7 @@ def run_sweep(
     progress: bool | ProgressFn = True,
     simulate: SimulateFn | None = None,
     connect_timeout_s: float = 10.0,
+    on_result: ResultFn | None = None,
 ) -> list[SpeedRun]:
     """Simulate every speed, in parallel, and return the runs in speed order given.
 
@@ -176,6 +211,9 @@ def run_sweep(
         by the workers (a module-level function).
     connect_timeout_s
         How long to try reaching ``scheduler`` before giving up.
+    on_result
+        Called as ``on_result(i, run)`` in this process as soon as run ``i``
+        (index into ``speeds_rpm``) has finished, e.g. to save it.
 
     Returns
     -------
@@ -190,6 +228,11 @@ def run_sweep(
         When ``scheduler`` cannot be reached within ``connect_timeout_s``.
     RuntimeError
         When a run raises; names the speed (the other runs are cancelled).
+    SweepInterrupted
+        On Ctrl-C (``KeyboardInterrupt``) or a :class:`SweepStop`: the pending
+        runs are cancelled, local workers are killed (a Dask cluster's tasks
+        are cancelled and the client closed), and the exception carries the
+        runs that had finished.
 
     Notes
     -----
@@ -215,16 +258,31 @@ def run_sweep(
     simulate = simulate or _default_simulate()
     report = _progress_fn(progress, len(speeds))
     args = (int(revs), int(keep_revs), samples_per_rev)
-    if scheduler:
-        return _run_dask(simulate, params, speeds, args, scheduler, report, connect_timeout_s)
-    n_workers = min(int(workers or os.cpu_count() or 1), len(speeds))
-    if n_workers == 1:
-        results = []
-        for i, speed in enumerate(speeds):
-            results.append(_run_one(simulate, params, speed, *args))
-            report(i + 1, len(speeds), results[-1])
-        return results
-    return _run_local(simulate, params, speeds, args, n_workers, report)
+    results: list[SpeedRun | None] = [None] * len(speeds)
+    done = 0
+
+    def finished(i: int, run: SpeedRun) -> None:
+        nonlocal done
+        results[i] = run
+        done += 1
+        if on_result is not None:
+            on_result(i, run)
+        report(done, len(speeds), run)
+
+    try:
+        if scheduler:
+            _run_dask(simulate, params, speeds, args, scheduler, finished, connect_timeout_s)
+        else:
+            n_workers = min(int(workers or os.cpu_count() or 1), len(speeds))
+            if n_workers == 1:
+                for i, speed in enumerate(speeds):
+                    finished(i, _run_one(simulate, params, speed, *args))
+            else:
+                _run_local(simulate, params, speeds, args, n_workers, finished)
+    except KeyboardInterrupt as exc:
+        kept = {i: r for i, r in enumerate(results) if r is not None}
+        raise SweepInterrupted(kept, len(speeds), getattr(exc, "signum", signal.SIGINT)) from None
+    return results  # type: ignore[return-value]
 
 
 def _progress_fn(progress: bool | ProgressFn, total: int) -> ProgressFn:
@@ -237,31 +295,53 @@ def _progress_fn(progress: bool | ProgressFn, total: int) -> ProgressFn:
     return progress
 
 
+def _worker_init() -> None:
+    """Local workers leave stop signals to the parent, which kills them on a stop.
+
+    A terminal's Ctrl-C reaches the whole process group; workers that died of it
+    on their own would print tracebacks and break the pool under the parent.
+    """
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+
+
 def _run_local(
     simulate: SimulateFn,
     params: SimParams,
     speeds: list[float],
     args: tuple[int, int, int | None],
     n_workers: int,
-    report: ProgressFn,
-) -> list[SpeedRun]:
-    results: list[SpeedRun | None] = [None] * len(speeds)
+    finished: ResultFn,
+) -> None:
     ctx = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(max_workers=n_workers, mp_context=ctx) as pool:
+    pool = ProcessPoolExecutor(max_workers=n_workers, mp_context=ctx, initializer=_worker_init)
+    try:
         futures = {
             pool.submit(_run_one, simulate, params, speed, *args): i
             for i, speed in enumerate(speeds)
         }
-        try:
-            for done, fut in enumerate(as_completed(futures), start=1):
-                i = futures[fut]
-                results[i] = _result_or_raise(fut, speeds[i])
-                report(done, len(speeds), results[i])
-        except BaseException:
-            for fut in futures:
-                fut.cancel()
-            raise
-    return results  # type: ignore[return-value]
+        for fut in as_completed(futures):
+            i = futures[fut]
+            finished(i, _result_or_raise(fut, speeds[i]))
+    except BaseException:
+        _kill_pool(pool)
+        raise
+    pool.shutdown(wait=True)
+
+
+def _kill_pool(pool: ProcessPoolExecutor) -> None:
+    """Cancel what is queued and kill the workers now (a run cannot be interrupted).
+
+    ``ProcessPoolExecutor`` has no public way to stop running calls before
+    Python 3.14 (``terminate_workers``); its worker table is read the same way.
+    """
+    procs = list((getattr(pool, "_processes", None) or {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for proc in procs:
+        if proc.is_alive():
+            proc.kill()
+    for proc in procs:
+        proc.join(timeout=10)
 
 
 def _run_dask(
@@ -270,9 +350,9 @@ def _run_dask(
     speeds: list[float],
     args: tuple[int, int, int | None],
     scheduler: str,
-    report: ProgressFn,
+    finished: ResultFn,
     connect_timeout_s: float,
-) -> list[SpeedRun]:
+) -> None:
     from distributed import Client
     from distributed import as_completed as dask_as_completed
 
@@ -283,23 +363,24 @@ def _run_dask(
             f"cannot reach the Dask scheduler at {scheduler!r} ({exc}); start one with "
             "`dask scheduler` and workers with `dask worker ADDRESS`, or omit --scheduler"
         ) from exc
-    results: list[SpeedRun | None] = [None] * len(speeds)
     with client:
-        params_future = client.scatter(params, broadcast=True)
-        futures = [
-            client.submit(_run_one, simulate, params_future, speed, *args, pure=False)
-            for speed in speeds
-        ]
-        index = {fut.key: i for i, fut in enumerate(futures)}
+        futures = []
         try:
-            for done, fut in enumerate(dask_as_completed(futures, loop=client.loop), start=1):
+            params_future = client.scatter(params, broadcast=True)
+            futures = [
+                client.submit(_run_one, simulate, params_future, speed, *args, pure=False)
+                for speed in speeds
+            ]
+            index = {fut.key: i for i, fut in enumerate(futures)}
+            for fut in dask_as_completed(futures, loop=client.loop):
                 i = index[fut.key]
-                results[i] = _result_or_raise(fut, speeds[i])
-                report(done, len(speeds), results[i])
+                finished(i, _result_or_raise(fut, speeds[i]))
         except BaseException:
-            client.cancel(futures)
+            # release every task of this sweep on the cluster; runs already
+            # executing finish there and their results are dropped
+            if futures:
+                client.cancel(futures, force=True)
             raise
-    return results  # type: ignore[return-value]
 
 
 def _result_or_raise(fut: Any, speed_rpm: float) -> SpeedRun:
@@ -508,14 +589,20 @@ def add_subparser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
         description=(
             "Run the orbit simulation at each speed (in parallel), write the runs as a rig "
             "recording (sweep.h5: probes in the rig frame, synthetic tach), then compute "
-            "summary.csv and Bode/cascade figures through postproc from that recording."
+            "summary.csv and Bode/cascade figures through postproc from that recording. "
+            "Ctrl-C or SIGTERM writes the finished speeds (summary.csv lists the others as "
+            "'not run') and `rigsim sweep --resume DIR` runs only the missing ones."
         ),
     )
-    p.add_argument("config", help="TOML rig description, or the name of a shipped example")
+    p.add_argument("config", nargs="?", default=None,
+                   help="TOML rig description, or the name of a shipped example")
     p.add_argument(
-        "--speeds-krpm", required=True, metavar="START:STOP:STEP", help="speeds, krpm"
+        "--speeds-krpm", default=None, metavar="START:STOP:STEP", help="speeds, krpm"
     )
-    p.add_argument("--out", required=True, type=Path, help="output folder")
+    p.add_argument("--out", type=Path, default=None, help="output folder")
+    p.add_argument("--resume", type=Path, default=None, metavar="DIR",
+                   help="finish the interrupted sweep in DIR (its config, speeds and options "
+                   "are read from DIR/sweep.json)")
     p.add_argument(
         "--set",
         action="append",
@@ -524,9 +611,9 @@ def add_subparser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
         dest="overrides",
         help="override a config key, e.g. --set bearing.clearance_um=33 (repeatable)",
     )
-    p.add_argument("--revs", type=int, default=200, help="revolutions per speed (default 200)")
+    p.add_argument("--revs", type=int, default=None, help="revolutions per speed (default 200)")
     p.add_argument(
-        "--keep-revs", type=int, default=20, help="revolutions kept per speed (default 20)"
+        "--keep-revs", type=int, default=None, help="revolutions kept per speed (default 20)"
     )
     p.add_argument("--workers", type=int, default=None, help="local worker processes")
     p.add_argument(
@@ -539,46 +626,289 @@ def add_subparser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     return p
 
 
+MANIFEST = "sweep.json"
+"""The sweep's description in its output folder: what ``--resume`` continues."""
+RUNS_DIR = "runs"
+"""Sub-folder holding each finished run (``.npz``) until the sweep is complete."""
+NOT_RUN = "not run"
+"""``summary.csv`` status of a speed an interrupted sweep did not reach."""
+
+
+class _SweepError(ValueError):
+    """A sweep command that cannot start; one line for the user."""
+
+
 def _cmd_sweep(args: argparse.Namespace) -> int:
+    """``rigsim sweep``: exit 0 when complete, 130 / 143 when stopped by SIGINT / SIGTERM."""
+    previous = signal.getsignal(signal.SIGTERM)
+    stop: Callable[[int, Any], None] = lambda signum, frame: _raise_stop(signum)  # noqa: E731
+    signal.signal(signal.SIGTERM, stop)
+    signal.signal(signal.SIGINT, stop)
+    try:
+        return _sweep_command(args)
+    except _SweepError as exc:
+        print(f"rigsim sweep: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt as exc:  # before computing started, or while writing
+        signum = getattr(exc, "signum", signal.SIGINT)
+        print(f"rigsim sweep: interrupted by {signal.Signals(signum).name}", file=sys.stderr)
+        return 128 + signum
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+
+
+def _raise_stop(signum: int) -> None:
+    raise SweepStop(signum)
+
+
+def _sweep_command(args: argparse.Namespace) -> int:
     from sim_bridge.params import apply_overrides, load_config
 
-    speeds = parse_speeds_krpm(args.speeds_krpm)
-    params = load_config(args.config)
-    if args.overrides:
-        params = apply_overrides(params, args.overrides)
-    out: Path = args.out
-    out.mkdir(parents=True, exist_ok=True)
+    if args.resume is not None:
+        job = _resume_job(args)
+    else:
+        job = _new_job(args)
+    out: Path = job["out"]
+    params = apply_overrides(load_config(job["config"]), job["overrides"])
+    if args.resume is not None and _jsonable(_params_dict(params)) != job["params"]:
+        raise _SweepError(
+            f"{out}: the config {job['config']!r} no longer gives the parameters the sweep "
+            "started with; start a new sweep with --out"
+        )
+    speeds: list[float] = job["speeds_rpm"]
+    runs_dir = out / RUNS_DIR
+    done = _load_runs(runs_dir, speeds)
+    if args.resume is None:
+        job["params"] = _jsonable(_params_dict(params))
+        _write_manifest(out, {**{k: v for k, v in job.items() if k != "out"}, "complete": False})
+    todo = [i for i in range(len(speeds)) if i not in done]
+    if args.resume is not None:
+        if job.get("complete") and not _incomplete(out):
+            print(f"rigsim sweep: all {len(speeds)} speeds of {out} are done; nothing to resume")
+            return 0
+        if not todo:  # stopped while writing the outputs of the last runs
+            for path in _finish(out, speeds, done, params, job, complete=True):
+                print(f"wrote {path}")
+            return 0
+        print(f"resuming {out}: {len(done)} of {len(speeds)} speeds done, running {len(todo)}",
+              file=sys.stderr)
+    runs_dir.mkdir(exist_ok=True)
+
+    def save(k: int, run: SpeedRun) -> None:
+        _save_run(runs_dir, todo[k], run)
+        done[todo[k]] = run
+
     t0 = time.monotonic()
     try:
-        runs = run_sweep(
+        run_sweep(
             params,
-            speeds,
-            revs=args.revs,
-            keep_revs=args.keep_revs,
+            [speeds[i] for i in todo],
+            revs=job["revs"],
+            keep_revs=job["keep_revs"],
             workers=args.workers,
             scheduler=args.scheduler,
             progress=not args.no_progress,
             connect_timeout_s=args.scheduler_timeout_s,
+            on_result=save,
         )
     except ConnectionError as exc:
         print(f"rigsim sweep: error: {exc}", file=sys.stderr)
         return 2
+    except SweepInterrupted as exc:
+        for k, run in exc.finished.items():
+            if todo[k] not in done:
+                save(k, run)
+        return _interrupted(out, speeds, done, params, job, exc.signum)
+    except RuntimeError as exc:  # a run raised: keep the others for --resume
+        print(f"rigsim sweep: error: {exc}; the {len(done)} finished speeds are kept, "
+              f"resume with: rigsim sweep --resume {out}", file=sys.stderr)
+        return 2
     elapsed = time.monotonic() - t0
+    written = _finish(out, speeds, done, params, job, complete=True)
+    print(f"simulated {len(todo)} speeds in {elapsed:.1f} s")
+    for path in written:
+        print(f"wrote {path}")
+    return 0
+
+
+def _new_job(args: argparse.Namespace) -> dict[str, Any]:
+    if args.config is None or args.speeds_krpm is None or args.out is None:
+        raise _SweepError("give CONFIG, --speeds-krpm and --out, or --resume DIR")
+    speeds = parse_speeds_krpm(args.speeds_krpm)
+    out = _check_out(args.out)
+    runs_dir = out / RUNS_DIR
+    if runs_dir.is_dir() and any(runs_dir.glob("*.npz")):
+        n = len(list(runs_dir.glob("*.npz")))
+        raise _SweepError(
+            f"{out} holds an interrupted sweep ({n} speeds finished); finish it with "
+            f"`rigsim sweep --resume {out}`, or choose another --out"
+        )
+    config = str(args.config)
+    if Path(config).is_file():  # resume from anywhere: the manifest keeps an absolute path
+        config = str(Path(config).resolve())
+    return {
+        "out": out,
+        "config": config,
+        "overrides": list(args.overrides),
+        "speeds_rpm": speeds,
+        "revs": 200 if args.revs is None else args.revs,
+        "keep_revs": 20 if args.keep_revs is None else args.keep_revs,
+    }
+
+
+def _resume_job(args: argparse.Namespace) -> dict[str, Any]:
+    given = [name for name, value in (("CONFIG", args.config), ("--speeds-krpm", args.speeds_krpm),
+                                      ("--out", args.out), ("--revs", args.revs),
+                                      ("--keep-revs", args.keep_revs))
+             if value is not None]
+    if args.overrides:
+        given.append("--set")
+    if given:
+        raise _SweepError(
+            f"--resume takes the config, speeds and options from {args.resume / MANIFEST}; "
+            f"do not give {', '.join(given)} with it"
+        )
+    out = Path(args.resume)
+    path = out / MANIFEST
+    try:
+        job = json.loads(path.read_text(encoding="utf-8"))
+        job["speeds_rpm"] = [float(v) for v in job["speeds_rpm"]]
+        job["overrides"] = [str(v) for v in job["overrides"]]
+        job["revs"], job["keep_revs"] = int(job["revs"]), int(job["keep_revs"])
+        job["config"] = str(job["config"])
+        job["params"]  # noqa: B018 - presence check
+    except FileNotFoundError:
+        raise _SweepError(f"{out}: no {MANIFEST}; not the output folder of a sweep") from None
+    except OSError as exc:
+        raise _SweepError(f"{path}: cannot read ({exc.strerror})") from None
+    except (ValueError, KeyError, TypeError) as exc:
+        raise _SweepError(f"{path}: not a sweep description ({exc})") from None
+    _check_out(out)
+    job["out"] = out
+    return job
+
+
+def _check_out(out: Path) -> Path:
+    """Create the output folder now, before computing, or say why it cannot be."""
+    out = Path(out)
+    for p in (out, *out.parents):
+        if p.exists():
+            if not p.is_dir():
+                raise _SweepError(f"--out {out}: {p} is a file, not a folder")
+            break
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise _SweepError(f"--out {out}: cannot create the folder ({exc.strerror})") from None
+    if not os.access(out, os.W_OK | os.X_OK):
+        raise _SweepError(f"--out {out}: folder is not writable")
+    return out
+
+
+def _write_manifest(out: Path, job: dict[str, Any]) -> None:
+    tmp = out / (MANIFEST + ".tmp")
+    tmp.write_text(json.dumps(job, indent=1) + "\n", encoding="utf-8")
+    os.replace(tmp, out / MANIFEST)
+
+
+def _incomplete(out: Path) -> bool:
+    try:
+        with (out / "summary.csv").open(encoding="utf-8") as fh:
+            return any(r.get("status") == NOT_RUN for r in csv.DictReader(fh))
+    except OSError:
+        return True
+
+
+def _run_file(runs_dir: Path, i: int, speed_rpm: float) -> Path:
+    return runs_dir / f"{i:04d}_{speed_rpm:.3f}rpm.npz"
+
+
+def _save_run(runs_dir: Path, i: int, run: SpeedRun) -> None:
+    """Store one finished run (every field, exactly) for ``--resume``; atomic."""
+    arrays = {f.name: np.asarray(getattr(run, f.name)) for f in dataclasses.fields(run)}
+    path = _run_file(runs_dir, i, run.speed_rpm)
+    tmp = path.with_suffix(".tmp.npz")
+    np.savez(tmp, **arrays)
+    os.replace(tmp, path)
+
+
+def _load_runs(runs_dir: Path, speeds: Sequence[float]) -> dict[int, SpeedRun]:
+    """The runs an earlier, interrupted invocation saved (unreadable files are re-run)."""
+    from sim_bridge.orbit import SpeedRun
+
+    done: dict[int, SpeedRun] = {}
+    if not runs_dir.is_dir():
+        return done
+    fields = dataclasses.fields(SpeedRun)
+    for i, speed in enumerate(speeds):
+        path = _run_file(runs_dir, i, speed)
+        if not path.is_file():
+            continue
+        try:
+            with np.load(path, allow_pickle=False) as data:
+                kw: dict[str, Any] = {}
+                for f in fields:
+                    if f.name not in data:
+                        continue  # a field added since: its default
+                    value = data[f.name]
+                    if "ndarray" in str(f.type):
+                        kw[f.name] = value
+                    elif str(f.type).startswith("tuple"):
+                        kw[f.name] = tuple(value.tolist())
+                    else:
+                        kw[f.name] = value.item()
+            run = SpeedRun(**kw)
+        except (OSError, ValueError, TypeError, KeyError):
+            continue
+        if run.speed_rpm == speed:
+            done[i] = run
+    return done
+
+
+def _finish(out: Path, speeds: Sequence[float], done: dict[int, SpeedRun], params: SimParams,
+            job: dict[str, Any], *, complete: bool) -> list[Path]:
+    runs = [done[i] for i in sorted(done)]
     written = write_sweep_outputs(
         runs,
         out,
         params=params,
         settings={
-            "config": str(args.config),
-            "overrides": list(args.overrides),
-            "revs": args.revs,
-            "keep_revs": args.keep_revs,
+            "config": job["config"],
+            "overrides": list(job["overrides"]),
+            "revs": job["revs"],
+            "keep_revs": job["keep_revs"],
+            "requested_speeds_rpm": list(speeds),
+            "complete": complete,
         },
+        requested_speeds_rpm=speeds,
     )
-    print(f"simulated {len(runs)} speeds in {elapsed:.1f} s")
-    for path in written:
-        print(f"wrote {path}")
-    return 0
+    if complete:
+        _write_manifest(out, {**{k: v for k, v in job.items() if k != "out"}, "complete": True})
+        shutil.rmtree(out / RUNS_DIR, ignore_errors=True)
+    return written
+
+
+def _interrupted(out: Path, speeds: Sequence[float], done: dict[int, SpeedRun], params: SimParams,
+                 job: dict[str, Any], signum: int) -> int:
+    name = signal.Signals(signum).name
+    resume = f"resume with: rigsim sweep --resume {out}"
+    sys.stderr.write("\n" if sys.stderr.isatty() else "")
+    if not done:
+        print(f"rigsim sweep: interrupted by {name} before any speed finished; nothing "
+              f"written; {resume}", file=sys.stderr)
+        return 128 + signum
+    try:
+        _finish(out, speeds, done, params, job, complete=False)
+    except KeyboardInterrupt:
+        print(f"rigsim sweep: interrupted by {name} after {len(done)} of {len(speeds)} speeds "
+              f"and again while writing; the finished runs are kept in {out / RUNS_DIR}; "
+              f"{resume}", file=sys.stderr)
+        return 128 + signum
+    print(f"rigsim sweep: interrupted by {name} after {len(done)} of {len(speeds)} speeds; "
+          f"wrote them to {out} (summary.csv lists {len(speeds) - len(done)} as "
+          f"'{NOT_RUN}'); {resume}", file=sys.stderr)
+    return 128 + signum
 
 
 def write_sweep_outputs(
@@ -587,10 +917,14 @@ def write_sweep_outputs(
     *,
     params: SimParams | None = None,
     settings: dict[str, Any] | None = None,
+    requested_speeds_rpm: Sequence[float] | None = None,
 ) -> list[Path]:
-    """Write the recording, ``summary.csv`` and figures of a finished sweep into ``out``.
+    """Write the recording, ``summary.csv`` and figures of a sweep into ``out``.
 
     An existing ``sweep.h5`` in ``out`` (an earlier simulation) is replaced.
+    ``requested_speeds_rpm`` lists every speed of the sweep: those without a
+    run (an interrupted sweep) get a ``summary.csv`` row with status
+    :data:`NOT_RUN`, which marks the table incomplete.
     """
     from postproc.compare import process_for_compare
     from postproc.recording import open_recording
@@ -614,6 +948,14 @@ def write_sweep_outputs(
     with open_recording(rec_path) as rec:
         runs_info = rec.settings["simulation"]["runs"]
     rows = summary_rows(result, runs_info)
+    have = {float(r.speed_rpm) for r in runs}
+    for speed in requested_speeds_rpm or ():
+        if float(speed) not in have:
+            row: dict[str, Any] = {c: math.nan for c in SUMMARY_COLUMNS}
+            row.update(speed_rpm=float(speed), speed_krpm=float(speed) / 1000.0, forward="",
+                       status=NOT_RUN)
+            rows.append(row)
+    rows.sort(key=lambda r: r["speed_rpm"])
     written = [rec_path, write_summary_csv(rows, out / "summary.csv")]
     written += _figures(result, cascade, out)
     return written

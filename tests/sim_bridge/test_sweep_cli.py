@@ -229,3 +229,75 @@ def test_rigsim_sweep___scheduler_option___same_summary_csv_as_local_run(
                 assert rr[key] == value, key
                 continue
             assert float(rr[key]) == pytest.approx(expected, rel=1e-9, abs=1e-12, nan_ok=True), key
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["rig", "--speeds-krpm", "10", "--out", "afile"], "--out afile: afile is a file, not a folder"),
+        (["rig", "--speeds-krpm", "10", "--out", "afile/sub"],
+         "--out afile/sub: afile is a file, not a folder"),
+        (["rig", "--speeds-krpm", "10"], "give CONFIG, --speeds-krpm and --out, or --resume DIR"),
+        (["--resume", "nosweep"], "nosweep: no sweep.json; not the output folder of a sweep"),
+        (["--resume", "d", "--revs", "3"],
+         "--resume takes the config, speeds and options from d/sweep.json; do not give --revs with it"),
+    ],
+)
+def test_rigsim_sweep___unusable_output___refused_before_computing(
+    tmp_path, capsys, monkeypatch, argv, message
+) -> None:
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "afile").write_text("keep")
+    (tmp_path / "nosweep").mkdir()
+    t0 = __import__("time").monotonic()
+    assert run_cli(["sweep", "--no-progress", *argv]) == 2
+    err = capsys.readouterr().err
+    assert err == f"rigsim sweep: error: {message}\n"
+    assert (tmp_path / "afile").read_text() == "keep"
+    assert __import__("time").monotonic() - t0 < 10  # no simulation ran
+
+
+def test_rigsim_sweep___folder_of_an_interrupted_sweep___fresh_sweep_refused(tmp_path, capsys) -> None:
+    out = tmp_path / "o"
+    (out / "runs").mkdir(parents=True)
+    (out / "runs" / "0000_10000.000rpm.npz").write_bytes(b"")
+    assert run_cli(["sweep", "rig", "--speeds-krpm", "10", "--out", str(out), "--no-progress"]) == 2
+    err = capsys.readouterr().err
+    assert "holds an interrupted sweep (1 speeds finished)" in err
+    assert f"rigsim sweep --resume {out}" in err
+
+
+def _interrupting_simulate(params, speed_rpm, **kw):
+    """The real solver, but Ctrl-C arrives during the third speed."""
+    from sim_bridge.orbit import simulate_speed
+
+    if speed_rpm == 30_000.0:
+        raise KeyboardInterrupt
+    return simulate_speed(params, speed_rpm, **kw)
+
+
+def test_run_sweep___ctrl_c_in_process___sweep_interrupted_carries_finished_runs() -> None:
+    params = apply_overrides(load_config("rig"), SMALL)
+    seen = []
+    with pytest.raises(sweep.SweepInterrupted, match="SIGINT after 2 of 4 speeds") as info:
+        sweep.run_sweep(params, [10_000.0, 20_000.0, 30_000.0, 40_000.0], revs=20, keep_revs=5,
+                        workers=1, progress=False, simulate=_interrupting_simulate,
+                        on_result=lambda i, run: seen.append(i))
+    assert sorted(info.value.finished) == [0, 1] == seen
+    assert [r.speed_rpm for r in info.value.finished.values()] == [10_000.0, 20_000.0]
+
+
+def test_save_run___round_trip___every_field_exact(tmp_path) -> None:
+    import dataclasses
+
+    from sim_bridge.orbit import simulate_speed
+
+    run = simulate_speed(apply_overrides(load_config("rig"), SMALL), 20_000.0, revs=20, keep_revs=5)
+    sweep._save_run(tmp_path, 3, run)
+    back = sweep._load_runs(tmp_path, [0.0, 0.0, 0.0, 20_000.0])[3]
+    for f in dataclasses.fields(run):
+        a, b = getattr(run, f.name), getattr(back, f.name)
+        if isinstance(a, np.ndarray):
+            np.testing.assert_array_equal(a, b)
+        else:
+            assert a == b and type(a) is type(b), f.name

@@ -1,0 +1,126 @@
+"""Helpers of the fault-injection tests: CLIs in child processes, signals, children."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import threading
+import time
+from collections.abc import Sequence
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[2]
+
+MODULES = {
+    "postproc": "postproc.cli",
+    "rigsim": "sim_bridge.cli",
+    "rigcal": "calibration.cli",
+    "rigdaq": "rigdaq.cli",
+}
+"""Console script -> module run with ``python -m`` (what the entry points call)."""
+
+
+def child_env() -> dict[str, str]:
+    """Environment of a child CLI: this checkout first on the path, no colour, Agg."""
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "MPLBACKEND": "Agg",
+           "QT_QPA_PLATFORM": "offscreen", "PYTHONUNBUFFERED": "1"}
+    env.pop("COLUMNS", None)
+    return env
+
+
+def command(tool: str, argv: Sequence[str]) -> list[str]:
+    """What the console script ``tool`` runs: its module's ``main`` with ``argv``."""
+    code = (f"import sys; sys.argv[0] = {tool!r}; from {MODULES[tool]} import main; "
+            "sys.exit(main())")
+    return [sys.executable, "-c", code, *argv]
+
+
+def run_cli(tool: str, argv: Sequence[str], *, cwd: Path, timeout_s: float = 60.0
+            ) -> subprocess.CompletedProcess[str]:
+    """Run a CLI to completion in a child process, bounded by ``timeout_s``."""
+    return subprocess.run(command(tool, argv), capture_output=True, text=True, cwd=cwd,
+                          env=child_env(), timeout=timeout_s, stdin=subprocess.DEVNULL)
+
+
+class Child:
+    """A CLI running in a child process whose stderr is collected line by line."""
+
+    def __init__(self, tool: str, argv: Sequence[str], *, cwd: Path) -> None:
+        self.proc = subprocess.Popen(command(tool, argv), stdout=subprocess.PIPE,
+                                     stderr=subprocess.PIPE, text=True, cwd=cwd,
+                                     env=child_env(), stdin=subprocess.DEVNULL)
+        self.pid = self.proc.pid
+        self.err_lines: list[str] = []
+        self.out = ""
+        self._reader = threading.Thread(target=self._read_err, daemon=True)
+        self._reader.start()
+
+    def _read_err(self) -> None:
+        assert self.proc.stderr is not None
+        for line in self.proc.stderr:
+            self.err_lines.append(line)
+
+    def wait_for_line(self, needle: str, timeout_s: float) -> None:
+        """Block until a stderr line holds ``needle`` (fails on timeout or exit)."""
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            if any(needle in line for line in list(self.err_lines)):
+                return
+            if self.proc.poll() is not None and not self._reader.is_alive():
+                break
+            time.sleep(0.02)
+        self.proc.kill()
+        self.finish(30)
+        raise AssertionError(f"{needle!r} not seen within {timeout_s} s; stderr: {self.err}")
+
+    def signal(self, signum: int) -> None:
+        self.proc.send_signal(signum)
+
+    def finish(self, timeout_s: float) -> int:
+        """Wait (bounded) for the exit; a child still running after ``timeout_s`` fails."""
+        try:
+            self.out = self.proc.stdout.read() if self.proc.stdout else ""
+            self.proc.wait(timeout=timeout_s)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            self.proc.wait()
+            self._reader.join(timeout=10)
+            for pipe in (self.proc.stdout, self.proc.stderr):
+                if pipe is not None:
+                    pipe.close()
+            raise AssertionError(f"no exit within {timeout_s} s; stderr: {self.err}") from None
+        self._reader.join(timeout=10)
+        for pipe in (self.proc.stdout, self.proc.stderr):
+            if pipe is not None:
+                pipe.close()
+        return self.proc.returncode
+
+    @property
+    def err(self) -> str:
+        return "".join(self.err_lines)
+
+
+def children(pid: int) -> list[int]:
+    """Process ids whose parent is ``pid`` (Linux /proc)."""
+    found = []
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            stat = (entry / "stat").read_text()
+        except OSError:
+            continue
+        fields = stat.rsplit(")", 1)[1].split()
+        if int(fields[1]) == pid:
+            found.append(int(entry.name))
+    return found
+
+
+def is_running(pid: int) -> bool:
+    """True while ``pid`` exists and is not a zombie."""
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return False
+    return stat.rsplit(")", 1)[1].split()[0] not in ("Z", "X")
