@@ -124,3 +124,70 @@ def is_running(pid: int) -> bool:
     except OSError:
         return False
     return stat.rsplit(")", 1)[1].split()[0] not in ("Z", "X")
+
+
+def write_good_recording(path: Path) -> None:
+    """A small valid recording: four probes with a 500 Hz (30 krpm) 1X, the rig's tach."""
+    from datetime import UTC, datetime
+
+    import numpy as np
+
+    from postproc.model import rig_channels
+    from postproc.recording import RecordingWriter
+
+    t = np.arange(40_000) / 100_000.0
+    data = np.vstack([np.sin(2 * np.pi * 500 * t) * 0.1 * (k + 1) for k in range(4)]
+                     + [np.where((t * 500) % 1 < 0.15, 0.0, -4.8)])
+    with RecordingWriter(path, rig_channels(), 100_000.0, source="test",
+                         start_time=datetime(2026, 1, 1, tzinfo=UTC)) as w:
+        w.append(data)
+        w.add_snapshot(0, 20_000, "manual")
+
+
+DRIVER = Path(__file__).with_name("battery_driver.py")
+
+
+def run_batch(tool: str, argvs: Sequence[Sequence[str]], *, cwd: Path,
+              env: dict[str, str] | None = None, case_timeout_s: float = 60.0) -> list[dict]:
+    """Run ``tool``'s ``main`` on each argument list in one child process.
+
+    Returns one ``{"code", "stdout", "stderr"}`` per list.  Each case is bounded:
+    when one does not finish within ``case_timeout_s`` the child is killed and
+    the failure names that case (a hang, not a slow machine, at that bound).
+    """
+    import json
+    import queue
+
+    proc = subprocess.Popen([sys.executable, str(DRIVER), tool], stdin=subprocess.PIPE,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            cwd=cwd, env=env or child_env())
+    assert proc.stdin is not None and proc.stdout is not None
+    proc.stdin.write(json.dumps([list(a) for a in argvs]))
+    proc.stdin.close()
+    lines: queue.Queue[str] = queue.Queue()
+    errors: list[str] = []
+    readers = [
+        threading.Thread(target=lambda: [lines.put(ln) for ln in proc.stdout], daemon=True),
+        threading.Thread(target=lambda: errors.extend(proc.stderr), daemon=True),
+    ]
+    for reader in readers:
+        reader.start()
+    results: list[dict] = []
+    try:
+        for argv in argvs:
+            try:
+                results.append(json.loads(lines.get(timeout=case_timeout_s)))
+            except queue.Empty:
+                raise AssertionError(
+                    f"{tool} {' '.join(argv)}: no result within {case_timeout_s} s (hang?)"
+                ) from None
+    finally:
+        if proc.poll() is None and len(results) < len(argvs):
+            proc.kill()
+        proc.wait(timeout=60)
+        for reader in readers:
+            reader.join(timeout=10)
+        proc.stdout.close()
+        proc.stderr.close()
+    assert proc.returncode == 0, "".join(errors)
+    return results
