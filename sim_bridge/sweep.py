@@ -565,20 +565,37 @@ def parse_speeds_krpm(text: str) -> list[float]:
             if len(parts) != 3:
                 raise ValueError
             start, stop, step = parts
-            if not (step > 0 and start > 0 and stop >= start):
+            if not (step > 0 and start > 0 and stop >= start and math.isfinite(stop)):
                 raise ValueError
-            n = int(math.floor((stop - start) / step + 1e-9)) + 1
+            count = (stop - start) / step + 1e-9
+            if not count < MAX_SPEEDS:
+                raise ValueError(
+                    f"--speeds-krpm {text!r}: {count:.3g} speeds; a sweep runs at most "
+                    f"{MAX_SPEEDS} (use a larger STEP)"
+                )
+            n = int(math.floor(count)) + 1
             krpm = [start + k * step for k in range(n)]
         else:
             krpm = [float(p) for p in text.split(",")]
-    except ValueError:
+    except ValueError as err:
+        if str(err).startswith("--speeds-krpm"):
+            raise
         raise ValueError(
             f"--speeds-krpm {text!r}: expected START:STOP:STEP with 0 < START <= STOP and "
             "STEP > 0 (krpm), or a comma-separated list of speeds"
         ) from None
-    if not krpm or any(not (math.isfinite(k) and k > 0) for k in krpm):
-        raise ValueError(f"--speeds-krpm {text!r}: every speed must be > 0 krpm")
-    return [round(k * 1000.0, 9) for k in krpm]
+    if len(krpm) > MAX_SPEEDS:
+        raise ValueError(f"--speeds-krpm {text!r}: {len(krpm)} speeds; a sweep runs at most "
+                         f"{MAX_SPEEDS}")
+    rpm = [round(k * 1000.0, 9) for k in krpm]
+    if not krpm or any(not (math.isfinite(r) and r > 0) for r in rpm):
+        raise ValueError(f"--speeds-krpm {text!r}: every speed must be > 0 krpm (and at least "
+                         "1e-9 rpm)")
+    return rpm
+
+
+MAX_SPEEDS = 10_000
+"""Most speeds one sweep runs (a typo in STEP must not queue millions of runs)."""
 
 
 def add_subparser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:

@@ -3,8 +3,9 @@ status, never a Python traceback -- and the table of it in docs/cli-errors.md.
 
 Each CLI runs in one child process (``battery_driver.py``) that calls its ``main``
 once per case (each case bounded by a timeout), the four CLIs in parallel, so the
-battery costs a few interpreter start-ups instead of one per case.  ``docs/cli-errors.md`` is generated from these
-results and compared with the file: set ``RIG_UPDATE_CLI_ERRORS=1`` to rewrite it.
+battery costs a few interpreter start-ups instead of one per case.
+``docs/cli-errors.md`` is generated from these results and compared with the
+file: set ``RIG_UPDATE_CLI_ERRORS=1`` to rewrite it.
 """
 
 from __future__ import annotations
