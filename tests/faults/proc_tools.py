@@ -46,10 +46,14 @@ def run_cli(tool: str, argv: Sequence[str], *, cwd: Path, timeout_s: float = 60.
 class Child:
     """A CLI running in a child process whose stderr is collected line by line."""
 
-    def __init__(self, tool: str, argv: Sequence[str], *, cwd: Path) -> None:
+    def __init__(self, tool: str, argv: Sequence[str], *, cwd: Path, merged: bool = False) -> None:
+        """``merged``: stdout goes to the same collected stream as stderr."""
         self.proc = subprocess.Popen(command(tool, argv), stdout=subprocess.PIPE,
-                                     stderr=subprocess.PIPE, text=True, cwd=cwd,
-                                     env=child_env(), stdin=subprocess.DEVNULL)
+                                     stderr=subprocess.STDOUT if merged else subprocess.PIPE,
+                                     text=True, cwd=cwd, env=child_env(),
+                                     stdin=subprocess.DEVNULL)
+        if merged:
+            self.proc.stderr, self.proc.stdout = self.proc.stdout, None
         self.pid = self.proc.pid
         self.err_lines: list[str] = []
         self.out = ""
@@ -126,8 +130,9 @@ def is_running(pid: int) -> bool:
     return stat.rsplit(")", 1)[1].split()[0] not in ("Z", "X")
 
 
-def write_good_recording(path: Path) -> None:
-    """A small valid recording: four probes with a 500 Hz (30 krpm) 1X, the rig's tach."""
+def write_good_recording(path: Path, snapshots: int = 1) -> None:
+    """A small valid recording: four probes with a 500 Hz (30 krpm) 1X, the rig's tach;
+    ``snapshots`` windows of 0.2 s."""
     from datetime import UTC, datetime
 
     import numpy as np
@@ -135,13 +140,14 @@ def write_good_recording(path: Path) -> None:
     from postproc.model import rig_channels
     from postproc.recording import RecordingWriter
 
-    t = np.arange(40_000) / 100_000.0
+    t = np.arange(20_000 * (snapshots + 1)) / 100_000.0
     data = np.vstack([np.sin(2 * np.pi * 500 * t) * 0.1 * (k + 1) for k in range(4)]
                      + [np.where((t * 500) % 1 < 0.15, 0.0, -4.8)])
     with RecordingWriter(path, rig_channels(), 100_000.0, source="test",
                          start_time=datetime(2026, 1, 1, tzinfo=UTC)) as w:
         w.append(data)
-        w.add_snapshot(0, 20_000, "manual")
+        for k in range(snapshots):
+            w.add_snapshot(20_000 * k, 20_000 * (k + 1), "manual")
 
 
 DRIVER = Path(__file__).with_name("battery_driver.py")

@@ -1,0 +1,98 @@
+"""``postproc process`` driver faults: what the batch driver must guarantee.
+
+These need changes in the postproc driver (pipeline/cli, being split into new
+modules); they are strict xfails until that fix lands:
+
+* Ctrl-C / SIGTERM on a batch of several inputs: the finished inputs stay
+  complete, the interrupted one leaves no half-written folder, one line says how
+  many finished, exit 130 / 143, no traceback;
+* ``summary.json`` is valid JSON (``null``, never a bare ``NaN``);
+* an input that fails to open leaves no empty output folder.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+import signal
+from pathlib import Path
+
+import pytest
+
+from .proc_tools import Child, run_cli, write_good_recording
+
+DRIVER_FIX = pytest.mark.xfail(strict=True, reason="needs the postproc driver fix")
+N_INPUTS = 4
+
+
+@pytest.fixture(scope="module")
+def inputs(tmp_path_factory) -> Path:
+    tmp = tmp_path_factory.mktemp("batch")
+    write_good_recording(tmp / "in1.h5", snapshots=10)
+    for k in range(2, N_INPUTS + 1):
+        shutil.copy(tmp / "in1.h5", tmp / f"in{k}.h5")
+    return tmp
+
+
+@DRIVER_FIX
+@pytest.mark.timeout(300)
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
+def test_postproc_process___signal_during_a_batch___finished_inputs_kept_exit_128_plus_signal(
+    inputs: Path, signum: int
+) -> None:
+    out = inputs / f"out_{signum}"
+    names = [f"in{k}.h5" for k in range(1, N_INPUTS + 1)]
+    child = Child("postproc", ["process", *names, "--out", str(out), "--no-figures",
+                               "--no-progress"], cwd=inputs, merged=True)
+    child.wait_for_line(f"to {out}/in1", timeout_s=240)  # "wrote N file(s) to OUT/in1"
+    child.signal(signum)
+    code = child.finish(timeout_s=60)
+    text = child.err
+    assert code == 128 + signum, text
+    assert "Traceback" not in text
+    last = text.strip().splitlines()[-1]
+    assert last.startswith(f"postproc process: interrupted by {signal.Signals(signum).name} "
+                           f"after ") and f"of {N_INPUTS} inputs" in last, last
+    done = [d for d in sorted(out.iterdir()) if d.is_dir()]
+    assert done and len(done) < N_INPUTS
+    for d in done:  # every folder left is a finished input: tables complete
+        assert (d / "sync.csv").is_file() and (d / "summary.json").is_file(), d
+        json.loads((d / "summary.json").read_text())
+
+
+def _strict_json(text: str) -> object:
+    def refuse(name: str) -> None:
+        raise ValueError(f"bare {name} in JSON")
+
+    return json.loads(text, parse_constant=refuse)
+
+
+@DRIVER_FIX
+def test_postproc_process___failed_windows___summary_json_is_strict_json(inputs: Path) -> None:
+    """A window of two revolutions fails (no speed from two edges): its values are missing."""
+    import h5py
+
+    shutil.copy(inputs / "in1.h5", inputs / "short.h5")
+    with h5py.File(inputs / "short.h5", "r+") as f:  # cut the last snapshot to 2 revolutions
+        snaps = f["snapshots"][()]
+        snaps[-1]["stop"] = snaps[-1]["start"] + 400
+        f["snapshots"][...] = snaps
+    res = run_cli("postproc", ["process", "short.h5", "--out", "strict", "--no-figures",
+                               "--no-progress"], cwd=inputs, timeout_s=240)
+    assert res.returncode in (0, 1), res.stderr
+    assert "1 failed" in res.stdout
+    text = (inputs / "strict" / "summary.json").read_text()
+    _strict_json(text)  # other tools' parsers reject NaN / Infinity
+
+
+@DRIVER_FIX
+def test_postproc_process___input_that_cannot_be_opened___leaves_no_empty_folder(
+    inputs: Path,
+) -> None:
+    (inputs / "broken.h5").write_bytes((inputs / "in1.h5").read_bytes()[:5000])
+    res = run_cli("postproc", ["process", "broken.h5", "in1.h5", "--out", "mixed", "--no-figures",
+                               "--no-progress"], cwd=inputs, timeout_s=240)
+    assert res.returncode == 1
+    assert "broken.h5: truncated recording" in res.stdout + res.stderr
+    assert (inputs / "mixed" / "in1" / "sync.csv").is_file()
+    assert not (inputs / "mixed" / "broken").exists()
