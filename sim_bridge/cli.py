@@ -12,6 +12,16 @@ Subcommands
     from S to E over N revolutions (``ramp.npz``, ``ramp_1x.csv``, ``ramp.png``).
 ``rigsim sweep ...``
     Speed sweeps (registered by :mod:`sim_bridge.sweep` when that module exists).
+``rigsim impedance CONFIG --speed-krpm S --out DIR [--freq-ratios A:B:S]``
+    Bearing stiffness and damping coefficients vs frequency ratio
+    (``impedance.csv``, ``impedance.png``; :func:`sim_bridge.linear.impedance`).
+``rigsim natural-frequencies CONFIG --speeds-krpm A:B:S --out DIR [--method eigen|modal-stiffness]``
+    Campbell diagram, damping, critical speeds, onset of instability and the linear
+    1X response (``natural_frequencies.csv``, ``critical_speeds.csv``,
+    ``stability.csv``, ``campbell.png/.svg``, ``damping.png/.svg``, ``sync.csv``,
+    ``summary.csv``; :mod:`sim_bridge.linear`).
+``rigsim stability-map CONFIG --vary KEY=A:B:S [--vary KEY2=...] --speeds-krpm A:B:S --out DIR``
+    Onset speed over one or two parameters (``stability_map.csv``, ``stability_map.png``).
 """
 
 from __future__ import annotations
@@ -19,6 +29,7 @@ from __future__ import annotations
 import argparse
 import importlib.util
 import json
+import math
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -98,11 +109,176 @@ def _cmd_run(args: argparse.Namespace) -> int:
     return 0 if run.status in ("ok", "unstable") else 2
 
 
+def _add_common_linear(p: argparse.ArgumentParser) -> None:
+    p.add_argument("config", help="TOML rig description or bundled name (rig, "
+                   "flexible_shell_study)")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a config key, e.g. --set bearing.clearance_um=35")
+    p.add_argument("--out", required=True, type=Path, help="output directory")
+
+
+def _add_parallel(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--workers", type=int, default=None,
+                   help="local worker processes (default: CPU cores)")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help="Dask scheduler, e.g. tcp://host:8786")
+
+
+def _add_impedance(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("impedance", help="bearing stiffness and damping coefficients vs ν",
+                       description="Linearised bearing impedance Z_B(ν) = K + iΩC at one speed "
+                       "(pads condensed, shell fixed), bearing and per pad.")
+    _add_common_linear(p)
+    p.add_argument("--speed-krpm", type=float, required=True)
+    p.add_argument("--freq-ratios", default="0.2:4:0.2", metavar="START:STOP:STEP",
+                   help="frequency ratios ν = Ω/ω (default 0.2:4:0.2)")
+    p.set_defaults(func=_cmd_impedance)
+
+
+def _cmd_impedance(args: argparse.Namespace) -> int:
+    from sim_bridge.linear import impedance, parse_freq_ratios
+    from sim_bridge.linear_outputs import write_impedance
+    from sim_bridge.params import apply_overrides, load_config
+
+    params = apply_overrides(load_config(args.config), args.overrides)
+    nu = parse_freq_ratios(args.freq_ratios)
+    params.check_speed(args.speed_krpm * 1e3)
+    imp = impedance(params, args.speed_krpm * 1e3, nu)
+    files = write_impedance(imp, args.out)
+    print(f"{args.speed_krpm:g} krpm: {imp.status}{' (' + imp.message + ')' if imp.message else ''}"
+          f"; wrote {', '.join(f.name for f in files)}")
+    return 0 if imp.status == "ok" else 2
+
+
+def _add_natural_frequencies(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("natural-frequencies",
+                       help="Campbell diagram, critical speeds, onset of instability",
+                       description="Natural frequencies vs speed from the linearised model, the "
+                       "critical speeds (1X crossings), the onset speed of instability and the "
+                       "linear 1X imbalance response.")
+    _add_common_linear(p)
+    p.add_argument("--speeds-krpm", required=True, metavar="START:STOP:STEP")
+    p.add_argument("--method", choices=("eigen", "modal-stiffness"), default="eigen",
+                   help="eigen: damped complex eigenvalues (default); modal-stiffness: the "
+                   "thesis's method on the --freq-ratios grid")
+    p.add_argument("--freq-ratios", default="0.2:4:0.2", metavar="START:STOP:STEP",
+                   help="ν grid of the modal-stiffness method (default 0.2:4:0.2)")
+    _add_parallel(p)
+    p.set_defaults(func=_cmd_natural_frequencies)
+
+
+def _speeds(params, text: str) -> list[float]:
+    from sim_bridge.sweep import parse_speeds_krpm
+
+    speeds = parse_speeds_krpm(text)
+    for s in speeds:
+        params.check_speed(s)
+    return speeds
+
+
+def _cmd_natural_frequencies(args: argparse.Namespace) -> int:
+    from sim_bridge.linear import natural_frequencies, parse_freq_ratios, unbalance_response
+    from sim_bridge.linear_outputs import write_natural_frequencies, write_unbalance_response
+    from sim_bridge.params import apply_overrides, load_config
+
+    params = apply_overrides(load_config(args.config), args.overrides)
+    speeds = _speeds(params, args.speeds_krpm)
+    nu = parse_freq_ratios(args.freq_ratios)
+    try:
+        nf = natural_frequencies(params, speeds, method=args.method, freq_ratios=nu,
+                                 workers=args.workers, scheduler=args.scheduler)
+    except ConnectionError as exc:
+        print(f"rigsim natural-frequencies: error: {exc}", file=sys.stderr)
+        return 2
+    name = f" ({params.name})" if params.name else ""
+    files = write_natural_frequencies(nf, args.out, title=f"Campbell diagram{name}, {nf.method}")
+    files += write_unbalance_response(unbalance_response(params, speeds), args.out)
+    bad = [sm for sm in nf.speeds if sm.status != "ok"]
+    for sm in bad:
+        print(f"{sm.speed_rpm / 1e3:g} krpm: {sm.status} ({sm.message})", file=sys.stderr)
+    o = nf.onset
+    onset = ("stable over the range" if o.onset_speed_rpm is None else
+             f"onset of instability {o.onset_speed_rpm / 1e3:.2f} krpm, whirl {o.whirl_ratio:.3f}X")
+    crit = ", ".join(f"{c.critical_speed_rpm / 1e3:.1f}" for c in nf.critical_speeds) or "none"
+    print(f"critical speeds (krpm): {crit}; {onset}; wrote {', '.join(f.name for f in files)}")
+    return 0
+
+
+def parse_vary(text: str) -> tuple[str, list[float]]:
+    """``KEY=START:STOP:STEP`` (or ``KEY=v1,v2,...``) → (key, values); the key must exist."""
+    from sim_bridge.params import SCHEMA, ConfigError
+
+    if "=" not in text:
+        raise ConfigError(f"--vary {text!r}: expected KEY=START:STOP:STEP, e.g. "
+                          "bearing.clearance_um=30:36:1")
+    key, rng = (t.strip() for t in text.split("=", 1))
+    sec, _, k = key.partition(".")
+    if sec not in SCHEMA or k not in SCHEMA[sec]:
+        allowed = sorted(f"{s}.{n}" for s, keys in SCHEMA.items() for n, v in keys.items()
+                         if v[2] in ("float", "pads"))
+        raise ConfigError(f"--vary {key}: no such config key; numeric keys: {', '.join(allowed)}")
+    if SCHEMA[sec][k][2] not in ("float", "pads"):
+        raise ConfigError(f"--vary {key}: not a numeric key (kind {SCHEMA[sec][k][2]})")
+    try:
+        if ":" in rng:
+            a, b, st = (float(v) for v in rng.split(":"))
+            if not st > 0 or b < a:
+                raise ConfigError(f"--vary {key}={rng}: the range is empty (need STEP > 0 and "
+                                  "STOP >= START)")
+            n = int(math.floor((b - a) / st + 1e-9)) + 1
+            vals = [a + i * st for i in range(n)]
+        else:
+            vals = [float(v) for v in rng.split(",") if v.strip()]
+    except ValueError:
+        raise ConfigError(f"--vary {key}={rng}: expected START:STOP:STEP or a comma list of "
+                          "numbers") from None
+    if not vals:
+        raise ConfigError(f"--vary {key}: the range is empty")
+    return key, vals
+
+
+def _add_stability_map(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("stability-map", help="onset speed of instability over 1 or 2 parameters",
+                       description="Onset speed of instability and lowest modal damping over a "
+                       "grid of one or two config keys (linearised model), in parallel.")
+    _add_common_linear(p)
+    p.add_argument("--vary", action="append", required=True, metavar="KEY=START:STOP:STEP",
+                   help="config key and range, e.g. bearing.clearance_um=30:36:1 (once or twice)")
+    p.add_argument("--speeds-krpm", required=True, metavar="START:STOP:STEP")
+    _add_parallel(p)
+    p.set_defaults(func=_cmd_stability_map)
+
+
+def _cmd_stability_map(args: argparse.Namespace) -> int:
+    from sim_bridge.linear import stability_map
+    from sim_bridge.linear_outputs import write_stability_map
+    from sim_bridge.params import apply_overrides, load_config
+    from sim_bridge.sweep import parse_speeds_krpm
+
+    params = apply_overrides(load_config(args.config), args.overrides)
+    vary = [parse_vary(v) for v in args.vary]
+    speeds = parse_speeds_krpm(args.speeds_krpm)
+    try:
+        smap = stability_map(params, vary, speeds, workers=args.workers,
+                             scheduler=args.scheduler)
+    except ConnectionError as exc:
+        print(f"rigsim stability-map: error: {exc}", file=sys.stderr)
+        return 2
+    files = write_stability_map(smap, args.out)
+    n_unst = sum(p.onset_speed_rpm is not None for p in smap.points)
+    print(f"{len(smap.points)} grid points, {n_unst} unstable in range; "
+          f"wrote {', '.join(f.name for f in files)}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="rigsim", description="Gas-bearing orbit simulator.")
     sub = parser.add_subparsers(dest="command", required=True)
     _add_plain_journal(sub)
     _add_run(sub)
+    _add_impedance(sub)
+    _add_natural_frequencies(sub)
+    _add_stability_map(sub)
     # `rigsim sweep` lives in sim_bridge/sweep.py (simsweep); registered when it exists.
     if importlib.util.find_spec("sim_bridge.sweep") is not None:
         from sim_bridge import sweep

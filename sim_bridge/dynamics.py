@@ -17,6 +17,12 @@ force is the virtual-work force ``Q_q = pa R² ∬ (P − 1) ∂h/∂q dθ dZ`` 
 so the pad transverse force and the holding force on the shell come out of the
 same integral (∂h/∂x_BS = cos θ = cos θp cos(θ−θp) − sin θp sin(θ−θp)).
 DOFs of a fixed shell (k_BS = inf) or a rigid pad (k_δ = inf) are held at zero.
+
+Structural damping with ``damping_model = "maxwell"`` (:mod:`sim_bridge.damping`)
+appends the Maxwell elements' internal coordinates after the pad DOFs: for
+element i on coordinate x (shell x̃/ỹ, or pad δ_p) with spring k_i and relaxation
+time τ_i, ``K[x,x] += k_i, K[x,u] = K[u,x] = −k_i, K[u,u] = k_i, C[u,u] = k_i τ_i``
+(massless: ``c_i u̇ = k_i (x − u)``), and the parallel spring of x is ``k0``.
 """
 
 from __future__ import annotations
@@ -26,6 +32,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from sim_bridge.damping import maxwell_fit
 from sim_bridge.params import SimParams
 
 __all__ = ["Model", "build_model"]
@@ -62,10 +69,11 @@ class Model:
     growth: float  # r_g, m
     qscale: np.ndarray  # (nq,) length per unit of each coordinate (1 m/m, R m/rad)
     mix: np.ndarray  # (npad, 2, 2): ∂H/∂φ, ∂H/∂δ = mix @ (∂H/∂s0, ∂H/∂s1)
+    owner: np.ndarray  # (nq,) body of each DOF: -2 rotor, -1 shell, p = pad p (Maxwell too)
 
     @property
     def nq(self) -> int:
-        return 4 + 2 * self.npad
+        return self.act.shape[0]
 
 
 def pad_grid(params: SimParams) -> tuple[np.ndarray, np.ndarray, float, float, np.ndarray]:
@@ -109,7 +117,28 @@ def build_model(params: SimParams, speed_rpm: float) -> Model:
     shx = -np.sin(theta)[:, :, None] * A[None]
     shy = np.cos(theta)[:, :, None] * A[None]
 
-    nq = 4 + 2 * npad
+    # Maxwell elements: (coordinate, k_total_damped, eta, f_ref) per damped coordinate
+    maxwell: list[tuple[int, float, float, float]] = []
+    kd_base = list(pads.k_delta())
+    k_shell = sh.stiffness
+    if not sh.fixed and sh.damping_model == "maxwell" and sh.loss_factor > 0.0:
+        k0, _, _ = maxwell_fit(sh.loss_factor, sh.loss_ref_hz)
+        for c in (2, 3):
+            maxwell.append((c, sh.stiffness, sh.loss_factor, sh.loss_ref_hz))
+        k_shell = sh.stiffness * k0
+    if pads.damping_model == "maxwell":
+        for p in range(npad):
+            kdmp, eta = pads.damper_stiffness[p], pads.damper_loss_factor[p]
+            if math.isfinite(kd_base[p]) and kdmp > 0.0 and eta > 0.0:
+                k0, _, _ = maxwell_fit(eta, pads.loss_ref_hz)
+                maxwell.append((4 + npad + p, kdmp, eta, pads.loss_ref_hz))
+                kd_base[p] = pads.radial_stiffness[p] + kdmp * k0
+    elements = []  # (coordinate, k_i, c_i)
+    for c, kref, eta, fref in maxwell:
+        _, kel, tau = maxwell_fit(eta, fref)
+        elements += [(c, ki * kref, ki * kref * ti) for ki, ti in zip(kel, tau, strict=True)
+                     if ki > 1e-9]
+    nq = 4 + 2 * npad + len(elements)
     iphi = 4 + np.arange(npad)
     idel = 4 + npad + np.arange(npad)
     Tm = np.zeros((npad, 4, nq))
@@ -130,10 +159,10 @@ def build_model(params: SimParams, speed_rpm: float) -> Model:
     M[2, 2] = M[3, 3] = sh.mass + npad * pads.mass
     if not sh.fixed:
         act[2:4] = 1.0
-        K[2, 2] = K[3, 3] = sh.stiffness
+        K[2, 2] = K[3, 3] = k_shell
         Cm[2, 2] = Cm[3, 3] = sh.c_shell()
         Fc[2] = (sh.mass + npad * pads.mass) * ld.gravity
-    kd, cd = pads.k_delta(), pads.c_delta()
+    kd, cd = kd_base, pads.c_delta()
     for p in range(npad):
         M[iphi[p], iphi[p]] = pads.tilt_inertia
         K[iphi[p], iphi[p]] = pads.tilt_stiffness
@@ -152,6 +181,19 @@ def build_model(params: SimParams, speed_rpm: float) -> Model:
     mix = np.empty((npad, 2, 2))
     mix[:, 0, 0], mix[:, 0, 1] = -R * np.sin(thp), R * np.cos(thp)
     mix[:, 1, 0], mix[:, 1, 1] = -np.cos(thp), -np.sin(thp)
+    owner = np.full(nq, -2, dtype=np.int64)
+    owner[2:4] = -1
+    owner[iphi] = np.arange(npad)
+    owner[idel] = np.arange(npad)
+    u = 4 + 2 * npad
+    for c, ki, ci in elements:
+        K[c, c] += ki
+        K[c, u] = K[u, c] = -ki
+        K[u, u] = ki
+        Cm[u, u] = ci
+        act[u] = 1.0
+        owner[u] = owner[c]
+        u += 1
     qscale = np.ones(nq)
     qscale[iphi] = R
     lam = params.bearing_number(speed_rpm)
@@ -162,4 +204,4 @@ def build_model(params: SimParams, speed_rpm: float) -> Model:
                  shy=np.ascontiguousarray(shy), Tm=Tm, M=M, Cm=Cm, K=K, act=act, Fc=Fc,
                  imb=params.imbalance.moment, omega=omega, lam=lam, kt=kt, dth=dth, dz=dz,
                  fs=2.0 * gas.ambient_pressure * R**2 * C, cs=cs, clearance=C, growth=rg,
-                 qscale=qscale, mix=mix)
+                 qscale=qscale, mix=mix, owner=owner)

@@ -38,6 +38,7 @@ from typing import Any
 __all__ = [
     "BearingParams",
     "ConfigError",
+    "DAMPING_MODELS",
     "GasParams",
     "GridParams",
     "ImbalanceParams",
@@ -128,6 +129,7 @@ class PadParams:
     damper_loss_factor: tuple[float, ...]  # structural loss factor of the damper
     radial_damping: tuple[float, ...]  # N s/m, explicit viscous damping
     loss_ref_hz: float  # reference frequency of the structural damping model
+    damping_model: str = "maxwell"  # "maxwell" (causal constant loss) | "reference" (c = ηk/ω_r)
 
     def k_delta(self) -> tuple[float, ...]:
         """Total radial stiffness k_δ = k_beam + k_damper per pad, N/m."""
@@ -135,7 +137,11 @@ class PadParams:
                                              strict=True))
 
     def c_delta(self) -> tuple[float, ...]:
-        """Radial damping c_δ = η k_damper / ω_ref + c_explicit per pad, N s/m."""
+        """Viscous radial damping per pad, N s/m: c_explicit, plus η k_damper / ω_ref
+        with ``damping_model = "reference"`` (the Maxwell model adds internal DOFs
+        instead, :mod:`sim_bridge.damping`)."""
+        if self.damping_model != "reference":
+            return tuple(self.radial_damping)
         w = 2.0 * math.pi * self.loss_ref_hz
         return tuple(eta * kd / w + c for kd, eta, c in
                      zip(self.damper_stiffness, self.damper_loss_factor, self.radial_damping,
@@ -151,15 +157,19 @@ class ShellParams:
     loss_factor: float
     damping: float  # N s/m, explicit viscous damping
     loss_ref_hz: float
+    damping_model: str = "maxwell"  # "maxwell" | "reference", as PadParams
 
     @property
     def fixed(self) -> bool:
         return math.isinf(self.stiffness)
 
     def c_shell(self) -> float:
-        """c_BS = η k_BS / ω_ref + c_explicit (0 for a fixed shell), N s/m."""
+        """Viscous shell damping, N s/m (0 for a fixed shell): c_explicit, plus
+        η k_BS / ω_ref with ``damping_model = "reference"``."""
         if self.fixed:
             return 0.0
+        if self.damping_model != "reference":
+            return self.damping
         return self.loss_factor * self.stiffness / (2.0 * math.pi * self.loss_ref_hz) + self.damping
 
 
@@ -233,6 +243,8 @@ class SimParams:
 # TOML key -> (field name, scale to SI, kind, default). kind: "float", "int", "bool",
 # "pads" (scalar or one value per pad), "str".
 _DEG = math.pi / 180.0
+DAMPING_MODELS = ("maxwell", "reference")
+"""Structural damping models (:mod:`sim_bridge.damping`)."""
 SCHEMA: dict[str, dict[str, tuple[str, float, str, Any]]] = {
     "rotor": {
         "mass_kg": ("mass", 1.0, "float", None),
@@ -265,6 +277,7 @@ SCHEMA: dict[str, dict[str, tuple[str, float, str, Any]]] = {
         "damper_loss_factor": ("damper_loss_factor", 1.0, "pads", 0.0),
         "radial_damping_n_s_per_m": ("radial_damping", 1.0, "pads", 0.0),
         "loss_ref_hz": ("loss_ref_hz", 1.0, "float", 500.0),
+        "damping_model": ("damping_model", 1.0, "str", "maxwell"),
     },
     "shell": {
         "mass_kg": ("mass", 1.0, "float", 0.0),
@@ -272,6 +285,7 @@ SCHEMA: dict[str, dict[str, tuple[str, float, str, Any]]] = {
         "loss_factor": ("loss_factor", 1.0, "float", 0.0),
         "damping_n_s_per_m": ("damping", 1.0, "float", 0.0),
         "loss_ref_hz": ("loss_ref_hz", 1.0, "float", 500.0),
+        "damping_model": ("damping_model", 1.0, "str", "maxwell"),
     },
     "gas": {
         "viscosity_pa_s": ("viscosity", 1.0, "float", 1.85e-5),
@@ -311,6 +325,10 @@ def _convert(source: str, key: str, value: Any, kind: str, n_pads: int) -> Any:
     if kind == "bool":
         if not isinstance(value, bool):
             raise ConfigError(f"{where} must be true or false (got {value!r})")
+        return value
+    if kind == "str":
+        if not isinstance(value, str):
+            raise ConfigError(f"{where} must be a string (got {value!r})")
         return value
     if kind == "int":
         if isinstance(value, bool) or not isinstance(value, int):
@@ -435,6 +453,10 @@ def _validate(p: SimParams, source: str) -> None:
     nonneg("shell.loss_factor", sh.loss_factor)
     nonneg("shell.damping_n_s_per_m", sh.damping)
     positive("shell.loss_ref_hz", sh.loss_ref_hz)
+    for key, v in (("pads.damping_model", pads.damping_model),
+                   ("shell.damping_model", sh.damping_model)):
+        if v not in DAMPING_MODELS:
+            fail(key, f"must be one of {list(DAMPING_MODELS)} (got {v!r})")
     positive("gas.viscosity_pa_s", p.gas.viscosity)
     positive("gas.ambient_pressure_pa", p.gas.ambient_pressure)
     nonneg("load.gravity_m_per_s2", p.load.gravity)

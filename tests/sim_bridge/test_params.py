@@ -38,8 +38,12 @@ def test_load_config___flexible_shell_study___hollow_rotor_grows_about_13um_at_1
     assert p.bearing.preload / p.bearing.clearance == pytest.approx(0.5)
     assert all(math.isinf(k) for k in p.pads.radial_stiffness)
     assert p.rotor.growth_m(p.omega(120_000.0)) == pytest.approx(13e-6, abs=0.5e-6)
-    # c = eta k / omega_ref, omega_ref = 2 pi 500 Hz
-    assert p.shell.c_shell() == pytest.approx(0.25 * 1e7 / (2 * math.pi * 500.0))
+    # default structural model: Maxwell elements (internal DOFs), no viscous c_BS
+    assert p.shell.damping_model == "maxwell"
+    assert p.shell.c_shell() == 0.0
+    # the reference model: c = eta k / omega_ref, omega_ref = 2 pi 500 Hz
+    ref = apply_overrides(p, ["shell.damping_model=reference"])
+    assert ref.shell.c_shell() == pytest.approx(0.25 * 1e7 / (2 * math.pi * 500.0))
 
 
 def test_apply_overrides___clearance_and_inf___applied_and_round_trip():

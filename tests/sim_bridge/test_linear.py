@@ -1,0 +1,163 @@
+"""Linear perturbation analysis (sim_bridge.linear) against the nonlinear solvers.
+
+Each check names what it compares with:
+- ν → 0 bearing stiffness vs central finite differences of the steady solver's
+  rotor force (pads re-equilibrated at every displaced rotor position);
+- ν ≠ 0 bearing impedance vs the transient solver (compiled BDF2 kernel) driven by a
+  small harmonic force at Ω: Z = F X⁻¹ + Ω² m from forward and backward excitation;
+- plain 360° journal coefficients vs finite differences of ``plain_journal`` loads
+  (what ``rigsim plain-journal`` prints).
+"""
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from sim_bridge import _kernels as kn
+from sim_bridge.dynamics import build_model
+from sim_bridge.journal import plain_journal
+from sim_bridge.linear import impedance, linearize, plain_journal_coefficients, unbalance_response
+from sim_bridge.orbit import _integrate, static_state
+from sim_bridge.params import ConfigError, apply_overrides, load_config
+
+DAMPER = ["pads.damper_stiffness_n_per_m=2e6", "pads.damper_loss_factor=0.25"]
+
+
+def _rotor_force(model, params, speed_rpm, xy):
+    """Film force on the rotor held at ``xy`` with pads (and shell) in static equilibrium."""
+    st = static_state(params, speed_rpm, model=model)
+    act = model.act.copy()
+    act[0:2] = 0.0
+    m = dataclasses.replace(model, act=act)
+    P, q = st.pressure.copy(), st.q.copy()
+    q[0:2] = xy
+    status, _, _ = kn.static_equilibrium(
+        m.Hb, m.dH, m.A, m.shr, m.shx, m.shy, P, q, m.K, m.act, m.Fc, m.Tm, m.mix, m.kt, m.lam,
+        m.dth, m.dz, m.fs, m.cs, m.clearance, m.qscale, 1e-12, 400, 0.0)
+    assert status == kn.STATUS_OK
+    H = np.empty_like(P)
+    kn._film_h(m.Hb, m.dH, q, m.npad, H)
+    nq, npad, nu = m.nq, m.npad, P.shape[1] - 2
+    qf, kf, ff = np.empty(nq), np.empty((nq, nq)), np.empty(nq)
+    x0, x1 = np.empty((npad, nu * (P.shape[2] - 1))), np.empty((npad, nu * (P.shape[2] - 1), 4))
+    kn.film_newton_update(P, H, np.zeros_like(P), 0.0, m.kt, m.lam, m.dth, m.dz, m.dH, m.A, m.Tm,
+                          m.mix, m.fs, qf, kf, ff, x0, x1)
+    return qf[0:2].copy(), st.q[0:2].copy()
+
+
+@pytest.mark.parametrize("overrides", [[], DAMPER], ids=["rig", "rig+damper"])
+def test_impedance___nu_to_zero___equals_finite_differences_of_steady_forces(overrides):
+    params = apply_overrides(load_config("rig"), overrides)
+    speed = 60_000.0
+    model = build_model(params, speed)
+    _, q0 = _rotor_force(model, params, speed, np.zeros(2))
+    h = 1e-3 * params.bearing.clearance
+    k_fd = np.empty((2, 2))
+    for b in range(2):
+        e = np.zeros(2)
+        e[b] = h
+        fp, _ = _rotor_force(model, params, speed, q0 + e)
+        fm, _ = _rotor_force(model, params, speed, q0 - e)
+        k_fd[:, b] = -(fp - fm) / (2 * h)
+    k_lin = impedance(params, speed, [1e-5]).k_n_per_m[0]
+    err = np.abs(k_lin - k_fd).max() / np.abs(k_fd).max()
+    assert err < 0.005, (k_lin, k_fd)
+
+
+def _harmonic_response(params, speed, omega_f, force_n, direction, k_support, n_periods=100,
+                       steps_per_period=400):
+    """Transient kernel at ``speed`` driven by a rotating force F0 (cos, sin)(±Ωt).
+
+    The kernel's imbalance force ``imb ω² (cos ωt, sin ωt)`` is the drive, with ω set
+    to ±Ω (Λ, growth and shear stay those of the running speed); the rotor gets an
+    extra support spring ``k_support`` about its static position.
+    """
+    model = build_model(params, speed)
+    st = static_state(params, speed, model=model)
+    w = direction * omega_f
+    K = model.K.copy()
+    K[0, 0] += k_support
+    K[1, 1] += k_support
+    fc = model.Fc.copy()
+    fc[0:2] += k_support * st.q[0:2]  # the spring is unstretched at the static position
+    m = dataclasses.replace(model, omega=w, imb=force_n / omega_f**2, K=K, Fc=fc)
+    dt = 2 * math.pi / omega_f / steps_per_period
+    nsteps = n_periods * steps_per_period
+    keep = 10 * steps_per_period
+    out_q, out_h = np.zeros((keep, m.nq)), np.zeros(keep)
+    P, q, v = st.pressure.copy(), st.q.copy(), np.zeros(m.nq)
+    status, *_ = _integrate(m, params, P, q, v, dt, nsteps, nsteps - keep, out_q, out_h)
+    assert status == kn.STATUS_OK
+    t = (nsteps - keep + 1 + np.arange(keep)) * dt
+    basis = np.column_stack([np.ones_like(t), np.cos(omega_f * t), -np.sin(omega_f * t),
+                             np.cos(2 * omega_f * t), np.sin(2 * omega_f * t)])
+    coef, *_ = np.linalg.lstsq(basis, out_q[:, :2], rcond=None)
+    return coef[1] + 1j * coef[2]  # x(t) = Re(X e^{iΩt}) per rotor coordinate
+
+
+@pytest.mark.parametrize("nu", [0.5, 2.0])
+def test_impedance___nu_nonzero___equals_transient_response_to_harmonic_force(nu):
+    # light rotor (0.05 kg) carrying the rig's static load as an external force, on a
+    # support spring k_s = Ω² m that cancels its inertia at Ω: X = F / Z_B, so the
+    # measured Z = F X⁻¹ + Ω² m − k_s is well conditioned
+    params = apply_overrides(load_config("rig"), DAMPER + [
+        "rotor.mass_kg=0.05", "load.gravity_m_per_s2=0", f"load.x_n={0.401 * 9.81}"])
+    speed = 110_000.0
+    om = nu * speed * math.pi / 30
+    ks = om**2 * params.rotor.mass
+    f0 = 0.01 * params.bearing.clearance * 3e6
+    xf = _harmonic_response(params, speed, om, f0, +1, ks)
+    xb = _harmonic_response(params, speed, om, f0, -1, ks)
+    fmat = f0 * np.array([[1.0, 1.0], [-1j, 1j]])
+    z_tr = fmat @ np.linalg.inv(np.column_stack([xf, xb])) + (om**2 * params.rotor.mass - ks) \
+        * np.eye(2)
+    z_lin = impedance(params, speed, [nu]).z[0]
+    err = np.abs(z_lin - z_tr).max() / np.abs(z_lin).max()
+    assert err < 0.01, (z_lin, z_tr)
+
+
+@pytest.mark.parametrize(("lam", "eps"), [(1.0, 0.3), (5.0, 0.5)])
+def test_plain_journal_coefficients___static___equal_finite_differences_of_loads(lam, eps):
+    ld = 1.0
+    grid = dict(n_theta=48, n_z=10)
+
+    def w(e):
+        r = plain_journal(lam, e, ld, **grid)
+        a = math.radians(r.attitude_deg)
+        return r.load * np.array([math.cos(a), -math.sin(a)])
+
+    h = 1e-4
+    kx = (w(eps + h) - w(eps - h)) / (2 * h)
+    w0 = w(eps)
+    ky = np.array([-w0[1], w0[0]]) / eps  # rotating the eccentricity rotates the load
+    k_fd = np.column_stack([kx, ky])
+    k, _c = plain_journal_coefficients(lam, eps, ld, [1e-6], **grid)
+    assert np.abs(k[0] - k_fd).max() / np.abs(k_fd).max() < 1e-3, (k[0], k_fd)
+
+
+def test_unbalance_response___high_speed___lags_imbalance_and_tends_to_u():
+    params = load_config("rig")
+    r = unbalance_response(params, [120_000.0])
+    u = params.imbalance.moment / params.rotor.mass
+    # rigid-rotor theory above the critical: rotor centre opposite the imbalance, |x| → u
+    assert abs(r.rotor_x_m[0]) == pytest.approx(u, rel=0.15)
+    lag = -math.degrees(np.angle(r.rotor_x_m[0]))
+    assert 150.0 < lag % 360 < 210.0
+    # forward circular-ish: ỹ lags x̃ by 90°
+    assert abs(np.angle(r.rotor_y_m[0] / r.rotor_x_m[0]) + math.pi / 2) < 0.2
+
+
+def test_unbalance_response___bad_speed___refused_naming_the_limit():
+    with pytest.raises(ConfigError, match="rotor.growth"):
+        unbalance_response(load_config("rig"), [60_000.0, 5e6])
+    with pytest.raises(ConfigError, match="speed_rpm"):
+        unbalance_response(load_config("rig"), [-1.0])
+
+
+def test_linearize___static_state___equals_the_solvers():
+    params = load_config("rig")
+    lin = linearize(params, 60_000.0)
+    st = static_state(params, 60_000.0)
+    np.testing.assert_array_equal(lin.q0, st.q)
