@@ -197,8 +197,12 @@ def test_simulate_speed___flexible_shell_study___shell_moves_with_rotor():
     run = simulate_speed(p, 60_000.0, revs=40, keep_revs=10)
     assert run.status in ("ok", "unstable")
     assert np.abs(run.shell_x_m - run.shell_x_m.mean()).max() > 1e-9
-    # static sag of the shell under its own and the rotor's weight on k_BS
-    sag = (p.shell.mass + 4 * p.pads.mass + p.rotor.mass) * 9.81 / p.shell.stiffness
+    # static sag of the shell under its own and the rotor's weight on the static
+    # stiffness of the Maxwell support model, k0 k_BS (the elements carry no static load)
+    from sim_bridge.damping import maxwell_fit
+
+    k0 = maxwell_fit(p.shell.loss_factor, p.shell.loss_ref_hz)[0]
+    sag = (p.shell.mass + 4 * p.pads.mass + p.rotor.mass) * 9.81 / (k0 * p.shell.stiffness)
     assert run.shell_x_m.mean() == pytest.approx(sag, rel=0.1)
 
 
