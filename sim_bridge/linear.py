@@ -120,7 +120,7 @@ class Linearization:
         s = np.asarray(s, dtype=complex)
         out = np.empty(s.shape + (len(self.pads), 4, 4), dtype=complex)
         sv = s.reshape(-1)
-        flat = out.reshape(-1, len(self.pads), 4, 4)
+        flat = out.reshape(sv.size, len(self.pads), 4, 4)
         for p, f in enumerate(self.pads):
             a = f.jp[None, :, :] + sv[:, None, None] * np.diag(f.dh)[None, :, :]
             rhs = f.js[None, :, :] + sv[:, None, None] * f.dp[None, :, :]
@@ -141,7 +141,7 @@ class Linearization:
         d += s[..., None, None] * m.Cm
         if inertia:
             d += (s * s)[..., None, None] * m.M
-        for p in range(m.npad):
+        for p in range(len(self.pads)):
             t = m.Tm[p]
             d += np.einsum("ar,...ac,cw->...rw", t, z[..., p, :, :], t)
         a = self.active
@@ -169,7 +169,7 @@ class Linearization:
         massless = np.flatnonzero(mdiag == 0.0)
         nm = massive.size
         npad = m.npad
-        nu = self.pads[0].jp.shape[0]
+        nu = self.pads[0].jp.shape[0] if self.pads else 0
         n = na + nm + npad * nu
         a = np.zeros((n, n))
         kk = (m.K + self.k_shear)[act][:, act]
@@ -604,9 +604,14 @@ class Mode:
 
 
 def _whirl(x: complex, y: complex) -> str:
-    # x̃ = Re(x e^{iΩt}), ỹ = Re(y e^{iΩt}), Ω > 0: forward (x̃ → ỹ) when c > 0
+    """Whirl direction of ``x̃ = Re(x e^{iΩt})``, ``ỹ = Re(y e^{iΩt})`` (Ω > 0).
+
+    Forward (x̃ toward ỹ) when ``c = Re(y) Im(x) − Re(x) Im(y) > 0``. A straight-line
+    mode (|c| ≤ 1e-9 |x|² + |y|², the degenerate pairs of an isotropic undamped
+    system, forward and backward at once) counts as forward.
+    """
     c = y.real * x.imag - x.real * y.imag
-    return "forward" if c > 0 else "backward"
+    return "forward" if c > -1e-9 * (abs(x) ** 2 + abs(y) ** 2) else "backward"
 
 
 def _mode_from(lam: complex, q: np.ndarray, model: Model) -> Mode:

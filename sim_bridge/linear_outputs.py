@@ -160,6 +160,12 @@ def write_natural_frequencies(nf: NaturalFrequencies, out: str | Path, *, title:
 _BODY_COLOUR = {"rotor": "C0", "shell": "C3", "pads": "C2"}
 
 
+def _body(curve: dict[str, np.ndarray]) -> str:
+    """The body that dominates a mode over most of its track (for its colour)."""
+    vals, counts = np.unique(curve["body"], return_counts=True)
+    return str(vals[int(np.argmax(counts))])
+
+
 def plot_campbell(nf: NaturalFrequencies, out: Path, *, title: str = "",
                   max_freq_hz: float | None = None) -> list[Path]:
     """Campbell diagram and damping-ratio plot (PNG and SVG each)."""
@@ -169,8 +175,8 @@ def plot_campbell(nf: NaturalFrequencies, out: Path, *, title: str = "",
     smax = speeds.max() / 1e3
     if max_freq_hz is None:
         # keep the rotor/shell modes and the 2X line legible: pads modes far above are cut
-        rs = [c["freq_hz"].max() for c in curves.values() if c["body"][0] != "pads"]
-        max_freq_hz = max([2.2 * speeds.max() / 60.0] + [1.15 * v for v in rs])
+        rs = [c["freq_hz"].max() for c in curves.values() if _body(c) != "pads"]
+        max_freq_hz = max([1.3 * speeds.max() / 60.0] + [1.15 * v for v in rs])
     fig, ax = plt.subplots(figsize=(10, 6.5), constrained_layout=True)
     sk = np.array([0.0, smax])
     ax.plot(sk, sk * 1e3 / 60.0, color="k", lw=1.2, label="1X (running speed)")
@@ -178,7 +184,7 @@ def plot_campbell(nf: NaturalFrequencies, out: Path, *, title: str = "",
     shown = set()
     for c in curves.values():
         fw = c["whirl"][0] == "forward"
-        body = str(c["body"][0])
+        body = _body(c)
         key = (body, fw)
         ax.plot(c["speed_rpm"] / 1e3, c["freq_hz"], color=_BODY_COLOUR.get(body, "C7"),
                 ls="-" if fw else "--", lw=1.8 if fw else 1.2, marker="o" if c["freq_hz"].size < 40
@@ -217,7 +223,7 @@ def plot_campbell(nf: NaturalFrequencies, out: Path, *, title: str = "",
     shown = set()
     for c in curves.values():
         fw = c["whirl"][0] == "forward"
-        body = str(c["body"][0])
+        body = _body(c)
         if c["freq_hz"].min() > max_freq_hz:
             continue
         key = (body, fw)

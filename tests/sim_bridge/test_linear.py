@@ -161,3 +161,109 @@ def test_linearize___static_state___equals_the_solvers():
     lin = linearize(params, 60_000.0)
     st = static_state(params, 60_000.0)
     np.testing.assert_array_equal(lin.q0, st.q)
+
+
+# --------------------------------------------------------------------------- natural frequencies
+
+
+def _spring_system(kb=3e6, ks=1e7, mr=0.4, ms=0.3):
+    """Flexible-shell model with the film replaced by a constant spring kb between
+    rotor and shell (no film, undamped support): a two-mass spring system."""
+    from sim_bridge.linear import Linearization
+
+    params = apply_overrides(load_config("flexible_shell_study"), [
+        f"shell.mass_kg={ms}", f"shell.stiffness_n_per_m={ks}", "shell.loss_factor=0",
+        f"rotor.mass_kg={mr}"])
+    model = build_model(params, 30_000.0)
+    K = model.K.copy()
+    for a, b in ((0, 2), (1, 3)):
+        K[a, a] += kb
+        K[b, b] += kb
+        K[a, b] = K[b, a] = -kb
+    model = dataclasses.replace(model, K=K)
+    lin = Linearization(params, 30_000.0, "ok", "", model=model, q0=np.zeros(model.nq),
+                        pads=(), k_shear=np.zeros((model.nq, model.nq)))
+    m_s = model.M[2, 2]  # shell + pads translating with it
+    # analytic: det([[kb − mr w², −kb], [−kb, kb + ks − m_s w²]]) = 0
+    a, b, c = mr * m_s, -(mr * (kb + ks) + m_s * kb), kb * ks
+    w2 = np.sort(np.roots([a, b, c]).real)
+    return lin, np.sqrt(w2) / (2 * math.pi)
+
+
+def test_eigen_modes___two_mass_spring_system___analytic_frequencies_exactly():
+    from sim_bridge.linear import eigen_modes
+
+    lin, f_exact = _spring_system()
+    modes = [m for m in eigen_modes(lin) if m.body in ("rotor", "shell")]
+    f = np.array([m.freq_hz for m in modes])
+    assert len(modes) == 4  # each frequency twice (x̃ and ỹ)
+    for fe in f_exact:
+        assert np.sum(np.abs(f / fe - 1) < 1e-9) == 2
+    assert all(abs(m.damping_ratio) < 1e-9 for m in modes)
+
+
+def test_modal_stiffness___two_mass_spring_system___analytic_frequencies_exactly():
+    from sim_bridge.linear import DEFAULT_FREQ_RATIOS, modal_stiffness_roots, two_mass_impedance
+
+    lin, f_exact = _spring_system()
+    masses = two_mass_impedance(lin, np.array([1j]))[1]
+    roots = modal_stiffness_roots(lambda om: two_mass_impedance(lin, 1j * om)[0], masses,
+                                  lin.omega, np.array(DEFAULT_FREQ_RATIOS))
+    f = np.array([r.freq_hz for r in roots])
+    for fe in f_exact:
+        assert np.any(np.abs(f / fe - 1) < 1e-9), (f, fe)
+
+
+# --------------------------------------------------------------------------- linear vs transient
+
+
+def _sweep_summary(params, speeds, out):
+    from sim_bridge.sweep import run_sweep, write_sweep_outputs
+
+    runs = run_sweep(params, speeds, workers=2, progress=False)
+    write_sweep_outputs(runs, out, params=params)
+    import csv
+
+    with open(out / "summary.csv", newline="") as fh:
+        return [{k: (float(v) if k not in ("status", "forward") else v) for k, v in r.items()}
+                for r in csv.DictReader(fh)]
+
+
+def _peak(x, y):
+    """Abscissa of the maximum, refined by a parabola through the three highest points."""
+    i = int(np.clip(np.argmax(y), 1, len(y) - 2))
+    a, b, c = y[i - 1], y[i], y[i + 1]
+    return x[i] + 0.5 * (a - c) / (a - 2 * b + c) * (x[i + 1] - x[i])
+
+
+@pytest.mark.slow
+def test_rig___linear_onset_whirl_ratio_and_1x_peak___match_transient_sweep(tmp_path):
+    """Transient: ``run_sweep`` (200 revs from static equilibrium) processed by postproc
+    (summary.csv); sub-synchronous whirl = a reported ``whirl_ratio``. Linear: eigen
+    onset (interpolated in ζ), its whirl ratio, and the peak of the linear 1X response."""
+    from sim_bridge.linear import natural_frequencies
+
+    rig = load_config("rig")
+    speeds = [29_000.0 + 1000.0 * k for k in range(7)]
+    rows = _sweep_summary(rig, speeds, tmp_path / "onset")
+    whirl = [r for r in rows if math.isfinite(r["whirl_ratio"])]
+    assert whirl and whirl[0]["speed_rpm"] > speeds[0]
+    nf = natural_frequencies(rig, np.arange(20_000.0, 60_001.0, 2_000.0))
+    assert nf.onset.onset_speed_rpm == pytest.approx(whirl[0]["speed_rpm"], rel=0.05)
+    assert nf.onset.whirl_ratio == pytest.approx(whirl[0]["whirl_ratio"], rel=0.03)
+
+    # a clearance where the linear model is stable: the transient shows no whirl either
+    tight = apply_overrides(rig, ["bearing.clearance_um=28"])
+    assert natural_frequencies(tight, np.arange(20_000.0, 120_001.0, 10_000.0)).onset \
+        .onset_speed_rpm is None
+    rows = _sweep_summary(tight, [40_000.0, 60_000.0, 80_000.0], tmp_path / "tight")
+    assert not any(math.isfinite(r["whirl_ratio"]) for r in rows)
+
+    # the 1X critical: peak speed of the transient Bode vs the linear 1X response
+    speeds = [10_000.0 + 1000.0 * k for k in range(15)]
+    rows = _sweep_summary(rig, speeds, tmp_path / "bode")
+    s = np.array([r["speed_rpm"] for r in rows])
+    a = np.array([r["amp_1x_x_um"] for r in rows])
+    lin = unbalance_response(rig, np.arange(10_000.0, 24_001.0, 250.0))
+    peak_lin = _peak(lin.speeds_rpm, lin.amplitude_m("FH"))
+    assert peak_lin == pytest.approx(_peak(s, a), rel=0.05)
