@@ -42,6 +42,7 @@ docs/simulator.md).
 
 from __future__ import annotations
 
+import cmath
 import dataclasses
 import math
 from collections.abc import Sequence
@@ -468,7 +469,8 @@ def unbalance_response(params: SimParams, speeds_rpm: Sequence[float] | np.ndarr
     ``unbalance_response(params, speeds_rpm) -> UnbalanceResponse`` (stable API).
     Same model as the transient solver (static equilibrium, film, pads, shell and
     the selected structural damping model, all linearised exactly); the imbalance
-    force is ``m_R u ω² (cos ωt, sin ωt)`` on the rotor (``imbalance.mg_mm``).
+    force is ``m_R u ω² (cos(ωt + φ), sin(ωt + φ))`` on the rotor (``imbalance.mg_mm``,
+    φ = ``imbalance.phase_deg``).
     Costs one static solution and one ν = 1 impedance per speed (a few ms).
 
     Parameters
@@ -515,8 +517,8 @@ def unbalance_response(params: SimParams, speeds_rpm: Sequence[float] | np.ndarr
         w = lin.omega
         d = lin.system_matrix(1j * w)
         f = np.zeros(lin.model.nq, dtype=complex)
-        f[0] = params.imbalance.moment * w * w
-        f[1] = -1j * params.imbalance.moment * w * w
+        fimb = params.imbalance.moment * w * w * cmath.exp(1j * params.imbalance.phase)
+        f[0], f[1] = fimb, -1j * fimb
         q = np.zeros(lin.model.nq, dtype=complex)
         q[lin.active] = np.linalg.solve(d, f[lin.active])
         rx[i], ry[i], sx[i], sy[i] = q[0], q[1], q[2], q[3]

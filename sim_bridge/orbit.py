@@ -44,7 +44,8 @@ class SpeedRun:
     """Result of :func:`simulate_speed` (small and picklable).
 
     Rotor and shell motion are in the MODEL frame (x̃ down, ỹ horizontal), metres;
-    the imbalance is at rotor angle ω·t (along +x̃ at t = 0). ``t_s`` covers the kept
+    the rotor's 0° mark is at angle ω·t (along +x̃ at t = 0), the imbalance at
+    ω·t + ``imbalance.phase_deg``. ``t_s`` covers the kept
     revolutions with ``samples_per_rev`` uniform samples per revolution.
     """
 
@@ -134,12 +135,15 @@ def _instability(rmax: np.ndarray, clearance: float) -> str:
 
 def _integrate(model: Model, params: SimParams, P, q, v, dt, nsteps, keep_from, out_q, out_h,
                angle0: float = 0.0, spr: int = 1, out_rmax: np.ndarray | None = None):
+    """One call of the compiled integrator; ``angle0`` is the rotor (tach mark) angle at
+    the start, the imbalance leads it by ``imbalance.phase_deg``."""
     if out_rmax is None:
         out_rmax = np.zeros(0)
     return kn.integrate(
         model.Hb, model.dH, model.A, model.shr, model.shx, model.shy, P, q, v, model.M,
         model.Cm, model.K, model.act, model.Fc, model.Tm, model.mix, model.imb, model.omega,
-        angle0, dt, nsteps, keep_from, model.kt, model.lam, model.dth, model.dz, model.fs,
+        angle0 + params.imbalance.phase, dt, nsteps, keep_from, model.kt, model.lam, model.dth,
+        model.dz, model.fs,
         model.cs, model.clearance, model.qscale, params.solver.newton_tol,
         params.solver.newton_max_iter, out_q, out_h, spr, out_rmax)
 

@@ -86,9 +86,14 @@ class RotorParams:
 
 @dataclass(frozen=True)
 class ImbalanceParams:
-    """Imbalance per bearing, kg·m."""
+    """Imbalance per bearing, kg·m, and its angle.
+
+    ``phase`` (rad) is measured in the rotation direction from the position the
+    imbalance has when the tach fires: 0 = the imbalance shares the tach mark.
+    """
 
     moment: float  # kg m
+    phase: float = 0.0  # rad
 
 
 @dataclass(frozen=True)
@@ -257,6 +262,7 @@ SCHEMA: dict[str, dict[str, tuple[str, float, str, Any]]] = {
     },
     "imbalance": {
         "mg_mm": ("moment", 1e-9, "float", 0.0),
+        "phase_deg": ("phase", _DEG, "float", 0.0),
     },
     "bearing": {
         "n_pads": ("n_pads", 1.0, "int", 4),
@@ -417,6 +423,8 @@ def _validate(p: SimParams, source: str) -> None:
     if not -1.0 < r.poisson_ratio < 0.5:
         fail("rotor.poisson_ratio", f"must be in (-1, 0.5) (got {r.poisson_ratio})")
     nonneg("imbalance.mg_mm", p.imbalance.moment)
+    if not math.isfinite(p.imbalance.phase):
+        fail("imbalance.phase_deg", f"must be finite (got {p.imbalance.phase!r})")
     positive("bearing.pad_arc_deg", b.pad_arc)
     limit = 360.0 / b.n_pads
     if math.degrees(b.pad_arc) > limit + 1e-9:
