@@ -22,6 +22,9 @@ Subcommands
     ``summary.csv``; :mod:`sim_bridge.linear`).
 ``rigsim stability-map CONFIG --vary KEY=A:B:S [--vary KEY2=...] --speeds-krpm A:B:S --out DIR``
     Onset speed over one or two parameters (``stability_map.csv``, ``stability_map.png``).
+``rigsim identify MEASURED CONFIG --free KEY=LO:HI [--free ...] --out DIR``
+    Fit config keys to a measured coast-down (``identified.toml``, ``fit.json``,
+    ``fit_bode_front.png``/``rear``, ``misfit_map.png``; :mod:`sim_bridge.identify`).
 """
 
 from __future__ import annotations
@@ -271,6 +274,71 @@ def _cmd_stability_map(args: argparse.Namespace) -> int:
     return 0
 
 
+def _add_identify(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("identify", help="fit config keys to a measured coast-down",
+                       description="Identify bearing and imbalance parameters from a measured "
+                       "recording: weighted complex 1X misfit, Sobol' start set and bounded least "
+                       "squares on the linear 1X response, transient sweeps to correct and "
+                       "confirm the optimum.")
+    p.add_argument("measured", type=Path, help="measured recording (HDF5)")
+    p.add_argument("config", help="TOML rig description or bundled name")
+    p.add_argument("--free", action="append", required=True, metavar="KEY=LO:HI",
+                   help="free config key and bounds, e.g. bearing.clearance_um=31:36 (repeatable)")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a config key before fitting")
+    p.add_argument("--out", required=True, type=Path, help="output directory")
+    p.add_argument("--speeds-krpm", default=None, metavar="A:B",
+                   help="use only windows between A and B krpm")
+    p.add_argument("--probes", default=None, metavar="FH,FV,...", help="probes (default: all)")
+    p.add_argument("--targets", default="1x", metavar="1x[,subsync]",
+                   help="misfit terms: 1x (always), subsync (onset of sub-synchronous whirl)")
+    p.add_argument("--corrections", type=int, default=2,
+                   help="transient-corrected refits (default 2; 0 = surrogate only)")
+    p.add_argument("--transient-revs", type=int, default=40,
+                   help="revolutions per speed of the transient sweeps (default 40)")
+    p.add_argument("--no-transient", action="store_true", help="skip the transient sweeps")
+    p.add_argument("--starts", type=int, default=8, help="Sobol' start points (default 8)")
+    p.add_argument("--map-grid", type=int, default=11,
+                   help="model evaluations per non-imbalance axis of misfit_map.png (0: no map)")
+    _add_parallel(p)
+    p.set_defaults(func=_cmd_identify)
+
+
+def _cmd_identify(args: argparse.Namespace) -> int:
+    from sim_bridge.identify import identify, parse_free, parse_speed_range_krpm
+    from sim_bridge.identify_outputs import write_identify_outputs
+    from sim_bridge.params import apply_overrides, load_config
+
+    params = apply_overrides(load_config(args.config), args.overrides)
+    free = [parse_free(f) for f in args.free]
+    rng = parse_speed_range_krpm(args.speeds_krpm) if args.speeds_krpm else None
+    probes = [r.strip() for r in args.probes.split(",") if r.strip()] if args.probes else None
+    targets = [t.strip() for t in args.targets.split(",") if t.strip()]
+    try:
+        ident = identify(args.measured, params, free=free, speed_range_rpm=rng, probes=probes,
+                         targets=targets, workers=args.workers, scheduler=args.scheduler,
+                         n_starts=args.starts, corrections=args.corrections,
+                         transient=not args.no_transient, transient_revs=args.transient_revs,
+                         progress=lambda msg: print(msg, file=sys.stderr, flush=True))
+        files = write_identify_outputs(ident, args.out, map_grid=args.map_grid,
+                                       workers=args.workers, scheduler=args.scheduler)
+    except ConnectionError as exc:
+        print(f"rigsim identify: error: {exc}", file=sys.stderr)
+        return 2
+    for k, pf in ident.parameters.items():
+        sig = "not determined" if pf.sigma is None else f"+/- {pf.sigma:.3g}"
+        flag = f"  [{pf.reason}]" if pf.poorly_determined else ""
+        print(f"{k} = {pf.value:.6g} {sig}{flag}")
+    mis = ident.misfit()
+    tr = mis["reduced_chi2_fit_transient"]
+    print(f"reduced chi2: initial {mis['reduced_chi2_initial']:.4g}, fitted surrogate "
+          f"{mis['reduced_chi2_fit_surrogate']:.4g}, transient at the fit "
+          f"{'n/a' if tr is None else f'{tr:.4g}'}; {ident.measured.n_points} points, "
+          f"{ident.evaluations} surrogate evaluations, {ident.wall_time_s:.1f} s; "
+          f"wrote {', '.join(f.name for f in files)}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="rigsim", description="Gas-bearing orbit simulator.")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -279,6 +347,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_impedance(sub)
     _add_natural_frequencies(sub)
     _add_stability_map(sub)
+    _add_identify(sub)
     # `rigsim sweep` lives in sim_bridge/sweep.py (simsweep); registered when it exists.
     if importlib.util.find_spec("sim_bridge.sweep") is not None:
         from sim_bridge import sweep

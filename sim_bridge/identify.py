@@ -56,8 +56,9 @@ Method
 
 Uncertainty
     ``cov = s² (JᵀJ)⁻¹`` from the Jacobian of the normalised residuals at the
-    optimum, ``s² = max(1, χ²/dof)`` (inflated when the misfit shows a model error
-    larger than the noise). A parameter whose whole bound range changes the
+    optimum, ``s² = max(1, χ²/dof)`` with χ² the larger of the surrogate's and the
+    confirming transient's at the optimum (inflated when the misfit shows a model
+    error larger than the noise). A parameter whose whole bound range changes the
     normalised residuals by less than 1 (``‖∂r/∂p‖·range < 1``) is *not
     determined by the data*: it keeps its configured value, gets no σ and is
     reported with its sensitivity; one whose 1σ exceeds a quarter of its range, or
@@ -698,6 +699,7 @@ class Identification:
     history: tuple[dict[str, Any], ...] = ()
     onset_model_rpm: float | None = None
     workers: int = 1
+    chi2_scale: float = math.nan  # the χ² behind s² = max(1, χ²/dof) of the covariance
     problem: Any = field(default=None, repr=False)
     z_opt: np.ndarray | None = field(default=None, repr=False)
     cov_z: np.ndarray | None = field(default=None, repr=False)
@@ -714,6 +716,7 @@ class Identification:
         return {"chi2_initial": self.chi2_initial, "chi2_fit_surrogate": self.chi2_surrogate,
                 "chi2_fit_linear": self.chi2_linear, "chi2_fit_transient": self.chi2_transient,
                 "dof": self.dof, "n_points": self.measured.n_points,
+                "sigma_scale_s2": max(1.0, self.chi2_scale / max(self.dof, 1)),
                 "reduced_chi2_initial": red(self.chi2_initial),
                 "reduced_chi2_fit_surrogate": red(self.chi2_surrogate),
                 "reduced_chi2_fit_linear": red(self.chi2_linear),
@@ -980,7 +983,10 @@ def identify(recording: str | Path | Measured, params: SimParams, *,
             onset_model = float(o) if math.isfinite(o) else None
         evaluations = ev.evaluations
         n_workers = ex.n_workers
-    cov, det = _covariance(jac, best.chi2, dof)
+    # the misfit scale: the surrogate's at the optimum, or the confirming transient's
+    # when larger (a model error the surrogate does not see)
+    chi2_scale = max(best.chi2, chi2_tr if chi2_tr is not None else 0.0)
+    cov, det = _covariance(jac, chi2_scale, dof)
     sig_z = np.sqrt(np.clip(np.diag(cov), 0.0, None))
     with np.errstate(invalid="ignore", divide="ignore"):
         corr_m = cov / np.outer(sig_z, sig_z)
@@ -1019,6 +1025,7 @@ def identify(recording: str | Path | Measured, params: SimParams, *,
         evaluations=evaluations, transient_speeds=n_transient,
         wall_time_s=time.perf_counter() - t_start, stage_times_s=stages, free=free_t,
         history=tuple(history), onset_model_rpm=onset_model, workers=n_workers,
+        chi2_scale=chi2_scale,
         problem=problem, z_opt=z_opt, cov_z=cov)
 
 
