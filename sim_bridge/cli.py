@@ -292,8 +292,9 @@ def _add_identify(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--probes", default=None, metavar="FH,FV,...", help="probes (default: all)")
     p.add_argument("--targets", default="1x", metavar="1x[,subsync]",
                    help="misfit terms: 1x (always), subsync (onset of sub-synchronous whirl)")
-    p.add_argument("--corrections", type=int, default=2,
-                   help="transient-corrected refits (default 2; 0 = surrogate only)")
+    p.add_argument("--corrections", type=int, default=3,
+                   help="at most this many transient-corrected refits, stopping when a refit "
+                   "moves every parameter by < 0.5 sigma (default 3; 0 = surrogate only)")
     p.add_argument("--transient-revs", type=int, default=40,
                    help="revolutions per speed of the transient sweeps (default 40)")
     p.add_argument("--no-transient", action="store_true", help="skip the transient sweeps")

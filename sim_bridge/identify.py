@@ -798,7 +798,8 @@ def identify(recording: str | Path | Measured, params: SimParams, *,
              free: Sequence[FreeParam | str], speed_range_rpm: tuple[float, float] | None = None,
              probes: Sequence[str] | None = None, targets: Sequence[str] = ("1x",),
              workers: int | None = 1, scheduler: str | None = None, n_starts: int = 8,
-             n_local: int = 1, corrections: int = 2, transient: bool = True,
+             n_local: int = 1, corrections: int = 3, correction_tol: float = 0.5,
+             transient: bool = True,
              transient_revs: int = 40, transient_keep_revs: int = 10, seed: int = 12,
              xtol: float = 1e-6, include_whirl: bool = False,
              sigma_floor_m: float = SIGMA_FLOOR_M, work_dir: str | Path | None = None,
@@ -826,9 +827,11 @@ def identify(recording: str | Path | Measured, params: SimParams, *,
     n_starts, n_local, seed
         Sobol' start set size (rounded up to a power of two), how many of its best
         points are refined by least squares, and the Sobol' seed.
-    corrections : int
-        Transient-corrected refits (0: the linear surrogate only, then one
-        confirming sweep); each costs one transient sweep.
+    corrections, correction_tol : int, float
+        At most this many transient-corrected refits (0: the linear surrogate only,
+        then one confirming sweep); each costs one transient sweep. They stop once
+        a refit moves every parameter by less than ``correction_tol`` of its σ (the
+        last sweep is always at the reported values).
     transient : bool
         Run the transient sweeps at all (False: surrogate only).
     transient_revs, transient_keep_revs
@@ -930,10 +933,11 @@ def identify(recording: str | Path | Measured, params: SimParams, *,
                 wdir.mkdir(parents=True, exist_ok=True)
             try:
                 sweeps: list[tuple[np.ndarray, np.ndarray]] = []  # (z, ratio) per sweep
+                converged = False
                 for it in range(corrections + 1):
                     t0 = time.perf_counter()
                     p_opt = _set(params, problem.values(best.z))
-                    say(f"transient sweep {it + 1} of {corrections + 1} at "
+                    say(f"transient sweep {it + 1} (at most {corrections + 1}) at "
                         f"{meas.n_points} speeds")
                     pred_tr, ok = _transient_phasors(
                         p_opt, meas, ex, revs=transient_revs, keep_revs=transient_keep_revs,
@@ -942,9 +946,10 @@ def identify(recording: str | Path | Measured, params: SimParams, *,
                     chi2_tr = _chi2(pred_tr, meas, ok) if ok.any() else None
                     history[-1].update(chi2_transient=chi2_tr, transient_points=int(ok.sum()))
                     stages[f"transient_{it + 1}"] = time.perf_counter() - t0
-                    if it == corrections:
+                    if it == corrections or converged:
                         break
                     t0 = time.perf_counter()
+                    z_prev = best.z.copy()
                     vals = problem.values(best.z)
                     lin = ev.unit(best.z).phasor * problem.imbalance(vals)
                     ratio = np.ones_like(lin)
@@ -966,8 +971,15 @@ def identify(recording: str | Path | Measured, params: SimParams, *,
                     ev2.evaluations = ev.evaluations
                     ev = ev2
                     best = ev.fit(best.z, xtol)
+                    # converged when the refit moved every parameter by < correction_tol σ
+                    cov_it, _ = _covariance(best.jac, max(best.chi2, chi2_tr or 0.0), dof)
+                    sz = np.sqrt(np.clip(np.diag(cov_it), 0.0, None))
+                    step = np.abs(best.z - z_prev) / np.where(np.isfinite(sz) & (sz > 0), sz,
+                                                              np.inf)
+                    converged = bool(np.all(step < correction_tol))
                     history.append({"stage": f"transient-corrected {it + 1}",
-                                    "values": problem.values(best.z), "chi2_surrogate": best.chi2})
+                                    "values": problem.values(best.z), "chi2_surrogate": best.chi2,
+                                    "step_sigma": float(np.max(step))})
                     stages[f"corrected_fit_{it + 1}"] = time.perf_counter() - t0
             finally:
                 if tmp is not None:

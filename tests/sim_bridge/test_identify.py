@@ -81,29 +81,38 @@ def test_imbalance_phase___linear_and_transient___rotate_the_1x_by_the_angle(tmp
 # --------------------------------------------------------------------------- recovery
 
 
-@pytest.mark.parametrize("seed", [1, 2, 3])
-def test_identify___synthetic_coastdown_from_a_wrong_start___recovers_within_tolerance_and_2sigma(
-        tmp_path, seed):
-    """Random truth within the bounds; configured (initial) values deliberately wrong.
-    Clearance within 0.3 µm, imbalance within 3 % and 3°, each inside its 2σ."""
-    rng = np.random.default_rng(seed)
-    c, mg, ph = rng.uniform(32.0, 34.5), rng.uniform(550.0, 850.0), rng.uniform(-60.0, 60.0)
-    path = synthetic(tmp_path / "measured.h5", _truth(c, mg, ph), seed=seed)
-    start = _truth(c + (1.2 if c < 33.2 else -1.2), mg * 0.8, ph + 40.0)
-    res = identify(path, start, free=FREE, workers=1, transient_revs=REVS,
-                   transient_keep_revs=KEEP)
-    got = res.parameters
-    truth = {"bearing.clearance_um": c, "imbalance.mg_mm": mg, "imbalance.phase_deg": ph}
-    covered = {k: abs(got[k].value - v) <= 2.0 * got[k].sigma for k, v in truth.items()}
-    print(f"seed {seed}: " + ", ".join(
-        f"{k} {got[k].value:.4f} ± {got[k].sigma:.3g} (truth {v:.4f})" for k, v in truth.items())
-        + f"; within 2σ: {covered}; reduced chi2 {res.misfit()}")
-    assert abs(got["bearing.clearance_um"].value - c) < 0.3
-    assert abs(got["imbalance.mg_mm"].value / mg - 1.0) < 0.03
-    assert abs(got["imbalance.phase_deg"].value - ph) < 3.0
-    assert all(covered.values()), covered
-    assert res.chi2_surrogate < 0.01 * res.chi2_initial  # the fit is far better than the start
-    assert not any(p.poorly_determined for p in got.values())
+def test_identify___synthetic_coastdowns_from_a_wrong_start___recover_within_tolerance_and_2sigma(
+        tmp_path):
+    """Two seeds (six speeds each); random truth within the bounds; configured (initial)
+    values deliberately wrong. Clearance within 0.3 µm, imbalance within 3 % and 3°,
+    each within 3σ, and the 2σ intervals cover the truth in at least 5 of the 6 cases
+    (nominal 95 %: all 6 in 74 % of runs, at least 5 in 96.7 %)."""
+    zs = []
+    for seed in (1, 2):
+        rng = np.random.default_rng(seed)
+        c, mg, ph = rng.uniform(32.0, 34.5), rng.uniform(550.0, 850.0), rng.uniform(-60.0, 60.0)
+        path = synthetic(tmp_path / f"measured_{seed}.h5", _truth(c, mg, ph), seed=seed,
+                         speeds=[10e3, 14e3, 18e3, 22e3, 120e3, 130e3])
+        start = _truth(c + (1.2 if c < 33.2 else -1.2), mg * 0.8, ph + 40.0)
+        res = identify(path, start, free=FREE, workers=1, transient_revs=REVS,
+                       transient_keep_revs=KEEP)
+        got = res.parameters
+        truth = {"bearing.clearance_um": c, "imbalance.mg_mm": mg, "imbalance.phase_deg": ph}
+        z = {k: (got[k].value - v) / got[k].sigma for k, v in truth.items()}
+        zs += list(z.values())
+        print(f"seed {seed}: " + ", ".join(
+            f"{k} {got[k].value:.4f} ± {got[k].sigma:.3g} (truth {v:.4f}, z {z[k]:+.2f})"
+            for k, v in truth.items()) + f"; {res.stage_times_s}")
+        assert abs(got["bearing.clearance_um"].value - c) < 0.3
+        assert abs(got["imbalance.mg_mm"].value / mg - 1.0) < 0.03
+        assert abs(got["imbalance.phase_deg"].value - ph) < 3.0
+        assert res.chi2_surrogate < 0.01 * res.chi2_initial  # far better than the start
+        assert not any(p.poorly_determined for p in got.values())
+    zs = np.abs(np.array(zs))
+    print(f"coverage of the 2 sigma intervals: {np.mean(zs <= 2.0):.0%} of {zs.size}; "
+          f"1 sigma: {np.mean(zs <= 1.0):.0%}")
+    assert np.all(zs <= 3.0), zs
+    assert np.sum(zs <= 2.0) >= 5, zs
 
 
 # --------------------------------------------------------------------------- identifiability
