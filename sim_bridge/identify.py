@@ -897,6 +897,10 @@ def identify(recording: str | Path | Measured, params: SimParams, *,
     dof = 2 * meas.phasor_m.size + (1 if use_onset else 0) - len(free_t)
     evaluations = 0
     history: list[dict[str, Any]] = []
+    if "subsync" in targets and not use_onset:
+        history.append({"stage": "note", "text": "targets subsync: no window in the range shows "
+                        "sub-synchronous whirl, so the onset term is left out"})
+        say(history[-1]["text"])
     chi2_tr: float | None = None
     pred_tr: np.ndarray | None = None
     n_transient = 0

@@ -280,6 +280,7 @@ def write_misfit_map(ident: Identification, path: str | Path, **kw: Any) -> Path
         t = np.linspace(0, 2 * np.pi, 200)
         e = v @ (np.sqrt(np.clip(w, 0, None))[:, None] * np.vstack([np.cos(t), np.sin(t)]))
         ax.plot(py.value + e[1], px.value + e[0], "r-", lw=1.5, label="1σ ellipse (covariance)")
+    ax.ticklabel_format(useOffset=False)
     ax.set_xlabel(fy.key)
     ax.set_ylabel(fx.key)
     ax.legend(loc="upper right", fontsize=8)

@@ -48,10 +48,11 @@ def _truth(c_um, mg, ph):
 
 @pytest.fixture(scope="module")
 def small_recording(tmp_path_factory):
-    """5 speeds, truth C = 33.4 um, 650 mg mm at 20 deg (shared by the cheaper tests)."""
+    """6 speeds, truth C = 33.4 um, 650 mg mm at 20 deg (shared by the cheaper tests);
+    50 krpm lies in the rig's whirl band (left out of the 1X fit, gives the onset)."""
     path = tmp_path_factory.mktemp("ident") / "small.h5"
-    return synthetic(path, _truth(33.4, 650.0, 20.0), speeds=[12e3, 16e3, 20e3, 24e3, 125e3],
-                     seed=3)
+    return synthetic(path, _truth(33.4, 650.0, 20.0),
+                     speeds=[12e3, 16e3, 20e3, 24e3, 50e3, 125e3], seed=3)
 
 
 # --------------------------------------------------------------------------- phase_deg
@@ -136,6 +137,20 @@ def test_identify___stiff_shell_free___flagged_not_determined_with_its_sensitivi
     c = res.parameters["bearing.clearance_um"]
     # surrogate only (no transient correction): the linear model's bias, ~0.4 µm
     assert c.determined and c.sigma is not None and abs(c.value - 33.4) < 1.0
+
+
+def test_identify___subsync_target___measured_onset_fitted_and_reported(small_recording):
+    """The whirl window is left out of the 1X misfit but gives the measured onset; with
+    ``targets=1x,subsync`` the linear onset enters the objective (one more residual)."""
+    m = measured_from_recording(small_recording)
+    assert m.n_points == 5 and len(m.excluded) == 1 and "whirl" in m.excluded[0][1]
+    assert m.onset_rpm == pytest.approx(50e3, rel=1e-3) and m.onset_sigma_rpm > 0
+    res = identify(m, load_config("rig"), free=FREE, targets=["1x", "subsync"],
+                   transient=False, n_starts=2)
+    assert res.dof == 2 * m.phasor_m.size + 1 - 3
+    assert res.onset_model_rpm is not None and 20e3 < res.onset_model_rpm < 80e3
+    with pytest.raises(ConfigError, match="--targets 1x,2x"):
+        identify(m, load_config("rig"), free=FREE, targets=["1x", "2x"])
 
 
 # --------------------------------------------------------------------------- workers
