@@ -803,7 +803,8 @@ def identify(recording: str | Path | Measured, params: SimParams, *,
              transient_revs: int = 40, transient_keep_revs: int = 10, seed: int = 12,
              xtol: float = 1e-6, include_whirl: bool = False,
              sigma_floor_m: float = SIGMA_FLOOR_M, work_dir: str | Path | None = None,
-             progress: Any = None, connect_timeout_s: float = 10.0) -> Identification:
+             progress: Any = None, connect_timeout_s: float = 10.0,
+             onset_speeds_n: int = 7) -> Identification:
     """Fit the free parameters of ``params`` to a measured coast-down.
 
     Parameters
@@ -849,6 +850,9 @@ def identify(recording: str | Path | Measured, params: SimParams, *,
         folder, removed afterwards).
     progress
         Called with a line of text at each stage.
+    onset_speeds_n
+        Speeds (0.5–1.5 × the measured onset) of the linear onset of the ``subsync``
+        target; each costs an eigen analysis (seconds) per model evaluation.
 
     Raises
     ------
@@ -890,7 +894,8 @@ def identify(recording: str | Path | Measured, params: SimParams, *,
     onset_speeds = np.zeros(0)
     if use_onset:
         onset_speeds = np.linspace(max(meas.speeds_rpm.min(), 0.5 * meas.onset_rpm),
-                                   min(meas.speeds_rpm.max(), 1.5 * meas.onset_rpm), 11)
+                                   min(meas.speeds_rpm.max(), 1.5 * meas.onset_rpm),
+                                   onset_speeds_n)
     problem = _Problem(params, free_t, meas.speeds_rpm, meas.roles, meas.phasor_m, meas.sigma_m,
                        tuple(targets), meas.onset_rpm, meas.onset_sigma_rpm, onset_speeds)
     initial_vals = {f.key: _get(params, f.key) for f in free_t}

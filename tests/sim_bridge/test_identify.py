@@ -145,10 +145,12 @@ def test_identify___subsync_target___measured_onset_fitted_and_reported(small_re
     m = measured_from_recording(small_recording)
     assert m.n_points == 5 and len(m.excluded) == 1 and "whirl" in m.excluded[0][1]
     assert m.onset_rpm == pytest.approx(50e3, rel=1e-3) and m.onset_sigma_rpm > 0
-    res = identify(m, load_config("rig"), free=FREE, targets=["1x", "subsync"],
-                   transient=False, n_starts=2)
-    assert res.dof == 2 * m.phasor_m.size + 1 - 3
-    assert res.onset_model_rpm is not None and 20e3 < res.onset_model_rpm < 80e3
+    # imbalance only: one model evaluation (the onset costs an eigen analysis per speed)
+    free = FREE[1:]
+    res = identify(m, load_config("rig"), free=free, targets=["1x", "subsync"],
+                   transient=False, n_starts=2, onset_speeds_n=3)
+    assert res.dof == 2 * m.phasor_m.size + 1 - 2
+    assert res.onset_model_rpm is not None and 25e3 <= res.onset_model_rpm <= 75e3
     with pytest.raises(ConfigError, match="--targets 1x,2x"):
         identify(m, load_config("rig"), free=FREE, targets=["1x", "2x"])
 
