@@ -249,3 +249,14 @@ def test_cli_identify___outputs___toml_loads_and_sweeps_json_has_the_fields(
     assert "poorly_determined" in fit
     for name in ("fit_bode_front.png", "fit_bode_rear.png", "misfit_map.png"):
         assert (out / name).stat().st_size > 10_000
+
+
+def test_docstring_examples___identify_modules___run_as_written():
+    import doctest
+
+    import sim_bridge.identify
+    import sim_bridge.identify_outputs
+
+    for module in (sim_bridge.identify, sim_bridge.identify_outputs):
+        result = doctest.testmod(module, optionflags=doctest.ELLIPSIS)
+        assert result.attempted > 0 and result.failed == 0
