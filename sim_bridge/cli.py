@@ -220,18 +220,21 @@ def parse_vary(text: str) -> tuple[str, list[float]]:
     if SCHEMA[sec][k][2] not in ("float", "pads"):
         raise ConfigError(f"--vary {key}: not a numeric key (kind {SCHEMA[sec][k][2]})")
     try:
-        if ":" in rng:
-            a, b, st = (float(v) for v in rng.split(":"))
-            if not st > 0 or b < a:
-                raise ConfigError(f"--vary {key}={rng}: the range is empty (need STEP > 0 and "
-                                  "STOP >= START)")
-            n = int(math.floor((b - a) / st + 1e-9)) + 1
-            vals = [a + i * st for i in range(n)]
-        else:
-            vals = [float(v) for v in rng.split(",") if v.strip()]
+        parts = [float(v) for v in rng.split(":")] if ":" in rng else \
+            [float(v) for v in rng.split(",") if v.strip()]
     except ValueError:
         raise ConfigError(f"--vary {key}={rng}: expected START:STOP:STEP or a comma list of "
                           "numbers") from None
+    vals = parts
+    if ":" in rng:
+        if len(parts) != 3:
+            raise ConfigError(f"--vary {key}={rng}: expected START:STOP:STEP")
+        a, b, st = parts
+        if not st > 0 or b < a:
+            raise ConfigError(f"--vary {key}={rng}: the range is empty (need STEP > 0 and "
+                              "STOP >= START)")
+        n = int(math.floor((b - a) / st + 1e-9)) + 1
+        vals = [a + i * st for i in range(n)]
     if not vals:
         raise ConfigError(f"--vary {key}: the range is empty")
     return key, vals

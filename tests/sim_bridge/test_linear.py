@@ -267,3 +267,102 @@ def test_rig___linear_onset_whirl_ratio_and_1x_peak___match_transient_sweep(tmp_
     lin = unbalance_response(rig, np.arange(10_000.0, 24_001.0, 250.0))
     peak_lin = _peak(lin.speeds_rpm, lin.amplitude_m("FH"))
     assert peak_lin == pytest.approx(_peak(s, a), rel=0.05)
+
+
+def test_natural_frequencies___eigen_vs_modal_stiffness___agree_within_the_nu_grid():
+    """Rig: the rotor critical speed of the two methods within the ν-grid step
+    (Δν = 0.2 at ν = 1, i.e. 20 % of the speed; measured 11.4 vs 13.6 krpm: the eigen
+    method gives the damped frequency of a mode with ζ ≈ 0.4 there); the onset speed
+    and its whirl ratio within 1 % (measured 31.47 vs 31.36 krpm, 0.598 vs 0.600)."""
+    from sim_bridge.linear import natural_frequencies
+
+    rig = load_config("rig")
+    speeds = np.arange(5_000.0, 40_001.0, 1_000.0)
+    eig = natural_frequencies(rig, speeds, method="eigen")
+    ms = natural_frequencies(rig, speeds, method="modal-stiffness")
+    ce = [c.critical_speed_rpm for c in eig.critical_speeds if c.body == "rotor"]
+    cm = [c.critical_speed_rpm for c in ms.critical_speeds if c.body == "rotor"]
+    assert len(ce) == len(cm) == 1
+    assert abs(ce[0] - cm[0]) <= 0.2 * cm[0]
+    assert eig.onset.onset_speed_rpm == pytest.approx(ms.onset.onset_speed_rpm, rel=0.01)
+    assert eig.onset.whirl_ratio == pytest.approx(ms.onset.whirl_ratio, rel=0.01)
+
+
+def _rotor_and_shell_hz(ms, ks, speed=40_000.0):
+    from sim_bridge.linear import eigen_modes
+
+    p = apply_overrides(load_config("flexible_shell_study"),
+                        [f"shell.mass_kg={ms}", f"shell.stiffness_n_per_m={ks}"])
+    modes = [m for m in eigen_modes(linearize(p, speed)) if m.whirl == "forward"]
+    rotor = min(m.freq_hz for m in modes if m.body == "rotor")
+    shell = [m.freq_hz for m in modes if m.body == "shell"]
+    return rotor, min(shell)
+
+
+def test_flexible_shell___natural_frequencies___follow_the_thesis_trends():
+    """Orbit-model §5: the rotor mode falls slightly as the shell mass rises and rises
+    with the support stiffness; the shell mode falls with mass, rises with stiffness."""
+    r1, s1 = _rotor_and_shell_hz(0.1, 1e7)
+    r3, s3 = _rotor_and_shell_hz(0.3, 1e7)
+    assert r3 < r1 and r3 > 0.95 * r1  # slightly
+    assert s3 < s1
+    rk1, sk1 = _rotor_and_shell_hz(0.2, 5e6)
+    rk2, sk2 = _rotor_and_shell_hz(0.2, 5e7)
+    assert rk2 > rk1
+    assert sk2 > sk1
+
+
+@pytest.mark.slow
+def test_flexible_shell___supersynchronous_shell_instability___matches_transient():
+    """m_BS = 0.3 kg: the linear model has an unstable forward shell mode above ~70 krpm
+    (Maxwell support, η = 0.25) at ~1.10X; the transient run at 90 krpm whirls at the
+    same frequency ratio (spectrum peak of the rotor motion, within 3 %)."""
+    from sim_bridge.linear import eigen_modes
+    from sim_bridge.orbit import simulate_speed
+
+    p = apply_overrides(load_config("flexible_shell_study"), ["shell.mass_kg=0.3"])
+    speed = 90_000.0
+    unstable = [m for m in eigen_modes(linearize(p, speed)) if m.damping_ratio < 0]
+    assert len(unstable) == 1 and unstable[0].body == "shell"
+    assert unstable[0].whirl == "forward"
+    ratio_lin = unstable[0].freq_hz * 60 / speed
+    run = simulate_speed(p, speed, revs=400, keep_revs=100)
+    x = run.shell_x_m - run.shell_x_m.mean()
+    f = np.fft.rfftfreq(x.size, 1 / run.sample_rate_hz)
+    spec = np.abs(np.fft.rfft(x * np.hanning(x.size)))
+    ratio_tr = f[np.argmax(spec)] * 60 / speed
+    assert ratio_tr == pytest.approx(ratio_lin, rel=0.03)
+
+
+def test_natural_frequencies___bad_input___refused_before_computing():
+    from sim_bridge.linear import natural_frequencies, parse_freq_ratios, stability_map
+
+    rig = load_config("rig")
+    with pytest.raises(ConfigError, match="empty"):
+        parse_freq_ratios("2:1:0.2")
+    with pytest.raises(ConfigError, match="> 0"):
+        parse_freq_ratios("-0.2:1:0.2")
+    with pytest.raises(ConfigError, match="STEP"):
+        parse_freq_ratios("0.2:1:0")
+    with pytest.raises(ConfigError, match="rotor.growth"):
+        natural_frequencies(rig, [60_000.0, 3e6])
+    with pytest.raises(ConfigError, match="method"):
+        natural_frequencies(rig, [60_000.0], method="thesis")
+    with pytest.raises(ConfigError, match="bearing.preload_um"):
+        stability_map(rig, [("bearing.clearance_um", [30.0, 14.0])], [60_000.0])
+    with pytest.raises(ConfigError, match="unknown key"):
+        stability_map(rig, [("bearing.clearence_um", [30.0])], [60_000.0])
+
+
+def test_linearize___no_static_equilibrium___reported_with_a_status():
+    # a heavy static side load closes the film: no equilibrium, a status not NaN rows
+    from sim_bridge.linear import natural_frequencies
+
+    p = apply_overrides(load_config("rig"), ["load.x_n=2000"])
+    nf = natural_frequencies(p, [20_000.0])
+    assert nf.speeds[0].status in ("contact", "no_equilibrium")
+    assert nf.speeds[0].message
+    imp = impedance(p, 20_000.0, [1.0])
+    assert imp.status == nf.speeds[0].status
+    r = unbalance_response(p, [20_000.0])
+    assert r.status[0] == nf.speeds[0].status
