@@ -19,7 +19,7 @@ Subcommands
     Campbell diagram, damping, critical speeds, onset of instability and the linear
     1X response (``natural_frequencies.csv``, ``critical_speeds.csv``,
     ``stability.csv``, ``campbell.png/.svg``, ``damping.png/.svg``, ``sync.csv``,
-    ``summary.csv``; :mod:`sim_bridge.linear`).
+    ``summary.csv``, ``synchronous_coefficients.csv``; :mod:`sim_bridge.linear`).
 ``rigsim stability-map CONFIG --vary KEY=A:B:S [--vary KEY2=...] --speeds-krpm A:B:S --out DIR``
     Onset speed over one or two parameters (``stability_map.csv``, ``stability_map.png``).
 """
@@ -177,8 +177,17 @@ def _speeds(params, text: str) -> list[float]:
 
 
 def _cmd_natural_frequencies(args: argparse.Namespace) -> int:
-    from sim_bridge.linear import natural_frequencies, parse_freq_ratios, unbalance_response
-    from sim_bridge.linear_outputs import write_natural_frequencies, write_unbalance_response
+    from sim_bridge.linear import (
+        impedance,
+        natural_frequencies,
+        parse_freq_ratios,
+        unbalance_response,
+    )
+    from sim_bridge.linear_outputs import (
+        write_natural_frequencies,
+        write_synchronous_coefficients,
+        write_unbalance_response,
+    )
     from sim_bridge.params import apply_overrides, load_config
 
     params = apply_overrides(load_config(args.config), args.overrides)
@@ -193,6 +202,8 @@ def _cmd_natural_frequencies(args: argparse.Namespace) -> int:
     name = f" ({params.name})" if params.name else ""
     files = write_natural_frequencies(nf, args.out, title=f"Campbell diagram{name}, {nf.method}")
     files += write_unbalance_response(unbalance_response(params, speeds), args.out)
+    files.append(write_synchronous_coefficients([impedance(params, s, [1.0]) for s in speeds],
+                                                args.out / "synchronous_coefficients.csv"))
     bad = [sm for sm in nf.speeds if sm.status != "ok"]
     for sm in bad:
         print(f"{sm.speed_rpm / 1e3:g} krpm: {sm.status} ({sm.message})", file=sys.stderr)

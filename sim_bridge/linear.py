@@ -1020,7 +1020,7 @@ class StabilityPoint:
     values: tuple[float, ...]
     onset_speed_rpm: float | None
     whirl_ratio: float | None
-    mode: str
+    mode: str  # body and whirl of the mode that goes unstable ("rotor-forward")
     min_damping_ratio: float  # lowest modal damping ratio over all speeds and modes
     status: str  # "ok", or why some speeds had no equilibrium ("contact at 3 speeds")
 
@@ -1038,17 +1038,62 @@ class StabilityMap:
         return np.array(v).reshape([a.size for a in self.axes])
 
 
+def oscillatory_roots(lin: Linearization) -> np.ndarray:
+    """Oscillatory eigenvalues (Im s > 0, ζ < :data:`MAX_MODE_DAMPING`) of the system.
+
+    From the eigenvalues alone (no eigenvectors, no mode selection): film relaxation
+    roots are dissipative, so the system is unstable exactly when one of these has
+    Re s > 0.
+    """
+    import scipy.linalg as sla
+
+    a, _, _ = lin.state_matrix()
+    lam = sla.eigvals(a, overwrite_a=True, check_finite=False)
+    osc = lam[lam.imag > 1e-9 * np.abs(lam)]
+    return osc[-osc.real / np.abs(osc) < MAX_MODE_DAMPING]
+
+
 def _stability_task(task: tuple[SimParams, tuple[float, ...], np.ndarray]) -> StabilityPoint:
+    """Onset where the least damped root turns unstable: its ζ interpolated against the
+    nearest root (relative |Δs|) of the previous speed; named by one eigenvector
+    solution at the first unstable speed."""
     params, values, speeds = task
-    res = [_modes_at(params, float(s), "eigen", np.array(DEFAULT_FREQ_RATIOS)) for s in speeds]
-    labels = _track(res)
-    nf = NaturalFrequencies("eigen", tuple(res), labels, (), Onset(None, None, ""))
-    on = _onset(nf.curves())
-    zs = [md.damping_ratio for sm in res for md in sm.modes]
-    bad = [sm.status for sm in res if sm.status != "ok"]
-    status = "ok" if not bad else f"{bad[0]} at {len(bad)} of {len(res)} speeds"
-    return StabilityPoint(values, on.onset_speed_rpm, on.whirl_ratio, on.mode,
-                          float(min(zs)) if zs else math.nan, status)
+    roots: list[np.ndarray | None] = []
+    bad = []
+    for s in speeds:
+        lin = linearize(params, float(s))
+        if not lin.ok:
+            bad.append(lin.status)
+            roots.append(None)
+            continue
+        roots.append(oscillatory_roots(lin))
+    zmins = [float(np.min(-r.real / np.abs(r))) for r in roots if r is not None and r.size]
+    onset = whirl = None
+    mode = ""
+    for i, r in enumerate(roots):
+        if r is None or not r.size or not np.any(r.real > 0):
+            continue
+        lam_i = r[np.argmax(r.real / np.abs(r))]
+        z_i = -lam_i.real / abs(lam_i)
+        f_i = lam_i.imag / (2 * math.pi)
+        prev = roots[i - 1] if i > 0 else None
+        if prev is None or not prev.size:
+            sp, fr = float(speeds[i]), f_i
+        else:
+            lam_p = prev[np.argmin(np.abs(prev - lam_i) / np.abs(lam_i))]
+            z_p = -lam_p.real / abs(lam_p)
+            t = z_p / (z_p - z_i) if z_p > 0 else 1.0
+            sp = float(speeds[i - 1] + t * (speeds[i] - speeds[i - 1]))
+            fr = lam_p.imag / (2 * math.pi) + t * (f_i - lam_p.imag / (2 * math.pi))
+        onset, whirl = sp, float(fr * 60.0 / sp)
+        unstable = [md for md in eigen_modes(linearize(params, float(speeds[i])))
+                    if md.damping_ratio < 0.0]
+        if unstable:
+            md = min(unstable, key=lambda m: m.damping_ratio)
+            mode = f"{md.body}-{md.whirl}"
+        break
+    status = "ok" if not bad else f"{bad[0]} at {len(bad)} of {speeds.size} speeds"
+    return StabilityPoint(values, onset, whirl, mode, min(zmins) if zmins else math.nan, status)
 
 
 def stability_map(params: SimParams, vary: Sequence[tuple[str, Sequence[float]]],

@@ -32,6 +32,7 @@ __all__ = [
     "write_impedance",
     "write_natural_frequencies",
     "write_stability_map",
+    "write_synchronous_coefficients",
     "write_unbalance_response",
 ]
 
@@ -125,6 +126,22 @@ def plot_impedance(imp: Impedance, path: Path, *, title: str = "") -> Path:
     return path
 
 
+def write_synchronous_coefficients(imps: Sequence[Impedance], path: str | Path) -> Path:
+    """``synchronous_coefficients.csv``: the ν = 1 bearing K and C at every speed."""
+    cols = ["speed_rpm"] + [f"k_{ab}_n_per_m" for ab in _AB] + \
+        [f"c_{ab}_n_s_per_m" for ab in _AB] + ["status"]
+    rows = []
+    for imp in imps:
+        i = int(np.argmin(np.abs(imp.nu - 1.0)))
+        r: dict[str, Any] = {"speed_rpm": imp.speed_rpm, "status": imp.status}
+        for n, ab in enumerate(_AB):
+            a, b = divmod(n, 2)
+            r[f"k_{ab}_n_per_m"] = float(imp.k_n_per_m[i, a, b])
+            r[f"c_{ab}_n_s_per_m"] = float(imp.c_n_s_per_m[i, a, b])
+        rows.append(r)
+    return _write(Path(path), cols, rows)
+
+
 # --------------------------------------------------------------------------- natural frequencies
 
 
@@ -191,13 +208,14 @@ def plot_campbell(nf: NaturalFrequencies, out: Path, *, title: str = "",
                 else None, ms=2.5,
                 label=None if key in shown else f"{body}, {'forward' if fw else 'backward'}")
         shown.add(key)
-    for cs in nf.critical_speeds:
+    for k, cs in enumerate(nf.critical_speeds):
         f = cs.critical_speed_rpm / 60.0
         if f <= max_freq_hz:
             ax.plot(cs.critical_speed_rpm / 1e3, f, "o", ms=10, mfc="none", mec="C1", mew=2)
+            # labels alternate below-right / above-left so neighbouring crossings stay legible
             ax.annotate(f"{cs.critical_speed_rpm / 1e3:.1f} krpm",
                         (cs.critical_speed_rpm / 1e3, f), textcoords="offset points",
-                        xytext=(8, -14), fontsize=9, color="C1")
+                        xytext=(8, -16) if k % 2 == 0 else (-62, 10), fontsize=9, color="C1")
     if nf.critical_speeds:
         ax.plot([], [], "o", ms=10, mfc="none", mec="C1", mew=2, label="critical speed")
     o = nf.onset
@@ -371,8 +389,6 @@ def write_stability_map(smap: Any, out: str | Path, *, title: str = "") -> list[
         ax.set_ylim(smin, smax * 1.05)
         ax.set_xlabel(smap.keys[0])
         ax.set_ylabel("onset speed of instability (krpm)")
-        ax.fill_between(x, np.where(np.isfinite(grid), grid, smax), smax * 1.05, color="C3",
-                        alpha=0.08)
         ax.grid(True, alpha=0.3)
         ax.legend()
     else:
@@ -394,7 +410,7 @@ def write_stability_map(smap: Any, out: str | Path, *, title: str = "") -> list[
         ax.set_xlabel(smap.keys[0])
         ax.set_ylabel(smap.keys[1])
         ax.legend(loc="upper right", fontsize=9)
-    ax.set_title(title or "Stability map: onset speed of sub-synchronous whirl (linear)")
+    ax.set_title(title or "Stability map: lowest speed with a negatively damped mode (linear)")
     p = out / "stability_map.png"
     fig.savefig(p, dpi=110)
     plt.close(fig)

@@ -56,6 +56,8 @@ def test_natural_frequencies_cli___rig___campbell_tables_and_postproc_readable_1
     ref = unbalance_response(load_config("rig"), bode.speed_rpm)
     np.testing.assert_allclose(bode.phasor_m["FH"], ref.probes_m["FH"], rtol=1e-6)
     assert len(_rows(tmp_path / "summary.csv")) == bode.speed_rpm.size
+    sync = _rows(tmp_path / "synchronous_coefficients.csv")
+    assert len(sync) == bode.speed_rpm.size and float(sync[0]["k_xx_n_per_m"]) > 0
 
 
 @pytest.mark.parametrize(("argv", "message"), [
