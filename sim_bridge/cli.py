@@ -117,9 +117,10 @@ def _add_common_linear(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", required=True, type=Path, help="output directory")
 
 
-def _add_parallel(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--workers", type=int, default=None,
-                   help="local worker processes (default: CPU cores)")
+def _add_parallel(p: argparse.ArgumentParser, default_workers: int | None) -> None:
+    p.add_argument("--workers", type=int, default=default_workers,
+                   help="local worker processes (default: "
+                   f"{'CPU cores' if default_workers is None else 'this process'})")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
                    help="Dask scheduler, e.g. tcp://host:8786")
 
@@ -163,7 +164,8 @@ def _add_natural_frequencies(sub: argparse._SubParsersAction) -> None:
                    "thesis's method on the --freq-ratios grid")
     p.add_argument("--freq-ratios", default="0.2:4:0.2", metavar="START:STOP:STEP",
                    help="ν grid of the modal-stiffness method (default 0.2:4:0.2)")
-    _add_parallel(p)
+    # ~70 ms per speed: starting worker processes (~2-4 s each) only pays for long maps
+    _add_parallel(p, 1)
     p.set_defaults(func=_cmd_natural_frequencies)
 
 
@@ -259,7 +261,7 @@ def _add_stability_map(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--vary", action="append", required=True, metavar="KEY=START:STOP:STEP",
                    help="config key and range, e.g. bearing.clearance_um=30:36:1 (once or twice)")
     p.add_argument("--speeds-krpm", required=True, metavar="START:STOP:STEP")
-    _add_parallel(p)
+    _add_parallel(p, None)
     p.set_defaults(func=_cmd_stability_map)
 
 

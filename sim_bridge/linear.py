@@ -54,13 +54,30 @@ from sim_bridge.dynamics import Model, build_model
 from sim_bridge.params import ConfigError, SimParams
 
 __all__ = [
+    "CriticalSpeed",
+    "DEFAULT_FREQ_RATIOS",
     "Impedance",
     "Linearization",
+    "Mode",
+    "NaturalFrequencies",
+    "Onset",
+    "SpeedModes",
+    "StabilityMap",
+    "StabilityPoint",
     "UnbalanceResponse",
     "check_freq_ratios",
+    "condense",
+    "eigen_modes",
     "impedance",
     "linearize",
+    "modal_stiffness_roots",
+    "natural_frequencies",
+    "oscillatory_roots",
     "parse_freq_ratios",
+    "plain_journal_coefficients",
+    "run_tasks",
+    "stability_map",
+    "two_mass_impedance",
     "unbalance_response",
 ]
 
@@ -940,8 +957,9 @@ def natural_frequencies(params: SimParams, speeds_rpm: Sequence[float] | np.ndar
     freq_ratios : sequence of float
         ν grid of the modal-stiffness method (default 0.2, 0.4, …, 4.0).
     workers, scheduler
-        Parallel execution over speeds as :func:`sim_bridge.sweep.run_sweep`
-        (local processes, or a Dask scheduler address).
+        Parallel execution over speeds on the executor of
+        :func:`sim_bridge.sweep.run_sweep` (:func:`run_tasks`): ``workers=1`` (default)
+        in this process, N local processes, or a Dask scheduler address.
 
     Raises
     ------
@@ -995,12 +1013,13 @@ def run_tasks(fn, items: Sequence, *, workers: int | None = 1, scheduler: str | 
 
     Local worker processes (``spawn``) or a Dask scheduler, exactly as
     :func:`sim_bridge.sweep.run_sweep` (which runs them: task k is its "speed" k).
-    ``fn`` must be a module-level function and the items picklable.
+    ``fn`` must be a module-level function and the items picklable. ``workers=1``
+    runs in this process; ``None`` uses one worker per CPU core.
     """
     items = tuple(items)
     if not items:
         return []
-    if scheduler is None and (workers or 1) == 1:
+    if scheduler is None and workers == 1:
         return [fn(it) for it in items]
     from sim_bridge.sweep import run_sweep
 

@@ -267,6 +267,12 @@ def test_rig___linear_onset_whirl_ratio_and_1x_peak___match_transient_sweep(tmp_
     lin = unbalance_response(rig, np.arange(10_000.0, 24_001.0, 250.0))
     peak_lin = _peak(lin.speeds_rpm, lin.amplitude_m("FH"))
     assert peak_lin == pytest.approx(_peak(s, a), rel=0.05)
+    # and the phasor in postproc's convention at the top speed (measured at 26-30 krpm:
+    # 1-2.5 % in amplitude, < 1.2 deg in phase)
+    top = unbalance_response(rig, [s[-1]]).probes_m["FH"][0]
+    assert abs(top) * 1e6 == pytest.approx(a[-1], rel=0.05)
+    dphi = (math.degrees(np.angle(top)) - rows[-1]["phase_1x_x_deg"] + 180.0) % 360.0 - 180.0
+    assert abs(dphi) < 3.0
 
 
 def test_natural_frequencies___eigen_vs_modal_stiffness___agree_within_the_nu_grid():
@@ -366,3 +372,20 @@ def test_linearize___no_static_equilibrium___reported_with_a_status():
     assert imp.status == nf.speeds[0].status
     r = unbalance_response(p, [20_000.0])
     assert r.status[0] == nf.speeds[0].status
+
+
+@pytest.mark.slow
+def test_flexible_shell___rotor_critical___a_little_below_the_transient_first_1x_peak(tmp_path):
+    """Orbit-model §5: the rotor mode's 1X crossing lies a little below the first
+    critical speed of the orbit simulation (a damped response peaks above the
+    crossing). Transient: sweep 10–24 krpm / 1 krpm through postproc (summary.csv)."""
+    from sim_bridge.linear import natural_frequencies
+
+    p = load_config("flexible_shell_study")
+    nf = natural_frequencies(p, np.arange(5_000.0, 30_001.0, 1_000.0))
+    crit = [c.critical_speed_rpm for c in nf.critical_speeds if c.body == "rotor"]
+    rows = _sweep_summary(p, [10_000.0 + 1000.0 * k for k in range(15)], tmp_path)
+    s = np.array([r["speed_rpm"] for r in rows])
+    peak = _peak(s, np.array([r["amp_1x_x_um"] for r in rows]))
+    assert len(crit) == 1
+    assert 0.6 * peak < crit[0] < peak
