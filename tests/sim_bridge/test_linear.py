@@ -236,39 +236,55 @@ def _peak(x, y):
     return x[i] + 0.5 * (a - c) / (a - 2 * b + c) * (x[i + 1] - x[i])
 
 
+# The transient sweeps below cost 1-3 CPU-s per speed (200 revolutions); on a shared
+# machine they can take minutes of wall time, hence the longer timeouts.
+
+
 @pytest.mark.slow
-def test_rig___linear_onset_whirl_ratio_and_1x_peak___match_transient_sweep(tmp_path):
+@pytest.mark.timeout(900)
+def test_rig___linear_onset_and_whirl_ratio___match_transient_sweep(tmp_path):
     """Transient: ``run_sweep`` (200 revs from static equilibrium) processed by postproc
-    (summary.csv); sub-synchronous whirl = a reported ``whirl_ratio``. Linear: eigen
-    onset (interpolated in ζ), its whirl ratio, and the peak of the linear 1X response."""
+    (summary.csv); sub-synchronous whirl = a reported ``whirl_ratio`` (measured: first at
+    32 krpm, 0.601X). Linear: eigen onset interpolated in ζ (31.5 krpm) and its whirl
+    ratio (0.597X)."""
     from sim_bridge.linear import natural_frequencies
 
     rig = load_config("rig")
     speeds = [29_000.0 + 1000.0 * k for k in range(7)]
-    rows = _sweep_summary(rig, speeds, tmp_path / "onset")
+    rows = _sweep_summary(rig, speeds, tmp_path)
     whirl = [r for r in rows if math.isfinite(r["whirl_ratio"])]
     assert whirl and whirl[0]["speed_rpm"] > speeds[0]
     nf = natural_frequencies(rig, np.arange(20_000.0, 60_001.0, 2_000.0))
     assert nf.onset.onset_speed_rpm == pytest.approx(whirl[0]["speed_rpm"], rel=0.05)
     assert nf.onset.whirl_ratio == pytest.approx(whirl[0]["whirl_ratio"], rel=0.03)
 
-    # a clearance where the linear model is stable: the transient shows no whirl either
-    tight = apply_overrides(rig, ["bearing.clearance_um=28"])
+
+@pytest.mark.slow
+@pytest.mark.timeout(900)
+def test_rig_tight_clearance___linear_stable___transient_shows_no_whirl(tmp_path):
+    from sim_bridge.linear import natural_frequencies
+
+    tight = apply_overrides(load_config("rig"), ["bearing.clearance_um=28"])
     assert natural_frequencies(tight, np.arange(20_000.0, 120_001.0, 10_000.0)).onset \
         .onset_speed_rpm is None
-    rows = _sweep_summary(tight, [40_000.0, 60_000.0, 80_000.0], tmp_path / "tight")
+    rows = _sweep_summary(tight, [40_000.0, 60_000.0, 80_000.0], tmp_path)
     assert not any(math.isfinite(r["whirl_ratio"]) for r in rows)
 
-    # the 1X critical: peak speed of the transient Bode vs the linear 1X response
+
+@pytest.mark.slow
+@pytest.mark.timeout(900)
+def test_rig___linear_1x_response___peak_and_phasor_match_transient_sweep(tmp_path):
+    """Peak speed of the transient Bode (postproc 1X, FH) vs the linear 1X response,
+    both refined by a parabola; the phasor at the top speed in postproc's convention
+    (measured at 26-30 krpm: 1-2.5 % in amplitude, < 1.2 deg in phase)."""
+    rig = load_config("rig")
     speeds = [10_000.0 + 1000.0 * k for k in range(15)]
-    rows = _sweep_summary(rig, speeds, tmp_path / "bode")
+    rows = _sweep_summary(rig, speeds, tmp_path)
     s = np.array([r["speed_rpm"] for r in rows])
     a = np.array([r["amp_1x_x_um"] for r in rows])
     lin = unbalance_response(rig, np.arange(10_000.0, 24_001.0, 250.0))
     peak_lin = _peak(lin.speeds_rpm, lin.amplitude_m("FH"))
     assert peak_lin == pytest.approx(_peak(s, a), rel=0.05)
-    # and the phasor in postproc's convention at the top speed (measured at 26-30 krpm:
-    # 1-2.5 % in amplitude, < 1.2 deg in phase)
     top = unbalance_response(rig, [s[-1]]).probes_m["FH"][0]
     assert abs(top) * 1e6 == pytest.approx(a[-1], rel=0.05)
     dphi = (math.degrees(np.angle(top)) - rows[-1]["phase_1x_x_deg"] + 180.0) % 360.0 - 180.0
@@ -319,6 +335,7 @@ def test_flexible_shell___natural_frequencies___follow_the_thesis_trends():
 
 
 @pytest.mark.slow
+@pytest.mark.timeout(900)
 def test_flexible_shell___supersynchronous_shell_instability___matches_transient():
     """m_BS = 0.3 kg: the linear model has an unstable forward shell mode above ~70 krpm
     (Maxwell support, η = 0.25) at ~1.10X; the transient run at 90 krpm whirls at the
@@ -375,6 +392,7 @@ def test_linearize___no_static_equilibrium___reported_with_a_status():
 
 
 @pytest.mark.slow
+@pytest.mark.timeout(900)
 def test_flexible_shell___rotor_critical___a_little_below_the_transient_first_1x_peak(tmp_path):
     """Orbit-model §5: the rotor mode's 1X crossing lies a little below the first
     critical speed of the orbit simulation (a damped response peaks above the
