@@ -14,8 +14,8 @@ with ``J_P = ∂F/∂P`` and ``J_s = ∂F/∂s`` the steady Jacobians the static
 assembles. The film force ``Q = B (P − 1)`` (``B = 2 pa R² C A ∂H/∂s``) gives the
 pad's film impedance ``z(s) = B (J_P + s D_H)⁻¹ (J_s + s D_P)`` (4 × 4, N/m, force
 per unit coordinate, sign of a stiffness). At ``s = iΩ``, ``Ω = ν ω``, this is the
-perturbed Reynolds equation of the thesis (orbit-model §4) written on the solver's
-grid. Nothing is re-discretised, so linear and transient results can be compared
+thesis's perturbed Reynolds equation (docs/simulator.md, "Linear analysis") on the
+solver's grid. Nothing is re-discretised, so linear and transient results can be compared
 number for number.
 
 The whole system impedance at ``s`` is
@@ -719,7 +719,7 @@ class ModalStiffnessRoot:
 
 def modal_stiffness_roots(zfun, masses: np.ndarray, omega: float,
                           nu: np.ndarray) -> list[ModalStiffnessRoot]:
-    """Roots of ``f_K(ν) = Re λ_K(ν) − ν² ω²`` (orbit-model §4, Kim et al.).
+    """Roots of ``f_K(ν) = Re λ_K(ν) − ν² ω²`` (the modal-stiffness method of Kim et al.).
 
     ``zfun(Ω)`` gives Z'(iΩ) (n_nu, n, n) for the rotor (–shell) system of
     ``masses`` (n,). At every ν the eigenvalues λ of ``M′⁻¹ Z′`` are computed;

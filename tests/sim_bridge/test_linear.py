@@ -322,7 +322,7 @@ def _rotor_and_shell_hz(ms, ks, speed=40_000.0):
 
 
 def test_flexible_shell___natural_frequencies___follow_the_thesis_trends():
-    """Orbit-model §5: the rotor mode falls slightly as the shell mass rises and rises
+    """The thesis's shell study: the rotor mode falls slightly as the shell mass rises and rises
     with the support stiffness; the shell mode falls with mass, rises with stiffness."""
     r1, s1 = _rotor_and_shell_hz(0.1, 1e7)
     r3, s3 = _rotor_and_shell_hz(0.3, 1e7)
@@ -394,7 +394,7 @@ def test_linearize___no_static_equilibrium___reported_with_a_status():
 @pytest.mark.slow
 @pytest.mark.timeout(900)
 def test_flexible_shell___rotor_critical___a_little_below_the_transient_first_1x_peak(tmp_path):
-    """Orbit-model §5: the rotor mode's 1X crossing lies a little below the first
+    """The thesis's shell study: the rotor mode's 1X crossing lies a little below the first
     critical speed of the orbit simulation (a damped response peaks above the
     crossing). Transient: sweep 10–24 krpm / 1 krpm through postproc (summary.csv)."""
     from sim_bridge.linear import natural_frequencies
