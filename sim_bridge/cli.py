@@ -19,7 +19,7 @@ Subcommands
     Campbell diagram, damping, critical speeds, onset of instability and the linear
     1X response (``natural_frequencies.csv``, ``critical_speeds.csv``,
     ``stability.csv``, ``campbell.png/.svg``, ``damping.png/.svg``, ``sync.csv``,
-    ``summary.csv``; :mod:`sim_bridge.linear`).
+    ``summary.csv``, ``synchronous_coefficients.csv``; :mod:`sim_bridge.linear`).
 ``rigsim stability-map CONFIG --vary KEY=A:B:S [--vary KEY2=...] --speeds-krpm A:B:S --out DIR``
     Onset speed over one or two parameters (``stability_map.csv``, ``stability_map.png``).
 ``rigsim identify MEASURED CONFIG --free KEY=LO:HI [--free ...] --out DIR``
@@ -120,9 +120,10 @@ def _add_common_linear(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", required=True, type=Path, help="output directory")
 
 
-def _add_parallel(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--workers", type=int, default=None,
-                   help="local worker processes (default: CPU cores)")
+def _add_parallel(p: argparse.ArgumentParser, default_workers: int | None) -> None:
+    p.add_argument("--workers", type=int, default=default_workers,
+                   help="local worker processes (default: "
+                   f"{'CPU cores' if default_workers is None else 'this process'})")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
                    help="Dask scheduler, e.g. tcp://host:8786")
 
@@ -166,7 +167,8 @@ def _add_natural_frequencies(sub: argparse._SubParsersAction) -> None:
                    "thesis's method on the --freq-ratios grid")
     p.add_argument("--freq-ratios", default="0.2:4:0.2", metavar="START:STOP:STEP",
                    help="ν grid of the modal-stiffness method (default 0.2:4:0.2)")
-    _add_parallel(p)
+    # ~70 ms per speed: starting worker processes (~2-4 s each) only pays for long maps
+    _add_parallel(p, 1)
     p.set_defaults(func=_cmd_natural_frequencies)
 
 
@@ -180,8 +182,17 @@ def _speeds(params, text: str) -> list[float]:
 
 
 def _cmd_natural_frequencies(args: argparse.Namespace) -> int:
-    from sim_bridge.linear import natural_frequencies, parse_freq_ratios, unbalance_response
-    from sim_bridge.linear_outputs import write_natural_frequencies, write_unbalance_response
+    from sim_bridge.linear import (
+        impedance,
+        natural_frequencies,
+        parse_freq_ratios,
+        unbalance_response,
+    )
+    from sim_bridge.linear_outputs import (
+        write_natural_frequencies,
+        write_synchronous_coefficients,
+        write_unbalance_response,
+    )
     from sim_bridge.params import apply_overrides, load_config
 
     params = apply_overrides(load_config(args.config), args.overrides)
@@ -196,6 +207,8 @@ def _cmd_natural_frequencies(args: argparse.Namespace) -> int:
     name = f" ({params.name})" if params.name else ""
     files = write_natural_frequencies(nf, args.out, title=f"Campbell diagram{name}, {nf.method}")
     files += write_unbalance_response(unbalance_response(params, speeds), args.out)
+    files.append(write_synchronous_coefficients([impedance(params, s, [1.0]) for s in speeds],
+                                                args.out / "synchronous_coefficients.csv"))
     bad = [sm for sm in nf.speeds if sm.status != "ok"]
     for sm in bad:
         print(f"{sm.speed_rpm / 1e3:g} krpm: {sm.status} ({sm.message})", file=sys.stderr)
@@ -223,18 +236,21 @@ def parse_vary(text: str) -> tuple[str, list[float]]:
     if SCHEMA[sec][k][2] not in ("float", "pads"):
         raise ConfigError(f"--vary {key}: not a numeric key (kind {SCHEMA[sec][k][2]})")
     try:
-        if ":" in rng:
-            a, b, st = (float(v) for v in rng.split(":"))
-            if not st > 0 or b < a:
-                raise ConfigError(f"--vary {key}={rng}: the range is empty (need STEP > 0 and "
-                                  "STOP >= START)")
-            n = int(math.floor((b - a) / st + 1e-9)) + 1
-            vals = [a + i * st for i in range(n)]
-        else:
-            vals = [float(v) for v in rng.split(",") if v.strip()]
+        parts = [float(v) for v in rng.split(":")] if ":" in rng else \
+            [float(v) for v in rng.split(",") if v.strip()]
     except ValueError:
         raise ConfigError(f"--vary {key}={rng}: expected START:STOP:STEP or a comma list of "
                           "numbers") from None
+    vals = parts
+    if ":" in rng:
+        if len(parts) != 3:
+            raise ConfigError(f"--vary {key}={rng}: expected START:STOP:STEP")
+        a, b, st = parts
+        if not st > 0 or b < a:
+            raise ConfigError(f"--vary {key}={rng}: the range is empty (need STEP > 0 and "
+                              "STOP >= START)")
+        n = int(math.floor((b - a) / st + 1e-9)) + 1
+        vals = [a + i * st for i in range(n)]
     if not vals:
         raise ConfigError(f"--vary {key}: the range is empty")
     return key, vals
@@ -248,7 +264,7 @@ def _add_stability_map(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--vary", action="append", required=True, metavar="KEY=START:STOP:STEP",
                    help="config key and range, e.g. bearing.clearance_um=30:36:1 (once or twice)")
     p.add_argument("--speeds-krpm", required=True, metavar="START:STOP:STEP")
-    _add_parallel(p)
+    _add_parallel(p, None)
     p.set_defaults(func=_cmd_stability_map)
 
 

@@ -14,8 +14,8 @@ with ``J_P = ∂F/∂P`` and ``J_s = ∂F/∂s`` the steady Jacobians the static
 assembles. The film force ``Q = B (P − 1)`` (``B = 2 pa R² C A ∂H/∂s``) gives the
 pad's film impedance ``z(s) = B (J_P + s D_H)⁻¹ (J_s + s D_P)`` (4 × 4, N/m, force
 per unit coordinate, sign of a stiffness). At ``s = iΩ``, ``Ω = ν ω``, this is the
-perturbed Reynolds equation of the thesis (orbit-model §4) written on the solver's
-grid. Nothing is re-discretised, so linear and transient results can be compared
+thesis's perturbed Reynolds equation (docs/simulator.md, "Linear analysis") on the
+solver's grid. Nothing is re-discretised, so linear and transient results can be compared
 number for number.
 
 The whole system impedance at ``s`` is
@@ -55,13 +55,30 @@ from sim_bridge.dynamics import Model, build_model
 from sim_bridge.params import ConfigError, SimParams
 
 __all__ = [
+    "CriticalSpeed",
+    "DEFAULT_FREQ_RATIOS",
     "Impedance",
     "Linearization",
+    "Mode",
+    "NaturalFrequencies",
+    "Onset",
+    "SpeedModes",
+    "StabilityMap",
+    "StabilityPoint",
     "UnbalanceResponse",
     "check_freq_ratios",
+    "condense",
+    "eigen_modes",
     "impedance",
     "linearize",
+    "modal_stiffness_roots",
+    "natural_frequencies",
+    "oscillatory_roots",
     "parse_freq_ratios",
+    "plain_journal_coefficients",
+    "run_tasks",
+    "stability_map",
+    "two_mass_impedance",
     "unbalance_response",
 ]
 
@@ -300,19 +317,23 @@ def parse_freq_ratios(text: str) -> np.ndarray:
     [0.2, 0.4, 0.6, 0.8, 1.0]
     """
     try:
-        if ":" in text:
-            start, stop, step = (float(v) for v in text.split(":"))
-            if not step > 0.0:
-                raise ConfigError(f"--freq-ratios {text!r}: STEP must be > 0 (got {step:g})")
-            if stop < start:
-                raise ConfigError(f"--freq-ratios {text!r}: the range is empty (STOP < START)")
-            n = int(math.floor((stop - start) / step + 1e-9)) + 1
-            vals = start + step * np.arange(n)
-        else:
-            vals = np.array([float(v) for v in text.split(",") if v.strip()])
+        parts = [float(v) for v in text.split(":")] if ":" in text else \
+            [float(v) for v in text.split(",") if v.strip()]
     except ValueError:
         raise ConfigError(f"--freq-ratios {text!r}: expected START:STOP:STEP (e.g. 0.2:4:0.2) "
                           "or a comma-separated list") from None
+    if ":" in text:
+        if len(parts) != 3:
+            raise ConfigError(f"--freq-ratios {text!r}: expected START:STOP:STEP")
+        start, stop, step = parts
+        if not step > 0.0:
+            raise ConfigError(f"--freq-ratios {text!r}: STEP must be > 0 (got {step:g})")
+        if stop < start:
+            raise ConfigError(f"--freq-ratios {text!r}: the range is empty (STOP < START)")
+        n = int(math.floor((stop - start) / step + 1e-9)) + 1
+        vals = start + step * np.arange(n)
+    else:
+        vals = np.array(parts)
     return check_freq_ratios(vals)
 
 
@@ -700,7 +721,7 @@ class ModalStiffnessRoot:
 
 def modal_stiffness_roots(zfun, masses: np.ndarray, omega: float,
                           nu: np.ndarray) -> list[ModalStiffnessRoot]:
-    """Roots of ``f_K(ν) = Re λ_K(ν) − ν² ω²`` (orbit-model §4, Kim et al.).
+    """Roots of ``f_K(ν) = Re λ_K(ν) − ν² ω²`` (the modal-stiffness method of Kim et al.).
 
     ``zfun(Ω)`` gives Z'(iΩ) (n_nu, n, n) for the rotor (–shell) system of
     ``masses`` (n,). At every ν the eigenvalues λ of ``M′⁻¹ Z′`` are computed;
@@ -938,8 +959,9 @@ def natural_frequencies(params: SimParams, speeds_rpm: Sequence[float] | np.ndar
     freq_ratios : sequence of float
         ν grid of the modal-stiffness method (default 0.2, 0.4, …, 4.0).
     workers, scheduler
-        Parallel execution over speeds as :func:`sim_bridge.sweep.run_sweep`
-        (local processes, or a Dask scheduler address).
+        Parallel execution over speeds on the executor of
+        :func:`sim_bridge.sweep.run_sweep` (:func:`run_tasks`): ``workers=1`` (default)
+        in this process, N local processes, or a Dask scheduler address.
 
     Raises
     ------
@@ -993,12 +1015,13 @@ def run_tasks(fn, items: Sequence, *, workers: int | None = 1, scheduler: str | 
 
     Local worker processes (``spawn``) or a Dask scheduler, exactly as
     :func:`sim_bridge.sweep.run_sweep` (which runs them: task k is its "speed" k).
-    ``fn`` must be a module-level function and the items picklable.
+    ``fn`` must be a module-level function and the items picklable. ``workers=1``
+    runs in this process; ``None`` uses one worker per CPU core.
     """
     items = tuple(items)
     if not items:
         return []
-    if scheduler is None and (workers or 1) == 1:
+    if scheduler is None and workers == 1:
         return [fn(it) for it in items]
     from sim_bridge.sweep import run_sweep
 
@@ -1018,7 +1041,7 @@ class StabilityPoint:
     values: tuple[float, ...]
     onset_speed_rpm: float | None
     whirl_ratio: float | None
-    mode: str
+    mode: str  # body and whirl of the mode that goes unstable ("rotor-forward")
     min_damping_ratio: float  # lowest modal damping ratio over all speeds and modes
     status: str  # "ok", or why some speeds had no equilibrium ("contact at 3 speeds")
 
@@ -1036,17 +1059,62 @@ class StabilityMap:
         return np.array(v).reshape([a.size for a in self.axes])
 
 
+def oscillatory_roots(lin: Linearization) -> np.ndarray:
+    """Oscillatory eigenvalues (Im s > 0, ζ < :data:`MAX_MODE_DAMPING`) of the system.
+
+    From the eigenvalues alone (no eigenvectors, no mode selection): film relaxation
+    roots are dissipative, so the system is unstable exactly when one of these has
+    Re s > 0.
+    """
+    import scipy.linalg as sla
+
+    a, _, _ = lin.state_matrix()
+    lam = sla.eigvals(a, overwrite_a=True, check_finite=False)
+    osc = lam[lam.imag > 1e-9 * np.abs(lam)]
+    return osc[-osc.real / np.abs(osc) < MAX_MODE_DAMPING]
+
+
 def _stability_task(task: tuple[SimParams, tuple[float, ...], np.ndarray]) -> StabilityPoint:
+    """Onset where the least damped root turns unstable: its ζ interpolated against the
+    nearest root (relative |Δs|) of the previous speed; named by one eigenvector
+    solution at the first unstable speed."""
     params, values, speeds = task
-    res = [_modes_at(params, float(s), "eigen", np.array(DEFAULT_FREQ_RATIOS)) for s in speeds]
-    labels = _track(res)
-    nf = NaturalFrequencies("eigen", tuple(res), labels, (), Onset(None, None, ""))
-    on = _onset(nf.curves())
-    zs = [md.damping_ratio for sm in res for md in sm.modes]
-    bad = [sm.status for sm in res if sm.status != "ok"]
-    status = "ok" if not bad else f"{bad[0]} at {len(bad)} of {len(res)} speeds"
-    return StabilityPoint(values, on.onset_speed_rpm, on.whirl_ratio, on.mode,
-                          float(min(zs)) if zs else math.nan, status)
+    roots: list[np.ndarray | None] = []
+    bad = []
+    for s in speeds:
+        lin = linearize(params, float(s))
+        if not lin.ok:
+            bad.append(lin.status)
+            roots.append(None)
+            continue
+        roots.append(oscillatory_roots(lin))
+    zmins = [float(np.min(-r.real / np.abs(r))) for r in roots if r is not None and r.size]
+    onset = whirl = None
+    mode = ""
+    for i, r in enumerate(roots):
+        if r is None or not r.size or not np.any(r.real > 0):
+            continue
+        lam_i = r[np.argmax(r.real / np.abs(r))]
+        z_i = -lam_i.real / abs(lam_i)
+        f_i = lam_i.imag / (2 * math.pi)
+        prev = roots[i - 1] if i > 0 else None
+        if prev is None or not prev.size:
+            sp, fr = float(speeds[i]), f_i
+        else:
+            lam_p = prev[np.argmin(np.abs(prev - lam_i) / np.abs(lam_i))]
+            z_p = -lam_p.real / abs(lam_p)
+            t = z_p / (z_p - z_i) if z_p > 0 else 1.0
+            sp = float(speeds[i - 1] + t * (speeds[i] - speeds[i - 1]))
+            fr = lam_p.imag / (2 * math.pi) + t * (f_i - lam_p.imag / (2 * math.pi))
+        onset, whirl = sp, float(fr * 60.0 / sp)
+        unstable = [md for md in eigen_modes(linearize(params, float(speeds[i])))
+                    if md.damping_ratio < 0.0]
+        if unstable:
+            md = min(unstable, key=lambda m: m.damping_ratio)
+            mode = f"{md.body}-{md.whirl}"
+        break
+    status = "ok" if not bad else f"{bad[0]} at {len(bad)} of {speeds.size} speeds"
+    return StabilityPoint(values, onset, whirl, mode, min(zmins) if zmins else math.nan, status)
 
 
 def stability_map(params: SimParams, vary: Sequence[tuple[str, Sequence[float]]],
