@@ -317,7 +317,7 @@ def _add_identify(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--starts", type=int, default=8, help="Sobol' start points (default 8)")
     p.add_argument("--map-grid", type=int, default=11,
                    help="model evaluations per non-imbalance axis of misfit_map.png (0: no map)")
-    _add_parallel(p)
+    _add_parallel(p, None)
     p.set_defaults(func=_cmd_identify)
 
 
