@@ -246,8 +246,8 @@ def measured_from_recording(path: str | Path, *, probes: Sequence[str] | None = 
                             sigma_floor_m: float = SIGMA_FLOOR_M) -> Measured:
     """Process a recording as ``postproc process`` does and collect the 1X points.
 
-    This is the one place that calls postproc: ``postproc.pipeline.process_recording``
-    and ``ProcessOptions``, ``postproc.recording.open_recording`` (and
+    This is the one place that calls postproc: ``postproc.process.process_recording``
+    and ``postproc.results.ProcessOptions``, ``postproc.recording.open_recording`` (and
     ``Recording.read_window``) and ``postproc.spectra.amplitude_spectrum``.
 
     Raises
@@ -256,8 +256,9 @@ def measured_from_recording(path: str | Path, *, probes: Sequence[str] | None = 
         The file is missing or not a recording, a probe is not in it, or no window
         gives a usable 1X point in the speed range (names the file and the range).
     """
-    from postproc.pipeline import ProcessOptions, process_recording
+    from postproc.process import process_recording
     from postproc.recording import open_recording
+    from postproc.results import ProcessOptions
 
     path = Path(path)
     if not path.is_file():

@@ -326,7 +326,7 @@ def write_unbalance_response(resp: UnbalanceResponse, out: str | Path) -> list[P
     """
     from postproc.model import RIG_ZETA_DEG
     from postproc.phase import compensate_phase_deg
-    from postproc.pipeline import SYNC_COLUMNS
+    from postproc.tables import SYNC_COLUMNS
     from sim_bridge.sweep import SUMMARY_COLUMNS, _ellipse, _phase_deg, write_summary_csv
 
     out = Path(out)
