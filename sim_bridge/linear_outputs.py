@@ -316,48 +316,76 @@ def read_campbell(path: str | Path) -> list[CampbellCurve]:
 # --------------------------------------------------------------------------- 1X response
 
 
-def write_unbalance_response(resp: UnbalanceResponse, out: str | Path) -> list[Path]:
-    """The linear 1X response as ``sync.csv`` (postproc's columns) and ``summary.csv``.
+def unbalance_result(resp: UnbalanceResponse) -> Any:
+    """The linear 1X response as a :class:`postproc.results.ProcessResult`.
 
-    ``sync.csv`` holds one 1X row per speed and probe (snapshot = speed index,
-    ``method = "linear"``), so ``postproc compare MEASURED DIR`` loads the folder as a
-    prediction (:func:`postproc.compare.bode_from_tables`); ``summary.csv`` has the
-    columns of a sweep's summary (the transient-only ones empty).
+    One window per speed (``speed_hz`` = the running speed, ``channels[role].phasors[1.0]``
+    = the probe phasor in postproc's measurement convention, status ``ok`` or the
+    linear analysis's status), so every postproc consumer — tables, ``postproc
+    compare`` — reads a prediction exactly as it reads a processed recording.
     """
     from postproc.model import RIG_ZETA_DEG
-    from postproc.phase import compensate_phase_deg
-    from postproc.tables import SYNC_COLUMNS
-    from sim_bridge.sweep import SUMMARY_COLUMNS, _ellipse, _phase_deg, write_summary_csv
+    from postproc.results import ChannelAnalysis, ProcessOptions, ProcessResult, WindowAnalysis
+
+    roles = ("FH", "FV", "RH", "RV")
+    windows = []
+    for k, s in enumerate(resp.speeds_rpm):
+        st = str(resp.status[k])
+        chans = {r: ChannelAnalysis(r, {1.0: complex(resp.probes_m[r][k])}, [], math.nan)
+                 for r in roles}
+        windows.append(WindowAnalysis(
+            time_s=math.nan, speed_hz=float(s) / 60.0, speed_change_hz=0.0,
+            speed_method="model", n_revs=0, flags=[] if st == "ok" else [st],
+            message="" if st == "ok" else f"linear analysis: {st}", channels=chans,
+            orders=(1.0,), index=k, label=f"{float(s):.0f} rpm",
+            status="ok" if st == "ok" else "failed"))
+    return ProcessResult(
+        source="sim_bridge.linear.unbalance_response", recording_path="", sample_rate_hz=math.nan,
+        duration_s=math.nan, metadata={}, device="linear model", rec_source="linear model",
+        mode="speeds", options=ProcessOptions(orders=(1.0,), figures=False), roles=roles,
+        zeta_deg={r: float(RIG_ZETA_DEG[r]) for r in roles}, windows=windows)
+
+
+def write_unbalance_response(resp: UnbalanceResponse, out: str | Path) -> list[Path]:
+    """The linear 1X response as ``result.json``, ``sync.csv`` and ``summary.csv``.
+
+    ``result.json`` and ``sync.csv`` come from :func:`unbalance_result` through
+    postproc's own writers (``sync.csv``'s ``method`` column says ``linear``), so
+    ``postproc compare MEASURED DIR`` loads the folder as a prediction
+    (:func:`postproc.compare.load_source`); ``summary.csv`` has the columns of a
+    sweep's summary (the transient-only ones empty).
+    """
+    import json
+
+    from postproc.phase import compensate_phase_deg, phasor_phase_deg
+    from postproc.results import result_to_dict
+    from postproc.tables import sync_table, write_table
+    from sim_bridge.sweep import SUMMARY_COLUMNS, write_summary_csv
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    rows = []
+    result = unbalance_result(resp)
+    table = sync_table(result)
+    table["method"] = ["linear"] * len(table["method"])
     summary = []
-    for k, s in enumerate(resp.speeds_rpm):
-        st = str(resp.status[k])
-        for role in ("FH", "FV", "RH", "RV"):
-            p = complex(resp.probes_m[role][k])
-            ph = _phase_deg(p)
-            comp = float(compensate_phase_deg(ph, RIG_ZETA_DEG[role])) if math.isfinite(ph) \
-                else math.nan
-            rows.append({"snapshot": k, "time_s": math.nan, "speed_rpm": float(s), "channel": role,
-                         "order": 1.0, "amp_um": abs(p) * 1e6, "phase_deg": ph,
-                         "phase_comp_deg": comp, "method": "linear", "n_revs": "",
-                         "status": "ok" if st == "ok" else st, "flag": ""})
-        px, py = complex(resp.probes_m["FH"][k]), complex(resp.probes_m["FV"][k])
-        ell = _ellipse(px, py)
+    comp = {r: result.phasors(r, 1.0) for r in ("FH", "FV")}
+    ell = result.ellipses("Front")
+    for k, w in enumerate(result.windows):
+        px, py = comp["FH"][k], comp["FV"][k]
+        phx, phy = float(phasor_phase_deg(px)), float(phasor_phase_deg(py))
         row = {c: math.nan for c in SUMMARY_COLUMNS}
-        phx, phy = _phase_deg(px), _phase_deg(py)
-        row.update(speed_rpm=float(s), speed_krpm=float(s) / 1e3, amp_1x_x_um=abs(px) * 1e6,
+        major, minor = float(np.ravel(ell.major)[k]), float(np.ravel(ell.minor)[k])
+        row.update(speed_rpm=w.speed_rpm, speed_krpm=w.speed_rpm / 1e3, amp_1x_x_um=abs(px) * 1e6,
                    phase_1x_x_deg=phx, amp_1x_y_um=abs(py) * 1e6, phase_1x_y_deg=phy,
-                   phase_comp_1x_x_deg=float(compensate_phase_deg(phx, RIG_ZETA_DEG["FH"]))
-                   if math.isfinite(phx) else math.nan,
-                   phase_comp_1x_y_deg=float(compensate_phase_deg(phy, RIG_ZETA_DEG["FV"]))
-                   if math.isfinite(phy) else math.nan,
-                   major_1x_um=ell[0] * 1e6, minor_1x_um=ell[1] * 1e6, forward=ell[2], status=st)
+                   phase_comp_1x_x_deg=float(compensate_phase_deg(phx, result.zeta_deg["FH"])),
+                   phase_comp_1x_y_deg=float(compensate_phase_deg(phy, result.zeta_deg["FV"])),
+                   major_1x_um=major * 1e6, minor_1x_um=minor * 1e6,
+                   forward=bool(np.ravel(ell.forward)[k]) if math.isfinite(major) else "",
+                   status=str(resp.status[k]))
         summary.append(row)
-    return [_write(out / "sync.csv", SYNC_COLUMNS, rows),
-            write_summary_csv(summary, out / "summary.csv")]
+    rj = out / "result.json"
+    rj.write_text(json.dumps(result_to_dict(result), default=str), encoding="utf-8")
+    return [rj, write_table(out / "sync.csv", table), write_summary_csv(summary, out / "summary.csv")]
 
 
 # --------------------------------------------------------------------------- stability map

@@ -1,7 +1,7 @@
 """rigsim impedance / natural-frequencies / stability-map: outputs and refusals.
 
 The linear 1X response written by ``natural-frequencies`` (sync.csv) is read back
-with postproc's own reader (``postproc.compare.load_bode``), and the Campbell data
+with postproc's own reader (``postproc.compare.load_source``), and the Campbell data
 with :func:`sim_bridge.linear_outputs.read_campbell`; stability maps on a real Dask
 ``LocalCluster`` equal the in-process ones.
 """
@@ -50,9 +50,9 @@ def test_natural_frequencies_cli___rig___campbell_tables_and_postproc_readable_1
     curves = read_campbell(tmp_path)
     assert any(c.body == "rotor" and c.whirl == "forward" for c in curves)
 
-    from postproc.compare import load_bode
+    from postproc.compare import load_source
 
-    bode = load_bode(tmp_path, "predicted")
+    bode = load_source(tmp_path, "predicted")
     ref = unbalance_response(load_config("rig"), bode.speed_rpm)
     np.testing.assert_allclose(bode.phasor_m["FH"], ref.probes_m["FH"], rtol=1e-6)
     assert len(_rows(tmp_path / "summary.csv")) == bode.speed_rpm.size
