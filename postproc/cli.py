@@ -153,11 +153,14 @@ def _add_compare(sub: Any) -> None:
     p.add_argument("measured", type=Path, help="measured recording or folder")
     p.add_argument("simulated", type=Path, help="simulated recording (rigsim sweep) or folder")
     p.add_argument("--out", type=Path, required=True, help="output folder")
+    p.add_argument("--campbell", type=Path, metavar="DIR",
+                   help="rigsim natural-frequencies output folder: draw its predicted natural "
+                        "frequencies over the measured cascades (campbell_<probe>.png)")
     p.set_defaults(func=_run_compare)
 
 
 def _run_compare(args: Any) -> int:
-    for path in compare.compare(args.measured, args.simulated, args.out):
+    for path in compare.compare(args.measured, args.simulated, args.out, campbell=args.campbell):
         print(f"wrote {path}")
     return 0
 

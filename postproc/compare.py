@@ -23,6 +23,13 @@ Outputs in DIR:
 ``compare_cascade_<probe>.png``
     Measured and predicted cascades side by side, with one colour scale, one
     frequency range and the 0.5X/1X/2X order lines.
+``campbell_<probe>.png`` (with ``--campbell DIR``)
+    The measured cascade with the predicted natural frequencies drawn over it
+    (``DIR/natural_frequencies.csv`` from ``rigsim natural-frequencies``):
+    forward modes solid, backward dashed, coloured by the body that dominates
+    the mode, the 1X/2X lines, and the predicted critical speeds (crossings of
+    the 1X line) marked, so a resonance or a whirl in the measurement can be
+    read against the mode that explains it.
 ``compare.csv``
     Each measured point with the prediction at its speed, interpolated in
     the complex plane between the bracketing sweep points
@@ -51,9 +58,10 @@ from postproc.process import process_recording
 from postproc.recording import FORMAT_NAME, open_recording
 from postproc.results import ProcessOptions, ProcessResult, result_from_dict
 from postproc.spectra import Cascade, read_cascade
-from postproc.tables import write_table
+from postproc.tables import read_csv, write_table
 
 __all__ = [
+    "NaturalFrequencyCurve",
     "Source",
     "compare",
     "find_recording",
@@ -61,7 +69,9 @@ __all__ = [
     "pair_with_prediction",
     "plot_bode_overlay",
     "plot_cascades",
+    "plot_campbell_over_cascade",
     "process_for_compare",
+    "read_natural_frequencies",
 ]
 
 _ORDER_LINES = (0.5, 1.0, 2.0)
@@ -394,6 +404,124 @@ def plot_cascades(sets: Sequence[Source], role: str, path: str | Path, *,
     return path
 
 
+# --------------------------------------------------------------------------- Campbell overlay
+
+
+@dataclass(frozen=True)
+class NaturalFrequencyCurve:
+    """One predicted mode across speed (a row group of ``natural_frequencies.csv``)."""
+
+    mode: str
+    whirl: str
+    body: str
+    speed_rpm: np.ndarray
+    freq_hz: np.ndarray
+
+
+_NF_COLUMNS = ("speed_rpm", "mode", "natural_freq_hz", "whirl", "body")
+_BODY_COLOUR = {"rotor": "#ff6f61", "shell": "#ffd166", "pads": "#a0e7ff"}
+
+
+def read_natural_frequencies(folder: str | Path) -> list[NaturalFrequencyCurve]:
+    """The modes of ``folder/natural_frequencies.csv`` (``rigsim natural-frequencies`` output).
+
+    Raises
+    ------
+    FileNotFoundError
+        No ``natural_frequencies.csv`` in ``folder``.
+    ValueError
+        A column missing, or a value that is not a number (names file, line and column).
+    """
+    path = Path(folder) / "natural_frequencies.csv"
+    if not path.is_file():
+        raise FileNotFoundError(f"{path}: no such file (write it with rigsim natural-frequencies)")
+    rows = read_csv(path)
+    if rows:
+        missing = [c for c in _NF_COLUMNS if c not in rows[0]]
+        if missing:
+            raise ValueError(f"{path}: column(s) {', '.join(missing)} missing")
+    by_mode: dict[str, list[tuple[float, float]]] = {}
+    kind: dict[str, tuple[str, str]] = {}
+    for line, r in enumerate(rows, start=2):
+        if not r["mode"] or not r["natural_freq_hz"]:
+            continue  # a speed without a mode (no equilibrium): nothing to draw
+        try:
+            point = (float(r["speed_rpm"]), float(r["natural_freq_hz"]))
+        except ValueError:
+            raise ValueError(f"{path}, line {line}: speed_rpm / natural_freq_hz must be numbers, "
+                             f"got {r['speed_rpm']!r} / {r['natural_freq_hz']!r}") from None
+        by_mode.setdefault(r["mode"], []).append(point)
+        kind.setdefault(r["mode"], (r["whirl"], r["body"]))
+    out = []
+    for mode, pts in by_mode.items():
+        a = np.array(sorted(pts))
+        out.append(NaturalFrequencyCurve(mode, *kind[mode], a[:, 0], a[:, 1]))
+    return out
+
+
+def _crossings_rpm(c: NaturalFrequencyCurve) -> np.ndarray:
+    """Speeds (rpm) where the mode's frequency crosses the running speed (1X line)."""
+    f = c.freq_hz - c.speed_rpm / 60.0
+    k = np.flatnonzero(np.sign(f[:-1]) * np.sign(f[1:]) < 0)
+    return c.speed_rpm[k] - f[k] * (c.speed_rpm[k + 1] - c.speed_rpm[k]) / (f[k + 1] - f[k])
+
+
+def plot_campbell_over_cascade(measured: Source, curves: Sequence[NaturalFrequencyCurve],
+                               role: str, path: str | Path, *, max_order: float = 3.5,
+                               dynamic_range: float = 1e4) -> Path:
+    """The measured cascade of ``role`` with the predicted natural frequencies over it."""
+    from matplotlib.colors import LogNorm
+    from matplotlib.figure import Figure
+    from matplotlib.lines import Line2D
+
+    c = measured.cascade
+    if c is None or role not in c.amp:
+        raise ValueError(f"{measured.path}: no spectra of {role} to draw the Campbell overlay on")
+    ok = np.isfinite(c.speed_hz)
+    order = np.argsort(c.speed_hz[ok], kind="stable")
+    spd = c.speed_hz[ok][order] * 0.06
+    fmax = min(max_order * float(spd.max()) / 0.06, float(c.freq_hz[-1]))
+    m = int(np.searchsorted(c.freq_hz, fmax, "right"))
+    amp = c.amp[role][ok][order][:, :m].astype(np.float64) * 1e6
+    vmax = float(np.nanmax(amp))
+    norm = LogNorm(vmin=vmax / dynamic_range, vmax=vmax)
+    amp = np.where(np.isfinite(amp), np.maximum(amp, norm.vmin), np.nan)
+    fig = Figure(figsize=(9.5, 7), layout="constrained")
+    ax = fig.subplots()
+    mesh = ax.pcolormesh(cell_edges(c.freq_hz[:m]), cell_edges(spd), amp, norm=norm,
+                         cmap="Greys_r", shading="flat", rasterized=True)
+    smin, smax = float(spd.min()), float(spd.max())
+    line = np.linspace(0.0, smax * 1.02, 50)
+    for n in (1.0, 2.0):
+        ax.plot(n * line / 0.06, line, ":", color="white", lw=1.0)
+        ax.annotate(f"{n:g}X", (n * smax * 0.97 / 0.06, smax * 0.97), color="white", fontsize=9,
+                    ha="right", va="top", xytext=(-3, -2), textcoords="offset points")
+    for cu in curves:
+        colour = _BODY_COLOUR.get(cu.body, "#ffffff")
+        style = "-" if cu.whirl == "forward" else "--"
+        ax.plot(cu.freq_hz, cu.speed_rpm / 1e3, style, color=colour, lw=2.0)
+        if cu.whirl == "forward":
+            for x in _crossings_rpm(cu):
+                ax.plot(x / 60.0, x / 1e3, "o", ms=9, mfc="none", mec=colour, mew=2.0)
+    bodies = sorted({cu.body for cu in curves})
+    handles = [Line2D([], [], color=_BODY_COLOUR.get(b, "#ffffff"), lw=2, label=f"{b} mode")
+               for b in bodies]
+    handles += [Line2D([], [], color="0.5", lw=2, ls="-", label="forward whirl"),
+                Line2D([], [], color="0.5", lw=2, ls="--", label="backward whirl"),
+                Line2D([], [], color="0.5", ls="none", marker="o", mfc="none", ms=9,
+                       label="predicted critical speed")]
+    ax.legend(handles=handles, loc="lower right", fontsize=9, framealpha=0.85)
+    ax.set_xlim(0, fmax)
+    ax.set_ylim(smin, smax)
+    ax.set_xlabel("frequency (Hz)")
+    ax.set_ylabel("speed (krpm)")
+    ax.set_title(f"{measured.label} cascade ({role}) with the predicted natural frequencies")
+    fig.colorbar(mesh, ax=ax, label="measured amplitude (µm, 0-pk)", shrink=0.9)
+    path = Path(path)
+    fig.savefig(path, dpi=110)
+    return path
+
+
 # --------------------------------------------------------------------------- command
 
 
@@ -405,9 +533,15 @@ def write_csv(rows: Sequence[Mapping[str, Any]], path: str | Path) -> Path:
     return write_table(path, {k: [row.get(k, math.nan) for row in rows] for k in keys})
 
 
-def compare(measured: str | Path, simulated: str | Path, out: str | Path) -> list[Path]:
-    """Write the comparison figures and ``compare.csv`` into ``out``; returns the paths."""
+def compare(measured: str | Path, simulated: str | Path, out: str | Path, *,
+            campbell: str | Path | None = None) -> list[Path]:
+    """Write the comparison figures and ``compare.csv`` into ``out``; returns the paths.
+
+    ``campbell``: a ``rigsim natural-frequencies`` folder whose modes are drawn
+    over the measured cascades (``campbell_<probe>.png``).
+    """
     out = Path(out)
+    curves = read_natural_frequencies(campbell) if campbell is not None else None
     out.mkdir(parents=True, exist_ok=True)
     meas = load_source(measured, "measured")
     pred = load_source(simulated, "predicted")
@@ -419,4 +553,7 @@ def compare(measured: str | Path, simulated: str | Path, out: str | Path) -> lis
     for role in ("FH", "FV"):
         if role in meas.roles and role in pred.roles:
             written.append(plot_cascades([meas, pred], role, out / f"compare_cascade_{role}.png"))
+        if curves is not None and role in meas.roles:
+            written.append(plot_campbell_over_cascade(meas, curves, role,
+                                                      out / f"campbell_{role}.png"))
     return written

@@ -232,3 +232,68 @@ def test_display_unwrap___runout_lead_at_low_speed___drawn_continuous_not_wrappe
     both = display_unwrap(np.concatenate([table[::-1], table[1:]]),
                           np.concatenate([speed[::-1], speed[1:]]))
     np.testing.assert_allclose(both, np.concatenate([shown[::-1], shown[1:]]), atol=1e-9)
+
+
+def _write_natural_frequencies(folder, rows) -> None:
+    folder.mkdir(parents=True, exist_ok=True)
+    with (folder / "natural_frequencies.csv").open("w", newline="", encoding="utf-8") as fh:
+        w = csv.writer(fh)
+        w.writerow(["speed_rpm", "mode", "natural_freq_rpm", "natural_freq_hz", "whirl",
+                    "damping_ratio", "log_dec", "body"])
+        w.writerows(rows)
+
+
+def test_read_natural_frequencies___modes___grouped_sorted_and_crossing_the_1x_line(
+        tmp_path) -> None:
+    # Forward rotor mode stiffening linearly, f(s) = 360 Hz + (s - 10 000 rpm)/600: it meets
+    # the 1X line s/60 where s (1/60 - 1/600) = 360 - 10 000/600, i.e. s = 22 888.9 rpm.
+    # The backward mode at a constant 300 Hz meets it at 18 000 rpm.
+    speeds = np.linspace(46_000.0, 10_000.0, 13)  # written out of order on purpose
+    freq = 360.0 + (speeds - 10_000.0) / 600.0
+    rows = [[s, "rotor-fw", f * 60, f, "forward", 0.05, 0.3, "rotor"]
+            for s, f in zip(speeds, freq, strict=True)]
+    rows += [[s, "rotor-bw", 18_000.0, 300.0, "backward", 0.05, 0.3, "rotor"] for s in speeds]
+    rows += [[30_000.0, "", "", "", "", "", "", ""]]  # a speed without a mode is skipped
+    _write_natural_frequencies(tmp_path, rows)
+    curves = {c.mode: c for c in compare.read_natural_frequencies(tmp_path)}
+    assert sorted(curves) == ["rotor-bw", "rotor-fw"]
+    fw = curves["rotor-fw"]
+    assert fw.whirl == "forward" and fw.body == "rotor" and np.all(np.diff(fw.speed_rpm) > 0)
+    np.testing.assert_allclose(compare._crossings_rpm(fw), [(360.0 - 10_000.0 / 600.0) / (
+        1 / 60 - 1 / 600)], rtol=1e-9)
+    np.testing.assert_allclose(compare._crossings_rpm(curves["rotor-bw"]), [18_000.0], rtol=1e-9)
+
+
+def test_read_natural_frequencies___bad_folder_or_value___error_names_file_and_line(
+        tmp_path) -> None:
+    with pytest.raises(FileNotFoundError, match="natural_frequencies.csv: no such file"):
+        compare.read_natural_frequencies(tmp_path)
+    _write_natural_frequencies(tmp_path, [[10_000.0, "m", 1.0, "abc", "forward", 0, 0, "rotor"]])
+    with pytest.raises(ValueError, match=r"natural_frequencies.csv, line 2: .* 'abc'"):
+        compare.read_natural_frequencies(tmp_path)
+
+
+def test_compare___campbell_folder___measured_cascade_with_predicted_modes(inputs, tmp_path) -> None:
+    nf = tmp_path / "nf"
+    speeds = np.linspace(8_000.0, 46_000.0, 20)
+    # the measured rotor's own natural frequency (MEAS_MODEL: 380 Hz): its critical at 22.8 krpm
+    _write_natural_frequencies(nf, [[s, "rotor-fw", 22_800.0, 380.0, "forward", 0.08, 0.5, "rotor"]
+                                    for s in speeds])
+    files = compare.compare(inputs / "measured.h5", inputs / "sim" / "sweep.h5", tmp_path / "o",
+                            campbell=nf)
+    names = {p.name for p in files}
+    assert {"campbell_FH.png", "campbell_FV.png"} <= names
+    assert (tmp_path / "o" / "campbell_FH.png").stat().st_size > 30_000
+    # the measured 1X peak (MEAS_MODEL 380 Hz, ζ = 0.08) sits at the predicted crossing
+    with (tmp_path / "o" / "compare.csv").open(encoding="utf-8") as fh:
+        rows = list(csv.DictReader(fh))
+    peak = _col(rows, "speed_krpm")[np.argmax(_col(rows, "meas_amp_FH_um"))] * 1e3
+    cross = compare._crossings_rpm(compare.read_natural_frequencies(nf)[0])
+    assert abs(peak - cross[0]) <= 1_500.0  # the measured speed step
+
+
+def test_compare___missing_campbell_folder___refused_before_any_output(inputs, tmp_path) -> None:
+    with pytest.raises(FileNotFoundError, match="natural_frequencies.csv"):
+        compare.compare(inputs / "measured.h5", inputs / "sim" / "sweep.h5", tmp_path / "o",
+                        campbell=tmp_path / "nowhere")
+    assert not (tmp_path / "o").exists()
