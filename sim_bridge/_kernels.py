@@ -5,8 +5,12 @@ Rules for this module
 - float64 / int64 arrays and scalars only; no Python objects, no allocation in the
   inner loops beyond small work arrays created once per call.
 - Compile cost is paid once per machine (``cache=True`` writes to ``__pycache__``).
-- Every kernel has a plain-numpy twin in :mod:`sim_bridge._twins`; the tests check
-  that both give the same numbers, and ``benchmarks/bench_sim.py`` times both.
+- Every kernel has a plain-numpy twin written independently of it: the film
+  assembly's is the sparse assembly :func:`sim_bridge.film_sparse.assemble_sparse`
+  (production code of its own, for the periodic journal and the linearisation), the
+  others are in :mod:`sim_bridge._twins`, which no production module imports (an
+  import-linter contract). The tests check that both give the same numbers, and
+  ``benchmarks/bench_sim.py`` times both.
 
 Discretisation (see docs/simulator.md)
 --------------------------------------

@@ -1,7 +1,7 @@
 """Steady film of a plain 360° gas journal and of an infinitely long slider.
 
-Both use the simulator's finite-volume Reynolds scheme (:mod:`sim_bridge._kernels`
-and its twin :mod:`sim_bridge._twins`), so their checks against published and
+Both use the simulator's finite-volume Reynolds scheme (the sparse assembly
+:mod:`sim_bridge.film_sparse`, the compiled kernels' reference), so their checks against published and
 analytic results (tests/sim_bridge/test_journal.py) check the film solver itself.
 
 Journal convention: the journal is displaced by e = ε C toward θ = 0, so
@@ -24,7 +24,7 @@ import numpy as np
 import scipy.sparse.linalg as spla
 
 from sim_bridge import _kernels as kn
-from sim_bridge._twins import assemble_np
+from sim_bridge.film_sparse import assemble_sparse
 
 __all__ = ["JournalResult", "parse_grid", "plain_journal", "slider_pressure"]
 
@@ -88,7 +88,7 @@ def plain_journal(bearing_number: float, eccentricity: float, l_over_d: float, *
     zero = np.zeros_like(H)
     its = 0
     for its in range(1, max_iter + 1):  # noqa: B007
-        G, J, _JH, mask = assemble_np(P, H, zero, 0.0, 0.0, bearing_number, dth, dz, A,
+        G, J, _JH, mask = assemble_sparse(P, H, zero, 0.0, 0.0, bearing_number, dth, dz, A,
                                       periodic=True)
         dP = -spla.spsolve(J.tocsc(), G)
         alpha = 1.0

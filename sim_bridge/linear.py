@@ -568,7 +568,7 @@ def plain_journal_coefficients(bearing_number: float, eccentricity: float, l_ove
         ``K̄ = K C / (pa L D)`` and ``C̄ = C ω C / (pa L D)`` in (x toward θ = 0, y):
         the film force on the journal is ``−pa L D (K̄ + iν C̄) Δε``.
     """
-    from sim_bridge._twins import assemble_np
+    from sim_bridge.film_sparse import assemble_sparse
     from sim_bridge.journal import plain_journal
 
     nu = check_freq_ratios(nu, name="nu")
@@ -580,7 +580,7 @@ def plain_journal_coefficients(bearing_number: float, eccentricity: float, l_ove
     A = np.outer(np.full(n_theta, dth), wz)
     H = np.repeat((1.0 - eccentricity * np.cos(theta))[:, None], n_z, axis=1)
     lam = bearing_number
-    _, J, JH, mask = assemble_np(P, H, np.zeros_like(H), 0.0, 0.0, lam, dth, dz, A,
+    _, J, JH, mask = assemble_sparse(P, H, np.zeros_like(H), 0.0, 0.0, lam, dth, dz, A,
                                  periodic=True)
     dh = np.stack([-np.cos(theta), -np.sin(theta)], axis=1)  # ∂H/∂ε (nt, 2)
     dH = np.repeat(dh[:, None, :], n_z, axis=1)  # (nt, nz, 2)

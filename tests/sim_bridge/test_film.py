@@ -21,8 +21,8 @@ from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
 from sim_bridge import _kernels as kn
-from sim_bridge._twins import assemble_np
 from sim_bridge.dynamics import build_model
+from sim_bridge.film_sparse import assemble_sparse
 from sim_bridge.journal import parse_grid, plain_journal, slider_pressure
 from sim_bridge.params import load_config
 
@@ -55,7 +55,7 @@ def _kernel_assembly(m, P, H, hist, ct):
 def test_assemble_pad___kernel_vs_numpy_twin___equal_to_roundoff(pad_case):
     m, P, H, hist = pad_case
     G, J, jps, _ = _kernel_assembly(m, P, H, hist, 2.0e4)
-    G2, J2, JH2, _mask = assemble_np(P, H, hist, 2.0e4, m.kt, m.lam, m.dth, m.dz, m.A)
+    G2, J2, JH2, _mask = assemble_sparse(P, H, hist, 2.0e4, m.kt, m.lam, m.dth, m.dz, m.A)
     scale = np.abs(G2).max()
     assert np.abs(G - G2).max() < 1e-13 * scale
     assert np.abs(J - J2.toarray()).max() < 1e-13 * np.abs(J).max()
