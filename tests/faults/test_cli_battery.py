@@ -11,6 +11,7 @@ file: set ``RIG_UPDATE_CLI_ERRORS=1`` to rewrite it.
 from __future__ import annotations
 
 import os
+import re
 import shlex
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
@@ -22,11 +23,6 @@ from .proc_tools import ROOT, child_env, run_batch, write_good_recording
 DOC = ROOT / "docs" / "cli-errors.md"
 
 POSTPROC_DRIVER = pytest.mark.xfail(strict=True, reason="needs the postproc driver fix")
-
-
-def other(helper: str):  # noqa: ANN201 - a pytest mark
-    """A case another part of the tool chain is fixing; passes once that lands."""
-    return pytest.mark.xfail(strict=False, reason=f"fixed in {helper}'s change")
 
 
 # (command line as typed, expected exit status, text the message must hold, mark)
@@ -71,7 +67,7 @@ CASES: list[tuple[str, int, str, object]] = [
     ("rigsim run rig --speed-krpm 10 --out r4 --set bearing.clearance_um", 2,
      "must look like section.key=value", None),
     ("rigsim run rig --speed-krpm 10 --revs 20 --keep-revs 5 --out afile.txt", 2,
-     "afile.txt", other("rigsim run (layers)")),
+     "afile.txt", None),
     ("rigsim sweep rig --speeds-krpm 50:10:5 --out s1", 2, "--speeds-krpm '50:10:5'", None),
     ("rigsim sweep rig --speeds-krpm nan --out s2", 2, "every speed must be > 0 krpm", None),
     ("rigsim sweep rig --speeds-krpm 1e400 --out s2", 2, "every speed must be > 0 krpm", None),
@@ -95,11 +91,11 @@ CASES: list[tuple[str, int, str, object]] = [
     ("rigdaq record --backend mock --duration -1 --out d1.h5", 2, "--duration must be > 0 s", None),
     ("rigdaq record --backend mock --duration 1 --out afile.txt", 2, "file exists", None),
     ("rigdaq record --backend replay --replay trunc.h5 --duration 1 --out d3.h5", 2,
-     "trunc.h5: truncated recording", other("rigdaq record (faults-daq)")),
+     "trunc.h5: truncated recording", None),
     ("rigdaq record --backend replay --replay missing.h5 --duration 1 --out d4.h5", 2,
-     "missing.h5", other("rigdaq record (faults-daq)")),
+     "missing.h5", None),
     ("rigdaq record --backend mock --scenario nosuch --duration 1 --out d5.h5", 2,
-     "coastdown", other("rigdaq record (faults-daq)")),
+     "coastdown", None),
 ]
 
 
@@ -190,7 +186,9 @@ def _table(results: dict[str, dict]) -> str:
     ]
     rows = []
     for line, *_ in CASES:
-        text = seen(results[line]).replace("|", "\\|")
+        # byte counts of the cut file depend on the HDF5 library's layout, not on the
+        # command: the table shows them as N so it does not drift with h5py upgrades
+        text = re.sub(r"\b\d{5,}\b", "N", seen(results[line])).replace("|", "\\|")
         if "Traceback" in results[line]["stderr"]:
             text = f"**Python traceback** ending `{text}`"
         rows.append(f"| `{line}` | {text} | {results[line]['code']} |")
