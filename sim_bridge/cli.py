@@ -34,7 +34,6 @@ from __future__ import annotations
 import argparse
 import importlib.util
 import json
-import math
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -227,7 +226,7 @@ def _cmd_natural_frequencies(args: argparse.Namespace) -> int:
 
 def parse_vary(text: str) -> tuple[str, list[float]]:
     """``KEY=START:STOP:STEP`` (or ``KEY=v1,v2,...``) → (key, values); the key must exist."""
-    from sim_bridge.params import SCHEMA, ConfigError
+    from sim_bridge.params import SCHEMA, ConfigError, parse_grid_values
 
     if "=" not in text:
         raise ConfigError(f"--vary {text!r}: expected KEY=START:STOP:STEP, e.g. "
@@ -240,25 +239,7 @@ def parse_vary(text: str) -> tuple[str, list[float]]:
         raise ConfigError(f"--vary {key}: no such config key; numeric keys: {', '.join(allowed)}")
     if SCHEMA[sec][k][2] not in ("float", "pads"):
         raise ConfigError(f"--vary {key}: not a numeric key (kind {SCHEMA[sec][k][2]})")
-    try:
-        parts = [float(v) for v in rng.split(":")] if ":" in rng else \
-            [float(v) for v in rng.split(",") if v.strip()]
-    except ValueError:
-        raise ConfigError(f"--vary {key}={rng}: expected START:STOP:STEP or a comma list of "
-                          "numbers") from None
-    vals = parts
-    if ":" in rng:
-        if len(parts) != 3:
-            raise ConfigError(f"--vary {key}={rng}: expected START:STOP:STEP")
-        a, b, st = parts
-        if not st > 0 or b < a:
-            raise ConfigError(f"--vary {key}={rng}: the range is empty (need STEP > 0 and "
-                              "STOP >= START)")
-        n = int(math.floor((b - a) / st + 1e-9)) + 1
-        vals = [a + i * st for i in range(n)]
-    if not vals:
-        raise ConfigError(f"--vary {key}: the range is empty")
-    return key, vals
+    return key, parse_grid_values(rng, f"--vary {key}=")
 
 
 def _add_stability_map(sub: argparse._SubParsersAction) -> None:

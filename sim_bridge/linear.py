@@ -52,7 +52,7 @@ import numpy as np
 
 from sim_bridge import _kernels as kn
 from sim_bridge.dynamics import Model, build_model
-from sim_bridge.params import ConfigError, SimParams
+from sim_bridge.params import ConfigError, SimParams, parse_grid_values
 
 __all__ = [
     "CriticalSpeed",
@@ -316,25 +316,7 @@ def parse_freq_ratios(text: str) -> np.ndarray:
     >>> parse_freq_ratios("0.2:1.0:0.2").round(3).tolist()
     [0.2, 0.4, 0.6, 0.8, 1.0]
     """
-    try:
-        parts = [float(v) for v in text.split(":")] if ":" in text else \
-            [float(v) for v in text.split(",") if v.strip()]
-    except ValueError:
-        raise ConfigError(f"--freq-ratios {text!r}: expected START:STOP:STEP (e.g. 0.2:4:0.2) "
-                          "or a comma-separated list") from None
-    if ":" in text:
-        if len(parts) != 3:
-            raise ConfigError(f"--freq-ratios {text!r}: expected START:STOP:STEP")
-        start, stop, step = parts
-        if not step > 0.0:
-            raise ConfigError(f"--freq-ratios {text!r}: STEP must be > 0 (got {step:g})")
-        if stop < start:
-            raise ConfigError(f"--freq-ratios {text!r}: the range is empty (STOP < START)")
-        n = int(math.floor((stop - start) / step + 1e-9)) + 1
-        vals = start + step * np.arange(n)
-    else:
-        vals = np.array(parts)
-    return check_freq_ratios(vals)
+    return check_freq_ratios(parse_grid_values(text, "--freq-ratios"))
 
 
 # --------------------------------------------------------------------------- impedance

@@ -38,6 +38,7 @@ from typing import Any
 __all__ = [
     "BearingParams",
     "ConfigError",
+    "MAX_GRID_VALUES",
     "DAMPING_MODELS",
     "GasParams",
     "GridParams",
@@ -53,6 +54,7 @@ __all__ = [
     "load_config",
     "params_from_dict",
     "params_to_dict",
+    "parse_grid_values",
 ]
 
 
@@ -533,6 +535,53 @@ def load_config(name_or_path: str | Path) -> SimParams:
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise ConfigError(f"{source}: not valid TOML: {exc}") from None
     return params_from_dict(data, source=source)
+
+
+MAX_GRID_VALUES = 10_000
+"""Most values one ``START:STOP:STEP`` grid may hold (a typo in STEP must not queue
+millions of runs)."""
+
+
+def parse_grid_values(text: str, option: str) -> list[float]:
+    """``START:STOP:STEP`` (STOP included when on the grid) or a comma list → the values.
+
+    The one parser of the grids users type (``--speeds-krpm``, ``--freq-ratios``,
+    ``--vary KEY=...``); each caller checks the values' own limits. Raises
+    :class:`ConfigError` naming ``option`` and what is allowed.
+
+    >>> parse_grid_values("5:11:2", "--speeds-krpm")
+    [5.0, 7.0, 9.0, 11.0]
+    >>> parse_grid_values("0.5, 1,2", "--freq-ratios")
+    [0.5, 1.0, 2.0]
+    """
+    text = text.strip()
+    expected = (f"{option} {text!r}: expected START:STOP:STEP with STEP > 0 and STOP >= START, "
+                "or a comma-separated list of numbers")
+    try:
+        parts = [float(v) for v in text.split(":")] if ":" in text else \
+            [float(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise ConfigError(expected) from None
+    if not all(math.isfinite(v) for v in parts):
+        raise ConfigError(f"{option} {text!r}: every value must be a finite number")
+    if ":" not in text:
+        if not parts:
+            raise ConfigError(f"{option} {text!r}: the range is empty (no value given)")
+        if len(parts) > MAX_GRID_VALUES:
+            raise ConfigError(f"{option} {text!r}: {len(parts)} values; at most {MAX_GRID_VALUES}")
+        return parts
+    if len(parts) != 3:
+        raise ConfigError(expected)
+    start, stop, step = parts
+    if not step > 0.0:
+        raise ConfigError(f"{option} {text!r}: STEP must be > 0 (got {step:g})")
+    if stop < start:
+        raise ConfigError(f"{option} {text!r}: the range is empty (STOP < START)")
+    count = (stop - start) / step + 1e-9
+    if not count < MAX_GRID_VALUES:
+        raise ConfigError(f"{option} {text!r}: {count:.3g} values; at most {MAX_GRID_VALUES} "
+                          "(use a larger STEP)")
+    return [start + k * step for k in range(int(math.floor(count)) + 1)]
 
 
 def _parse_value(text: str) -> Any:

@@ -33,6 +33,8 @@ from typing import TYPE_CHECKING, Any, TextIO
 
 import numpy as np
 
+from sim_bridge.params import MAX_GRID_VALUES, parse_grid_values
+
 if TYPE_CHECKING:  # pragma: no cover - typing only
     from sim_bridge.orbit import SpeedRun
     from sim_bridge.params import SimParams
@@ -559,34 +561,7 @@ def parse_speeds_krpm(text: str) -> list[float]:
     [5000.0, 7000.0, 9000.0, 11000.0]
     """
     text = text.strip()
-    try:
-        if ":" in text:
-            parts = [float(p) for p in text.split(":")]
-            if len(parts) != 3:
-                raise ValueError
-            start, stop, step = parts
-            if not (step > 0 and start > 0 and stop >= start and math.isfinite(stop)):
-                raise ValueError
-            count = (stop - start) / step + 1e-9
-            if not count < MAX_SPEEDS:
-                raise ValueError(
-                    f"--speeds-krpm {text!r}: {count:.3g} speeds; a sweep runs at most "
-                    f"{MAX_SPEEDS} (use a larger STEP)"
-                )
-            n = int(math.floor(count)) + 1
-            krpm = [start + k * step for k in range(n)]
-        else:
-            krpm = [float(p) for p in text.split(",")]
-    except ValueError as err:
-        if str(err).startswith("--speeds-krpm"):
-            raise
-        raise ValueError(
-            f"--speeds-krpm {text!r}: expected START:STOP:STEP with 0 < START <= STOP and "
-            "STEP > 0 (krpm), or a comma-separated list of speeds"
-        ) from None
-    if len(krpm) > MAX_SPEEDS:
-        raise ValueError(f"--speeds-krpm {text!r}: {len(krpm)} speeds; a sweep runs at most "
-                         f"{MAX_SPEEDS}")
+    krpm = parse_grid_values(text, "--speeds-krpm")
     rpm = [round(k * 1000.0, 9) for k in krpm]
     if not krpm or any(not (math.isfinite(r) and r > 0) for r in rpm):
         raise ValueError(f"--speeds-krpm {text!r}: every speed must be > 0 krpm (and at least "
@@ -594,8 +569,8 @@ def parse_speeds_krpm(text: str) -> list[float]:
     return rpm
 
 
-MAX_SPEEDS = 10_000
-"""Most speeds one sweep runs (a typo in STEP must not queue millions of runs)."""
+MAX_SPEEDS = MAX_GRID_VALUES
+"""Most speeds one sweep runs (:data:`sim_bridge.params.MAX_GRID_VALUES`)."""
 
 
 def add_subparser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
