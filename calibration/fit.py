@@ -18,11 +18,17 @@ Linear range
     reading error.
 
 Acceptance (:class:`Criteria`)
-    At least 5 points and 0.5 mm of gap in the range, R² ≥ 0.9998, worst
-    residual ≤ 10 µm of gap (two divisions), and no significant bend: the
-    incremental gain of a quadratic fit may change by at most 5 % from one end
-    of the range to the other (or the change must be within 3 standard errors
-    of zero).
+    At least 5 points and 0.5 mm of gap in the range, R² ≥ 0.9998, and two
+    linearity tolerances shaped like the transducer standards' (deviation
+    from the best-fit straight line, and incremental scale factor):
+
+    * worst residual ≤ ``max(floor, 1.25 % of the range's span)`` of gap,
+      where ``floor = 2 vernier divisions + 3 σ_V / gain`` (10 µm at
+      multimeter precision; ``σ_V`` is the reading's own voltage
+      uncertainty: display resolution / √12, or the DAQ block's std / √n);
+    * the incremental gain of a quadratic fit stays within ±5 % of the
+      line's gain over the range (an end-to-end change of at most 10 %), or
+      the change is within 3 standard errors of zero.
 
 Sign
     Voltages are fitted as given: a raw proximitor (negative output) gives a
@@ -370,25 +376,66 @@ class Criteria:
     ----------
     min_r2
         Smallest R² accepted; good probes reach ≥ 0.9999.
-    max_residual_mm
-        Largest residual accepted, expressed as gap (two vernier divisions).
+    residual_span_frac
+        Worst residual accepted, as a fraction of the range's gap span
+        (1.25 %: 25 µm over a 2 mm range, the order of the ±25 µm
+        straight-line deviation transducer standards allow over 2 mm).
+    residual_divisions
+        Floor of the worst-residual limit in vernier divisions of gap: what the
+        stage's own reading error can produce however short the range.
+    resolution_mm
+        One vernier division of the stage (mm).
+    multimeter_resolution_v
+        Display resolution of the multimeter (V), for typed voltages; DAQ
+        points carry their own block statistics.
+    reading_sigma
+        Multiple of the per-point voltage uncertainty (as gap) added to the floor.
     min_span_mm
         Shortest linear range accepted (the rig uses 0.1–0.9 mm at ~0.45 mm set gap).
     min_points
         Fewest points in the linear range that can show it is linear.
     max_gain_change_pct
-        Largest change of incremental gain across the range (quadratic fit)
-        accepted when that change is statistically significant.
+        Largest change of incremental gain from one end of the range to the
+        other (quadratic fit), in % of the line's gain, accepted when that
+        change is statistically significant: 10 % is a local gain within ±5 %
+        of the line's (the incremental-scale-factor tolerance).
     bend_sigma
         Significance (standard errors) needed before a bend rejects.
     """
 
     min_r2: float = 0.9998
-    max_residual_mm: float = 0.010
+    residual_span_frac: float = 0.0125
+    residual_divisions: float = 2.0
+    resolution_mm: float = VERNIER_MM
+    multimeter_resolution_v: float = 0.001
+    reading_sigma: float = 3.0
     min_span_mm: float = 0.5
     min_points: int = 5
-    max_gain_change_pct: float = 5.0
+    max_gain_change_pct: float = 10.0
     bend_sigma: float = 3.0
+
+    def residual_limit_mm(self, span_mm: float, gain_v_per_mm: float,
+                          volt_sigma_v: float) -> tuple[float, str]:
+        """Worst-residual limit (mm of gap) for a range, and which term set it.
+
+        ``max(residual_divisions · resolution_mm + reading_sigma · σ_V / gain,
+        residual_span_frac · span_mm)``.
+        """
+        reading_mm = self.reading_sigma * volt_sigma_v / gain_v_per_mm if gain_v_per_mm > 0 else 0.0
+        floor = self.residual_divisions * self.resolution_mm + reading_mm
+        scaled = self.residual_span_frac * span_mm
+        if scaled >= floor:
+            return scaled, f"{100 * self.residual_span_frac:g} % of the {span_mm:.3f} mm range"
+        return floor, (f"{self.residual_divisions:g} divisions of {self.resolution_mm * 1e3:g} µm"
+                       f" + {self.reading_sigma:g} × reading σ {reading_mm * 1e3:.2f} µm")
+
+    def volt_sigma_v(self, points: Sequence[CalPoint]) -> float:
+        """Per-point voltage uncertainty (V): median DAQ std/√n, else display resolution/√12."""
+        daq = [p.std_v / math.sqrt(p.n_samples) for p in points
+               if p.std_v is not None and p.n_samples]
+        if daq:
+            return float(np.median(daq))
+        return self.multimeter_resolution_v / math.sqrt(12.0)
 
 
 @dataclass(frozen=True)
@@ -471,6 +518,8 @@ def decide(points: Sequence[CalPoint], rng: RangeChoice, fit: LineFit,
     worst_pos = int(np.argmax(np.abs(fit.residuals_v)))
     worst_pt = points[rng.first + worst_pos]
     worst_mm = fit.worst_residual_v / gain if gain > 0 else math.inf
+    used = points[rng.first : rng.last + 1]
+    limit_mm, limit_why = criteria.residual_limit_mm(rng.span_mm, gain, criteria.volt_sigma_v(used))
     change, change_se = _gain_change(g, v, fit.slope_v_per_mm)
     bend_significant = math.isfinite(change_se) and abs(change) > criteria.bend_sigma * change_se
     bend_ok = abs(change) <= criteria.max_gain_change_pct or not bend_significant
@@ -486,16 +535,15 @@ def decide(points: Sequence[CalPoint], rng: RangeChoice, fit: LineFit,
                  else f" (< {criteria.min_span_mm:g} mm needed)")),
         Check("r2", fit.r2 >= criteria.min_r2, fit.r2, criteria.min_r2,
               f"R² {fit.r2:.5f} {'≥' if fit.r2 >= criteria.min_r2 else '<'} {criteria.min_r2:g}"),
-        Check("worst_residual_mm", worst_mm <= criteria.max_residual_mm, worst_mm,
-              criteria.max_residual_mm,
+        Check("worst_residual_mm", worst_mm <= limit_mm, worst_mm, limit_mm,
               f"worst residual {fit.worst_residual_v * 1e3:.0f} mV = {worst_mm * 1e3:.1f} µm of gap "
               f"at {worst_pt.label} "
-              f"{'≤' if worst_mm <= criteria.max_residual_mm else '>'} "
-              f"{criteria.max_residual_mm * 1e3:g} µm"),
+              f"{'≤' if worst_mm <= limit_mm else '>'} {limit_mm * 1e3:.1f} µm ({limit_why})"),
         Check("gain_change_pct", bend_ok, change, criteria.max_gain_change_pct,
               f"gain changes {change:+.1f} % ± {change_se:.1f} % across the range"
               + ("" if bend_ok else
-                 f" (> {criteria.max_gain_change_pct:g} %: the probe bends)")),
+                 f" (> {criteria.max_gain_change_pct:g} %, local gain beyond "
+                 f"±{criteria.max_gain_change_pct / 2:g} %: the probe bends)")),
     )
     failed = [c for c in checks if not c.passed]
     if failed:

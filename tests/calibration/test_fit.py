@@ -85,11 +85,13 @@ def test_auto_range___sign_and_stage_direction___same_gain(polarity, direction) 
     assert res.decision.accepted
 
 
-@pytest.mark.parametrize("method,step,n", [("multimeter", 0.1, 22), ("daq", 0.04, 25)])
-def test_acceptance___visibly_bent_probe___rejected_with_reason(method, step, n) -> None:
-    # gain falling 15 %/mm: a 0.1-0.9 mm range bends by ~12 % of gain end to end
+@pytest.mark.parametrize("method,step,n,bend", [("multimeter", 0.1, 22, 0.15), ("daq", 0.04, 25, 0.30)])
+def test_acceptance___visibly_bent_probe___rejected_with_reason(method, step, n, bend) -> None:
+    # End-to-end gain change = bend × span: 15 %/mm over the ~1.4 mm multimeter range and
+    # 30 %/mm over the ~0.75 mm DAQ range both give ~21 %, a local gain ±10 % off the line's
+    # (twice the ±5 % tolerance).  15 %/mm over the DAQ range is ~11 %: at the limit.
     rejected = [
-        calibrate_stage(ProbeCurve(bend_per_mm=0.15), seed=s, method=method, step_mm=step, n=n)
+        calibrate_stage(ProbeCurve(bend_per_mm=bend), seed=s, method=method, step_mm=step, n=n)
         for s in range(10)
     ]
     assert all(not r.decision.accepted for r in rejected)

@@ -65,7 +65,7 @@ def test_store___latest_accepted___skips_rejected_and_older(tmp_path) -> None:
     store = CalibrationStore(tmp_path)
     old = _record(gain=10.6, when=datetime(2026, 1, 1, tzinfo=UTC))
     new = _record(gain=10.9, when=datetime(2026, 6, 1, tzinfo=UTC), seed=2)
-    bad = _record(bend=0.15, when=datetime(2026, 7, 1, tzinfo=UTC), seed=3)
+    bad = _record(bend=0.30, when=datetime(2026, 7, 1, tzinfo=UTC), seed=3)
     other = _record(probe="RV-0007", when=datetime(2026, 8, 1, tzinfo=UTC))
     for r in (bad, new, old, other):
         store.save(r)
@@ -98,7 +98,7 @@ def test_probe_gain___latest_accepted___v_per_m_and_id_for_channelinfo(tmp_path)
 
 
 def test_probe_gain___no_accepted_record___clear_error(tmp_path) -> None:
-    CalibrationStore(tmp_path).save(_record(bend=0.15))
+    CalibrationStore(tmp_path).save(_record(bend=0.30))
     with pytest.raises(NoCalibrationError, match=r"probe 'FH-0421' has no accepted calibration"):
         probe_gain_v_per_m("FH-0421", tmp_path)
 
