@@ -29,19 +29,23 @@ second edge after it.
     of a snapshot pay for them once and each probe costs one projection.
 
 ``method="thesis"`` -- the old MATLAB program, reproduced
-    * Butterworth band-pass, pass band ``[0.97, 1.03]·n·f`` (±3 %), prototype
-      order 1 (a 2nd-order band-pass; the source does not state the order,
-      this one reproduces the thesis's reported errors best), second-order
-      sections, applied zero-phase forward-backward
-      (``scipy.signal.sosfiltfilt``; the effective magnitude response is
-      the square), on ``x − mean(x)``.
-    * Transients skipped at each end: ``min(2 / B, T/4)`` with
-      ``B = 0.06·n·f`` the pass-band width (the envelope of the filter's
-      impulse response decays as ``exp(−πBt)``, so after 2/B to 0.2 %);
-      below ~670 Hz the skip is capped at a quarter of the window and
-      start-up transients remain inside the kept part -- the reason for the
-      thesis's large errors at low speed.
-    * Amplitude ``A = ½ (max a − min a)`` over the kept part.
+    The variant (``thesis_variant``, :data:`THESIS_VARIANTS`; the default
+    :data:`THESIS_VARIANT` is the one closest to the thesis's own accuracy
+    report, ``docs/thesis-method.md`` gives the comparison):
+
+    * Butterworth band-pass, pass band ``[0.97, 1.03]·n·f`` (±3 %), second-
+      order sections, on ``x − mean(x)``.  ``"causal"``: prototype order 2
+      (a 4th-order band-pass), run forward only from zero initial state
+      (``scipy.signal.sosfilt``, MATLAB's ``filter``), so the filtered signal
+      "is only accurate after a sufficient number of data points": the
+      start-up ``min(4 / B, T − 2 revolutions of the order)`` is skipped
+      (``B = 0.06·n·f`` the pass-band width; the envelope of the prototype's
+      slowest pole decays as ``exp(−π B sin(π/4) t)``, to 0.01 % after
+      4/B), and the rest of the record is used.  ``"forward-backward"``:
+      prototype order 1, zero-phase (``sosfiltfilt``), ``min(2 / B, T/4)``
+      skipped at each end.  The other variants change one of these choices.
+    * Amplitude ``A = ½ (max a − min a)`` over the kept part (``"causal-rev-mean"``:
+      the mean over the kept revolutions of each one's ½ (max − min)).
     * Phase: for each tach rising edge in the kept part, taken at whole
       samples as the old pulse train did (the first sample above threshold,
       ``floor(t·fs) + 1``), the next peak of ``a`` at the nearest sample
@@ -49,8 +53,14 @@ second edge after it.
       ``Δt``, ``φ = −2π n f Δt``; the per-revolution phases are averaged as
       unit vectors (a circular mean, so lags near 0°/360° do not average to
       180°).  The whole-sample edges and peaks give the old program's
-      resolution: 7.2° at 2 kHz (120 krpm) and 100 kHz per sample.
+      resolution: 7.2° at 2 kHz (120 krpm) and 100 kHz per sample.  A causal
+      Butterworth band-pass has zero phase at the centre of its band, so the
+      lag is the signal's.
     * ``f`` is the mean speed from the edges.
+    * The accuracy depends on the revolutions in the window, not on the
+      speed: the start-up decays as ``exp(−0.13 · revolutions)``, so the
+      thesis's "< 5 % above 100 Hz, < 1 % above 200 Hz" for 0.2 s windows
+      means ~20 and ~40 revolutions.
 
 Measured (``benchmarks/bench_sync_accuracy.py``: the thesis's 0.5X…4X mix,
 100 kHz, 0.2 s windows, 20 Hz–2 kHz, noise σ = 0.1·A₁ₓ, edges found by
@@ -59,9 +69,13 @@ default estimator's errors have the spread of the Cramér–Rao bound (0.10 %,
 0.057°) and a mean below 0.02 % and 0.01° over 310 windows, at constant
 speed and during a 40 s coast-down; without noise its error is < 4e-4 %
 and < 0.008°.  The thesis
-method: mean amplitude error > 5 % below ~170 Hz (80 % at 20 Hz), 0.2–1 %
-from 270 Hz up; phase errors 1–9°.  Cost per 0.2 s window, 4 probes, 1X
-and 2X, tach included: ~2.0 ms CPU (default, one core) vs ~8 ms (thesis).
+method (variant ``"causal"``, same study, ``--quick`` sweep): mean amplitude
+error > 5 % below ~100 Hz (80 % at 20 Hz), 0.2–1.3 % from 200 Hz up; worst
+phase error 1–5° above 100 Hz; on the thesis's own study (noise
+``0.25·rand``) its errors are tabled per variant in ``docs/thesis-method.md``
+(``benchmarks/bench_thesis_variants.py``).  Cost per 0.2 s window, 4 probes,
+1X and 2X, tach included: ~1.7 ms CPU (default, one core) vs ~12 ms (thesis;
+its 4th-order band-pass is designed per window and order).
 
 Examples
 --------
@@ -102,6 +116,8 @@ from postproc.tach import TachEdges
 
 __all__ = [
     "MODEL_ORDERS",
+    "THESIS_VARIANT",
+    "THESIS_VARIANTS",
     "OrderPhasor",
     "SyncResult",
     "sync_response",
@@ -110,6 +126,7 @@ __all__ = [
     "sync_response_multi",
     "subsync_residual",
     "wrap_phase",
+    "ThesisVariant",
 ]
 
 MODEL_ORDERS: tuple[float, ...] = (0.5, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0)
@@ -121,12 +138,39 @@ NYQUIST_FRACTION = 0.45
 THESIS_HALF_BAND = 0.03
 """Half-width of the thesis band-pass, as a fraction of the order's frequency."""
 
-THESIS_PROTOTYPE_ORDER = 1
-"""Butterworth prototype order of the thesis band-pass (a 2nd-order band-pass;
-forward-backward, its magnitude response is squared).  The source does not
-state the order; order 1 reproduces the thesis's reported accuracy best
-(prototype order 2 and 3 give several times larger transient errors at
-100–500 Hz, see ``benchmarks/bench_sync_accuracy.py``)."""
+ThesisVariant = Literal["causal", "causal-o1", "causal-o3", "causal-rev-mean",
+                        "forward-backward", "forward-backward-o2"]
+"""Selectable variants of the thesis method (``docs/thesis-method.md``)."""
+
+
+@dataclass(frozen=True)
+class _ThesisSpec:
+    """One variant: filtering direction, prototype order, skipped start-up, amplitude rule."""
+
+    causal: bool
+    prototype_order: int
+    skip_per_band: float     # start-up skipped = skip_per_band / B, capped (see _thesis_part)
+    rev_mean_amp: bool = False
+
+
+THESIS_VARIANTS: dict[str, _ThesisSpec] = {
+    "causal": _ThesisSpec(True, 2, 4.0),
+    "causal-o1": _ThesisSpec(True, 1, 4.0),
+    "causal-o3": _ThesisSpec(True, 3, 4.0),
+    "causal-rev-mean": _ThesisSpec(True, 2, 4.0, rev_mean_amp=True),
+    "forward-backward": _ThesisSpec(False, 1, 2.0),
+    "forward-backward-o2": _ThesisSpec(False, 2, 2.0),
+}
+"""Every :data:`ThesisVariant` and what it does."""
+
+THESIS_VARIANT: ThesisVariant = "causal"
+"""The variant closest to the thesis's accuracy report: causal, prototype order 2."""
+
+THESIS_CAUSAL_KEEP_REVS = 2
+"""A causal variant keeps at least this many periods of the order at the end of the window."""
+
+THESIS_PROTOTYPE_ORDER = THESIS_VARIANTS[THESIS_VARIANT].prototype_order
+"""Butterworth prototype order of the default thesis variant (a band-pass of twice this order)."""
 
 MIN_REVS = 2
 """Fewest whole revolutions between the first and last edge for an estimate."""
@@ -425,17 +469,18 @@ def _default(x: np.ndarray, fs: float, t: np.ndarray, r: np.ndarray,
 # --------------------------------------------------------------------------- thesis estimator
 
 
-def _thesis_bandpass(lo_hz: float, hi_hz: float, fs: float) -> np.ndarray:
-    """The thesis band-pass as one second-order section.
+def _thesis_bandpass(lo_hz: float, hi_hz: float, fs: float, prototype_order: int = 1
+                     ) -> np.ndarray:
+    """The thesis band-pass in second-order sections.
 
-    Identical to ``scipy.signal.butter(1, [lo_hz, hi_hz], "bandpass",
-    output="sos", fs=fs)`` (the bilinear transform of
-    ``H(s) = B s / (s² + B s + ω0²)`` with pre-warped band edges), written out
-    because ``butter``'s general machinery costs ~0.5 ms per call and the
-    band moves with the speed in every window.
+    Identical to ``scipy.signal.butter(prototype_order, [lo_hz, hi_hz],
+    "bandpass", output="sos", fs=fs)``.  Prototype order 1 (the bilinear
+    transform of ``H(s) = B s / (s² + B s + ω0²)`` with pre-warped band
+    edges) is written out because ``butter``'s general machinery costs
+    ~0.5 ms per call and the band moves with the speed in every window.
     """
-    if THESIS_PROTOTYPE_ORDER != 1:
-        return signal.butter(THESIS_PROTOTYPE_ORDER, (lo_hz, hi_hz), btype="bandpass",
+    if prototype_order != 1:
+        return signal.butter(prototype_order, (lo_hz, hi_hz), btype="bandpass",
                              output="sos", fs=fs)
     k = 2.0 * fs
     wl = k * math.tan(math.pi * lo_hz / fs)
@@ -449,12 +494,35 @@ def _thesis_bandpass(lo_hz: float, hi_hz: float, fs: float) -> np.ndarray:
     return np.array([[b0, 0.0, -b0, 1.0, a1, a2]])
 
 
-def _thesis(x: np.ndarray, fs: float, t: np.ndarray, r: np.ndarray, orders: tuple[float, ...]
+def _thesis_part(spec: _ThesisSpec, n: int, fs: float, fc: float) -> tuple[int, int]:
+    """Samples ``[lo, hi)`` of the filtered signal the variant measures on.
+
+    Causal: the start-up ``min(k / B, T − 2 periods)`` is skipped and the rest
+    kept.  Forward-backward: ``min(k / B, T/4)`` is skipped at each end.
+    """
+    band = 2.0 * THESIS_HALF_BAND * fc
+    duration = n / fs
+    if spec.causal:
+        skip = min(spec.skip_per_band / band, duration - THESIS_CAUSAL_KEEP_REVS / fc)
+        return int(round(max(skip, 0.0) * fs)), n
+    skip = int(round(min(spec.skip_per_band / band, 0.25 * duration) * fs))
+    return skip, n - skip
+
+
+def _check_variant(variant: str) -> _ThesisSpec:
+    spec = THESIS_VARIANTS.get(variant)
+    if spec is None:
+        raise ValueError(f"thesis_variant must be one of {tuple(THESIS_VARIANTS)}, got {variant!r}")
+    return spec
+
+
+def _thesis(x: np.ndarray, fs: float, t: np.ndarray, r: np.ndarray, orders: tuple[float, ...],
+            *, variant: ThesisVariant = THESIS_VARIANT
             ) -> tuple[dict[float, OrderPhasor], float, list[str]]:
+    spec = _check_variant(variant)
     n = x.size
     speed = float((r[-1] - r[0]) / (t[-1] - t[0]))
     xc = x - x.mean()
-    duration = n / fs
     edge_idx = np.floor(t * fs).astype(np.int64) + 1   # first sample of the old pulse train
     notes: list[str] = []
     out: dict[float, OrderPhasor] = {}
@@ -465,21 +533,24 @@ def _thesis(x: np.ndarray, fs: float, t: np.ndarray, r: np.ndarray, orders: tupl
             notes.append(f"{o:g}X at {fc:.0f} Hz is above {NYQUIST_FRACTION:g}·fs")
             continue
         band = (fc * (1 - THESIS_HALF_BAND), fc * (1 + THESIS_HALF_BAND))
-        sos = _thesis_bandpass(band[0], band[1], fs)
-        a = signal.sosfiltfilt(sos, xc)
-        skip = int(round(min(2.0 / (2 * THESIS_HALF_BAND * fc), 0.25 * duration) * fs))
-        lo, hi = skip, n - skip
-        amp = 0.5 * (a[lo:hi].max() - a[lo:hi].min())
+        sos = _thesis_bandpass(band[0], band[1], fs, spec.prototype_order)
+        a = signal.sosfilt(sos, xc) if spec.causal else signal.sosfiltfilt(sos, xc)
+        lo, hi = _thesis_part(spec, n, fs, fc)
         period = fs / fc                                    # samples per period of the order
         span = int(math.ceil(period)) + 1
         q = _denominator(o)
         use = (r % q == 0) & (edge_idx >= lo) & (edge_idx + span <= hi)
         ei = edge_idx[use]
+        win = ei[:, None] + np.arange(span)[None, :]
+        if spec.rev_mean_amp and ei.size:
+            seg = a[win]
+            amp = float(np.mean(0.5 * (seg.max(axis=1) - seg.min(axis=1))))
+        else:
+            amp = 0.5 * float(a[lo:hi].max() - a[lo:hi].min())
         if ei.size == 0:
-            out[o] = OrderPhasor(float(amp), math.nan, complex(math.nan, math.nan))
+            out[o] = OrderPhasor(amp, math.nan, complex(math.nan, math.nan))
             notes.append(f"{o:g}X: no tach edge in the settled part of the filtered signal")
             continue
-        win = ei[:, None] + np.arange(span)[None, :]
         peak = ei + np.argmax(a[win], axis=1)
         lag = 2 * np.pi * fc * (peak - ei) / fs            # the old program's phase lag
         mean = np.mean(np.exp(-1j * lag))
@@ -515,7 +586,8 @@ def _window_edges(n: int, fs: float, edges_s: np.ndarray | TachEdges
 def sync_response(x: np.ndarray, fs: float, edges_s: np.ndarray | TachEdges, *,
                   orders: Sequence[float] = (0.5, 1, 2, 3),
                   method: Literal["default", "thesis"] = "default",
-                  model_orders: Sequence[float] = MODEL_ORDERS) -> SyncResult:
+                  model_orders: Sequence[float] = MODEL_ORDERS,
+                  thesis_variant: ThesisVariant = THESIS_VARIANT) -> SyncResult:
     """Amplitude and phase of the orders of ``x`` referred to the tach.
 
     Parameters
@@ -538,6 +610,8 @@ def sync_response(x: np.ndarray, fs: float, edges_s: np.ndarray | TachEdges, *,
         ``"thesis"`` (the old band-pass program); see the module docstring.
     model_orders
         Default method only: orders modelled in the fit besides ``orders``.
+    thesis_variant
+        Thesis method only: which variant (:data:`THESIS_VARIANTS`).
 
     Returns
     -------
@@ -553,6 +627,8 @@ def sync_response(x: np.ndarray, fs: float, edges_s: np.ndarray | TachEdges, *,
         orders) -- not for valid-but-empty windows.
     """
     arr, ords = _check_inputs(x, fs, orders, method)
+    if method == "thesis":
+        _check_variant(thesis_variant)
     mords = tuple(float(o) for o in model_orders)
     prep = _window_edges(arr.size, fs, edges_s)
     if len(prep) == 2:
@@ -568,7 +644,7 @@ def sync_response(x: np.ndarray, fs: float, edges_s: np.ndarray | TachEdges, *,
             notes.append(d.note)
         skipped = [o for o in ords if not math.isfinite(ph[o].amp)]
     else:
-        ph, speed, tnotes = _thesis(arr, fs, t, r, ords)
+        ph, speed, tnotes = _thesis(arr, fs, t, r, ords, variant=thesis_variant)
         notes.extend(tnotes)
         skipped = []
     if skipped:
@@ -713,7 +789,8 @@ def _plan_for(ords: tuple[float, ...], mords: tuple[float, ...], kept: int) -> _
 def sync_response_multi(x: np.ndarray, fs: float, edges_s: np.ndarray | TachEdges, *,
                         orders: Sequence[float] = (0.5, 1, 2, 3),
                         method: Literal["default", "thesis"] = "default",
-                        model_orders: Sequence[float] = MODEL_ORDERS) -> list[SyncResult]:
+                        model_orders: Sequence[float] = MODEL_ORDERS,
+                        thesis_variant: ThesisVariant = THESIS_VARIANT) -> list[SyncResult]:
     """:func:`sync_response` for several channels of one window sharing its tach edges.
 
     Parameters
@@ -721,7 +798,7 @@ def sync_response_multi(x: np.ndarray, fs: float, edges_s: np.ndarray | TachEdge
     x
         ``(k, n)`` samples, one row per channel (e.g. the four probes of a
         snapshot), float32 or float64.
-    fs, edges_s, orders, method, model_orders
+    fs, edges_s, orders, method, model_orders, thesis_variant
         As for :func:`sync_response`.
 
     Returns
@@ -746,7 +823,8 @@ def sync_response_multi(x: np.ndarray, fs: float, edges_s: np.ndarray | TachEdge
         raise ValueError(f"x must be 2-D (channels × samples), got shape {arr.shape}")
     if method == "thesis" or arr.shape[0] == 0:
         return [sync_response(row, fs, edges_s, orders=orders, method=method,
-                              model_orders=model_orders) for row in arr]
+                              model_orders=model_orders, thesis_variant=thesis_variant)
+                for row in arr]
     _check_inputs(arr[0, :1], fs, orders, method)   # the method's validation
     res = sync_phasors_multi(arr, fs, edges_s, orders=orders, model_orders=model_orders)
     out = []
