@@ -44,8 +44,9 @@ def test_min_revs___default_estimator_needs_two() -> None:
 @pytest.mark.parametrize("tau_s", [math.inf, 40.0], ids=["constant", "coastdown"])
 def test_default___slow_roll_snapshot_0p2s_at_1200rpm___within_0p2pct_0p1deg(tau_s) -> None:
     # 3 whole revolutions between edges; noise σ = 2 % of 1X (a slow-roll's runout-level
-    # signal).  The fit's noise limit here is ~0.01 % / 0.01° (1σ); 0.2 % / 0.1° is the
-    # measured bound with margin.  Measured worst of 8: 0.034 % / 0.037°.
+    # signal).  The Cramér–Rao limit at this noise and 20 000 samples is 0.02 % / 0.011°
+    # (1σ); over 3 revolutions the 0.5X…6X + drift fit is less well conditioned (measured
+    # worst of 8: 0.034 % / 0.037°).  0.2 % / 0.1° is the slow-roll requirement.
     for seed in range(8):
         n_revs, ok, amp, ph = _errors(20.0, 20_000, seed, tau_s=tau_s)
         assert ok and n_revs == 3
