@@ -1,0 +1,259 @@
+"""Full (two-sided) spectrum of a probe pair: forward and backward whirl separated.
+
+Direction convention (the rig frame)
+------------------------------------
+X is horizontal, Y vertical, and the rotor spins about +Z, from +X toward +Y
+(the tach, looking along −X, sits 180° from +X and 90° from +Y measured in
+the rotation direction).  Forward whirl is whirl in the direction of rotation,
+so a forward orbit is the complex position ``z = x + iy`` turning
+counter-clockwise in the X–Y plane seen from +Z: ``z ∝ e^{+iωt}``.  The full
+spectrum is the FFT of ``z``; with the FFT's ``e^{−i2πkn/N}`` kernel a
+component ``e^{+iωt}`` lands at ``+ω``.  Hence:
+
+* **positive frequencies = forward** (with the rotation),
+* **negative frequencies = backward** (against it).
+
+This is the same sense as the Childs precession test (``xc·ys − xs·yc > 0``,
+:mod:`postproc.orbit`) and as ``hardware_mock`` (whose forward whirl is
+``e^{iΦ}`` with Φ growing with the rotation).
+
+Amplitudes
+----------
+Any planar motion at one frequency is an ellipse, the sum of a forward and a
+backward circle.  With the measurement convention of :mod:`postproc.sync`
+(probe component ``Re(P·e^{inθ})``, θ growing with the rotation)::
+
+    z = x + iy = ½ (Px + iPy) e^{inθ} + ½ conj(Px − iPy) e^{−inθ}
+
+so the forward radius is ``|Px + iPy| / 2`` and the backward radius
+``|Px − iPy| / 2`` (:func:`phasor_components`).  The full spectrum is scaled
+the same way: a circle of radius R reads R (0-pk, units of the input) at ±f,
+a straight-line vibration of 0-pk amplitude A reads A/2 on each side.  The
+ellipse's semi-major axis is ``forward + backward`` and its semi-minor axis
+``|forward − backward|``; its precession is forward when ``forward >
+backward``.
+
+Window: Hann by default, ``amp = |FFT(w·z)| / Σw`` (exact on a bin; the peak
+readers use :func:`postproc.spectra.interpolate_peak`, exact between bins
+for one tone).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.fft
+import scipy.signal
+
+from postproc.spectra import interpolate_peak, subsync_band
+
+__all__ = [
+    "FullSpectrum",
+    "OrderComponents",
+    "WhirlPeak",
+    "full_spectrum",
+    "order_components",
+    "phasor_components",
+    "whirl_peak",
+]
+
+_WINDOWS = ("hann", "flattop", "rect")
+
+
+@dataclass(frozen=True)
+class FullSpectrum:
+    """Two-sided amplitude spectrum of ``x + iy``.
+
+    Attributes
+    ----------
+    freq_hz
+        Ascending bin frequencies, ``−fs/2 … +fs/2``; negative = backward.
+    amp
+        Circular-component radius (0-pk, units of the input) per bin; shape
+        ``(..., n)`` for ``(..., n)`` inputs (one row per window).
+    window
+        Window name.
+    """
+
+    freq_hz: np.ndarray
+    amp: np.ndarray
+    window: str
+
+    @property
+    def df_hz(self) -> float:
+        """Bin spacing (Hz)."""
+        return float(self.freq_hz[1] - self.freq_hz[0])
+
+    def forward(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(f ≥ 0, amp)``: the forward half (DC included)."""
+        k = int(np.searchsorted(self.freq_hz, 0.0))
+        return self.freq_hz[k:], self.amp[..., k:]
+
+    def backward(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(|f| ≥ 0 ascending, amp)``: the backward half mirrored to positive frequencies."""
+        k = int(np.searchsorted(self.freq_hz, 0.0))
+        return -self.freq_hz[k::-1], self.amp[..., k::-1]
+
+
+def full_spectrum(x: np.ndarray, y: np.ndarray, fs: float, *, window: str = "hann"
+                  ) -> FullSpectrum:
+    """Full spectrum of the X/Y pair ``(x, y)`` (same shape, samples along the last axis).
+
+    The mean of each signal is removed (the mean position is the centerline's).
+
+    Raises
+    ------
+    ValueError
+        For mismatched shapes, fewer than 8 samples, a bad ``fs`` or window.
+    """
+    xa = np.asarray(x, dtype=np.float64)
+    ya = np.asarray(y, dtype=np.float64)
+    if xa.shape != ya.shape:
+        raise ValueError(f"x and y must have the same shape, got {xa.shape} and {ya.shape}")
+    if xa.ndim == 0 or xa.shape[-1] < 8:
+        raise ValueError(f"need at least 8 samples along the last axis, got shape {xa.shape}")
+    if not (math.isfinite(fs) and fs > 0):
+        raise ValueError(f"sample rate fs must be > 0 and finite, got {fs!r}")
+    if window not in _WINDOWS:
+        raise ValueError(f"window {window!r} is not one of {_WINDOWS}")
+    n = xa.shape[-1]
+    w = np.ones(n) if window == "rect" else scipy.signal.get_window(window, n, fftbins=True)
+    z = (xa - xa.mean(axis=-1, keepdims=True)) + 1j * (ya - ya.mean(axis=-1, keepdims=True))
+    spec = scipy.fft.fftshift(scipy.fft.fft(z * w, axis=-1), axes=-1)
+    freq = scipy.fft.fftshift(scipy.fft.fftfreq(n, 1.0 / fs))
+    return FullSpectrum(freq, np.abs(spec) / float(w.sum()), window)
+
+
+def phasor_components(px: np.ndarray | complex, py: np.ndarray | complex
+                      ) -> tuple[np.ndarray, np.ndarray]:
+    """Forward and backward radii ``|Px ± iPy| / 2`` of an order from its X/Y phasors.
+
+    Examples
+    --------
+    >>> f, b = phasor_components(2.0, -2.0j)       # x = 2 cos θ, y = 2 sin θ: forward circle
+    >>> float(f), float(b)
+    (2.0, 0.0)
+    >>> f, b = phasor_components(1.0, 0.0)         # a horizontal line, 0-pk 1
+    >>> float(f), float(b)
+    (0.5, 0.5)
+    """
+    pxa = np.asarray(px, dtype=np.complex128)
+    pya = np.asarray(py, dtype=np.complex128)
+    return 0.5 * np.abs(pxa + 1j * pya), 0.5 * np.abs(pxa - 1j * pya)
+
+
+def _peak_near(spec: FullSpectrum, row: np.ndarray, f_hz: float, search_bins: int
+               ) -> tuple[float, float]:
+    """(frequency, amplitude) of the largest bin within ``search_bins`` of ``f_hz``, refined."""
+    freq = spec.freq_hz
+    k0 = int(np.clip(np.rint((f_hz - freq[0]) / spec.df_hz), 0, freq.size - 1))
+    lo, hi = max(k0 - search_bins, 1), min(k0 + search_bins + 1, freq.size - 1)
+    if hi <= lo:
+        return math.nan, math.nan
+    k = lo + int(np.argmax(row[lo:hi]))
+    if spec.window == "hann":
+        return interpolate_peak(freq, row, k)
+    return float(freq[k]), float(row[k])
+
+
+@dataclass(frozen=True)
+class OrderComponents:
+    """Forward and backward full-spectrum amplitudes of orders (arrays ``(..., len(orders))``)."""
+
+    orders: tuple[float, ...]
+    forward: np.ndarray
+    backward: np.ndarray
+
+
+def order_components(spec: FullSpectrum, speed_hz: float | np.ndarray,
+                     orders: Sequence[float] = (0.5, 1.0, 2.0, 3.0), *,
+                     search_bins: int = 2) -> OrderComponents:
+    """Forward (+n·f) and backward (−n·f) amplitudes of each order read from the spectrum.
+
+    Each is the largest bin within ``search_bins`` of ±n·f, refined by the
+    Hann interpolation.  An order outside the spectrum, or a row without a
+    finite speed, gives NaN.  ``speed_hz`` is a scalar or one per row.
+    """
+    rows = np.atleast_2d(spec.amp)
+    lead = spec.amp.shape[:-1]
+    speeds = np.broadcast_to(np.asarray(speed_hz, dtype=np.float64), lead).reshape(-1)
+    ords = tuple(float(o) for o in orders)
+    fwd = np.full((rows.shape[0], len(ords)), np.nan)
+    bwd = np.full_like(fwd, np.nan)
+    top = float(spec.freq_hz[-1])
+    for i, row in enumerate(rows.reshape(-1, rows.shape[-1])):
+        s = float(speeds[i])
+        if not (math.isfinite(s) and s > 0):
+            continue
+        for j, o in enumerate(ords):
+            f = o * s
+            if f + search_bins * spec.df_hz >= top:
+                continue
+            fwd[i, j] = _peak_near(spec, row, f, search_bins)[1]
+            bwd[i, j] = _peak_near(spec, row, -f, search_bins)[1]
+    shape = (*lead, len(ords))
+    return OrderComponents(ords, fwd.reshape(shape), bwd.reshape(shape))
+
+
+@dataclass(frozen=True)
+class WhirlPeak:
+    """The largest sub-synchronous peak of a full spectrum and its whirl direction.
+
+    Attributes
+    ----------
+    freq_hz
+        Peak frequency (> 0; its side gives the direction).
+    forward_amp, backward_amp
+        Full-spectrum amplitudes at +freq and −freq (0-pk radii).
+    direction
+        ``"forward"`` (with the rotation) or ``"backward"``; ``""`` when there is no peak.
+    whirl_ratio
+        ``freq_hz / speed``.
+    """
+
+    freq_hz: float
+    forward_amp: float
+    backward_amp: float
+    direction: str
+    whirl_ratio: float
+
+    @property
+    def major_amp(self) -> float:
+        """Semi-major axis of the whirl's elliptical orbit, ``forward + backward``."""
+        return self.forward_amp + self.backward_amp
+
+
+_NO_PEAK = WhirlPeak(math.nan, math.nan, math.nan, "", math.nan)
+
+
+def whirl_peak(spec: FullSpectrum, speed_hz: float, *, min_ratio: float = 0.1,
+               max_ratio: float = 0.9, speed_change_hz: float = 0.0) -> WhirlPeak:
+    """Largest sub-synchronous peak on either side of one full spectrum (1-D ``amp``).
+
+    The band is :func:`postproc.spectra.subsync_band` on ``|f|`` (the same
+    band as the one-sided whirl search).  The peak is the largest bin of
+    either half; its direction is the half it is on; both amplitudes are read
+    at ``±f_peak`` (Hann-interpolated).
+    """
+    if spec.amp.ndim != 1:
+        raise ValueError(f"whirl_peak takes one spectrum (1-D amp), got shape {spec.amp.shape}")
+    if not (math.isfinite(speed_hz) and speed_hz > 0):
+        return _NO_PEAK
+    f_pos, a_pos = spec.forward()
+    f_neg, a_neg = spec.backward()
+    m = min(f_pos.size, f_neg.size)
+    band = np.flatnonzero(subsync_band(f_pos[:m], speed_hz, min_ratio=min_ratio,
+                                       max_ratio=max_ratio, speed_change_hz=speed_change_hz))
+    if band.size == 0:
+        return _NO_PEAK
+    kf = int(band[np.argmax(a_pos[band])])
+    kb = int(band[np.argmax(a_neg[band])])
+    f0 = float(f_pos[kf] if a_pos[kf] >= a_neg[kb] else f_neg[kb])
+    ff, af = _peak_near(spec, spec.amp, f0, 1)
+    fb, ab = _peak_near(spec, spec.amp, -f0, 1)
+    forward = af >= ab
+    freq = ff if forward else -fb
+    return WhirlPeak(freq, af, ab, "forward" if forward else "backward", freq / speed_hz)
