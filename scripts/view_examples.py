@@ -78,11 +78,45 @@ def main() -> None:
         fig.savefig(out / f"fullspectrum_cascade_{plane}.png", dpi=args.dpi)
         fig = full_waterfall_figure(spec[0].freq_hz, amp, w["time_s"], w["speed_hz"], plane=plane)
         fig.savefig(out / f"fullspectrum_waterfall_{plane}.png", dpi=args.dpi)
-    try:
-        from scripts.orbit_examples import render_orbits
-    except ImportError:
-        return
     render_orbits(w, out, dpi=args.dpi)
+
+
+def render_orbits(w: dict, out: Path, *, dpi: int = 80, clearance_m: float = 25e-6) -> None:
+    """Orbit views of the coast-down windows ``w`` (the simulated rig has no clearance in
+    its metadata: ``clearance_m`` is assumed, 25 µm radial)."""
+    from postproc.orbit_views import (
+        centerline_clearance_figure,
+        nx_orbit_figure,
+        orbit_gallery_figure,
+        polar_speed_figure,
+    )
+    from postproc.phase import compensate_phase_deg
+
+    speed = w["speed_hz"]
+    plane = "Front"
+    j = int(np.argmin(np.abs(speed * 0.06 - 70.0)))
+    px, py = w["phasors"][plane][j]
+    x, y = w["xy"][plane][j]
+    fig = nx_orbit_figure(px, py, float(speed[j]), x=x, y=y, fs=FS, edges_s=w["edges_s"][j],
+                          plane=plane)
+    fig.savefig(out / "orbit_nx_Front.png", dpi=dpi)
+    picks = [int(np.argmin(np.abs(speed * 0.06 - k))) for k in np.linspace(110, 10, 12)]
+    fig = orbit_gallery_figure(speed[picks], [w["phasors"][plane][i][0] for i in picks],
+                               [w["phasors"][plane][i][1] for i in picks], plane=plane)
+    fig.savefig(out / "orbit_gallery_Front.png", dpi=dpi)
+    dc = np.array(w["dc"][plane])
+    fig = centerline_clearance_figure(dc[:, 0], dc[:, 1], speed, clearance_m, plane=plane)
+    fig.savefig(out / "centerline_clearance_Front.png", dpi=dpi)
+    ph = {}
+    for role, k, zeta in (("FH", 0, 180.0), ("FV", 1, 90.0)):
+        p = np.array([w["phasors"][plane][i][k][1.0] for i in range(speed.size)])
+        comp = np.deg2rad(compensate_phase_deg(np.degrees(np.angle(p)), zeta))
+        ph[role] = np.abs(p) * np.exp(1j * comp)
+    fig = polar_speed_figure(speed, ph, styles={"FV": "--"},
+                             colours={"FH": "#1f5fbf", "FV": "#1f5fbf"},
+                             title="Front 1X, phase vs imbalance: µm 0-pk, lag clockwise "
+                                   "(labels: krpm)")
+    fig.savefig(out / "polar_speed_Front.png", dpi=dpi)
 
 
 if __name__ == "__main__":
