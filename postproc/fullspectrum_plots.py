@@ -4,7 +4,7 @@ The functions take arrays (a :class:`postproc.fullspectrum.FullSpectrum`'s
 ``freq_hz`` and a stack of its ``amp`` rows, one row per window) and return
 a :class:`matplotlib.figure.Figure`; nothing is computed here beyond sorting
 and unit scaling.  The frequency axis is two-sided: **backward** whirl (against
-the rotation) left of 0, **forward** right of it (``docs/fullspectrum.md``).
+the rotation) left of 0, **forward** right of it (``docs/views.md``).
 Order lines are drawn on both sides (solid-dashed forward ``+nX``, dotted
 backward ``−nX``); a cascade is against speed, a waterfall against time.
 """
