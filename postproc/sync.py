@@ -74,8 +74,9 @@ error > 5 % below ~100 Hz (80 % at 20 Hz), 0.2–1.3 % from 200 Hz up; worst
 phase error 1–5° above 100 Hz; on the thesis's own study (noise
 ``0.25·rand``) its errors are tabled per variant in ``docs/thesis-method.md``
 (``benchmarks/bench_thesis_variants.py``).  Cost per 0.2 s window, 4 probes,
-1X and 2X, tach included: ~1.7 ms CPU (default, one core) vs ~12 ms (thesis;
-its 4th-order band-pass is designed per window and order).
+1X and 2X, tach included: ~1.8 ms CPU (default, one core) vs ~3.4 ms (thesis, band-pass
+designs cached: the four probes share them; a window at a new speed adds ~0.7 ms
+per order to design its band-pass).
 
 Examples
 --------
@@ -480,8 +481,7 @@ def _thesis_bandpass(lo_hz: float, hi_hz: float, fs: float, prototype_order: int
     ~0.5 ms per call and the band moves with the speed in every window.
     """
     if prototype_order != 1:
-        return signal.butter(prototype_order, (lo_hz, hi_hz), btype="bandpass",
-                             output="sos", fs=fs)
+        return _butter_bandpass(prototype_order, lo_hz, hi_hz, fs)
     k = 2.0 * fs
     wl = k * math.tan(math.pi * lo_hz / fs)
     wh = k * math.tan(math.pi * hi_hz / fs)
@@ -492,6 +492,15 @@ def _thesis_bandpass(lo_hz: float, hi_hz: float, fs: float, prototype_order: int
     a1 = (2.0 * w0sq - 2.0 * k * k) / a0
     a2 = (k * k - bw * k + w0sq) / a0
     return np.array([[b0, 0.0, -b0, 1.0, a1, a2]])
+
+
+@functools.lru_cache(maxsize=64)
+def _butter_bandpass(order: int, lo_hz: float, hi_hz: float, fs: float) -> np.ndarray:
+    """``scipy.signal.butter`` band-pass SOS, cached: the probes of a window share one band.
+
+    ``sosfilt`` needs a writable array and does not modify it; callers must not either.
+    """
+    return signal.butter(order, (lo_hz, hi_hz), btype="bandpass", output="sos", fs=fs)
 
 
 def _thesis_part(spec: _ThesisSpec, n: int, fs: float, fc: float) -> tuple[int, int]:
