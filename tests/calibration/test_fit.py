@@ -71,10 +71,11 @@ def test_auto_range___100_noisy_calibrations_per_plan___gain_within_1pct_every_t
     for row in accuracy_study(range(100)):
         assert row.worst_pct < 1.0, (row.method, row.step_mm, row.worst_pct)
         assert abs(row.bias_pct) < 0.4, (row.method, row.step_mm, row.bias_pct)
+        # measured 100/100 on every plan: with the ±5 % local-gain tolerance the droop
+        # points left in a short DAQ range no longer read as a bend
+        assert row.accepted == 100
         if row.method == "multimeter":
-            assert row.worst_pct < 0.5 and row.accepted == 100
-        else:  # measured 97-98 %: droop points in the short DAQ range can read as a bend
-            assert row.accepted >= 95
+            assert row.worst_pct < 0.5
 
 
 @pytest.mark.parametrize("polarity,direction", [(-1, 1), (1, -1), (-1, -1)])
