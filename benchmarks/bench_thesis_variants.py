@@ -1,6 +1,6 @@
 """The thesis method's variants against the thesis's own accuracy report.
 
-The thesis's study (postprocessing spec §7, written out in docs/thesis-method.md):
+The thesis's accuracy study (written out in docs/thesis-method.md):
 100 kHz, 0.2 s windows of the 0.5X…4X mix, noise "0 to 0.25 (random)".
 Test 1 sweeps the 1X amplitude 0.2…1.8 at −90° (the amplitude study), Test 2
 the 1X phase −5°…−355° at amplitude 1 (the phase study).  Reported: mean
