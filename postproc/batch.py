@@ -5,24 +5,40 @@ VI's TSIG files, imported to a temporary recording first), processes it
 with the driver (:func:`postproc.process.process_recording`), optionally
 against a processed baseline, and writes everything into the output folder
 (:func:`write_outputs`).  One input writes into ``out_dir``; several write
-into ``out_dir/<input name>/`` each, with an ``index.html`` over them.  The
-outputs are described in ``docs/postproc-process.md``.
+into ``out_dir/<input name>/`` each, with ``index.html`` over them (one
+summary table: peak 1X per plane and its speed, whirl onset, τ; a link to
+each report).  The outputs are described in ``docs/postproc-process.md``.
+
+Several inputs run serially, in ``workers`` local processes, or on a Dask
+``distributed`` cluster (``scheduler``); each input is processed by the same
+function (:func:`process_one`) in all three, so the files are the same.
+
+Exit status (:func:`exit_status`): 0 when every input was read and processed
+-- skipped and flagged windows are listed in the output, ``summary.json``
+and the report; 1 when an input could not be read, its processing raised or
+it has input-level errors (e.g. no window to process, a missing probe);
+with ``strict`` also when a window failed.  An interrupted run
+(``KeyboardInterrupt``) keeps the inputs that finished and removes the
+output folder of the ones that did not.
 """
 
 from __future__ import annotations
 
 import json
+import multiprocessing
 import shutil
+import signal
 import sys
 import tempfile
 from collections.abc import Callable, Sequence
-from dataclasses import replace
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import TextIO
+from typing import Any, TextIO
 
 from tqdm import tqdm
 
-from postproc import plots, report
+from postproc import figures, report
 from postproc.legacy import import_legacy_folder
 from postproc.process import process_recording
 from postproc.recording import Recording, open_recording
@@ -30,27 +46,36 @@ from postproc.results import (
     ProcessOptions,
     ProcessResult,
     format_summary,
+    index_row,
+    json_safe,
     result_to_dict,
     summary_dict,
 )
 from postproc.tables import write_tables
 
-__all__ = ["process_inputs", "progress_bar", "write_outputs"]
+__all__ = ["InputOutcome", "check_out_dir", "exit_status", "process_inputs", "process_one",
+           "progress_bar", "write_outputs"]
 
 
-def write_outputs(result: ProcessResult, out_dir: str | Path) -> list[Path]:
-    """Write the CSV tables, ``summary.json`` and (with ``options.figures``) figures and report."""
+def write_outputs(result: ProcessResult, out_dir: str | Path, *, figure_workers: int = 1
+                  ) -> list[Path]:
+    """Write the CSV tables, ``summary.json`` and (with ``options.figures``) figures and report.
+
+    ``figure_workers`` > 1 renders the figures in that many processes
+    (:func:`postproc.figures.write_figures`).
+    """
     out = Path(out_dir)
     files = write_tables(result, out)
-    if (out / "spectra.h5").exists():
-        files.append(out / "spectra.h5")
-    (out / "summary.json").write_text(json.dumps(summary_dict(result), indent=2, default=str),
-                                      encoding="utf-8")
-    (out / "result.json").write_text(json.dumps(result_to_dict(result), default=str),
-                                     encoding="utf-8")
+    for name in ("spectra.h5", "fullspectra.h5"):
+        if (out / name).exists():
+            files.append(out / name)
+    (out / "summary.json").write_text(json.dumps(summary_dict(result), indent=2, default=str,
+                                                 allow_nan=False), encoding="utf-8")
+    (out / "result.json").write_text(json.dumps(result_to_dict(result), default=str,
+                                                allow_nan=False), encoding="utf-8")
     files += [out / "summary.json", out / "result.json"]
     if result.options.figures:
-        files += plots.write_figures(result, out)
+        files += figures.write_figures(result, out, workers=figure_workers)
         result.outputs = [str(p.relative_to(out)) for p in files]
         files.append(report.write_report(result, out))
     result.outputs = [str(p.relative_to(out)) for p in files]
@@ -82,8 +107,18 @@ def progress_bar(label: str, *, enabled: bool | None = None, stream: TextIO | No
     return update
 
 
-def _bar(enabled: bool | None, label: str) -> Callable[[int, int], None] | None:
-    return progress_bar(label, enabled=enabled)
+def check_out_dir(out: Path) -> None:
+    """Refuse an output folder that is (or lies under) a file, in one line.
+
+    Raises
+    ------
+    ValueError
+        Naming the file in the way.
+    """
+    for p in (out, *out.parents):
+        if p.exists() and not p.is_dir():
+            where = "is" if p == out else f"lies under {p}, which is"
+            raise ValueError(f"--out {out}: {where} a file, not a folder")
 
 
 class _Input:
@@ -108,6 +143,157 @@ class _Input:
             self.rec.close()
 
 
+@dataclass
+class InputOutcome:
+    """What became of one INPUT (picklable: it comes back from worker processes).
+
+    ``failed``: it could not be read, its processing raised, or it has
+    input-level errors.  ``lines``: what to print for it.  ``index``: its
+    line of the index page (:func:`postproc.results.index_row`).
+    """
+
+    path: str
+    name: str
+    target: str
+    failed: bool
+    lines: list[str] = field(default_factory=list)
+    result: ProcessResult | None = None
+    index: dict[str, Any] | None = None
+
+
+def process_one(path: str | Path, target: str | Path, options: ProcessOptions,
+                baseline: ProcessResult | None = None, *, progress: bool = False,
+                figure_workers: int = 1, name: str = "") -> InputOutcome:
+    """Process one INPUT into ``target`` (created; removed again if nothing could be written).
+
+    The one per-input path of the serial run, the local worker processes and
+    the Dask workers.  A ``KeyboardInterrupt`` removes ``target`` (if this
+    call created it) and propagates.
+    """
+    path, target = Path(path), Path(target)
+    created = not target.exists()
+    target.mkdir(parents=True, exist_ok=True)
+    outcome = InputOutcome(str(path), name or path.stem, str(target), failed=True)
+    tmp = Path(tempfile.mkdtemp(prefix="postproc_"))
+    try:
+        try:
+            inp = _Input(path, tmp)
+        except (ValueError, OSError) as err:
+            outcome.lines.append(f"{path}: error: {err}")
+            return outcome
+        try:
+            if inp.rec is None:
+                outcome.lines.append(f"{path}: error: {'; '.join(inp.errors)}")
+                return outcome
+            try:
+                res = process_recording(inp.rec, target, options, baseline=baseline,
+                                        source=str(path),
+                                        progress=progress_bar(path.name, enabled=True)
+                                        if progress else None)
+                res.errors += inp.errors
+                write_outputs(res, target, figure_workers=figure_workers)
+            except Exception as err:  # noqa: BLE001 - report it, go on with the next input
+                outcome.lines.append(f"{path}: error: {type(err).__name__}: {err}")
+                return outcome
+        finally:
+            inp.close()
+        outcome.failed = bool(res.errors)
+        outcome.result = res
+        outcome.index = index_row(res)
+        outcome.lines += [format_summary(res), f"  wrote {len(res.outputs)} file(s) to {target}"]
+        return outcome
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+        if outcome.result is None and created:
+            # nothing finished here (unreadable, raised or interrupted): no empty/partial folder
+            shutil.rmtree(target, ignore_errors=True)
+
+
+def exit_status(outcomes: Sequence[InputOutcome], *, strict: bool = False) -> int:
+    """0 when every input was read and processed; 1 otherwise (``strict``: also flagged windows)."""
+    if any(o.failed for o in outcomes):
+        return 1
+    if strict and any(o.result is not None and o.result.n_flagged for o in outcomes):
+        return 1
+    return 0
+
+
+def _targets(inputs: Sequence[str | Path], out: Path) -> list[tuple[Path, Path, str]]:
+    """(input, output folder, name) of each input: ``out`` for one, ``out/<stem>`` for several."""
+    used: set[str] = set()
+    rows = []
+    for item in inputs:
+        path = Path(item)
+        name = path.stem or "input"
+        while name in used:
+            name += "_"
+        used.add(name)
+        rows.append((path, out if len(inputs) == 1 else out / name, name))
+    return rows
+
+
+def _ignore_sigint() -> None:
+    """Worker processes leave Ctrl-C to the parent (which stops them), so no worker tracebacks."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _run_serial(jobs, options, base, progress: bool, figure_workers: int, report_done):
+    for path, target, name in jobs:
+        report_done(process_one(path, target, options, base, progress=progress,
+                                figure_workers=figure_workers, name=name))
+
+
+def _run_local(jobs, options, base, workers: int, report_done) -> None:
+    ctx = multiprocessing.get_context("spawn")
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_ignore_sigint)
+    futures = {pool.submit(process_one, p, t, options, base, name=n): (p, t, n)
+               for p, t, n in jobs}
+    try:
+        for fut in as_completed(futures):
+            report_done(_outcome(fut, *futures[fut]))
+    except BaseException:
+        for fut in futures:
+            fut.cancel()
+        # running workers are stopped, not waited for: their inputs are unfinished
+        for proc in list(getattr(pool, "_processes", {}).values()):
+            proc.terminate()
+        pool.shutdown(wait=True, cancel_futures=True)
+        raise
+    pool.shutdown(wait=True)
+
+
+def _run_dask(jobs, options, base, scheduler: str, report_done, timeout_s: float) -> None:
+    from distributed import Client
+    from distributed import as_completed as dask_as_completed
+
+    try:
+        client = Client(scheduler, timeout=f"{timeout_s}s", set_as_default=False)
+    except (OSError, TimeoutError) as exc:
+        raise ValueError(
+            f"--scheduler {scheduler}: cannot reach the Dask scheduler ({exc}); start one with "
+            "`dask scheduler` and workers with `dask worker ADDRESS`, or omit --scheduler"
+        ) from None
+    with client:
+        base_f = client.scatter(base, broadcast=True) if base is not None else None
+        futures = [client.submit(process_one, str(p), str(t), options, base_f, name=n, pure=False)
+                   for p, t, n in jobs]
+        meta = {f.key: job for f, job in zip(futures, jobs, strict=True)}
+        try:
+            for fut in dask_as_completed(futures):
+                report_done(_outcome(fut, *meta[fut.key]))
+        except BaseException:
+            client.cancel(futures)
+            raise
+
+
+def _outcome(fut: Any, path: Path, target: Path, name: str) -> InputOutcome:
+    try:
+        return fut.result()
+    except Exception as err:  # noqa: BLE001 - a worker that died is that input's failure
+        return InputOutcome(str(path), name, str(target), True,
+                            [f"{path}: error: {type(err).__name__}: {err}"])
+
+
 def process_inputs(
     inputs: Sequence[str | Path],
     out_dir: str | Path,
@@ -116,80 +302,146 @@ def process_inputs(
     baseline: str | Path | None = None,
     stream: TextIO | None = None,
     progress_bar: bool | None = None,
+    strict: bool = False,
+    workers: int = 1,
+    scheduler: str | None = None,
+    scheduler_timeout_s: float = 10.0,
+    figure_workers: int | None = None,
 ) -> tuple[int, list[ProcessResult]]:
     """The ``postproc process`` command as a function: returns (exit status, results).
 
-    One input writes into ``out_dir``; several inputs write into
-    ``out_dir/<input name>/`` each.
+    Parameters
+    ----------
+    inputs, out_dir, options, baseline
+        As on the command line.
+    stream
+        Where the per-input summaries go (stdout).
+    progress_bar
+        Window progress (serial run) / input progress (parallel); ``None``:
+        only on a terminal.
+    strict
+        Failed windows make the exit status 1.
+    workers
+        Local processes for the inputs (1: in this process).
+    scheduler
+        Address of a Dask ``distributed`` scheduler (overrides ``workers``).
+    scheduler_timeout_s
+        How long to try reaching ``scheduler``.
+    figure_workers
+        Processes rendering one input's figures; ``None``: 2 in a serial run
+        (:func:`postproc.figures.default_workers`), 1 inside parallel workers
+        (the cores are taken by the inputs).
+
+    Returns
+    -------
+    (int, list of ProcessResult)
+        Exit status (:func:`exit_status`) and the results of the inputs that
+        were processed, in input order.
+
+    Raises
+    ------
+    ValueError
+        For an output folder under a file, bad ``workers``, an unreachable scheduler.
+    KeyboardInterrupt
+        After removing the output folders of unfinished inputs (finished ones stay).
     """
     options = options or ProcessOptions()
     stream = stream if stream is not None else sys.stdout
     if progress_bar is None:
         progress_bar = sys.stderr.isatty()
+    if workers < 1:
+        raise ValueError(f"--workers must be >= 1, got {workers}")
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    results: list[ProcessResult] = []
-    failed = False
+    check_out_dir(out)
+    jobs = _targets(inputs, out)
+    if len(jobs) > 1:
+        out.mkdir(parents=True, exist_ok=True)
+    base_result = None
+    if baseline is not None:
+        base_result = _baseline(Path(baseline), options, stream, progress_bar)
+        if base_result is None:
+            return 1, []
+    done: dict[str, InputOutcome] = {}
+    parallel = scheduler is not None or (workers > 1 and len(jobs) > 1)
+    bar = (tqdm(total=len(jobs), desc="inputs", unit="input", file=sys.stderr, leave=True)
+           if parallel and progress_bar else None)
+
+    def report_done(o: InputOutcome) -> None:
+        done[o.path] = o
+        for line in o.lines:
+            print(line, file=stream)
+        if bar is not None:
+            bar.update(1)
+
+    try:
+        if scheduler is not None:
+            _run_dask(jobs, options, base_result, scheduler, report_done, scheduler_timeout_s)
+        elif parallel:
+            _run_local(jobs, options, base_result, min(workers, len(jobs)), report_done)
+        else:
+            _run_serial(jobs, options, base_result, bool(progress_bar),
+                        figure_workers if figure_workers is not None else figures.default_workers(),
+                        report_done)
+    except BaseException:
+        _forget_unfinished(jobs, done, out)
+        raise
+    finally:
+        if bar is not None:
+            bar.close()
+        _write_index(jobs, done, out, options)
+    outcomes = [done[str(p)] for p, _, _ in jobs if str(p) in done]
+    results = [o.result for o in outcomes if o.result is not None]
+    n_ok = sum(r.ok for r in results)
+    print(f"processed {len(results)} of {len(inputs)} input(s); {n_ok} without failures",
+          file=stream)
+    return exit_status(outcomes, strict=strict), results
+
+
+def _baseline(path: Path, options: ProcessOptions, stream: TextIO, progress: bool
+              ) -> ProcessResult | None:
+    """The processed baseline (figures off, no slow roll), or None after printing why not."""
     tmp = Path(tempfile.mkdtemp(prefix="postproc_"))
     try:
-        base_result = None
-        if baseline is not None:
-            try:
-                b = _Input(Path(baseline), tmp)
-            except (ValueError, OSError) as err:
-                print(f"baseline {baseline}: error: {err}", file=stream)
-                return 1, results
-            try:
-                if b.rec is None:
-                    print(f"baseline {baseline}: error: {'; '.join(b.errors)}", file=stream)
-                    return 1, results
-                base_opts = replace(options, figures=False, slow_roll_rpm=None)
-                base_result = process_recording(b.rec, None, base_opts, source=str(baseline),
-                                                progress=_bar(progress_bar, "baseline"))
-                base_result.errors += b.errors
-                print("baseline " + format_summary(base_result), file=stream)
-            finally:
-                b.close()
-        used: set[str] = set()
-        for item in inputs:
-            path = Path(item)
-            name = path.stem or "input"
-            while name in used:
-                name += "_"
-            used.add(name)
-            target = out if len(inputs) == 1 else out / name
-            target.mkdir(parents=True, exist_ok=True)
-            try:
-                inp = _Input(path, tmp)
-            except (ValueError, OSError) as err:
-                print(f"{path}: error: {err}", file=stream)
-                failed = True
-                continue
-            try:
-                if inp.rec is None:
-                    print(f"{path}: error: {'; '.join(inp.errors)}", file=stream)
-                    failed = True
-                    continue
-                try:
-                    res = process_recording(inp.rec, target, options, baseline=base_result,
-                                            source=str(path),
-                                            progress=_bar(progress_bar, path.name))
-                    res.errors += inp.errors
-                    write_outputs(res, target)
-                except Exception as err:  # noqa: BLE001 - report it, go on with the next input
-                    print(f"{path}: error: {type(err).__name__}: {err}", file=stream)
-                    failed = True
-                    continue
-                results.append(res)
-                print(format_summary(res), file=stream)
-                print(f"  wrote {len(res.outputs)} file(s) to {target}", file=stream)
-                failed |= not res.ok
-            finally:
-                inp.close()
-        if len(results) > 1 and options.figures:
-            report.write_index(results, out, [Path(i).stem for i in inputs])
+        try:
+            b = _Input(path, tmp)
+        except (ValueError, OSError) as err:
+            print(f"baseline {path}: error: {err}", file=stream)
+            return None
+        try:
+            if b.rec is None:
+                print(f"baseline {path}: error: {'; '.join(b.errors)}", file=stream)
+                return None
+            base_opts = replace(options, figures=False, slow_roll_rpm=None)
+            res = process_recording(b.rec, None, base_opts, source=str(path),
+                                    progress=progress_bar("baseline", enabled=True)
+                                    if progress else None)
+            res.errors += b.errors
+            print("baseline " + format_summary(res), file=stream)
+            return res
+        finally:
+            b.close()
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
-    n_ok = sum(r.ok for r in results)
-    print(f"processed {len(results)} of {len(inputs)} input(s); {n_ok} without failures", file=stream)
-    return (1 if failed or len(results) < len(inputs) else 0), results
+
+
+def _forget_unfinished(jobs: Sequence[tuple[Path, Path, str]], done: dict[str, InputOutcome],
+                       out: Path) -> None:
+    """After an interrupt: remove what unfinished inputs (of several) left in their folders."""
+    if len(jobs) < 2:
+        return
+    for path, target, _ in jobs:
+        if str(path) not in done and target.is_dir() and target.parent == out:
+            shutil.rmtree(target, ignore_errors=True)
+
+
+def _write_index(jobs: Sequence[tuple[Path, Path, str]], done: dict[str, InputOutcome],
+                 out: Path, options: ProcessOptions) -> None:
+    """``index.html`` and ``index.json`` over the finished inputs of a multi-input run."""
+    if len(jobs) < 2 or not out.is_dir():
+        return
+    rows = [(name, done[str(p)]) for p, _, name in jobs if str(p) in done]
+    entries = [{"name": n, "input": o.path, "failed": o.failed, **(o.index or {})}
+               for n, o in rows]
+    (out / "index.json").write_text(json.dumps(json_safe(entries), indent=2, allow_nan=False),
+                                    encoding="utf-8")
+    report.write_index(entries, out, figures=options.figures)

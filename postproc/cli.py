@@ -3,13 +3,16 @@
 Subcommands: ``process`` (:func:`postproc.batch.process_inputs`), ``compare``
 (:func:`postproc.compare.compare`) and ``import-legacy`` (registered by
 :mod:`postproc.legacy`).  Bad input ends with one clear line and exit status
-2, never a traceback.
+2, never a traceback.  Ctrl-C ends with one line and status 130, SIGTERM with
+143 (128 + the signal number, as a shell reports it); inputs that finished
+before keep their outputs.
 """
 
 from __future__ import annotations
 
 import argparse
 import math
+import signal
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -21,6 +24,7 @@ from postproc.batch import process_inputs
 from postproc.model import CLIP_LEVEL_V
 from postproc.phase import zeta_from_text
 from postproc.results import ProcessOptions
+from postproc.sync import MIN_REVS, THESIS_MIN_REVS, THESIS_VARIANT, THESIS_VARIANTS
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -36,19 +40,32 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised where the program is so it stops like Ctrl-C (cleanly, one line)."""
+
+
+def _on_sigterm(signum: int, frame: object) -> None:
+    raise Terminated()
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``postproc`` console script; returns the exit status."""
     parser = build_parser()
     args = parser.parse_args(argv)
+    previous = signal.signal(signal.SIGTERM, _on_sigterm)
     try:
         return int(args.func(args) or 0)
-    except (FileNotFoundError, FileExistsError, ValueError) as err:
+    except (FileNotFoundError, FileExistsError, NotADirectoryError, ValueError) as err:
         # bad input: one clear line, no traceback (FormatError is a ValueError)
         print(f"postproc {args.command}: error: {err}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print(f"postproc {args.command}: interrupted", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as err:
+        term = isinstance(err, Terminated)
+        print(f"postproc {args.command}: {'terminated' if term else 'interrupted'}; inputs "
+              "that finished keep their outputs", file=sys.stderr)
+        return 143 if term else 130
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 # --------------------------------------------------------------------------- process
@@ -79,13 +96,19 @@ def _add_process(sub: Any) -> None:
         help="process recordings into sync/centerline/spectra tables, figures and a report",
         description="Process HDF5 recordings (or folders of the old VI's TSIG files) window by "
         "window: speed, nX amplitude/phase, ellipse, centerline, spectra, sub-synchronous whirl, "
-        "coast-down fit; CSV tables, figures and report.html in --out. Exit status 1 when "
-        "anything failed (see summary.json).",
+        "coast-down fit, full spectrum per plane; CSV tables, figures and report.html in --out "
+        "(several inputs: one folder each and index.html). Exit status 0 when every input was "
+        "read and processed (skipped and flagged windows are listed in summary.json and the "
+        "report), 1 when an input could not be read or processed (--strict: also when a "
+        "window failed), 2 for bad arguments.",
     )
     p.add_argument("inputs", nargs="+", metavar="INPUT", help="recording (.h5) or legacy folder")
     p.add_argument("--out", type=Path, required=True, help="output folder (created)")
     p.add_argument("--method", choices=("default", "thesis"), default="default",
                    help="synchronous estimator (default: %(default)s)")
+    p.add_argument("--thesis-variant", choices=tuple(THESIS_VARIANTS), default=THESIS_VARIANT,
+                   help="variant of --method thesis (default: %(default)s, the one closest to "
+                   "the thesis's accuracy report; see docs/thesis-method.md)")
     p.add_argument("--orders", type=_orders, default=(1.0, 2.0),
                    help="orders, comma-separated (default: 1,2)")
     p.add_argument("--baseline", metavar="INPUT", default=None,
@@ -106,8 +129,10 @@ def _add_process(sub: Any) -> None:
                    help="continuous window length (default: %(default)s s)")
     p.add_argument("--every-rpm", type=float, default=0.0,
                    help="continuous: keep a window only every N rpm (default: every window)")
-    p.add_argument("--min-revs", type=int, default=4,
-                   help="fewest revolutions for nX (default: %(default)s)")
+    p.add_argument("--min-revs", type=int, default=None,
+                   help="fewest whole revolutions for nX (default: what the estimator needs, "
+                   f"{MIN_REVS} for the default estimator, {THESIS_MIN_REVS} for the thesis "
+                   "method); slower windows are skipped")
     p.add_argument("--clip-v", type=float, default=CLIP_LEVEL_V,
                    help="probe |volts| counted as clipped (default: %(default)s)")
     p.add_argument("--subsync-threshold-um", type=float, default=1.0,
@@ -116,6 +141,15 @@ def _add_process(sub: Any) -> None:
     p.add_argument("--figure-formats", default="png,svg", metavar="png,svg,pdf",
                    help="files per figure (default: %(default)s; PNG is always written)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--strict", action="store_true",
+                   help="exit status 1 also when a window failed (skipped windows never fail)")
+    p.add_argument("--workers", type=int, default=1,
+                   help="inputs processed at once in local processes (default: %(default)s)")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help="Dask distributed scheduler to process the inputs on, e.g. "
+                   "tcp://host:8786 (overrides --workers)")
+    p.add_argument("--scheduler-timeout-s", type=float, default=10.0,
+                   help="how long to try reaching --scheduler (default: %(default)s s)")
     p.set_defaults(func=_run_process)
 
 
@@ -124,13 +158,17 @@ def _run_process(args: Any) -> int:
     options = ProcessOptions(
         method=args.method, orders=args.orders, probes=probes, zeta_deg=zeta_from_text(args.zeta),
         windows=args.windows, window_s=args.window_s, every_rpm=args.every_rpm,
-        min_revs=args.min_revs, clip_v=args.clip_v, subsync_threshold_um=args.subsync_threshold_um,
+        min_revs=args.min_revs, thesis_variant=args.thesis_variant, clip_v=args.clip_v,
+        subsync_threshold_um=args.subsync_threshold_um,
         tolerance_rpm=args.tolerance_rpm, pairing=args.pairing, slow_roll_rpm=args.slow_roll_rpm,
         figures=not args.no_figures,
         figure_formats=tuple(f.strip().lower() for f in args.figure_formats.split(",") if f.strip()),
     )
     status, _ = process_inputs(args.inputs, args.out, options, baseline=args.baseline,
-                               progress_bar=False if args.no_progress else None)
+                               progress_bar=False if args.no_progress else None,
+                               strict=args.strict, workers=args.workers,
+                               scheduler=args.scheduler,
+                               scheduler_timeout_s=args.scheduler_timeout_s)
     return status
 
 

@@ -48,7 +48,7 @@ import numpy as np
 import scipy.fft
 import scipy.signal
 
-from postproc.spectra import interpolate_peak, subsync_band
+from postproc.spectra import interpolate_peak, subsync_band_hz
 
 __all__ = [
     "FullSpectrum",
@@ -233,7 +233,7 @@ def whirl_peak(spec: FullSpectrum, speed_hz: float, *, min_ratio: float = 0.1,
                max_ratio: float = 0.9, speed_change_hz: float = 0.0) -> WhirlPeak:
     """Largest sub-synchronous peak on either side of one full spectrum (1-D ``amp``).
 
-    The band is :func:`postproc.spectra.subsync_band` on ``|f|`` (the same
+    The band is :func:`postproc.spectra.subsync_band_hz` on ``|f|`` (the same
     band as the one-sided whirl search).  The peak is the largest bin of
     either half; its direction is the half it is on; both amplitudes are read
     at ``±f_peak`` (Hann-interpolated).
@@ -245,8 +245,9 @@ def whirl_peak(spec: FullSpectrum, speed_hz: float, *, min_ratio: float = 0.1,
     f_pos, a_pos = spec.forward()
     f_neg, a_neg = spec.backward()
     m = min(f_pos.size, f_neg.size)
-    band = np.flatnonzero(subsync_band(f_pos[:m], speed_hz, min_ratio=min_ratio,
-                                       max_ratio=max_ratio, speed_change_hz=speed_change_hz))
+    lo, hi = subsync_band_hz(f_pos[:m], speed_hz, min_ratio=min_ratio, max_ratio=max_ratio,
+                             speed_change_hz=speed_change_hz)
+    band = np.flatnonzero((f_pos[:m] >= lo) & (f_pos[:m] <= hi))
     if band.size == 0:
         return _NO_PEAK
     kf = int(band[np.argmax(a_pos[band])])

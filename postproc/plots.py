@@ -2,8 +2,9 @@
 
 Every function takes result data (:class:`postproc.results.ProcessResult`,
 :class:`postproc.spectra.Cascade`) and returns a
-:class:`matplotlib.figure.Figure`; :func:`write_figures` saves them all as
-PNG (for the report) and SVG (vector, for papers).  The figure code holds no
+:class:`matplotlib.figure.Figure`; :func:`save` writes one as
+PNG (for the report) and SVG (vector, for papers); :mod:`postproc.figures`
+draws and saves all of a processed recording's.  The figure code holds no
 computation beyond unit conversion and sorting.
 
 Conventions: speed axes in krpm, amplitudes 0-peak in µm, phases in degrees
@@ -26,7 +27,7 @@ from matplotlib.figure import Figure
 from postproc.model import PLANES
 from postproc.orbit import filtered_orbit, raw_orbit
 from postproc.phase import compensate_phase_deg, display_unwrap, phasor_phase_deg
-from postproc.spectra import Cascade, pool_bins, read_cascade
+from postproc.spectra import Cascade, pool_bins
 
 if TYPE_CHECKING:  # pragma: no cover
     from postproc.results import ProcessResult
@@ -480,34 +481,3 @@ def save(fig: Figure, out_dir: Path, stem: str, *, dpi: int = 110,
             fig.set_layout_engine("none")
         paths.append(path)
     return paths
-
-
-def write_figures(result: ProcessResult, out_dir: str | Path) -> list[Path]:
-    """Draw and save every figure of a processed recording; returns the files.
-
-    The formats are ``result.options.figure_formats`` (default PNG + SVG).
-    """
-    out = Path(out_dir)
-    files: list[Path] = []
-    figs: list[tuple[str, Figure | None]] = []
-    for o in result.options.orders:
-        tag = f"{o:g}X".replace(".", "p")
-        figs.append((f"bode_{tag}", bode_figure(result, o)))
-        figs.append((f"polar_{tag}", polar_figure(result, o)))
-    spectra = out / "spectra.h5"
-    if spectra.exists():
-        cas = read_cascade(spectra, max_rows=800)
-        for role in result.roles:
-            figs.append((f"cascade_{role}", cascade_figure(cas, role)))
-        figs.append(("waterfall", waterfall_figure(cas, result.roles)))
-    figs.append(("subsync", subsync_figure(result)))
-    figs.append(("centerline", centerline_figure(result)))
-    figs.append(("coastdown", coastdown_figure(result)))
-    figs.append(("orbit", orbit_figure(result)))
-    formats = tuple(getattr(result.options, "figure_formats", ("png", "svg")))
-    if "png" not in formats:
-        formats = ("png", *formats)  # the report shows the PNGs
-    for stem, fig in figs:
-        if fig is not None:
-            files += save(fig, out, stem, formats=formats)
-    return files

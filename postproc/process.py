@@ -3,10 +3,12 @@
 One recording is processed window by window, streaming: samples are read in
 blocks of about a second (one h5py read per channel, float32 as stored), so
 memory does not grow with the recording; each window goes through
-:func:`postproc.window.analyse_window` and its spectra straight to
-``spectra.h5``.  After the last window: statuses, the centerline
-normalisation, the coast-down fit, the sub-synchronous onset/end speeds and,
-when asked, baseline subtraction or slow-roll compensation.
+:func:`postproc.window.analyse_window`, its spectra straight to
+``spectra.h5`` and each plane's full spectrum (two-sided, ``|f| <=``
+:data:`FULL_SPECTRUM_MAX_FRACTION` · fs) to ``fullspectra.h5`` (same layout,
+one dataset per plane, negative frequencies = backward whirl).  After the
+last window: statuses, the centerline normalisation, the coast-down fit,
+the sub-synchronous onset/end speeds and, when asked, baseline subtraction or slow-roll compensation.
 
 Windows (``--windows``): ``auto`` uses the stored snapshots when they cover at
 least half of the stored samples (timed saving, legacy files, simulator
@@ -30,6 +32,7 @@ import numpy as np
 from postproc.baseline import run_direction, slow_roll_phasor, subtract_by_direction
 from postproc.centerline import centerline
 from postproc.coastdown import fit_coastdown
+from postproc.model import PLANES
 from postproc.recording import Recording
 from postproc.results import (
     PhasorCorrection,
@@ -43,7 +46,12 @@ from postproc.spectra import CascadeWriter, whirl_events
 from postproc.tach import TachSettings
 from postproc.window import analyse_window, speed_of
 
-__all__ = ["Window", "BlockReader", "plan_windows", "process_recording", "tach_settings_for"]
+__all__ = ["FULL_SPECTRUM_MAX_FRACTION", "Window", "BlockReader", "plan_windows",
+           "process_recording", "tach_settings_for"]
+
+FULL_SPECTRUM_MAX_FRACTION = 0.25
+"""``fullspectra.h5`` keeps ``|f| <= 0.25·fs`` (beyond the 6X of any speed the
+0.45·fs estimator limit allows at 2X, and half the file of the whole spectrum)."""
 
 
 @dataclass(frozen=True)
@@ -130,6 +138,15 @@ def _orbit_window(w: WindowAnalysis, fs: float) -> dict:
     }
 
 
+def _peak_1x(w: WindowAnalysis) -> float:
+    """Largest 1X amplitude over the clean probes of a window with samples (0: none)."""
+    if w.probes_m is None or w.flags or 1.0 not in w.orders:
+        return 0.0
+    amps = [abs(c.phasors[1.0]) for c in w.channels.values() if not c.flags]
+    amps = [a for a in amps if math.isfinite(a)]
+    return max(amps, default=0.0)
+
+
 def process_recording(
     rec: Recording,
     out_dir: str | Path | None,
@@ -197,7 +214,13 @@ def process_recording(
     # 0-pk peak keeps its height, only its width follows the window's resolution.
     n_longest = max((w.stop - w.start for w in plan), default=0)
     grid = np.fft.rfftfreq(max(n_longest, 2), 1.0 / fs)
+    full_grid = np.fft.fftshift(np.fft.fftfreq(max(n_longest, 2), 1.0 / fs))
+    full_keep = np.abs(full_grid) <= FULL_SPECTRUM_MAX_FRACTION * fs
+    full_grid = full_grid[full_keep]
+    full_writer: CascadeWriter | None = None
+    planes = tuple(pl for pl, (rx, ry) in PLANES.items() if rx in roles and ry in roles)
     last_kept_rpm = math.nan
+    peak_amp = 0.0
     try:
         for k, win in enumerate(plan):
             try:
@@ -226,6 +249,19 @@ def process_recording(
                         rows = {r: np.interp(grid, w.freq_hz, a, right=np.nan).astype(np.float32)
                                 for r, a in rows.items()}
                     writer.append(w.index, w.time_s, w.speed_hz, rows)
+                if w.full_spectra and out_dir is not None:
+                    if full_writer is None:
+                        full_writer = CascadeWriter(Path(out_dir) / "fullspectra.h5", full_grid,
+                                                    planes, window="hann",
+                                                    sample_rate_hz=fs,
+                                                    expected_rows=len(plan) - k)
+                    if w.full_freq_hz.size == full_keep.size:
+                        frows = {p: a[full_keep] for p, a in w.full_spectra.items()}
+                    else:
+                        frows = {p: np.interp(full_grid, w.full_freq_hz, a, left=np.nan,
+                                              right=np.nan).astype(np.float32)
+                                 for p, a in w.full_spectra.items()}
+                    full_writer.append(w.index, w.time_s, w.speed_hz, frows)
             except Exception as err:  # noqa: BLE001 - one bad window must not stop the batch
                 kind = "read_error" if isinstance(err, OSError | KeyError) else "error"
                 w = failed_window(options.orders, roles, kind, f"{type(err).__name__}: {err}")
@@ -236,13 +272,25 @@ def process_recording(
                     and (result.orbit_window is None
                          or w.speed_hz > result.orbit_window["speed_hz"])):
                 result.orbit_window = _orbit_window(w, fs)
+            a1 = _peak_1x(w)
+            if a1 > peak_amp:
+                peak_amp, result.peak_window = a1, _orbit_window(w, fs)
             w.edges = w.probes_m = w.spectra = w.freq_hz = None
+            w.full_spectra = w.full_freq_hz = None
             if progress is not None:
                 progress(k + 1, len(plan))
     finally:
         if writer is not None:
             writer.close()
+        if full_writer is not None:
+            full_writer.close()
     finalise_status(result.windows, mode)
+    statuses = {w.status for w in result.windows}
+    if statuses and statuses <= {"failed", "skipped"} and "failed" in statuses:
+        why = next(w for w in result.windows if w.status == "failed")
+        result.errors.append(
+            f"no window could be analysed (e.g. window {why.index}: "
+            f"{', '.join(why.flags) or 'failed'})")
     speeds = result.speed_hz
     if result.windows:
         result.centerline = centerline(

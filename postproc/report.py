@@ -4,7 +4,9 @@ A single self-contained HTML page (figures referenced as the PNG files next
 to it, so the folder can be zipped or served as is): the run's metadata and
 options, what was processed and what failed (with reasons), the coast-down
 fit, the onset/end speeds of sub-synchronous vibration, every figure, and the
-list of output files.
+list of output files.  The orbit views (gallery across speeds, nX-filtered
+orbits, centerline in the clearance circle, polar with speed labels) are on
+their own page, ``orbits.html``, linked from the report.
 """
 
 from __future__ import annotations
@@ -44,7 +46,20 @@ _CAPTIONS = {
     "coastdown": "Speed vs time with the exponential coast-down fit.",
     "orbit": "Orbit of the fastest clean window: raw (2 revolutions), 1X filtered with the "
              "keyphasor dot and direction of travel, and the sum of all estimated orders.",
+    "fullspectrum": "Full spectrum of the plane (x + iy): backward whirl (against the rotation) "
+                    "left of 0, forward whirl (with the rotation) right of it, order lines at "
+                    "±nX.",
+    "orbit_gallery": "1X orbits across speeds on one scale, keyphasor dot and direction of "
+                     "travel (forward = counter-clockwise, the rotation's sense).",
+    "orbit_nx": "One window's orbits: 1X, 2X, 1X+2X filtered, and the unfiltered orbit with its "
+                "synchronous average.",
+    "centerline_clearance": "Shaft centerline inside the bearing clearance circle (slowest "
+                            "window placed at the bottom of the bearing).",
+    "polar_speed": "Polar plot of the compensated 1X phasors with speed labels along the curve.",
 }
+
+ORBIT_VIEWS = ("orbit_gallery", "orbit_nx", "centerline_clearance", "polar_speed")
+"""Figure stems shown on ``orbits.html`` rather than in the report."""
 
 
 def _e(v: Any) -> str:
@@ -64,7 +79,7 @@ def _table(rows: Sequence[Sequence[Any]], header: Sequence[str] | None = None) -
 
 
 def _figure(png: str) -> str:
-    key = png.split("_")[0].removesuffix(".png")
+    key = max((k for k in _CAPTIONS if png.startswith(k)), key=len, default="")
     cap = _CAPTIONS.get(key, "")
     return (f'<figure><a href="{html.escape(png)}"><img src="{html.escape(png)}" '
             f'alt="{html.escape(png)}"></a><figcaption>{html.escape(png)} — {html.escape(cap)}'
@@ -155,7 +170,12 @@ def render_report(result: ProcessResult, pngs: Sequence[str], files: Sequence[st
     parts.append(_table(ev, ("probe", "onset (rpm)", "end (rpm)", "time (s)", "peak (µm)"))
                  if ev else f"<p>No stretch above {result.options.subsync_threshold_um:g} µm.</p>")
     parts.append("<h2>Figures</h2>")
-    parts += [_figure(p) for p in pngs]
+    views = [p for p in pngs if p.startswith(ORBIT_VIEWS)]
+    if views:
+        parts.append('<p>Orbit views (gallery across speeds, nX-filtered orbits, centerline in '
+                     'the clearance circle, polar with speed labels): '
+                     '<a href="orbits.html">orbits.html</a>.</p>')
+    parts += [_figure(p) for p in pngs if p not in views]
     parts.append("<h2>Output files</h2><ul>"
                  + "".join(f'<li><a href="{html.escape(f)}">{html.escape(f)}</a></li>' for f in files)
                  + "</ul></body></html>")
@@ -163,28 +183,73 @@ def render_report(result: ProcessResult, pngs: Sequence[str], files: Sequence[st
 
 
 def write_report(result: ProcessResult, out_dir: str | Path) -> Path:
-    """Write ``report.html`` showing every PNG in ``out_dir`` that the run wrote."""
+    """Write ``report.html`` (and ``orbits.html``) showing every PNG the run wrote."""
     out = Path(out_dir)
     files = list(result.outputs)
-    order = ("bode", "polar", "orbit", "cascade", "waterfall", "subsync", "centerline", "coastdown")
+    order = ("bode", "polar", "orbit", "cascade", "waterfall", "fullspectrum", "subsync",
+             "centerline", "coastdown")
     pngs = sorted((f for f in files if f.endswith(".png")),
                   key=lambda f: (next((i for i, k in enumerate(order) if f.startswith(k)), 99), f))
+    views = [p for p in pngs if p.startswith(ORBIT_VIEWS)]
+    extra = ["report.html"]
+    if views:
+        name = _e(result.metadata.get("test_id") or Path(result.source).name)
+        page = ("<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'>"
+                f"<title>orbit views — {name}</title><style>{_CSS}</style></head><body>"
+                f"<h1>Orbit views: {name}</h1><p><a href='report.html'>back to the report</a>"
+                "</p>" + "\n".join(_figure(p) for p in views) + "</body></html>")
+        (out / "orbits.html").write_text(page, encoding="utf-8")
+        extra.append("orbits.html")
     path = out / "report.html"
-    path.write_text(render_report(result, pngs, [*files, "report.html"]), encoding="utf-8")
+    path.write_text(render_report(result, pngs, [*files, *extra]), encoding="utf-8")
     return path
 
 
-def write_index(results: Sequence[ProcessResult], out_dir: str | Path, names: Sequence[str]) -> Path:
-    """``report.html`` for several inputs: one line each, linking to its own report."""
+def _num(v: Any, fmt: str) -> str:
+    return "—" if v is None else format(v, fmt)
+
+
+def write_index(entries: Sequence[dict[str, Any]], out_dir: str | Path, *, figures: bool = True
+                ) -> Path:
+    """``index.html`` over several inputs: one summary table, a link to each report.
+
+    ``entries`` are :func:`postproc.results.index_row` dicts with ``name``,
+    ``input`` and ``failed`` added (``batch`` builds them).  Columns: peak 1X
+    (ellipse major semi-axis, µm 0-pk) per plane and the speed it occurs at
+    (the plane's critical speed), the lowest sub-synchronous onset speed, the
+    coast-down τ, the window counts and the verdict.
+    """
     out = Path(out_dir)
+    planes = sorted({p for e in entries for p in (e.get("peak_1x") or {})})
+    header = ["input", *[f"peak 1X {p} (µm @ rpm)" for p in planes], "whirl onset (rpm)",
+              "τ (s)", "windows (ok/skipped/failed)", "result"]
     rows = []
-    for res, name in zip(results, names, strict=False):
-        rows.append((name, res.source, len(res.windows), "yes" if res.ok else f"{res.n_failed} failed"))
-    links = "".join(f'<li><a href="{html.escape(n)}/report.html">{html.escape(n)}</a></li>'
-                    for n in names)
-    text = (f"<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'><title>postproc</title>"
-            f"<style>{_CSS}</style></head><body><h1>postproc process: {len(results)} inputs</h1>"
-            + _table(rows, ("name", "input", "windows", "ok")) + f"<ul>{links}</ul></body></html>")
-    path = out / "report.html"
+    for e in entries:
+        name = html.escape(str(e["name"]))
+        link = (f'<a href="{name}/report.html">{name}</a>' if figures and not e.get("failed")
+                and e.get("windows") is not None else name)
+        peaks = []
+        for p in planes:
+            pk = (e.get("peak_1x") or {}).get(p)
+            peaks.append("—" if not pk else
+                         f"{_num(pk['amp_um'], '.2f')} @ {_num(pk['speed_rpm'], '.0f')}")
+        c = e.get("status_counts") or {}
+        counts = (f"{c.get('ok', 0) + c.get('warning', 0)}/{c.get('skipped', 0)}/"
+                  f"{c.get('failed', 0) + c.get('partial', 0)}" if c else "—")
+        verdict = ("could not be processed" if e.get("failed") and e.get("windows") is None
+                   else "errors" if e.get("failed") else
+                   "ok" if not e.get("n_flagged") else f"{e['n_flagged']} flagged")
+        rows.append([link, *peaks, _num(e.get("whirl_onset_rpm"), ".0f"),
+                     _num(e.get("tau_s"), ".3f"), counts, verdict])
+    head = "<tr>" + "".join(f"<th>{html.escape(h)}</th>" for h in header) + "</tr>"
+    body = "".join("<tr>" + "".join(f"<td>{c}</td>" for c in r) + "</tr>" for r in rows)
+    text = (f"<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'><title>postproc index"
+            f"</title><style>{_CSS}</style></head><body><h1>postproc process: {len(entries)} "
+            f"input(s)</h1><table>{head}{body}</table>"
+            "<p>Peak 1X: largest 1X ellipse major semi-axis of the plane and the speed it occurs "
+            "at. Whirl onset: lowest speed at which a probe's sub-synchronous peak crossed the "
+            "threshold. τ: coast-down time constant. index.json holds the same numbers.</p>"
+            "</body></html>")
+    path = out / "index.html"
     path.write_text(text, encoding="utf-8")
     return path

@@ -11,8 +11,12 @@ Flags and statuses
 Each window and each probe in it carries flags (see ``docs/postproc-process.md``);
 :data:`FAIL_FLAGS` make a row a failure, the others are warnings.  After the
 last window :func:`finalise_status` sets every window's status: ``ok``,
-``warning``, ``partial`` (some probes failed), ``skipped`` (a continuous
-recording's windows before the rotor turns or after it stops) or ``failed``.
+``warning``, ``partial`` (some probes failed), ``skipped`` (below the
+analysable speed: too few revolutions for the estimator, or no speed before
+the rotor turns / after it stops) or ``failed``.  Skipped windows are listed
+but are not failures; :attr:`ProcessResult.n_flagged` counts the failed ones
+(what ``--strict`` refuses) and :attr:`ProcessResult.errors` what made the
+input itself fail.
 """
 
 from __future__ import annotations
@@ -30,6 +34,7 @@ from postproc.coastdown import CoastdownFit
 from postproc.model import CLIP_LEVEL_V, PLANES, PROBE_ROLES
 from postproc.orbit import Ellipse, ellipse_from_phasors
 from postproc.spectra import WhirlEvent
+from postproc.sync import THESIS_VARIANT, THESIS_VARIANTS, min_revs_for
 from postproc.tach import TachEdges, TachSettings
 
 Method = Literal["default", "thesis"]
@@ -67,7 +72,11 @@ class ProcessOptions:
     windows, window_s, every_rpm
         Window choice (see the module notes).
     min_revs
-        Fewer whole revolutions in a window -> ``too_few_revs``.
+        Fewer whole revolutions in a window -> ``too_few_revs``; ``None`` = what
+        the estimator needs (:func:`postproc.sync.min_revs_for`: 2 for the
+        default estimator, 4 for the thesis method), see :attr:`revs_required`.
+    thesis_variant
+        Variant of the thesis method (:data:`postproc.sync.THESIS_VARIANTS`).
     clip_v
         Probe raw volts at or beyond this magnitude count as clipped.
     tach
@@ -94,7 +103,8 @@ class ProcessOptions:
     windows: WindowMode = "auto"
     window_s: float = 0.2
     every_rpm: float = 0.0
-    min_revs: int = 4
+    min_revs: int | None = None
+    thesis_variant: str = THESIS_VARIANT
     clip_v: float = CLIP_LEVEL_V
     tach: TachSettings | None = None
     subsync_threshold_um: float = 1.0
@@ -120,8 +130,11 @@ class ProcessOptions:
             raise ValueError(f"window_s must be between 0.001 and 60 s, got {self.window_s}")
         if not (math.isfinite(self.every_rpm) and self.every_rpm >= 0):
             raise ValueError(f"every_rpm must be >= 0, got {self.every_rpm}")
-        if self.min_revs < 1:
+        if self.min_revs is not None and self.min_revs < 1:
             raise ValueError(f"min_revs must be >= 1, got {self.min_revs}")
+        if self.thesis_variant not in THESIS_VARIANTS:
+            raise ValueError(f"thesis_variant {self.thesis_variant!r} is not one of "
+                             f"{tuple(THESIS_VARIANTS)}")
         if not (0 < self.clip_v):
             raise ValueError(f"clip_v must be > 0 V, got {self.clip_v}")
         lo, hi = self.subsync_band
@@ -133,6 +146,10 @@ class ProcessOptions:
         if self.slow_roll_rpm is not None and not 0 <= self.slow_roll_rpm[0] < self.slow_roll_rpm[1]:
             raise ValueError(f"slow_roll_rpm must be LOW-HIGH with 0 <= LOW < HIGH, got {self.slow_roll_rpm}")
 
+    @property
+    def revs_required(self) -> int:
+        """Whole revolutions a window needs: ``min_revs``, else the estimator's own minimum."""
+        return self.min_revs if self.min_revs is not None else min_revs_for(self.method)
 
 
 # --------------------------------------------------------------------------- one window
@@ -158,6 +175,10 @@ class ChannelAnalysis:
         Largest sub-synchronous peak (:func:`postproc.spectra.subsync_peaks`).
     raw_min, raw_max
         Extremes of the stored samples (volts for a DAQ channel), NaN if unknown.
+    phase_unc
+        Order -> standard uncertainty of the phase (radians): the estimator's
+        noise and the tach quantisation combined (:func:`postproc.window.phase_uncertainty`);
+        absent when not estimated.
     """
 
     role: str
@@ -170,6 +191,7 @@ class ChannelAnalysis:
     message: str = ""
     raw_min: float = math.nan
     raw_max: float = math.nan
+    phase_unc: dict[float, float] = field(default_factory=dict)
 
     @property
     def failed(self) -> bool:
@@ -178,13 +200,37 @@ class ChannelAnalysis:
 
 
 @dataclass(slots=True)
+class PlaneWhirl:
+    """The largest sub-synchronous peak of one plane's full spectrum (x + iy).
+
+    Attributes
+    ----------
+    freq_hz
+        Peak frequency (> 0), NaN without a peak.
+    forward_m, backward_m
+        Full-spectrum amplitudes (0-pk radii, metres) at +freq (with the
+        rotation) and −freq (against it).
+    direction
+        ``"forward"``, ``"backward"`` or ``""`` (no peak).
+    """
+
+    freq_hz: float = math.nan
+    forward_m: float = math.nan
+    backward_m: float = math.nan
+    direction: str = ""
+
+
+@dataclass(slots=True)
 class WindowAnalysis:
     """Everything computed for one window (:func:`postproc.window.analyse_window`).
 
     ``index``, ``start``, ``stop``, ``label`` place the window in a recording
-    (the driver sets them; the live view leaves the defaults).  ``edges``,
-    ``probes_m`` and ``spectra`` are transient: the driver drops them once the
-    window is written.
+    (the driver sets them; the live view leaves the defaults).  ``whirl`` holds
+    each plane's full-spectrum sub-synchronous peak; ``tach_digital`` says the
+    tach edges were placed at whole samples (a 0/5 V pulse train).  ``edges``,
+    ``probes_m``, ``spectra`` and ``full_spectra`` (plane -> two-sided
+    amplitudes on ``full_freq_hz``) are transient: the driver drops them once
+    the window is written.
     """
 
     time_s: float
@@ -203,10 +249,14 @@ class WindowAnalysis:
     stop: int = 0
     label: str = ""
     status: str = "ok"
+    whirl: dict[str, PlaneWhirl] = field(default_factory=dict)
+    tach_digital: bool = False
     edges: TachEdges | None = None
     probes_m: np.ndarray | None = None
     freq_hz: np.ndarray | None = None
     spectra: np.ndarray | None = None
+    full_freq_hz: np.ndarray | None = None
+    full_spectra: dict[str, np.ndarray] | None = None
 
     @property
     def speed_rpm(self) -> float:
@@ -264,6 +314,9 @@ def plane_ellipses(channels: Mapping[str, ChannelAnalysis], orders: tuple[float,
     e = ellipse_from_phasors(px, py)
     return {pl: Ellipse(e.major[j], e.minor[j], e.precession[j], e.angle_rad[j])
             for j, (pl, _, _) in enumerate(planes)}
+
+
+_NO_WHIRL = PlaneWhirl()
 
 
 # --------------------------------------------------------------------------- one recording
@@ -324,6 +377,8 @@ class ProcessResult:
     baseline_requested: bool = False
     orbit_window: dict[str, Any] | None = None
     """Samples of the fastest clean window after the first (for the orbit figure)."""
+    peak_window: dict[str, Any] | None = None
+    """Samples of the clean window with the largest 1X amplitude (for the nX orbits)."""
 
     def count(self, status: str) -> int:
         """Number of windows with ``status``."""
@@ -351,6 +406,14 @@ class ProcessResult:
     def ok(self) -> bool:
         """True when nothing failed."""
         return self.n_failed == 0
+
+    @property
+    def n_flagged(self) -> int:
+        """Failed windows, failed channels of partial windows and refused baseline pairs.
+
+        What ``--strict`` refuses; skipped windows are not counted.
+        """
+        return self.n_failed - len(self.errors)
 
     # ------------------------------------------------------------------ arrays over windows
     @property
@@ -384,6 +447,22 @@ class ProcessResult:
         """Ellipse major semi-axis of ``plane`` and ``order`` in every window."""
         return self.ellipses(plane).major[:, self.options.orders.index(order)]
 
+    def phase_unc_rad(self, role: str, order: float = 1.0) -> np.ndarray:
+        """Phase standard uncertainty of ``role`` and ``order`` in every window (NaN = none)."""
+        return np.array([w.channels[role].phase_unc.get(order, math.nan) for w in self.windows],
+                        dtype=np.float64)
+
+    def whirl_direction(self, plane: str) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[str]]:
+        """Full-spectrum sub-synchronous peak of ``plane`` in every window.
+
+        Returns (peak Hz, forward amplitude m, backward amplitude m, direction).
+        """
+        rows = [w.whirl.get(plane, _NO_WHIRL) for w in self.windows]
+        return (np.array([r.freq_hz for r in rows], dtype=np.float64),
+                np.array([r.forward_m for r in rows], dtype=np.float64),
+                np.array([r.backward_m for r in rows], dtype=np.float64),
+                [r.direction for r in rows])
+
     def subsync(self, role: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Sub-synchronous peak (Hz, m 0-pk, whirl ratio) of ``role`` in every window."""
         rows = np.array([(w.channels[role].subsync_hz, w.channels[role].subsync_amp_m,
@@ -402,14 +481,19 @@ def flag_text(flags: list[str], message: str) -> str:
 # --------------------------------------------------------------------------- statuses
 
 
-def finalise_status(windows: list[WindowAnalysis], mode: str) -> None:
+def finalise_status(windows: list[WindowAnalysis], mode: str = "") -> None:
     """Set each window's status (see the module notes for skipped vs failed).
 
-    In a continuous recording a window that only lacks speed or revolutions is
+    A window whose only failure is ``too_few_revs`` is below the analysable
+    speed for its length: ``skipped`` (a spin-up's first window, a slow-roll
+    dip).  A window that only lacks a speed (``no_speed``, ``stuck_tach``) is
     ``skipped`` when it lies before the first or after the last rotating
-    window (the rotor was not turning yet / any more).  If no window rotates
-    at all, a window with a measured speed is ``failed`` (e.g. windows too
-    short for ``min_revs`` revolutions at a constant speed).
+    window (the rotor was not turning yet / any more), else ``failed`` (a tach
+    fault mid-run).  If no window rotates at all, a window with a measured
+    speed is ``failed`` (e.g. windows too short for the revolutions needed at
+    a constant speed: nothing could be measured).  ``mode`` is accepted for
+    the callers' symmetry; the rule is the same for snapshots and continuous
+    windows.
     """
     not_turning = {"no_speed", "stuck_tach", "too_few_revs"}
     rotating = [i for i, w in enumerate(windows) if not set(w.flags) & not_turning
@@ -417,10 +501,11 @@ def finalise_status(windows: list[WindowAnalysis], mode: str) -> None:
     first = rotating[0] if rotating else len(windows)
     last = rotating[-1] if rotating else -1
     for i, w in enumerate(windows):
-        window_fail = [f for f in w.flags if f in FAIL_FLAGS]
+        window_fail = set(w.flags) & FAIL_FLAGS
         if window_fail:
             outside = (i < first or i > last) and (rotating or not math.isfinite(w.speed_hz))
-            if mode == "continuous" and set(window_fail) <= not_turning and outside:
+            slow = window_fail == {"too_few_revs"} and bool(rotating)
+            if window_fail <= not_turning and (outside or slow):
                 w.status = "skipped"
             else:
                 w.status = "failed"
@@ -438,6 +523,9 @@ def finalise_status(windows: list[WindowAnalysis], mode: str) -> None:
 def summary_dict(result: ProcessResult) -> dict[str, Any]:
     """Machine-readable summary of what was processed and what failed."""
     problems = []
+    skipped = [{"snapshot": w.index, "time_s": w.time_s, "speed_rpm": w.speed_rpm,
+                "flags": w.flags, "message": w.message}
+               for w in result.windows if w.status == "skipped"]
     for w in result.windows:
         if w.status in ("failed", "partial"):
             bad = {r: c.flags for r, c in w.channels.items() if c.failed}
@@ -445,7 +533,7 @@ def summary_dict(result: ProcessResult) -> dict[str, Any]:
                              "flags": w.flags, "message": w.message,
                              "channels": {r: [*f, w.channels[r].message] for r, f in bad.items()}})
     fit = result.coastdown
-    return {
+    return json_safe({
         "source": result.source, "recording": result.recording_path, "mode": result.mode,
         "sample_rate_hz": result.sample_rate_hz, "duration_s": result.duration_s,
         "method": result.options.method, "orders": list(result.options.orders),
@@ -453,14 +541,32 @@ def summary_dict(result: ProcessResult) -> dict[str, Any]:
         "windows": len(result.windows),
         "status_counts": {s: result.count(s) for s in STATUSES},
         "baseline_pairs_refused": result.baseline_refused(),
-        "n_failed": result.n_failed, "ok": result.ok,
+        "n_failed": result.n_failed, "n_flagged": result.n_flagged, "ok": result.ok,
         "errors": result.errors, "warnings": result.warnings, "problems": problems,
+        "skipped": skipped,
         "coastdown": None if fit is None else {
             "ok": fit.ok, "tau_s": fit.tau_s, "tau_std_s": fit.tau_std_s, "n0_rpm": fit.n0_hz * 60,
             "t0_s": fit.t0_s, "t_end_s": fit.t_end_s, "message": fit.message},
         "processing_s": result.elapsed_s,
         "metadata": result.metadata,
-    }
+    })
+
+
+def json_safe(value: Any) -> Any:
+    """``value`` with every non-finite float replaced by ``None`` (JSON ``null``).
+
+    ``json.dumps`` would write bare ``NaN``/``Infinity``, which is not JSON.
+    Containers are rebuilt (dicts, lists, tuples); numpy scalars become Python numbers.
+    """
+    if isinstance(value, dict):
+        return {k: json_safe(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [json_safe(v) for v in value]
+    if isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
 
 
 def format_summary(result: ProcessResult) -> str:
@@ -523,27 +629,35 @@ def result_to_dict(result: ProcessResult) -> dict[str, Any]:
     tables and figures are drawn from the same numbers.
     """
     o = result.options
-    return {
+    return json_safe({
         "schema": RESULT_SCHEMA, "source": result.source, "recording": result.recording_path,
         "sample_rate_hz": result.sample_rate_hz, "duration_s": result.duration_s,
         "metadata": result.metadata, "device": result.device, "rec_source": result.rec_source,
         "mode": result.mode, "roles": list(result.roles), "zeta_deg": result.zeta_deg,
         "options": {"method": o.method, "orders": list(o.orders), "window_s": o.window_s,
-                    "min_revs": o.min_revs, "clip_v": o.clip_v,
+                    "min_revs": o.min_revs, "thesis_variant": o.thesis_variant, "clip_v": o.clip_v,
                     "subsync_threshold_um": o.subsync_threshold_um,
                     "subsync_band": list(o.subsync_band)},
         "windows": [{
             "index": w.index, "start": w.start, "stop": w.stop, "label": w.label,
             "time_s": w.time_s, "speed_hz": w.speed_hz, "speed_change_hz": w.speed_change_hz,
             "speed_method": w.speed_method, "n_revs": w.n_revs, "flags": w.flags,
-            "message": w.message, "status": w.status,
+            "message": w.message, "status": w.status, "tach_digital": w.tach_digital,
             "channels": {r: {"phasors": [_c(c.phasors[k]) for k in o.orders], "flags": c.flags,
                              "message": c.message, "mean_m": c.mean_m,
-                             "subsync": [c.subsync_hz, c.subsync_amp_m, c.whirl_ratio]}
+                             "subsync": [c.subsync_hz, c.subsync_amp_m, c.whirl_ratio],
+                             "phase_unc_rad": [c.phase_unc.get(k, math.nan) for k in o.orders]}
                          for r, c in w.channels.items()},
+            "whirl": {p: [v.freq_hz, v.forward_m, v.backward_m, v.direction]
+                      for p, v in w.whirl.items()},
         } for w in result.windows],
         "errors": result.errors, "warnings": result.warnings,
-    }
+    })
+
+
+def _num(v: Any) -> float:
+    """A number read back from JSON (``null`` -> NaN)."""
+    return math.nan if v is None else float(v)
 
 
 def result_from_dict(data: Mapping[str, Any], where: str = "result.json") -> ProcessResult:
@@ -557,21 +671,28 @@ def result_from_dict(data: Mapping[str, Any], where: str = "result.json") -> Pro
                          "(re-run postproc process)")
     o = data["options"]
     opts = ProcessOptions(method=o["method"], orders=tuple(o["orders"]), window_s=o["window_s"],
-                          min_revs=o["min_revs"], clip_v=o["clip_v"],
+                          min_revs=o["min_revs"],
+                          thesis_variant=o.get("thesis_variant", THESIS_VARIANT), clip_v=o["clip_v"],
                           subsync_threshold_um=o["subsync_threshold_um"],
                           subsync_band=tuple(o["subsync_band"]), figures=False)
     windows = []
     for d in data["windows"]:
-        chans = {r: ChannelAnalysis(r, {k: complex(*p) for k, p in zip(opts.orders, c["phasors"],
-                                                                         strict=True)},
-                                    list(c["flags"]), c["mean_m"], *c["subsync"],
-                                    message=c["message"])
-                 for r, c in d["channels"].items()}
+        chans = {r: ChannelAnalysis(
+            r, {k: complex(_num(p[0]), _num(p[1])) for k, p in zip(opts.orders, c["phasors"],
+                                                                     strict=True)},
+            list(c["flags"]), _num(c["mean_m"]), *(_num(v) for v in c["subsync"]),
+            message=c["message"],
+            phase_unc={k: _num(u) for k, u in zip(opts.orders, c.get("phase_unc_rad", ()),
+                                                  strict=False) if u is not None})
+            for r, c in d["channels"].items()}
+        whirl = {p: PlaneWhirl(_num(v[0]), _num(v[1]), _num(v[2]), v[3])
+                 for p, v in d.get("whirl", {}).items()}
         windows.append(WindowAnalysis(
-            d["time_s"], d["speed_hz"], d["speed_change_hz"], d["speed_method"], d["n_revs"],
-            list(d["flags"]), d["message"], chans, orders=opts.orders,
+            _num(d["time_s"]), _num(d["speed_hz"]), _num(d["speed_change_hz"]), d["speed_method"],
+            d["n_revs"], list(d["flags"]), d["message"], chans, orders=opts.orders,
             index=d["index"], start=d["start"],
-            stop=d["stop"], label=d["label"], status=d["status"]))
+            stop=d["stop"], label=d["label"], status=d["status"], whirl=whirl,
+            tach_digital=bool(d.get("tach_digital", False))))
     return ProcessResult(
         source=data["source"], recording_path=data["recording"],
         sample_rate_hz=data["sample_rate_hz"], duration_s=data["duration_s"],
@@ -579,3 +700,36 @@ def result_from_dict(data: Mapping[str, Any], where: str = "result.json") -> Pro
         mode=data["mode"], options=opts, roles=tuple(data["roles"]),
         zeta_deg=dict(data["zeta_deg"]), windows=windows, errors=list(data["errors"]),
         warnings=list(data["warnings"]))
+
+
+# --------------------------------------------------------------------------- across inputs
+
+
+def index_row(result: ProcessResult) -> dict[str, Any]:
+    """One input's line of the index over several inputs (JSON-ready, NaN as ``None``).
+
+    Per plane the peak 1X ellipse major semi-axis (µm 0-pk) and the speed it
+    occurs at (the critical speed of that plane, rpm); the lowest
+    sub-synchronous onset speed over the probes (rpm); the coast-down τ (s);
+    window counts and the verdict.
+    """
+    row: dict[str, Any] = {"source": result.source, "windows": len(result.windows),
+                           "status_counts": {s: result.count(s) for s in STATUSES},
+                           "n_flagged": result.n_flagged, "errors": len(result.errors),
+                           "ok": result.ok, "peak_1x": {}}
+    speeds = result.speed_hz * 60.0
+    if 1.0 in result.options.orders and result.windows:
+        for plane, (rx, ry) in PLANES.items():
+            if rx not in result.roles or ry not in result.roles:
+                continue
+            major = result.major_m(plane, 1.0)
+            good = np.isfinite(major) & np.isfinite(speeds)
+            if good.any():
+                k = int(np.flatnonzero(good)[np.argmax(major[good])])
+                row["peak_1x"][plane] = {"amp_um": float(major[k] * 1e6),
+                                         "speed_rpm": float(speeds[k])}
+    onsets = [e.onset_rpm for evs in result.whirl.values() for e in evs if not e.open_start]
+    row["whirl_onset_rpm"] = min(onsets) if onsets else None
+    fit = result.coastdown
+    row["tau_s"] = fit.tau_s if fit is not None and fit.ok else None
+    return json_safe(row)

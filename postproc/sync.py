@@ -108,7 +108,9 @@ from postproc._kernels.sync import angle_fit, design_fit, fit_phasors
 from postproc.tach import TachEdges
 
 __all__ = [
+    "MIN_REVS",
     "MODEL_ORDERS",
+    "THESIS_MIN_REVS",
     "THESIS_VARIANT",
     "THESIS_VARIANTS",
     "OrderPhasor",
@@ -119,6 +121,7 @@ __all__ = [
     "sync_response_multi",
     "subsync_residual",
     "wrap_phase",
+    "min_revs_for",
     "ThesisVariant",
 ]
 
@@ -166,7 +169,18 @@ THESIS_PROTOTYPE_ORDER = THESIS_VARIANTS[THESIS_VARIANT].prototype_order
 """Butterworth prototype order of the default thesis variant (a band-pass of twice this order)."""
 
 MIN_REVS = 2
-"""Fewest whole revolutions between the first and last edge for an estimate."""
+"""Fewest whole revolutions between the first and last edge for an estimate (the default
+estimator's minimum: with fewer, 0.5X does not complete a period and cannot be told from
+the drift of the mean position)."""
+
+THESIS_MIN_REVS = 4
+"""The thesis method's minimum: its band-pass start-up lasts a fixed number of
+revolutions, so below 4 the kept part holds less than two periods of 1X to read."""
+
+
+def min_revs_for(method: str) -> int:
+    """The fewest whole revolutions ``method`` needs (``"default"``: 2, ``"thesis"``: 4)."""
+    return THESIS_MIN_REVS if method == "thesis" else MIN_REVS
 
 _MAX_DENOMINATOR = 12
 

@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from postproc.fullspectrum import phasor_components
 from postproc.model import PLANES
 from postproc.orbit import Ellipse
 from postproc.phase import compensate_phase_deg, phasor_phase_deg
@@ -32,7 +33,7 @@ __all__ = [
 ]
 
 SYNC_COLUMNS = ("snapshot", "time_s", "speed_rpm", "channel", "order", "amp_um", "phase_deg",
-                "phase_comp_deg", "method", "n_revs", "status", "flag")
+                "phase_comp_deg", "phase_unc_deg", "method", "n_revs", "status", "flag")
 BASELINE_COLUMNS = (*SYNC_COLUMNS, "speed_mismatch_rpm", "baseline_speed_rpm", "pairing")
 SLOW_ROLL_COLUMNS = (*SYNC_COLUMNS, "slow_roll_amp_um", "slow_roll_phase_deg", "slow_roll_points")
 
@@ -110,6 +111,12 @@ def sync_table(result: ProcessResult, source: PhasorCorrection | None = None) ->
                        "; ".join(filter(None, [w.message, w.channels[r].message])))
              for w in result.windows for r in roles]
     n = p.size
+    raw = _phasor_cube(result).ravel() if source is not None else p
+    unc = np.array([[[w.channels[r].phase_unc.get(o, np.nan) for o in orders] for r in roles]
+                    for w in result.windows], dtype=np.float64).reshape(-1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        # a corrected phasor carries the test window's spread in metres (u·|P|)
+        unc = unc * np.abs(raw) / np.abs(p) if source is not None else unc
     return {
         **_window_cols(result, nr * no),
         "channel": np.tile(np.repeat(np.array(roles, dtype=object), no), len(result.windows)),
@@ -117,6 +124,7 @@ def sync_table(result: ProcessResult, source: PhasorCorrection | None = None) ->
         "amp_um": np.abs(p) * 1e6,
         "phase_deg": ph,
         "phase_comp_deg": compensate_phase_deg(ph, zeta) if n else np.zeros(0),
+        "phase_unc_deg": np.degrees(unc),
         "method": [result.options.method] * n,
         "n_revs": np.repeat(np.array([w.n_revs for w in result.windows], dtype=np.int64), nr * no),
         "status": np.repeat(np.array([w.status for w in result.windows], dtype=object), nr * no),
@@ -140,6 +148,13 @@ def major_table(result: ProcessResult) -> dict[str, Any]:
              for w in result.windows for _, rx, ry in planes]
     ok = np.isfinite(major)
     direction = np.where(ok, Ellipse(major, minor, prec, angle).direction, "").astype(object)
+    fwd, bwd = np.full(shape, np.nan), np.full(shape, np.nan)
+    for j, (_, rx, ry) in enumerate(planes):
+        px = np.array([[w.channels[rx].phasors[o] for o in orders] for w in result.windows],
+                      dtype=np.complex128).reshape(nw, no)
+        py = np.array([[w.channels[ry].phasors[o] for o in orders] for w in result.windows],
+                      dtype=np.complex128).reshape(nw, no)
+        fwd[:, j], bwd[:, j] = phasor_components(px, py)
     return {
         **_window_cols(result, npl * no),
         "plane": np.tile(np.repeat(np.array([p[0] for p in planes], dtype=object), no), nw),
@@ -148,6 +163,8 @@ def major_table(result: ProcessResult) -> dict[str, Any]:
         "minor_um": np.where(ok, minor * 1e6, np.nan).ravel(),
         "precession": direction.ravel(),
         "major_angle_deg": np.where(ok, np.degrees(angle), np.nan).ravel(),
+        "forward_um": (fwd * 1e6).ravel(),
+        "backward_um": (bwd * 1e6).ravel(),
         "flag": np.repeat(np.array(flags, dtype=object), no),
     }
 
@@ -190,14 +207,35 @@ def subsync_table(result: ProcessResult) -> dict[str, Any]:
     keep = ("no_speed", "stuck_tach", "no_tach_channel", "nan_samples", "clipped")
     with np.errstate(invalid="ignore"):
         above = np.isfinite(amp_um) & (amp_um > thr)
+    # the plane's full-spectrum peak (x + iy), repeated on both probes of the plane
+    plane_of = {r: pl for pl, pair in PLANES.items() for r in pair}
+    by_plane = {pl: result.whirl_direction(pl) for pl in {plane_of[r] for r in roles}}
+    nan = np.full(nw, np.nan)
+    empty = [""] * nw
+
+    def plane_col(k: int, fill: Any) -> list[Any]:
+        cols_p = [by_plane[plane_of[r]][k] if _both(result, plane_of[r]) else fill
+                  for r in roles]
+        return [c[i] for i in range(nw) for c in cols_p]
+
     return {
         **_window_cols(result, len(roles)),
         "channel": np.tile(np.array(roles, dtype=object), nw),
         "peak_hz": stack(0), "amp_um": amp_um, "whirl_ratio": stack(2),
         "above_threshold": above,
+        "plane": np.tile(np.array([plane_of[r] for r in roles], dtype=object), nw),
+        "whirl_direction": plane_col(3, empty),
+        "full_peak_hz": np.array(plane_col(0, nan), dtype=np.float64),
+        "forward_um": np.array(plane_col(1, nan), dtype=np.float64) * 1e6,
+        "backward_um": np.array(plane_col(2, nan), dtype=np.float64) * 1e6,
         "flag": [flag_text([f for f in w.flags + w.channels[r].flags if f in keep], "")
                  for w in result.windows for r in roles],
     }
+
+
+def _both(result: ProcessResult, plane: str) -> bool:
+    rx, ry = PLANES[plane]
+    return rx in result.roles and ry in result.roles
 
 
 def coastdown_table(result: ProcessResult) -> dict[str, Any]:

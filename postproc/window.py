@@ -19,7 +19,16 @@ import) with its channel map, and returns a
 4. **Spectra** (Hann, single precision, one call for all probes) and the
    largest sub-synchronous peak of each (:func:`postproc.spectra.subsync_peaks`,
    band clear of the 1X smeared by the speed change).
-5. **Ellipses** of every order per plane (:attr:`WindowAnalysis.ellipses
+5. **Full spectrum** of each plane with both probes (x + iy,
+   :func:`postproc.fullspectrum.full_spectrum`) and its largest
+   sub-synchronous peak with the whirl direction
+   (:func:`postproc.fullspectrum.whirl_peak`; positive frequencies are
+   forward, with the rotation).
+6. **Phase uncertainty** of every phasor (:func:`phase_uncertainty`): the
+   estimator's noise spread from the noise floor of the spectrum around the
+   order, and the tach quantisation when the tach is digital (edges at whole
+   samples, :func:`tach_is_digital`).
+7. **Ellipses** of every order per plane (:attr:`WindowAnalysis.ellipses
    <postproc.results.WindowAnalysis.ellipses>`, :func:`postproc.orbit.ellipse`,
    from the phasors on access; the batch tables compute every window's at once).
 
@@ -37,10 +46,12 @@ from typing import Any
 import numpy as np
 
 from postproc._kernels.block import to_metres, window_sums
-from postproc.model import PROBE_ROLES, ChannelInfo
+from postproc.fullspectrum import full_spectrum, whirl_peak
+from postproc.model import PLANES, PROBE_ROLES, ChannelInfo
 from postproc.results import (
     NAN_PHASOR,
     ChannelAnalysis,
+    PlaneWhirl,
     ProcessOptions,
     WindowAnalysis,
 )
@@ -48,7 +59,17 @@ from postproc.spectra import amplitude_spectrum, subsync_peaks
 from postproc.sync import sync_phasors_multi, sync_response_multi
 from postproc.tach import SpeedEstimate, TachSettings, estimate_speed
 
-__all__ = ["ChannelMap", "analyse_window", "channel_map", "speed_of"]
+__all__ = ["ChannelMap", "NOISE_TO_PHASE", "analyse_window", "channel_map", "noise_floor",
+           "phase_uncertainty", "speed_of", "tach_is_digital"]
+
+NOISE_TO_PHASE = 1.0 / math.sqrt(3.0 * math.log(2.0))
+"""Phase standard deviation (rad) per unit of (noise floor / amplitude).
+
+For a tone of amplitude A in white noise σ over N samples the Cramér–Rao
+bound on the phase is ``σ/A · sqrt(2/N)``.  The median bin of a Hann
+amplitude spectrum (0-pk scaling) of that noise is ``σ · sqrt(6 ln 2 / N)``
+(Rayleigh-distributed bins), so ``std φ = NOISE_TO_PHASE · median / A``
+whatever N."""
 
 
 class ChannelMap:
@@ -131,6 +152,70 @@ def speed_of(tach: np.ndarray | None, tach_units: str, fs: float, settings: Tach
     return est, flags, est.message
 
 
+def tach_is_digital(tach: np.ndarray, n_edges: int) -> bool:
+    """True when the tach is a two-level pulse train sampled without its transitions.
+
+    A 0/5 V digital tach (the old files' pulse train, a TTL keyphasor) has
+    (almost) no sample between its levels, so an edge cannot be placed inside
+    a sample: fewer samples between 10 % and 90 % of the swing than half the
+    edges.  An analogue pulse with a sampled rise has one or more per edge.
+    """
+    if tach.size == 0 or n_edges < 1:
+        return False
+    lo, hi = float(np.nanmin(tach)), float(np.nanmax(tach))
+    swing = hi - lo
+    if not (math.isfinite(swing) and swing > 0):
+        return False
+    mid = np.count_nonzero((tach > lo + 0.1 * swing) & (tach < hi - 0.1 * swing))
+    return int(mid) < 0.5 * n_edges
+
+
+def noise_floor(freq_hz: np.ndarray, amp: np.ndarray, speed_hz: float, orders: Sequence[float],
+                speed_change_hz: float = 0.0) -> np.ndarray:
+    """Median Hann amplitude near each order, ``(rows, len(orders))`` (units of ``amp``).
+
+    The bins within ``±max(0.25·f, 40 bins)`` of ``n·f`` except the order's own
+    line (±4 bins plus the sweep of the speed change); the median ignores the
+    few other lines in the band.  NaN where fewer than 8 bins remain.
+    """
+    rows = amp.shape[0]
+    out = np.full((rows, len(orders)), np.nan)
+    if not (math.isfinite(speed_hz) and speed_hz > 0) or freq_hz.size < 16:
+        return out
+    df = float(freq_hz[1] - freq_hz[0])
+    sweep = abs(speed_change_hz) if math.isfinite(speed_change_hz) else 0.0
+    for j, o in enumerate(orders):
+        fc = o * speed_hz
+        half = max(0.25 * speed_hz, 40 * df)
+        near = 4 * df + o * sweep
+        k0 = max(int((fc - half) / df), 1)
+        k1 = min(int((fc + half) / df) + 1, freq_hz.size)
+        d = np.abs(freq_hz[k0:k1] - fc)
+        sel = np.flatnonzero(d > near) + k0
+        if sel.size >= 8:
+            out[:, j] = np.median(amp[:, sel], axis=1)
+    return out
+
+
+def phase_uncertainty(amp_m: np.ndarray, noise_m: np.ndarray, orders: Sequence[float],
+                      speed_hz: float, fs: float, digital_tach: bool) -> np.ndarray:
+    """Standard uncertainty (rad) of each phase: estimator noise and tach quantisation.
+
+    ``sqrt(u_noise² + u_tach²)`` with ``u_noise = NOISE_TO_PHASE · noise / amp``
+    (:data:`NOISE_TO_PHASE`, ``noise`` from :func:`noise_floor`) and, for a
+    digital tach, ``u_tach = 2π·n·f/fs / √12``: every edge sits up to one
+    sample late, and at a whole number of samples per revolution all edges of
+    a window share that offset, so it does not average out (uniform over one
+    sample).  ``amp_m`` and ``noise_m`` are ``(rows, len(orders))``.
+    """
+    ords = np.asarray(orders, dtype=np.float64)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        u_noise = NOISE_TO_PHASE * noise_m / amp_m
+    u_tach = (2.0 * np.pi * ords * speed_hz / fs / math.sqrt(12.0)) if digital_tach \
+        else np.zeros_like(ords)
+    return np.hypot(u_noise, u_tach[None, :])
+
+
 def analyse_window(
     block: np.ndarray,
     channels: Sequence[ChannelInfo],
@@ -188,9 +273,10 @@ def analyse_window(
         flags.append("gap_in_window")
         message = "; ".join(filter(None, [message, f"{n_gaps} recorded gap(s) inside"]))
     can_sync = est is not None and est.ok and not n_gaps
-    if can_sync and n_revs < options.min_revs:
+    need = options.revs_required
+    if can_sync and n_revs < need:
         flags.append("too_few_revs")
-        message = "; ".join(filter(None, [message, f"{n_revs} revolution(s) < {options.min_revs}"]))
+        message = "; ".join(filter(None, [message, f"{n_revs} revolution(s) < {need}"]))
         can_sync = False
 
     roles = cmap.roles
@@ -235,6 +321,12 @@ def analyse_window(
         _fit(stack, fit_rows, roles, chans, fs, edges, options)
 
     freq = amp = None
+    digital = False
+    if edges is not None and cmap.tach_row is not None:
+        digital = cmap.tach_units == "1" or tach_is_digital(block[cmap.tach_row], edges.n_edges)
+    full_freq = None
+    full: dict[str, np.ndarray] = {}
+    whirl: dict[str, PlaneWhirl] = {}
     if k_roles:
         spec_in = stack
         if nan_rows.any():
@@ -249,6 +341,16 @@ def analyse_window(
             if not nan_rows[k]:
                 c = chans[role]
                 c.subsync_hz, c.subsync_amp_m, c.whirl_ratio = peaks[k].tolist()
+        if fit_rows:
+            noise = noise_floor(freq, amp, sp, options.orders, change)
+            amps = np.abs(np.array([[chans[r].phasors[o] for o in options.orders]
+                                    for r in roles], dtype=np.complex128))
+            unc = phase_uncertainty(amps, noise, options.orders, sp, fs, digital)
+            for k in fit_rows:
+                c = chans[roles[k]]
+                c.phase_unc = {o: float(u) for o, u in zip(options.orders, unc[k], strict=True)
+                               if math.isfinite(u)}
+        full_freq, full, whirl = _full_spectra(stack, roles, nan_rows, fs, sp, change, options)
     return WindowAnalysis(
         time_s=t0_s + 0.5 * n / fs, speed_hz=sp, speed_change_hz=change,
         speed_method=est.method if est is not None else "none", n_revs=n_revs, flags=flags,
@@ -256,7 +358,33 @@ def analyse_window(
         n_missing_pulses=int(edges.n_missing) if edges is not None else 0,
         n_extra_pulses=int(edges.n_extra) if edges is not None else 0,
         start=0, stop=n, edges=edges, probes_m=stack, freq_hz=freq, spectra=amp,
+        whirl=whirl, tach_digital=digital, full_freq_hz=full_freq, full_spectra=full,
     )
+
+
+def _full_spectra(stack: np.ndarray, roles: tuple[str, ...], nan_rows: np.ndarray, fs: float,
+                  speed_hz: float, change_hz: float, options: ProcessOptions
+                  ) -> tuple[np.ndarray | None, dict[str, np.ndarray], dict[str, PlaneWhirl]]:
+    """Each plane's full spectrum (float32 amplitudes) and sub-synchronous peak."""
+    freq = None
+    full: dict[str, np.ndarray] = {}
+    whirl: dict[str, PlaneWhirl] = {}
+    if stack.shape[1] < 8:
+        return freq, full, whirl
+    for plane, (rx, ry) in PLANES.items():
+        if rx not in roles or ry not in roles:
+            continue
+        ix, iy = roles.index(rx), roles.index(ry)
+        if nan_rows[ix] or nan_rows[iy]:
+            continue
+        spec = full_spectrum(stack[ix], stack[iy], fs)
+        freq = spec.freq_hz
+        full[plane] = spec.amp.astype(np.float32)
+        pk = whirl_peak(spec, speed_hz, min_ratio=options.subsync_band[0],
+                        max_ratio=options.subsync_band[1],
+                        speed_change_hz=change_hz if math.isfinite(change_hz) else 0.0)
+        whirl[plane] = PlaneWhirl(pk.freq_hz, pk.forward_amp, pk.backward_amp, pk.direction)
+    return freq, full, whirl
 
 
 def _fit(stack: np.ndarray, rows: list[int], roles: tuple[str, ...],
@@ -273,7 +401,8 @@ def _fit(stack: np.ndarray, rows: list[int], roles: tuple[str, ...],
                 c.flags.append("sync_failed")
                 c.message = multi.row_messages[j] or multi.message
         return
-    results = sync_response_multi(sel, fs, edges, orders=options.orders, method=options.method)
+    results = sync_response_multi(sel, fs, edges, orders=options.orders, method=options.method,
+                                  thesis_variant=options.thesis_variant)  # type: ignore[arg-type]
     for k, res in zip(rows, results, strict=True):
         c = chans[roles[k]]
         if res.ok:

@@ -28,6 +28,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, TextIO
 
 import numpy as np
+from tqdm import tqdm
 
 if TYPE_CHECKING:  # pragma: no cover - typing only
     from sim_bridge.orbit import SpeedRun
@@ -51,11 +52,10 @@ SimulateFn = Callable[..., "SpeedRun"]
 
 
 class ProgressBar:
-    """Terminal progress bar with counts, elapsed time and ETA.
+    """Progress of a sweep as a tqdm bar (counts, elapsed time, ETA, last run).
 
-    On a terminal the bar redraws in place; on anything else (a log file, a
-    pipe) it prints one line per completed run, so progress is visible in CI
-    logs too.
+    Quiet when the stream is not a terminal (a log file, a pipe), unless
+    ``enabled=True``.
 
     Parameters
     ----------
@@ -63,54 +63,32 @@ class ProgressBar:
         Number of runs.
     stream
         Where to draw (default ``sys.stderr``).
-    width
-        Bar width in characters.
+    enabled
+        ``None``: only on a terminal.
     """
 
-    def __init__(self, total: int, *, stream: TextIO | None = None, width: int = 30) -> None:
+    def __init__(self, total: int, *, stream: TextIO | None = None,
+                 enabled: bool | None = None) -> None:
         self.total = int(total)
         self.stream = stream if stream is not None else sys.stderr
-        self.width = int(width)
-        self.t0 = time.monotonic()
-        self._tty = bool(getattr(self.stream, "isatty", lambda: False)())
+        if enabled is None:
+            enabled = bool(getattr(self.stream, "isatty", lambda: False)())
         self.done = 0
-
-    def line(self, done: int, last: str = "") -> str:
-        """The text of the bar after ``done`` runs."""
-        elapsed = time.monotonic() - self.t0
-        frac = done / self.total if self.total else 1.0
-        filled = int(round(frac * self.width))
-        bar = "#" * filled + "." * (self.width - filled)
-        eta = elapsed / done * (self.total - done) if done else math.nan
-        text = (
-            f"sweep [{bar}] {done}/{self.total} speeds  elapsed {_fmt_s(elapsed)}  "
-            f"ETA {_fmt_s(eta)}"
-        )
-        return f"{text}  {last}" if last else text
+        self._bar = tqdm(total=self.total, desc="sweep", unit="speed", file=self.stream,
+                         disable=not enabled, leave=True, mininterval=0.1)
 
     def start(self) -> None:
-        """Draw the empty bar (on a terminal) before the first run finishes."""
-        if self._tty:
-            self.stream.write("\r" + self.line(0, "starting workers") + "\x1b[K")
-            self.stream.flush()
+        """Show the empty bar before the first run finishes."""
+        self._bar.set_postfix_str("starting workers")
 
     def __call__(self, done: int, total: int, run: SpeedRun) -> None:
         """Report that ``done`` of ``total`` runs are finished, the last being ``run``."""
+        self._bar.set_postfix_str(f"last: {run.speed_rpm / 1000.0:.1f} krpm {run.status}",
+                                  refresh=False)
+        self._bar.update(done - self.done)
         self.done = done
-        last = f"last: {run.speed_rpm / 1000.0:.1f} krpm {run.status}"
-        if self._tty:
-            end = "\n" if done >= self.total else ""
-            self.stream.write("\r" + self.line(done, last) + "\x1b[K" + end)
-        else:
-            self.stream.write(self.line(done, last) + "\n")
-        self.stream.flush()
-
-
-def _fmt_s(seconds: float) -> str:
-    if not math.isfinite(seconds):
-        return "--:--"
-    m, s = divmod(int(round(seconds)), 60)
-    return f"{m}:{s:02d}" if m < 60 else f"{m // 60}:{m % 60:02d}:{s:02d}"
+        if done >= self.total:
+            self._bar.close()
 
 
 # --------------------------------------------------------------------------- sweeps

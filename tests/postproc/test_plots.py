@@ -42,7 +42,11 @@ def rendered(tmp_path_factory):
 
 
 EXPECTED = ("bode_1X", "polar_1X", "cascade_FH", "cascade_FV", "cascade_RH", "cascade_RV",
-            "waterfall", "subsync", "centerline", "coastdown", "orbit")
+            "waterfall", "subsync", "centerline", "coastdown", "orbit",
+            "fullspectrum_cascade_Front", "fullspectrum_cascade_Rear",
+            "fullspectrum_waterfall_Front", "fullspectrum_waterfall_Rear")
+ORBIT_PAGE = ("orbit_gallery_Front", "orbit_gallery_Rear", "polar_speed_Front",
+              "polar_speed_Rear")
 
 
 def test_write_figures___every_figure___png_written(rendered):
@@ -74,6 +78,9 @@ def test_report_html___shows_every_png_with_metadata_and_summary(rendered):
                    "Sub-synchronous vibration", "sync.csv", "major_axis.csv", "spectra.h5"):
         assert needle in html, needle
     assert f"windows</td><td>{len(res.windows)} (continuous)" in html
+    assert 'href="orbits.html"' in html
+    page = (out / "orbits.html").read_text(encoding="utf-8")
+    assert set(re.findall(r'<img src="([^"]+)"', page)) == {f"{s}.png" for s in ORBIT_PAGE}
 
 
 def test_bode_figure___axes___krpm_units_legends_and_plane_colours(rendered):

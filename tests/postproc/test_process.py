@@ -228,12 +228,13 @@ def test_cli___process_command___registered_and_writes_tables(tmp_path, short_ru
 # ------------------------------------------------------------------------ bad input
 
 
-def test_process___clipped_probe___flagged_partial_and_exit_1(tmp_path):
+def test_process___clipped_probe___flagged_partial_and_exit_1_with_strict(tmp_path):
     sc = replace(SHORT, probe_gap_mm=(0.9, 0.44, 0.46, 0.45), duration_s=8.0)  # FH near −10 V
     record(tmp_path / "sat.h5", sc)
     status, (res,) = process_inputs([tmp_path / "sat.h5"], tmp_path / "o",
-                                    ProcessOptions(figures=False), stream=io.StringIO())
-    assert status == 1 and not res.ok
+                                    ProcessOptions(figures=False), stream=io.StringIO(),
+                                    strict=True)
+    assert status == 1 and not res.ok and res.n_flagged > 0 and not res.errors
     rows = read_csv(tmp_path / "o" / "sync.csv")
     clipped = [r for r in rows if r["channel"] == "FH" and "clipped" in r["flag"]]
     assert clipped and all(r["amp_um"] == "nan" for r in clipped)
@@ -258,7 +259,7 @@ def test_process___nan_samples_and_stuck_tach___reported_per_window(tmp_path):
     record(tmp_path / "f.h5", sc, edit=edit)
     status, (res,) = process_inputs([tmp_path / "f.h5"], tmp_path / "o",
                                     ProcessOptions(figures=False), stream=io.StringIO())
-    assert status == 1
+    assert status == 0   # read and processed; the flagged windows are listed, not fatal
     w = {w.index: w for w in res.windows}
     assert w[1].status == "partial" and w[1].channels["FV"].flags == ["nan_samples"]
     assert "10 NaN sample(s)" in w[1].channels["FV"].message
@@ -270,20 +271,24 @@ def test_process___nan_samples_and_stuck_tach___reported_per_window(tmp_path):
     assert rows and all(r["amp_um"] == "nan" and r["flag"].startswith("stuck_tach") for r in rows)
 
 
-def test_process___snapshots_with_too_few_revs_and_no_tach___failed_with_reason(tmp_path):
+def test_process___snapshots_with_too_few_revs_and_no_tach___skipped_and_failed_with_reason(
+        tmp_path):
     sc = replace(SCENARIOS["dwell"], duration_s=1.0)
-    # 60 krpm = 1000 rev/s: 300 samples hold 3 revolutions (< 4), 20,000 hold 200
-    record(tmp_path / "s.h5", sc, snapshots=[(0, 20_000), (30_000, 30_300), (40_000, 60_000)])
+    # 60 krpm = 1000 rev/s: 250 samples hold 1 whole revolution between edges (< 2; 150 would
+    # hold too few edges for a speed), 20,000 hold 200
+    record(tmp_path / "s.h5", sc, snapshots=[(0, 20_000), (30_000, 30_250), (40_000, 60_000)])
     no_tach = tuple(c for c in rig_channels() if c.role != "tach")
     record(tmp_path / "nt.h5", sc, channels=no_tach, snapshots=[(0, 20_000)])
     status, results = process_inputs([tmp_path / "s.h5", tmp_path / "nt.h5"], tmp_path / "o",
                                      ProcessOptions(figures=False, windows="snapshots"),
                                      stream=io.StringIO())
-    assert status == 1
+    assert status == 1   # nt.h5: no window could be analysed
     res, nt = results
-    assert res.mode == "snapshots" and [w.status for w in res.windows] == ["ok", "failed", "ok"]
-    assert "too_few_revs" in res.windows[1].flags and "< 4" in res.windows[1].message
+    assert res.mode == "snapshots" and [w.status for w in res.windows] == ["ok", "skipped", "ok"]
+    assert "too_few_revs" in res.windows[1].flags and "< 2" in res.windows[1].message
+    assert res.ok and not res.errors
     assert nt.windows[0].status == "failed" and nt.windows[0].flags == ["no_tach_channel"]
+    assert any("no window could be analysed" in e for e in nt.errors)
     # the position is still measured without a tach
     assert not math.isnan(nt.windows[0].channels["RV"].mean_m)
     assert (tmp_path / "o" / "s" / "sync.csv").is_file() and (tmp_path / "o" / "nt" / "sync.csv").is_file()
@@ -347,12 +352,14 @@ def test_baseline___vector_subtraction___leaves_the_added_imbalance_response(bas
     assert n_interp > 0.8 * len(coast)  # the rest: nearest, where a bracket was too wide
 
 
-def test_baseline___not_covering_test_speeds___refused_rows_and_exit_1(baseline_pair, tmp_path):
+def test_baseline___not_covering_test_speeds___refused_rows_and_exit_1_with_strict(
+        baseline_pair, tmp_path):
     d, _ = baseline_pair
     low = replace(SHORT, max_speed_rpm=40_000.0, duration_s=13.0)
     record(tmp_path / "low.h5", low, seed=4)
     status, (res,) = process_inputs([d / "test.h5"], tmp_path / "o", ProcessOptions(figures=False),
-                                    baseline=tmp_path / "low.h5", stream=io.StringIO())
+                                    baseline=tmp_path / "low.h5", stream=io.StringIO(),
+                                    strict=True)
     assert status == 1
     rows = read_csv(tmp_path / "o" / "sync_minus_baseline.csv")
     high = [r for r in rows if float(r["speed_rpm"]) > 41_000 and r["status"] in ("ok", "warning")]
@@ -537,7 +544,7 @@ def test_process___recorded_gap___continuous_windows_restart_and_snapshot_across
         w.add_snapshot(40_000, 60_000, "manual")
     status, (res,) = process_inputs([tmp_path / "s.h5"], tmp_path / "o2",
                                     ProcessOptions(figures=False, windows="snapshots"),
-                                    stream=io.StringIO())
+                                    stream=io.StringIO(), strict=True)
     assert status == 1
     assert res.windows[0].status == "failed" and "gap_in_window" in res.windows[0].flags
     assert res.windows[1].status == "ok"

@@ -151,17 +151,25 @@ def test_run_sweep___unreachable_scheduler___connection_error_naming_address() -
         )
 
 
-def test_run_sweep___progress_bar_on_a_log_stream___counts_and_eta_per_run() -> None:
+def test_run_sweep___progress_bar_off_a_terminal___quiet() -> None:
     stream = io.StringIO()
     bar = sweep.ProgressBar(len(SPEEDS), stream=stream)
     sweep.run_sweep(
         DoubleParams(), SPEEDS, revs=4, keep_revs=2, workers=1, progress=bar,
         simulate=double_simulate,
     )
-    lines = stream.getvalue().splitlines()
-    assert len(lines) == 5
-    assert "1/5 speeds" in lines[0] and "5/5 speeds" in lines[-1]
-    assert "ETA" in lines[0] and "last: 60.0 krpm ok" in lines[-1]
+    assert stream.getvalue() == ""
+
+
+def test_run_sweep___progress_bar_enabled___tqdm_counts_and_last_run() -> None:
+    stream = io.StringIO()
+    bar = sweep.ProgressBar(len(SPEEDS), stream=stream, enabled=True)
+    sweep.run_sweep(
+        DoubleParams(), SPEEDS, revs=4, keep_revs=2, workers=1, progress=bar,
+        simulate=double_simulate,
+    )
+    text = stream.getvalue()
+    assert "5/5" in text and "last: 60.0 krpm ok" in text
 
 
 @pytest.mark.parametrize(

@@ -1,0 +1,263 @@
+"""Every figure of a processed recording: which ones, drawn and saved, in parallel processes.
+
+:func:`figure_jobs` lists the figures of a :class:`~postproc.results.ProcessResult`
+(Bode and polar per order, cascades and waterfall from ``spectra.h5``, the
+full-spectrum cascade and waterfall per plane from ``fullspectra.h5``,
+sub-synchronous, centerline, coast-down, orbit, and the orbit views: a 1X
+orbit gallery across speeds per plane, nX-filtered orbits of the largest-1X
+and the fastest window, the centerline in the clearance circle when the
+recording's metadata give ``clearance_m``, a polar plot with speed labels
+along the curve).  :func:`write_figures` saves them as PNG plus the options'
+formats; with ``workers > 1`` the jobs are split by their cost between this
+process and forked children (each draws and saves its share; nothing is
+pickled), so the figures take about 1/workers of the time on that many
+cores.  Dense layers (the spectra meshes) are rasterised in SVG/PDF by the
+figure functions, so a vector file stays small and quick to write.
+"""
+
+from __future__ import annotations
+
+import math
+import multiprocessing
+import os
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from postproc import fullspectrum_plots, orbit_views, plots
+from postproc.model import PLANES
+from postproc.phase import compensate_phase_deg, phasor_phase_deg
+from postproc.results import ProcessResult
+from postproc.spectra import read_cascade
+
+__all__ = ["FigureJob", "GALLERY_PANELS", "default_workers", "figure_jobs", "write_figures"]
+
+GALLERY_PANELS = 16
+"""Most orbits on one gallery page (snapshots evenly spread over the speed range)."""
+
+
+@dataclass(frozen=True)
+class FigureJob:
+    """One figure: file stem, how to draw it (``None``: nothing to draw), relative cost."""
+
+    stem: str
+    draw: Callable[[], Figure | None]
+    cost: float = 1.0
+
+
+def _tag(order: float) -> str:
+    return f"{order:g}X".replace(".", "p")
+
+
+def _planes_with_both(result: ProcessResult) -> list[str]:
+    return [p for p, (x, y) in PLANES.items() if x in result.roles and y in result.roles]
+
+
+def _gallery(result: ProcessResult, plane: str) -> Figure | None:
+    rx, ry = PLANES[plane]
+    wins = [w for w in result.windows if w.status in ("ok", "warning")
+            and math.isfinite(w.speed_hz) and np.isfinite(w.channels[rx].phasors.get(1.0, np.nan))
+            and np.isfinite(w.channels[ry].phasors.get(1.0, np.nan))]
+    if not wins:
+        return None
+    if len(wins) > GALLERY_PANELS:
+        order = np.argsort([w.speed_hz for w in wins])
+        pick = np.unique(np.round(np.linspace(0, len(wins) - 1, GALLERY_PANELS)).astype(int))
+        wins = [wins[order[i]] for i in pick]
+    return orbit_views.orbit_gallery_figure(
+        [w.speed_hz for w in wins], [w.channels[rx].phasors for w in wins],
+        [w.channels[ry].phasors for w in wins], plane=plane,
+        title=f"1X orbit gallery, {plane} plane — {plots._title(result, '')[3:]}")
+
+
+def _nx(result: ProcessResult, which: str, plane: str) -> Figure | None:
+    ow = result.peak_window if which == "peak" else result.orbit_window
+    rx, ry = PLANES[plane]
+    if ow is None or rx not in ow["phasors"] or ry not in ow["phasors"]:
+        return None
+    px, py = ow["phasors"][rx], ow["phasors"][ry]
+    if not all(np.isfinite(p.get(o, np.nan)) for p in (px, py) for o in (1.0, 2.0)):
+        return None
+    what = "largest 1X" if which == "peak" else "fastest clean window"
+    return orbit_views.nx_orbit_figure(
+        px, py, ow["speed_hz"], x=ow["probes_m"][rx], y=ow["probes_m"][ry], fs=ow["fs"],
+        edges_s=ow["edges_s"], plane=plane,
+        title=f"{plane} plane, window {ow['index']} at {ow['speed_hz'] * 0.06:.1f} krpm ({what})")
+
+
+def _clearance(result: ProcessResult, plane: str, clearance_m: float) -> Figure | None:
+    cl = result.centerline
+    rx, ry = PLANES[plane]
+    if cl is None or rx not in cl.position_m or ry not in cl.position_m:
+        return None
+    x, y = cl.position_m[rx], cl.position_m[ry]
+    if not (np.isfinite(x) & np.isfinite(y) & np.isfinite(result.speed_hz)).any():
+        return None
+    return orbit_views.centerline_clearance_figure(x, y, result.speed_hz, clearance_m,
+                                                   plane=plane)
+
+
+def _polar_speed(result: ProcessResult, plane: str) -> Figure | None:
+    curves = {}
+    for role in PLANES[plane]:
+        if role in result.roles:
+            p = result.phasors(role, 1.0)
+            comp = compensate_phase_deg(phasor_phase_deg(p), result.zeta_deg[role])
+            curves[plots.ROLE_LABEL[role]] = np.abs(p) * np.exp(1j * np.deg2rad(comp))
+    if not curves:
+        return None
+    return orbit_views.polar_speed_figure(
+        result.speed_hz, curves, colours={plots.ROLE_LABEL[r]: plots.PLANE_COLOUR[plane]
+                                          for r in PLANES[plane]},
+        styles={plots.ROLE_LABEL[r]: plots.ROLE_STYLE[r] for r in PLANES[plane]},
+        title=f"{plane} plane 1X vs speed (compensated; labels: krpm)")
+
+
+def _full(out: Path, plane: str, kind: str) -> Figure | None:
+    path = out / "fullspectra.h5"
+    if not path.exists():
+        return None
+    cas = read_cascade(path, max_rows=800)
+    if plane not in cas.amp:
+        return None
+    if kind == "cascade":
+        return fullspectrum_plots.full_cascade_figure(cas.freq_hz, cas.amp[plane], cas.speed_hz,
+                                                      plane=plane)
+    return fullspectrum_plots.full_waterfall_figure(cas.freq_hz, cas.amp[plane], cas.time_s,
+                                                    cas.speed_hz, plane=plane)
+
+
+def figure_jobs(result: ProcessResult, out_dir: str | Path) -> list[FigureJob]:
+    """Every figure of ``result`` (spectra read from ``out_dir``), in report order."""
+    out = Path(out_dir)
+    jobs: list[FigureJob] = []
+    for o in result.options.orders:
+        jobs.append(FigureJob(f"bode_{_tag(o)}", lambda o=o: plots.bode_figure(result, o), 1.5))
+        jobs.append(FigureJob(f"polar_{_tag(o)}", lambda o=o: plots.polar_figure(result, o), 1.2))
+    spectra = out / "spectra.h5"
+    if spectra.exists():
+        holder: dict[str, object] = {}
+
+        def cascade():
+            if "c" not in holder:
+                holder["c"] = read_cascade(spectra, max_rows=800)
+            return holder["c"]
+
+        for role in result.roles:
+            jobs.append(FigureJob(f"cascade_{role}",
+                                  lambda r=role: plots.cascade_figure(cascade(), r), 2.0))
+        jobs.append(FigureJob("waterfall",
+                              lambda: plots.waterfall_figure(cascade(), result.roles), 3.0))
+    planes = _planes_with_both(result)
+    for plane in planes:
+        jobs.append(FigureJob(f"fullspectrum_cascade_{plane}",
+                              lambda p=plane: _full(out, p, "cascade"), 2.0))
+        jobs.append(FigureJob(f"fullspectrum_waterfall_{plane}",
+                              lambda p=plane: _full(out, p, "waterfall"), 2.0))
+    jobs += [FigureJob("subsync", lambda: plots.subsync_figure(result), 1.5),
+             FigureJob("centerline", lambda: plots.centerline_figure(result), 1.5),
+             FigureJob("coastdown", lambda: plots.coastdown_figure(result), 1.0),
+             FigureJob("orbit", lambda: plots.orbit_figure(result), 1.0)]
+    if 1.0 in result.options.orders:
+        clearance = result.metadata.get("clearance_m", math.nan)
+        clearance = float(clearance) if isinstance(clearance, int | float) else math.nan
+        for plane in planes:
+            jobs.append(FigureJob(f"orbit_gallery_{plane}",
+                                  lambda p=plane: _gallery(result, p), 2.5))
+            if 2.0 in result.options.orders:
+                jobs.append(FigureJob(f"orbit_nx_{plane}_peak",
+                                      lambda p=plane: _nx(result, "peak", p), 1.5))
+                jobs.append(FigureJob(f"orbit_nx_{plane}_fastest",
+                                      lambda p=plane: _nx(result, "fastest", p), 1.5))
+            if math.isfinite(clearance) and clearance > 0:
+                jobs.append(FigureJob(f"centerline_clearance_{plane}",
+                                      lambda p=plane: _clearance(result, p, clearance), 1.0))
+            jobs.append(FigureJob(f"polar_speed_{plane}", lambda p=plane: _polar_speed(result, p),
+                                  1.0))
+    return jobs
+
+
+def _formats(result: ProcessResult) -> tuple[str, ...]:
+    formats = tuple(result.options.figure_formats)
+    return formats if "png" in formats else ("png", *formats)   # the report shows the PNGs
+
+
+def _render(jobs: list[FigureJob], out: Path, formats: tuple[str, ...]) -> list[Path]:
+    files: list[Path] = []
+    for job in jobs:
+        fig = job.draw()
+        if fig is not None:
+            files += plots.save(fig, out, job.stem, formats=formats)
+    return files
+
+
+def _split(jobs: list[FigureJob], n: int) -> list[list[FigureJob]]:
+    """``n`` groups of about equal cost (largest first onto the lightest group)."""
+    groups: list[list[FigureJob]] = [[] for _ in range(n)]
+    load = [0.0] * n
+    for job in sorted(jobs, key=lambda j: -j.cost):
+        k = load.index(min(load))
+        groups[k].append(job)
+        load[k] += job.cost
+    return groups
+
+
+def _child(jobs: list[FigureJob], out: Path, formats: tuple[str, ...], conn) -> None:
+    conn.send([str(p) for p in _render(jobs, out, formats)])
+    conn.close()
+
+
+def default_workers() -> int:
+    """Figure processes for one input: 2 when this process may use 2 cores or more."""
+    try:
+        cores = len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not Linux
+        cores = os.cpu_count() or 1
+    return min(2, cores)
+
+
+def write_figures(result: ProcessResult, out_dir: str | Path, *, workers: int = 1) -> list[Path]:
+    """Draw and save every figure of ``result`` into ``out_dir``; returns the files, job order.
+
+    ``workers`` > 1 forks ``workers − 1`` children to draw their share
+    (POSIX ``fork``; elsewhere, or inside a daemon worker, everything is
+    drawn here).  A child that fails makes this raise ``RuntimeError``.
+    """
+    out = Path(out_dir)
+    jobs = figure_jobs(result, out)
+    formats = _formats(result)
+    n = min(max(int(workers), 1), len(jobs))
+    can_fork = ("fork" in multiprocessing.get_all_start_methods()
+                and not multiprocessing.current_process().daemon)
+    if n <= 1 or not can_fork:
+        files = _render(jobs, out, formats)
+    else:
+        groups = _split(jobs, n)
+        ctx = multiprocessing.get_context("fork")
+        pipes = [ctx.Pipe(duplex=False) for _ in groups[1:]]
+        children = [ctx.Process(target=_child, args=(g, out, formats, w), daemon=True)
+                    for g, (_, w) in zip(groups[1:], pipes, strict=True)]
+        for c, (_, w) in zip(children, pipes, strict=True):
+            c.start()
+            w.close()   # the child holds the write end: EOF here if it dies
+        written: set[str] = set()
+        try:
+            written |= {str(p) for p in _render(groups[0], out, formats)}
+            for r, _ in pipes:
+                if r.poll(None):
+                    try:
+                        written |= set(r.recv())
+                    except EOFError:
+                        pass
+        finally:
+            for c in children:
+                c.join()
+        bad = [c.exitcode for c in children if c.exitcode != 0]
+        if bad:
+            raise RuntimeError(f"figure worker(s) failed with exit code(s) {bad}")
+        files = [out / f"{j.stem}.{f}" for j in jobs for f in formats
+                 if str(out / f"{j.stem}.{f}") in written]
+    return files
