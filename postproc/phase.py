@@ -113,6 +113,31 @@ def phasor_phase_deg(phasor: ArrayLike) -> np.ndarray:
         return np.where(np.isfinite(p), wrap_lag_deg(np.degrees(np.angle(p))), np.nan)
 
 
+def split_runs(speed: ArrayLike) -> list[np.ndarray]:
+    """The points (time order) of each run: up to the top speed, and from it on.
+
+    A coast-down test has a short run-up before the top speed and the
+    coast-down after it; every curve along speed (the Bode figures, the live
+    centerline vs speed, :func:`display_unwrap`) draws each run on its own so
+    the two are not joined across the speed range.  The top-speed point
+    belongs to both; NaN speeds are kept in place (callers drop them).  Runs
+    of fewer than two points are left out unless nothing else remains.
+
+    Examples
+    --------
+    >>> [r.tolist() for r in split_runs([100.0, 900.0, 600.0, 300.0])]
+    [[0, 1], [1, 2, 3]]
+    """
+    s = np.asarray(speed, dtype=np.float64)
+    idx = np.arange(s.size)
+    ok = np.isfinite(s)
+    if not ok.any():
+        return [idx]
+    top = int(idx[ok][np.argmax(s[ok])])
+    parts = [p for p in (idx[: top + 1], idx[top:]) if p.size >= 2]
+    return parts or [idx]
+
+
 def display_unwrap(phase_deg: ArrayLike, speed: ArrayLike) -> np.ndarray:
     """The one display convention for phase curves: continuous along speed, per run.
 
@@ -153,8 +178,11 @@ def display_unwrap(phase_deg: ArrayLike, speed: ArrayLike) -> np.ndarray:
     idx = np.flatnonzero(np.isfinite(p) & np.isfinite(s))
     if idx.size == 0:
         return out
-    top = idx[np.argmax(s[idx])]
-    for run in (idx[idx <= top], idx[idx >= top]):
+    good = np.isfinite(p) & np.isfinite(s)
+    for part in split_runs(np.where(good, s, np.nan)):
+        run = part[good[part]]
+        if run.size == 0:
+            continue
         order = run[np.argsort(s[run], kind="stable")]
         u = np.degrees(np.unwrap(np.radians(p[order])))
         u -= 360.0 * np.ceil(u[-1] / 360.0)   # the fastest point into (−360, 0]

@@ -26,7 +26,7 @@ from matplotlib.figure import Figure
 
 from postproc.model import PLANES
 from postproc.orbit import filtered_orbit, raw_orbit
-from postproc.phase import compensate_phase_deg, display_unwrap, phasor_phase_deg
+from postproc.phase import compensate_phase_deg, display_unwrap, phasor_phase_deg, split_runs
 from postproc.spectra import Cascade, pool_bins
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -64,13 +64,7 @@ def _segments(speed: np.ndarray) -> list[tuple[np.ndarray, bool]]:
     are drawn as separate curves, the longer one as the main curve (full
     colour, in the legend) and the other faint.
     """
-    idx = np.arange(speed.size)
-    ok = np.isfinite(speed)
-    if not ok.any():
-        return [(idx, True)]
-    top = int(idx[ok][np.argmax(speed[ok])])
-    parts = [idx[: top + 1], idx[top:]]
-    parts = [p for p in parts if p.size >= 2] or [idx]
+    parts = split_runs(speed)
     main = max(range(len(parts)), key=lambda i: np.isfinite(speed[parts[i]]).sum())
     return [(p, i == main) for i, p in enumerate(parts)]
 

@@ -204,6 +204,10 @@ class LiveState:
     #: "trace_um", "trace_t_ms", "trig_um", "trig_t_ms", "spectrum_um", "tach_v",
     #: "orbit_Front", "orbit_Rear"
     extents: dict[str, tuple[float, float]] = field(default_factory=dict)
+    #: two-sided frequencies of the full spectra (Hz; negative = backward, against the rotation)
+    full_freq_hz: np.ndarray = field(default_factory=_empty)
+    #: plane -> full spectrum of x + iy (0-pk radius µm), :func:`postproc.fullspectrum.full_spectrum`
+    full_spectrum_um: dict[str, np.ndarray] = field(default_factory=dict)
 
     @property
     def speed_krpm(self) -> float:
@@ -724,6 +728,9 @@ class LiveModel:
         keep = freq_all <= self.spectrum_max_hz
         freq_hz = _frozen(freq_all[keep])
         spectrum_um = {r: _frozen(wa.spectra[k][keep] * 1e6) for r, k in probes.items()}
+        full_all = wa.full_freq_hz if wa.full_freq_hz is not None else np.zeros(0)
+        full_keep = np.abs(full_all) <= self.spectrum_max_hz
+        full_um = {p: _frozen(a[full_keep] * 1e6) for p, a in (wa.full_spectra or {}).items()}
 
         # --- synchronous phasors
         phasors: dict[str, dict[float, tuple[float, float]]] = {}
@@ -845,6 +852,8 @@ class LiveModel:
             trig_pulse=trig_pulse,
             freq_hz=freq_hz,
             spectrum_um=spectrum_um,
+            full_freq_hz=_frozen(full_all[full_keep]),
+            full_spectrum_um=full_um,
             phasors=phasors,
             phase1x_comp_deg=comp,
             orbits=orbits,

@@ -13,6 +13,7 @@ import pyqtgraph as pg
 from PySide6 import QtCore, QtWidgets
 
 from postproc.model import PLANES, PROBE_ROLES
+from postproc.phase import split_runs
 from rigdaq.gui.style import (
     PLANE_COLOURS,
     ROLE_COLOURS,
@@ -25,6 +26,16 @@ from rigdaq.gui.style import (
 from rigdaq.live import CASCADE_FLOOR_DB, CASCADE_ORDERS, LiveState
 
 _EMPTY = np.zeros(0)
+
+
+def _joined(values: np.ndarray, runs: list[np.ndarray]) -> np.ndarray:
+    """``values`` of each run one after the other, a NaN between runs (a break in the line)."""
+    if len(runs) == 1:
+        return values[runs[0]]
+    out = [values[runs[0]]]
+    for run in runs[1:]:
+        out += [np.array([np.nan]), values[run]]
+    return np.concatenate(out)
 
 
 class _LayoutView(QtWidgets.QWidget):
@@ -150,6 +161,29 @@ class SpectrumView(_LayoutView):
             self.order_lines[r] = lines
         for p in list(self.plots.values())[1:]:
             p.setXLink(self.plots["FH"])
+        # full spectrum of each plane (x + iy): backward whirl left of 0, forward right
+        self.full_plots: dict[str, pg.PlotItem] = {}
+        self.full_curves: dict[str, pg.PlotDataItem] = {}
+        self.full_lines: dict[str, list[pg.InfiniteLine]] = {}
+        for k, plane in enumerate(PLANES):
+            p = setup_plot(lw.addPlot(row=2, col=k),
+                           title=f"{plane} full spectrum (x + iy): ← backward | forward →",
+                           x="frequency (Hz)", y="amplitude 0-pk (µm)")
+            self.full_plots[plane] = p
+            self.full_curves[plane] = p.plot(pen=pen(plane))
+            self.full_curves[plane].setDownsampling(auto=True, method="peak")
+            lines = []
+            for sign in (-1.0, 1.0):
+                line = pg.InfiniteLine(angle=90, movable=False, label="1X" if sign > 0 else "−1X",
+                                       pen=pg.mkPen("#888", width=1,
+                                                    style=QtCore.Qt.PenStyle.DashLine),
+                                       labelOpts={"position": 0.95, "color": "#555"})
+                line.setVisible(False)
+                p.addItem(line, ignoreBounds=True)
+                lines.append(line)
+            p.addItem(pg.InfiniteLine(0.0, angle=90, movable=False, pen=pg.mkPen("#bbb")),
+                      ignoreBounds=True)
+            self.full_lines[plane] = lines
 
         self._span_hz = 0.0
         self._shown: object = None
@@ -169,6 +203,18 @@ class SpectrumView(_LayoutView):
             if abs(span - self._span_hz) > 0.1 * max(self._span_hz, 1.0):
                 self._span_hz = span
                 self.plots["FH"].setXRange(0.0, span, padding=0.02)
+                for p in self.full_plots.values():
+                    p.setXRange(-span / 2.6, span / 2.6, padding=0.02)   # ±2.5X
+        for plane, c in self.full_curves.items():
+            amp = state.full_spectrum_um.get(plane)
+            if amp is not None:
+                c.setData(state.full_freq_hz, amp)
+            else:
+                c.setData(_EMPTY, _EMPTY)
+            for sign, line in zip((-1.0, 1.0), self.full_lines[plane], strict=True):
+                line.setVisible(have_speed)
+                if have_speed:
+                    line.setValue(sign * state.speed_hz)
         lo_hi = state.extents.get("spectrum_um")
         if lo_hi is not None:
             for rg in self.y_ranges:
@@ -515,9 +561,12 @@ class CenterlineView(_LayoutView):
                 self.xy_curves[plane].setData(h.centerline_um[rx], h.centerline_um[ry])
             else:
                 self.xy_curves[plane].setData(_EMPTY, _EMPTY)
+        # each run (up to the top speed, and after it) its own curve, NaN-separated
+        runs = split_runs(h.speed_krpm)
         for r, c in self.vs_speed_curves.items():
             if r in h.centre_um:
-                c.setData(h.speed_krpm, h.centerline_um[r])
+                c.setData(_joined(h.speed_krpm, runs), _joined(h.centerline_um[r], runs),
+                          connect="finite")
             else:
                 c.setData(_EMPTY, _EMPTY)
         self.speed_curve.setData(h.t_s, h.speed_krpm)
