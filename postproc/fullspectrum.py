@@ -40,6 +40,7 @@ for one tone).
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -103,6 +104,9 @@ def full_spectrum(x: np.ndarray, y: np.ndarray, fs: float, *, window: str = "han
     """Full spectrum of the X/Y pair ``(x, y)`` (same shape, samples along the last axis).
 
     The mean of each signal is removed (the mean position is the centerline's).
+    Two float32 inputs are transformed in single precision (complex64, as the
+    batch's one-sided spectra; amplitudes to ~1e-6 of the peak), anything
+    else in double.  The window and the frequency axis are cached per length.
 
     Raises
     ------
@@ -120,11 +124,31 @@ def full_spectrum(x: np.ndarray, y: np.ndarray, fs: float, *, window: str = "han
     if window not in _WINDOWS:
         raise ValueError(f"window {window!r} is not one of {_WINDOWS}")
     n = xa.shape[-1]
+    single = np.asarray(x).dtype == np.float32 and np.asarray(y).dtype == np.float32
+    w, w_sum = _window(window, n, single)
+    z = np.empty(xa.shape, dtype=np.complex64 if single else np.complex128)
+    z.real = xa - xa.mean(axis=-1, keepdims=True)
+    z.imag = ya - ya.mean(axis=-1, keepdims=True)
+    z *= w
+    spec = scipy.fft.fftshift(scipy.fft.fft(z, axis=-1, overwrite_x=True), axes=-1)
+    return FullSpectrum(_freqs(n, float(fs)), np.abs(spec) / w_sum, window)
+
+
+@functools.lru_cache(maxsize=16)
+def _window(window: str, n: int, single: bool) -> tuple[np.ndarray, float]:
+    """The window (read-only, float32 for single precision) and its sum, cached per length."""
     w = np.ones(n) if window == "rect" else scipy.signal.get_window(window, n, fftbins=True)
-    z = (xa - xa.mean(axis=-1, keepdims=True)) + 1j * (ya - ya.mean(axis=-1, keepdims=True))
-    spec = scipy.fft.fftshift(scipy.fft.fft(z * w, axis=-1), axes=-1)
-    freq = scipy.fft.fftshift(scipy.fft.fftfreq(n, 1.0 / fs))
-    return FullSpectrum(freq, np.abs(spec) / float(w.sum()), window)
+    total = float(w.sum())
+    w = w.astype(np.float32) if single else w
+    w.setflags(write=False)
+    return w, total
+
+
+@functools.lru_cache(maxsize=16)
+def _freqs(n: int, fs: float) -> np.ndarray:
+    f = scipy.fft.fftshift(scipy.fft.fftfreq(n, 1.0 / fs))
+    f.setflags(write=False)
+    return f
 
 
 def phasor_components(px: np.ndarray | complex, py: np.ndarray | complex

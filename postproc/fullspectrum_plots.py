@@ -16,7 +16,7 @@ from collections.abc import Sequence
 import numpy as np
 from matplotlib.figure import Figure
 
-from postproc.plots import ORDER_LINES, PLANE_COLOUR, _norm, _order_label, cell_edges
+from postproc.plots import ORDER_LINES, PLANE_COLOUR, _norm, _order_label, cell_edges, spectra_image
 
 __all__ = ["full_cascade_figure", "full_waterfall_figure"]
 
@@ -53,8 +53,7 @@ def _draw(fig: Figure, ax, freq: np.ndarray, amp: np.ndarray, yval: np.ndarray,
           line_speed_hz: np.ndarray, line_y: np.ndarray, fmax: float, orders: Sequence[float],
           unit_label: str, max_bins: int) -> None:
     f_edges, pooled = _two_sided_pool(freq, amp, fmax, max_bins)
-    mesh = ax.pcolormesh(f_edges, cell_edges(yval), pooled, norm=_norm(amp), cmap="viridis",
-                         shading="flat", rasterized=True)
+    mesh = spectra_image(ax, f_edges, cell_edges(yval), pooled, _norm(amp))
     fig.colorbar(mesh, ax=ax, label=f"amplitude ({unit_label}, 0-pk radius)", pad=0.01)
     # order labels where the lines are fastest inside the plot (near its top for a cascade)
     ok = np.isfinite(line_speed_hz) & (line_y <= yval.min() + 0.92 * (yval.max() - yval.min()))

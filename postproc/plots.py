@@ -69,15 +69,31 @@ def _segments(speed: np.ndarray) -> list[tuple[np.ndarray, bool]]:
     return [(p, i == main) for i, p in enumerate(parts)]
 
 
+DENSE_POINTS = 300
+"""Curves with more points are rasterised in vector files (SVG/PDF): thousands of
+markers as vector elements make a slow, megabyte SVG and look no better."""
+
+
 def _curve(ax, x: np.ndarray, y: np.ndarray, style: str, colour: str, label: str,
-           speed: np.ndarray, **kw) -> None:
-    """Plot y vs x per run (see :func:`_segments`), NaN points dropped."""
+           speed: np.ndarray, err: np.ndarray | None = None, **kw) -> None:
+    """Plot y vs x per run (see :func:`_segments`), NaN points dropped.
+
+    ``err``: ± error bars (same units as ``y``; NaN = none) drawn as one
+    collection of vertical segments.
+    """
     for part, main in _segments(speed):
         xs, ys = x[part], y[part]
         ok = np.isfinite(xs) & np.isfinite(ys)
         xs, ys = xs[ok], ys[ok]
+        dense = xs.size > DENSE_POINTS
         ax.plot(xs, ys, style, color=colour, label=label if main else None,
-                alpha=1.0 if main else 0.3, **kw)
+                alpha=1.0 if main else 0.3, rasterized=dense, **kw)
+        if err is not None:
+            e = err[part][ok]
+            has = np.isfinite(e) & (e > 0)
+            if has.any():
+                ax.vlines(xs[has], ys[has] - e[has], ys[has] + e[has], colors=colour,
+                          lw=0.7, alpha=0.6 if main else 0.2, rasterized=dense)
 
 
 def _arrays(result: ProcessResult, role: str, order: float) -> tuple[np.ndarray, ...]:
@@ -134,14 +150,14 @@ def bode_figure(result: ProcessResult, order: float = 1.0) -> Figure:
                    lw=1.2)
             shown.append(display_unwrap(ph, s))
             _curve(ax_p, s, shown[-1], ROLE_STYLE[role], colour, ROLE_LABEL[role], s,
-                   marker=".", ms=3, lw=1.2)
+                   err=np.degrees(result.phase_unc_rad(role, order)), marker=".", ms=3, lw=1.2)
         if all(r in result.roles for r in PLANES[plane]):
             s = result.speed_hz * 0.06
             _curve(ax_a, s, result.major_m(plane, order) * 1e6, MAJOR_STYLE, "black",
                    f"{plane} major axis", s, lw=1.8)
         ax_a.set_title(f"{plane} plane, {_order_label(order)}")
         ax_a.set_ylabel(f"{_order_label(order)} amplitude (µm, 0-pk)")
-        ax_p.set_ylabel("phase vs imbalance (deg, − = lag)")
+        ax_p.set_ylabel("phase vs imbalance (deg, − = lag; bars ±1σ)")
         ax_p.set_xlabel("speed (krpm)")
         lo, hi = phase_limits(shown)
         ax_p.set_ylim(lo, hi)
@@ -153,6 +169,20 @@ def bode_figure(result: ProcessResult, order: float = 1.0) -> Figure:
     fig.suptitle(_title(result, f"Bode plot {_order_label(order)}"))
     _note_runs(fig, result)
     return fig
+
+
+def _angular_bars(ax, theta: np.ndarray, r: np.ndarray, unc_rad: np.ndarray, colour: str) -> None:
+    """±1σ phase error bars on a polar plot: arcs of radius r from θ−u to θ+u."""
+    from matplotlib.collections import LineCollection
+
+    has = np.isfinite(unc_rad) & (unc_rad > 0) & np.isfinite(theta) & np.isfinite(r)
+    if not has.any():
+        return
+    steps = np.linspace(-1.0, 1.0, 7)
+    th = theta[has, None] + unc_rad[has, None] * steps[None, :]
+    segs = np.stack([th, np.broadcast_to(r[has, None], th.shape)], axis=-1)
+    ax.add_collection(LineCollection(segs, colors=colour, linewidths=0.7, alpha=0.6,
+                                     rasterized=int(has.sum()) > DENSE_POINTS))
 
 
 def polar_figure(result: ProcessResult, order: float = 1.0) -> Figure:
@@ -174,6 +204,7 @@ def polar_figure(result: ProcessResult, order: float = 1.0) -> Figure:
             th = np.deg2rad(-ph[ok])
             _curve(ax, np.deg2rad(-ph), a, ROLE_STYLE[role], colour, ROLE_LABEL[role], s,
                    marker=".", ms=3, lw=1.0)
+            _angular_bars(ax, th, a[ok], result.phase_unc_rad(role, order)[ok], colour)
             if ok.sum() >= 2:
                 ss = s[ok]
                 marks = np.unique(np.round(np.linspace(ss.min(), ss.max(), 6)))
@@ -218,6 +249,21 @@ def _pool(freq: np.ndarray, amp: np.ndarray, max_bins: int = 900) -> tuple[np.nd
     return np.arange(n_bins + 1) * k * df, pool_bins(freq, amp, k * df, n_bins)
 
 
+def spectra_image(ax, x_edges: np.ndarray, y_edges: np.ndarray, values: np.ndarray, norm):
+    """Spectra drawn as one image on cell edges (``Axes.pcolorfast``), not a mesh of quads.
+
+    Drawing ~10⁶ quads of a mesh costs about a second per figure in Agg; the
+    image is resampled once.  In SVG/PDF it is one embedded raster (a dense
+    layer rasterised), the axes, labels and order lines stay vector.  Edges
+    must be increasing (cells of zero height, from repeated speeds, are
+    allowed).
+    """
+    y = np.asarray(y_edges, dtype=np.float64)
+    y = np.maximum.accumulate(y)            # repeated speeds: zero-height rows, not reversals
+    return ax.pcolorfast(np.asarray(x_edges, dtype=np.float64), y, values, norm=norm,
+                         cmap="viridis")
+
+
 def cell_edges(v: np.ndarray) -> np.ndarray:
     """Cell edges around sorted centres (half way between neighbours)."""
     if v.size == 1:
@@ -238,8 +284,7 @@ def cascade_figure(cascade: Cascade, role: str, *, title: str = "") -> Figure:
     amp = cascade.amp[role][ok][order][:, :m].astype(np.float64) * 1e6
     if spd.size:
         f_edges, pooled = _pool(cascade.freq_hz[:m], amp)
-        mesh = ax.pcolormesh(f_edges, cell_edges(spd), pooled, norm=_norm(amp),
-                             cmap="viridis", shading="flat", rasterized=True)
+        mesh = spectra_image(ax, f_edges, cell_edges(spd), pooled, _norm(amp))
         fig.colorbar(mesh, ax=ax, label="amplitude (µm, 0-pk)")
         line_s = np.linspace(0, spd.max() * 1.02, 50)
         s_lab = 0.9 * spd.max()
@@ -277,8 +322,7 @@ def waterfall_figure(cascade: Cascade, roles: Sequence[str], *, title: str = "")
         amp = cascade.amp[role][:, :m].astype(np.float64) * 1e6
         if t.size:
             f_edges, pooled = _pool(cascade.freq_hz[:m], amp)
-            mesh = ax.pcolormesh(f_edges, cell_edges(t), pooled, norm=norm,
-                                 cmap="viridis", shading="flat", rasterized=True)
+            mesh = spectra_image(ax, f_edges, cell_edges(t), pooled, norm)
             for o in ORDER_LINES:
                 ax.plot(o * cascade.speed_hz, t, "--", color="white", lw=0.8, alpha=0.55)
                 ok = np.isfinite(cascade.speed_hz) & (o * cascade.speed_hz < fmax)

@@ -8,7 +8,7 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 
 from postproc.fullspectrum import full_spectrum
-from postproc.fullspectrum_plots import full_cascade_figure, full_waterfall_figure
+from postproc.fullspectrum_plots import _two_sided_pool, full_cascade_figure, full_waterfall_figure
 
 FS = 20_000.0
 N = 4_000
@@ -48,11 +48,11 @@ def test_full_cascade___pooled_columns_keep_peak_heights_on_both_sides() -> None
     speeds = np.array([500.0, 600.0])
     freq, amp = _stack(speeds)
     fig = full_cascade_figure(freq, amp, speeds, max_bins=100)
-    mesh = fig.axes[0].collections[0]
-    shown = np.asarray(mesh.get_array()).reshape(2, -1)
+    image = fig.axes[0].images[0]
+    shown = np.asarray(image.get_array()).reshape(2, -1)
     assert shown.max() == np.float64(amp.max() * 1e6)
-    # the backward 0.4X peak (1 µm) survives pooling too
-    edges = np.asarray(mesh.get_coordinates())[0, :, 0]
+    # the backward 0.4X peak (1 µm) survives pooling too (columns: the pooled display bins)
+    edges, _ = _two_sided_pool(freq, amp * 1e6, fig.axes[0].get_xlim()[1], 100)
     left = shown[:, (edges[:-1] + edges[1:]) / 2 < 0]
     assert left.max() > 0.9
 
