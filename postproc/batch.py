@@ -76,6 +76,7 @@ def write_outputs(result: ProcessResult, out_dir: str | Path, *, figure_workers:
     files += [out / "summary.json", out / "result.json"]
     if result.options.figures:
         files += figures.write_figures(result, out, workers=figure_workers)
+        files.append(out / figures.CACHE_FILE)
         result.outputs = [str(p.relative_to(out)) for p in files]
         files.append(report.write_report(result, out))
     result.outputs = [str(p.relative_to(out)) for p in files]

@@ -11,15 +11,25 @@ along the curve).  :func:`write_figures` saves them as PNG plus the options'
 formats; with ``workers > 1`` the jobs are split by their cost between this
 process and forked children (each draws and saves its share; nothing is
 pickled), so the figures take about 1/workers of the time on that many
-cores.  Dense layers (the spectra meshes) are rasterised in SVG/PDF by the
-figure functions, so a vector file stays small and quick to write.
+cores.  Dense layers (the spectra images, curves of many points) are
+rasterised in SVG/PDF by the figure functions, so a vector file stays small
+and quick to write.
+
+Nothing is redrawn that did not change: ``figures.json`` in the output folder
+records a key of what the figures were drawn from (the result's numbers and
+options, the recording file's size and time, the figure code); processing the
+same recording with the same options into the same folder again finds the
+key and keeps the files.
 """
 
 from __future__ import annotations
 
+import hashlib
+import json
 import math
 import multiprocessing
 import os
+import sys
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -30,7 +40,7 @@ from matplotlib.figure import Figure
 from postproc import fullspectrum_plots, orbit_views, plots
 from postproc.model import PLANES
 from postproc.phase import compensate_phase_deg, phasor_phase_deg
-from postproc.results import ProcessResult
+from postproc.results import ProcessResult, result_to_dict
 from postproc.spectra import read_cascade
 
 __all__ = ["FigureJob", "GALLERY_PANELS", "default_workers", "figure_jobs", "write_figures"]
@@ -219,14 +229,56 @@ def default_workers() -> int:
     return min(2, cores)
 
 
+CACHE_FILE = "figures.json"
+"""Where :func:`write_figures` records what the figures in a folder were drawn from."""
+
+
+def figures_key(result: ProcessResult) -> str:
+    """Hash of everything the figures are drawn from (see the module notes)."""
+    h = hashlib.sha256()
+    h.update(json.dumps(result_to_dict(result), sort_keys=True, default=str).encode())
+    h.update(repr((result.options, _formats(result))).encode())
+    try:
+        st = os.stat(result.recording_path)
+        h.update(f"{st.st_size}:{st.st_mtime_ns}".encode())
+    except OSError:
+        h.update(b"no recording file")
+    for mod in (plots, fullspectrum_plots, orbit_views, sys.modules[__name__]):
+        h.update(Path(mod.__file__).read_bytes())
+    return h.hexdigest()
+
+
+def _cached(out: Path, key: str) -> list[Path] | None:
+    try:
+        rec = json.loads((out / CACHE_FILE).read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    files = [out / f for f in rec.get("files", [])] if rec.get("key") == key else []
+    return files if files and all(f.is_file() for f in files) else None
+
+
 def write_figures(result: ProcessResult, out_dir: str | Path, *, workers: int = 1) -> list[Path]:
     """Draw and save every figure of ``result`` into ``out_dir``; returns the files, job order.
 
     ``workers`` > 1 forks ``workers − 1`` children to draw their share
     (POSIX ``fork``; elsewhere, or inside a daemon worker, everything is
     drawn here).  A child that fails makes this raise ``RuntimeError``.
+    Figures already in ``out_dir`` from the same data are kept, not redrawn
+    (:data:`CACHE_FILE`).
     """
     out = Path(out_dir)
+    key = figures_key(result)
+    hit = _cached(out, key)
+    if hit is not None:
+        return hit
+    (out / CACHE_FILE).unlink(missing_ok=True)
+    files = _draw_all(result, out, workers)
+    (out / CACHE_FILE).write_text(json.dumps({"key": key, "files": [f.name for f in files]}),
+                                  encoding="utf-8")
+    return files
+
+
+def _draw_all(result: ProcessResult, out: Path, workers: int) -> list[Path]:
     jobs = figure_jobs(result, out)
     formats = _formats(result)
     n = min(max(int(workers), 1), len(jobs))
