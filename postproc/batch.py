@@ -280,7 +280,7 @@ def _run_dask(jobs, options, base, scheduler: str, report_done, timeout_s: float
                    for p, t, n in jobs]
         meta = {f.key: job for f, job in zip(futures, jobs, strict=True)}
         try:
-            for fut in dask_as_completed(futures):
+            for fut in dask_as_completed(futures, loop=client.loop):
                 report_done(_outcome(fut, *meta[fut.key]))
         except BaseException:
             client.cancel(futures)
