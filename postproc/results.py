@@ -639,16 +639,19 @@ def result_to_dict(result: ProcessResult) -> dict[str, Any]:
                     "subsync_threshold_um": o.subsync_threshold_um,
                     "subsync_band": list(o.subsync_band)},
         "windows": [{
-            "index": w.index, "start": w.start, "stop": w.stop, "label": w.label,
-            "time_s": w.time_s, "speed_hz": w.speed_hz, "speed_change_hz": w.speed_change_hz,
-            "speed_method": w.speed_method, "n_revs": w.n_revs, "flags": w.flags,
-            "message": w.message, "status": w.status, "tach_digital": w.tach_digital,
-            "channels": {r: {"phasors": [_c(c.phasors[k]) for k in o.orders], "flags": c.flags,
-                             "message": c.message, "mean_m": c.mean_m,
-                             "subsync": [c.subsync_hz, c.subsync_amp_m, c.whirl_ratio],
-                             "phase_unc_rad": [c.phase_unc.get(k, math.nan) for k in o.orders]}
+            "index": int(w.index), "start": int(w.start), "stop": int(w.stop), "label": w.label,
+            "time_s": float(w.time_s), "speed_hz": float(w.speed_hz),
+            "speed_change_hz": float(w.speed_change_hz), "speed_method": w.speed_method,
+            "n_revs": int(w.n_revs), "flags": w.flags, "message": w.message, "status": w.status,
+            "tach_digital": bool(w.tach_digital),
+            "channels": {r: {"phasors": [_c(complex(c.phasors[k])) for k in o.orders],
+                             "flags": c.flags, "message": c.message, "mean_m": float(c.mean_m),
+                             "subsync": [float(c.subsync_hz), float(c.subsync_amp_m),
+                                         float(c.whirl_ratio)],
+                             "phase_unc_rad": [float(c.phase_unc.get(k, math.nan))
+                                               for k in o.orders]}
                          for r, c in w.channels.items()},
-            "whirl": {p: [v.freq_hz, v.forward_m, v.backward_m, v.direction]
+            "whirl": {p: [float(v.freq_hz), float(v.forward_m), float(v.backward_m), v.direction]
                       for p, v in w.whirl.items()},
         } for w in result.windows],
         "errors": result.errors, "warnings": result.warnings,
