@@ -18,7 +18,9 @@ use).  Printed, all measured in this run:
 * the same command again into the folder of a finished run (figures kept,
   not redrawn);
 * the parallel speed-up on ``--inputs`` copies of a shorter recording:
-  wall time with ``--workers 1`` over wall time with ``--workers 2``, default figures.
+  wall time with ``--workers 1`` over wall time with ``--workers 2``, with the
+  default figures (a serial run already draws one input's figures in two
+  processes, so on 2 cores little is left to gain) and tables only.
 
 Usage::
 
@@ -120,17 +122,20 @@ def main() -> int:
             p = work / f"in{k}.h5"
             shutil.copy(short, p)
             inputs.append(str(p))
-        times = {}
-        for workers in (1, 2):
-            runs = []
-            for k in range(a.repeat):
-                folder = work / f"par{workers}_{k}"
-                shutil.rmtree(folder, ignore_errors=True)
-                runs.append(run(["process", *inputs, "--out", str(folder),
-                                 "--workers", str(workers)]))
-            times[workers] = best(runs)
-        print(f"{a.inputs} inputs of {a.speedup_duration:.0f} s: --workers 1 {times[1][0]:.2f} s, "
-              f"--workers 2 {times[2][0]:.2f} s wall -> speed-up {times[1][0] / times[2][0]:.2f}x")
+        for extra, what in (([], "default figures"), (["--no-figures"], "tables only")):
+            times = {}
+            for workers in (1, 2):
+                runs = []
+                for k in range(a.repeat):
+                    folder = work / f"par{workers}_{k}"
+                    shutil.rmtree(folder, ignore_errors=True)
+                    runs.append(run(["process", *inputs, "--out", str(folder),
+                                     "--workers", str(workers), *extra]))
+                times[workers] = best(runs)
+            print(f"{a.inputs} inputs of {a.speedup_duration:.0f} s, {what}: --workers 1 "
+                  f"{times[1][0]:.2f} s ({times[1][1]:.1f} s CPU), --workers 2 {times[2][0]:.2f} s "
+                  f"({times[2][1]:.1f} s CPU) wall -> speed-up {times[1][0] / times[2][0]:.2f}x")
+        print(f"load average (1 min) at the end: {os.getloadavg()[0]:.1f}")
     finally:
         if a.keep is None:
             shutil.rmtree(work, ignore_errors=True)
