@@ -37,25 +37,11 @@ import subprocess
 import sys
 import tempfile
 import time
-from dataclasses import replace
 from pathlib import Path
 
 FS = 100_000.0
-
-
-def make_recording(path: Path, duration_s: float) -> float:
-    """The rig's coast-down scenario recorded for ``duration_s`` s (spin-up included)."""
-    from hardware_mock import SCENARIOS, SimulatedRig
-    from postproc.model import RigMetadata
-    from postproc.recording import RecordingWriter
-
-    rig = SimulatedRig(replace(SCENARIOS["coastdown"], duration_s=duration_s), sample_rate_hz=FS,
-                       seed=0)
-    with RecordingWriter(path, rig.channels, rig.sample_rate_hz, source="mock",
-                         device="Simulated rig", metadata=RigMetadata(test_id="bench")) as w:
-        for _, block in rig.stream(int(FS * 0.5)):
-            w.append(block)
-    return rig.duration_s
+ENV = dict(os.environ)
+"""The command's environment as this script found it (``bench_pipeline`` pins threads at import)."""
 
 
 def run(args: list[str]) -> tuple[float, float]:
@@ -63,7 +49,7 @@ def run(args: list[str]) -> tuple[float, float]:
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     proc = subprocess.run([sys.executable, "-m", "postproc.cli", *args, "--no-progress"],
-                          capture_output=True, text=True, check=False)
+                          capture_output=True, text=True, check=False, env=ENV)
     wall = time.perf_counter() - t0
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     if proc.returncode != 0:
@@ -86,6 +72,8 @@ def main() -> int:
                     help="length of each speed-up input (s)")
     ap.add_argument("--keep", type=Path, default=None, help="keep the files in this folder")
     a = ap.parse_args()
+    from bench_pipeline import make_recording  # the same coast-down recording
+
     work = a.keep or Path(tempfile.mkdtemp(prefix="bench_e2e_"))
     work.mkdir(parents=True, exist_ok=True)
     try:
