@@ -238,13 +238,19 @@ def _ignore_sigint() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
-def _run_serial(jobs, options, base, progress: bool, figure_workers: int, report_done):
+_Jobs = Sequence[tuple[Path, Path, str]]
+_Report = Callable[[InputOutcome], None]
+
+
+def _run_serial(jobs: _Jobs, options: ProcessOptions, base: ProcessResult | None, progress: bool,
+                figure_workers: int, report_done: _Report) -> None:
     for path, target, name in jobs:
         report_done(process_one(path, target, options, base, progress=progress,
                                 figure_workers=figure_workers, name=name))
 
 
-def _run_local(jobs, options, base, workers: int, report_done) -> None:
+def _run_local(jobs: _Jobs, options: ProcessOptions, base: ProcessResult | None, workers: int,
+               report_done: _Report) -> None:
     ctx = multiprocessing.get_context("spawn")
     pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_ignore_sigint)
     futures = {pool.submit(process_one, p, t, options, base, name=n): (p, t, n)
@@ -263,7 +269,8 @@ def _run_local(jobs, options, base, workers: int, report_done) -> None:
     pool.shutdown(wait=True)
 
 
-def _run_dask(jobs, options, base, scheduler: str, report_done, timeout_s: float) -> None:
+def _run_dask(jobs: _Jobs, options: ProcessOptions, base: ProcessResult | None, scheduler: str,
+              report_done: _Report, timeout_s: float) -> None:
     from distributed import Client
     from distributed import as_completed as dask_as_completed
 
