@@ -29,6 +29,7 @@ import json
 import math
 import multiprocessing
 import os
+import signal
 import sys
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -216,6 +217,10 @@ def _split(jobs: list[FigureJob], n: int) -> list[list[FigureJob]]:
 
 
 def _child(jobs: list[FigureJob], out: Path, formats: tuple[str, ...], conn) -> None:
+    # Ctrl-C reaches the whole process group: the parent stops the run, the child
+    # must not print a traceback of its own; SIGTERM back to the default (exit)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
     conn.send([str(p) for p in _render(jobs, out, formats)])
     conn.close()
 
@@ -304,6 +309,10 @@ def _draw_all(result: ProcessResult, out: Path, workers: int) -> list[Path]:
                         written |= set(r.recv())
                     except EOFError:
                         pass
+        except BaseException:
+            for c in children:      # interrupted: the children's figures are not wanted
+                c.terminate()
+            raise
         finally:
             for c in children:
                 c.join()
