@@ -351,7 +351,8 @@ def process_inputs(
     ValueError
         For an output folder under a file, bad ``workers``, an unreachable scheduler.
     KeyboardInterrupt
-        After removing the output folders of unfinished inputs (finished ones stay).
+        After removing the output folders of unfinished inputs (finished ones stay);
+        its ``finished`` and ``total`` attributes count the inputs.
     """
     options = options or ProcessOptions()
     stream = stream if stream is not None else sys.stdout
@@ -390,6 +391,10 @@ def process_inputs(
             _run_serial(jobs, options, base_result, bool(progress_bar),
                         figure_workers if figure_workers is not None else figures.default_workers(),
                         report_done)
+    except KeyboardInterrupt as err:
+        _forget_unfinished(jobs, done, out)
+        err.finished, err.total = sum(o.result is not None for o in done.values()), len(jobs)
+        raise
     except BaseException:
         _forget_unfinished(jobs, done, out)
         raise

@@ -61,8 +61,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     except KeyboardInterrupt as err:
         term = isinstance(err, Terminated)
-        print(f"postproc {args.command}: {'terminated' if term else 'interrupted'}; inputs "
-              "that finished keep their outputs", file=sys.stderr)
+        name = "SIGTERM" if term else "SIGINT"
+        done = getattr(err, "finished", None)
+        after = (f" after {done} of {err.total} inputs; the finished ones keep their outputs"
+                 if done is not None else "")
+        print(f"postproc {args.command}: interrupted by {name}{after}", file=sys.stderr)
         return 143 if term else 130
     finally:
         signal.signal(signal.SIGTERM, previous)

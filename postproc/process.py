@@ -193,6 +193,7 @@ def process_recording(
         sample_rate_hz=fs, duration_s=rec.duration_s,
         metadata=rec.metadata.to_dict(), device=rec.device, rec_source=rec.source, mode=mode,
         options=options, roles=roles, zeta_deg=zeta, windows=[],
+        channels=[c.to_dict() for c in rec.channels],
     )
     if missing:
         result.errors.append(f"probe(s) {missing} not in the recording (has {rec.probe_roles})")

@@ -18,6 +18,8 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from postproc.model import PROBE_ROLES
+
 if TYPE_CHECKING:  # pragma: no cover
     from postproc.results import ProcessResult
 
@@ -119,6 +121,13 @@ def render_report(result: ProcessResult, pngs: Sequence[str], files: Sequence[st
         "<h3>Rig metadata</h3>",
         _table([(k, v) for k, v in meta.items() if k != "extra"]
                + [(f"extra.{k}", v) for k, v in (meta.get("extra") or {}).items()]),
+        "<h3>Probe channels</h3>",
+        _table([(c["name"], c["physical_channel"], f"{c['probe_gain_v_per_m'] / 1000:.4f} V/mm",
+                 f"{c['amp_gain']:g}", "INV" if c["inverted"] else "NOR",
+                 c["calibration_id"] or "none")
+                for c in result.channels if c["role"] in PROBE_ROLES],
+               ("channel", "input", "probe gain", "amplifier gain", "phase",
+                "calibration record")),
         "<h2>What was processed</h2>",
         _table([(k, v) for k, v in counts.items()], ("window status", "count")),
         "<p>ok: all computed; warning: computed with a note (e.g. bridged tach pulses); "

@@ -379,6 +379,8 @@ class ProcessResult:
     """Samples of the fastest clean window after the first (for the orbit figure)."""
     peak_window: dict[str, Any] | None = None
     """Samples of the clean window with the largest 1X amplitude (for the nX orbits)."""
+    channels: list[dict[str, Any]] = field(default_factory=list)
+    """The recording's channels (:meth:`postproc.model.ChannelInfo.to_dict`): gains, calibration ids."""
 
     def count(self, status: str) -> int:
         """Number of windows with ``status``."""
@@ -634,6 +636,7 @@ def result_to_dict(result: ProcessResult) -> dict[str, Any]:
         "sample_rate_hz": result.sample_rate_hz, "duration_s": result.duration_s,
         "metadata": result.metadata, "device": result.device, "rec_source": result.rec_source,
         "mode": result.mode, "roles": list(result.roles), "zeta_deg": result.zeta_deg,
+        "channels": result.channels,
         "options": {"method": o.method, "orders": list(o.orders), "window_s": o.window_s,
                     "min_revs": o.min_revs, "thesis_variant": o.thesis_variant, "clip_v": o.clip_v,
                     "subsync_threshold_um": o.subsync_threshold_um,
@@ -702,7 +705,7 @@ def result_from_dict(data: Mapping[str, Any], where: str = "result.json") -> Pro
         metadata=data["metadata"], device=data["device"], rec_source=data["rec_source"],
         mode=data["mode"], options=opts, roles=tuple(data["roles"]),
         zeta_deg=dict(data["zeta_deg"]), windows=windows, errors=list(data["errors"]),
-        warnings=list(data["warnings"]))
+        warnings=list(data["warnings"]), channels=list(data.get("channels", [])))
 
 
 # --------------------------------------------------------------------------- across inputs

@@ -1,7 +1,6 @@
 """``postproc process`` driver faults: what the batch driver must guarantee.
 
-These need changes in the postproc driver (pipeline/cli, being split into new
-modules); they are strict xfails until that fix lands:
+What the batch driver (:mod:`postproc.batch`, :mod:`postproc.cli`) guarantees:
 
 * Ctrl-C / SIGTERM on a batch of several inputs: the finished inputs stay
   complete, the interrupted one leaves no half-written folder, one line says how
@@ -21,7 +20,6 @@ import pytest
 
 from .proc_tools import Child, run_cli, write_good_recording
 
-DRIVER_FIX = pytest.mark.xfail(strict=True, reason="needs the postproc driver fix")
 N_INPUTS = 4
 
 
@@ -34,7 +32,6 @@ def inputs(tmp_path_factory) -> Path:
     return tmp
 
 
-@DRIVER_FIX
 @pytest.mark.timeout(300)
 @pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
 def test_postproc_process___signal_during_a_batch___finished_inputs_kept_exit_128_plus_signal(
@@ -67,9 +64,8 @@ def _strict_json(text: str) -> object:
     return json.loads(text, parse_constant=refuse)
 
 
-@DRIVER_FIX
 def test_postproc_process___failed_windows___summary_json_is_strict_json(inputs: Path) -> None:
-    """A window of two revolutions fails (no speed from two edges): its values are missing."""
+    """A window of two revolutions is skipped (too slow to analyse): its values are missing."""
     import h5py
 
     shutil.copy(inputs / "in1.h5", inputs / "short.h5")
@@ -80,12 +76,11 @@ def test_postproc_process___failed_windows___summary_json_is_strict_json(inputs:
     res = run_cli("postproc", ["process", "short.h5", "--out", "strict", "--no-figures",
                                "--no-progress"], cwd=inputs, timeout_s=240)
     assert res.returncode in (0, 1), res.stderr
-    assert "1 failed" in res.stdout
+    assert "1 skipped" in res.stdout
     text = (inputs / "strict" / "summary.json").read_text()
     _strict_json(text)  # other tools' parsers reject NaN / Infinity
 
 
-@DRIVER_FIX
 def test_postproc_process___input_that_cannot_be_opened___leaves_no_empty_folder(
     inputs: Path,
 ) -> None:

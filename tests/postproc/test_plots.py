@@ -83,6 +83,21 @@ def test_report_html___shows_every_png_with_metadata_and_summary(rendered):
     assert set(re.findall(r'<img src="([^"]+)"', page)) == {f"{s}.png" for s in ORBIT_PAGE}
 
 
+def test_report_html___probe_channels___gain_amplifier_phase_and_calibration_record(rendered):
+    out, res = rendered
+    html = (out / "report.html").read_text(encoding="utf-8")
+    assert "<h3>Probe channels</h3>" in html
+    probes = [c for c in res.channels if c["role"] in ("FH", "FV", "RH", "RV")]
+    assert len(probes) == 4
+    for c in probes:
+        # the gain exactly as the recording stores it, in V/mm, and its record (none for the mock)
+        cell = (f"<td>{c['name']}</td><td>{c['physical_channel']}</td>"
+                f"<td>{c['probe_gain_v_per_m'] / 1000:.4f} V/mm</td>")
+        assert cell in html, cell
+        assert ("INV" if c["inverted"] else "NOR") in html
+    assert html.count("<td>none</td>") >= 4
+
+
 def test_bode_figure___axes___krpm_units_legends_and_plane_colours(rendered):
     _, res = rendered
     fig = plots.bode_figure(res, 1.0)
