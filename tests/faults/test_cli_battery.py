@@ -37,7 +37,7 @@ CASES: list[tuple[str, int, str, object]] = [
     ("postproc process notes.h5 --out o4 --no-figures --no-progress", 1,
      "notes.h5: not a readable HDF5 file", None),
     ("postproc process good.h5 --out afile.txt/sub --no-figures --no-progress", 2,
-     "afile.txt is a file", None),
+     "afile.txt, which is a file", None),
     ("postproc process good.h5 --out o5 --zeta FH=abc", 2, "'abc' is not a number of degrees", None),
     ("postproc process good.h5 --out o6 --zeta FH=inf", 2, "degrees must be finite", None),
     ("postproc process good.h5 --out o7 --zeta FH=1e400", 2, "degrees must be finite", None),
