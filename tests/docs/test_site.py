@@ -27,10 +27,12 @@ import rigdocs  # noqa: E402
 #: Sphinx warnings caused by docstrings in code other helpers own, by location prefix.
 #: Strict: an entry whose warning no longer appears must be removed.
 KNOWN_WARNINGS: dict[str, str] = {
-    "postproc/pipeline.py:docstring of postproc.pipeline":
-        "definition-list term without a definition (the summary.json/figures line)",
-    "sim_bridge/dynamics.py:docstring of sim_bridge.dynamics":
-        "|cos θ| read as a reST substitution (needs ``|cos θ|`` or \\|)",
+    "sim_bridge/identify.py:docstring of sim_bridge.identify:":
+        "|ρ| read as a reST substitution (needs ``|ρ|`` or a literal)",
+    "sim_bridge/linear.py:docstring of sim_bridge.linear.Mode:":
+        "|s| read as a reST substitution (needs ``|s|`` or a literal)",
+    "sim_bridge/linear.py:docstring of sim_bridge.linear.TRACK_COST:":
+        "|Δs|/|s| read as reST substitutions (needs ``|Δs|/|s|`` or a literal)",
 }
 
 
