@@ -29,9 +29,8 @@ BLOCK_TIMEOUT_S = 240
 #: Blocks in pages other helpers own that do not run yet, by (page, first code line).
 #: Strict xfail: once a block is fixed (or marked ``not-run``) its entry must go.
 KNOWN_BROKEN: dict[tuple[str, str], str] = {
-    ("docs/calibration.md",
-     "from calibration import CalibrationStore, probe_gain_v_per_m, apply_calibration"):
-        "uses names it never defines (folder, channel_info): make it self-contained or mark it",
+    ("docs/simulator.md", "from sim_bridge.identify import identify"):
+        "reads 'measured.h5', which the page never makes (use a sample recording or mark it)",
 }
 
 BLOCKS = all_blocks()
