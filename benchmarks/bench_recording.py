@@ -9,7 +9,7 @@ Run by hand::
 
     .venv/bin/python benchmarks/bench_recording.py [--seconds 60] [--channels 5]
 
-Target (issue 2): >= 50x real time for 5 channels at 100 kS/s (25 MS/s appended).
+Target: >= 50x real time for 5 channels at 100 kS/s (25 MS/s appended).
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Benchmark: a full speed sweep on local worker processes (issue 6, "Speed").
+"""Benchmark: a full speed sweep on local worker processes.
 
 The target sweep: ``rig`` configuration, 5–140 krpm in 2 krpm steps (68
 speeds), 200 revolutions per speed, 2 local worker processes — under 2

@@ -4,7 +4,7 @@ A point is one stop of the procedure of calibration.md: the micrometer reading
 (if the gap came from one), the gap in mm and the voltage.  Points measured by
 the DAQ also keep the standard deviation of the block and its sample count.
 
-Gaps from micrometer readings follow the spec::
+Gaps from micrometer readings follow the calibration procedure (docs/calibration.md)::
 
     gap_1 = initial gap (the shim, default 0.0127 mm = 0.0005 in)
     gap_n = gap_(n-1) + |reading_n - reading_(n-1)|

@@ -27,7 +27,7 @@ Geometry and sign conventions
       P_X = a_x c,   P_Y = −i a_y c,   c = e g_p H(Ω) e^{i(π+β)}
 
   so ψ_X = φ_r + 180°, ψ_Y = φ_r + 270° (mod 360°): lag 0°, 90°, 180° give
-  ψ_X = 180°, 270°, 0° and ψ_Y = 270°, 0°, 90° (postprocessing.md §5).
+  ψ_X = 180°, 270°, 0° and ψ_Y = 270°, 0°, 90° (docs/background/methods.md).
 * Runout: a surface profile ``h(ϑ) = ρ_n cos(n(ϑ − ϑ_n))`` fixed in the rotor
   (ϑ from the mark in the rotation direction, h > 0 = surface closer to the
   probe).  The horizontal probe sits at −X (it sees ϑ = −θ and reads

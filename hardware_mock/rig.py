@@ -80,7 +80,7 @@ class GroundTruth:
         1X runout phasor per role (same convention, constant with speed).
     response_lag_deg
         Response lag angle of the rotor centre behind the imbalance
-        (postprocessing.md §5 φ): 0° well below the critical, 90° at it,
+        (docs/background/methods.md φ): 0° well below the critical, 90° at it,
         → 180° above.
     whirl_hz
         Instantaneous frequency of the sub-synchronous whirl (defined at every

@@ -148,7 +148,7 @@ class Scenario:
         horizontal shift ∝ (N/120 krpm)², vertical lift ∝ N/120 krpm.
     drive_air_push_um
         (X, Y) displacement of both planes while the turbine drive air is on
-        (spin-up and dwell; postprocessing.md §1: the first snapshot of a
+        (spin-up and dwell; docs/background/methods.md: the first snapshot of a
         coast-down is pushed by the air).  It ramps in/out over
         ``drive_air_release_s`` when the air is switched on (at the start of
         the spin-up) and off (at the start of the coast-down).

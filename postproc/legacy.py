@@ -1,6 +1,6 @@
 """Import the old LabVIEW VI's text files into one recording.
 
-The VI saved one pair of files per snapshot (rig-and-daq.md §4):
+The VI saved one pair of files per snapshot (docs/guide/hardware.md):
 
 ``TSIG_data_####.txt``
     whitespace-separated, 12 columns, one row per sample:

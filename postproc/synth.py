@@ -232,7 +232,7 @@ THESIS_TEST1: dict[float, complex] = {
     3.0: _p(1.0, -135.0),
     4.0: _p(0.5, -90.0),
 }
-"""The thesis's accuracy-study mix (postprocessing.md §7), 1X at its Test 1 phase."""
+"""The thesis's accuracy-study mix (docs/background/methods.md), 1X at its Test 1 phase."""
 
 
 def thesis_mix(amp_1x: float = 1.0, phase_1x_deg: float = -90.0) -> dict[float, complex]:

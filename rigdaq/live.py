@@ -141,7 +141,7 @@ class LiveHistory:
     #: compensated 1X phase for display (:func:`postproc.phase.display_unwrap`)
     phase1x_deg: dict[str, np.ndarray] = field(default_factory=dict)
     centre_um: dict[str, np.ndarray] = field(default_factory=dict)
-    #: mean position shifted so the point at the highest speed is (0, 0) (spec §1)
+    #: mean position shifted so the point at the highest speed is (0, 0) (docs/background/methods.md)
     centerline_um: dict[str, np.ndarray] = field(default_factory=dict)
     cascade_speed_krpm: np.ndarray = field(default_factory=_empty)
     cascade_freq_hz: np.ndarray = field(default_factory=_empty)

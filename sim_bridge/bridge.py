@@ -6,7 +6,7 @@ horizontal, imbalance at rotor angle ω·t from +x̃ toward +ỹ).  The rig and
 +Z) with a once-per-revolution tach.  This module turns a list of
 :class:`~sim_bridge.orbit.SpeedRun` into a recording in the foundation's HDF5
 format (:class:`postproc.recording.RecordingWriter`) that ``postproc process``
-reads exactly like a measured coast-down (orbit-model.md §6):
+reads exactly like a measured coast-down (docs/simulator.md):
 
 * probes FH, FV, RH, RV stored in metres (``raw_units="m"``, not inverted),
   ``X_rig = ỹ`` and ``Y_rig = −x̃``; the motion is cylindrical, so the
@@ -31,7 +31,7 @@ points at −X_rig (rig angle 180°) when ``ω t ≡ 270°``: the tach edges are
 ``t_k = (3π/2 + 2π k) / ω``.  A rotor centre lagging the imbalance by 180°
 then peaks in X at the edge (measured phase ψX = 0°) and in Y a quarter turn
 later (ψY = 90°); with ζX = 180°, ζY = 90° both compensate to −180°
-(postprocessing.md §5).  ``tests/sim_bridge/test_bridge.py`` checks this
+(docs/background/methods.md).  ``tests/sim_bridge/test_bridge.py`` checks this
 through postproc's own tach, sync and phase code.
 """
 

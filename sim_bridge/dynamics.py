@@ -7,8 +7,8 @@ Mechanical unknowns (generalised coordinates, model frame, SI)::
 The pad's radial coordinate δ is relative to the shell, and a pad moves with the
 shell transversely. With these coordinates the kinetic energy gives the mass
 matrix ``M[BS,BS] = (m_BS + N m_p) I``, ``M[BS,δ_p] = m_p e_r(p)``, ``M[δ_p,δ_p] = m_p``;
-eliminating δ̈ from the shell row reproduces the spec's shell equation with
-``m_BS I + m_p Σ e_t e_tᵀ`` (orbit-model §3, thesis eq. V-11/12). Every film
+eliminating δ̈ from the shell row reproduces the thesis's shell equation with
+``m_BS I + m_p Σ e_t e_tᵀ`` (the thesis's eqs. V-11/12). Every film
 force is the virtual-work force ``Q_q = pa R² ∬ (P − 1) ∂h/∂q dθ dZ`` with::
 
     h = C − (x_R − x_BS) cos θ − (y_R − y_BS) sin θ − r_g − (rp − δ) cos(θ − θp)

@@ -62,7 +62,7 @@ Uncertainty
     normalised residuals by less than 1 (``‖∂r/∂p‖·range < 1``) is *not
     determined by the data*: it keeps its configured value, gets no σ and is
     reported with its sensitivity; one whose 1σ exceeds a quarter of its range, or
-    which is correlated with another beyond |ρ| = 0.98, is flagged *poorly
+    which is correlated with another beyond ``|ρ|`` = 0.98, is flagged *poorly
     determined* with the reason.
 
 >>> from sim_bridge.identify import parse_free

@@ -593,7 +593,7 @@ class Mode:
     """One damped mode at one speed.
 
     ``eigenvalue`` s = −ζ ω_n + i ω_d (1/s); ``freq_hz`` = ω_d / 2π (the whirl
-    frequency); ``damping_ratio`` ζ = −Re s / |s|; ``log_dec`` = 2π ζ / √(1 − ζ²);
+    frequency); ``damping_ratio`` ζ = ``−Re s / |s|``; ``log_dec`` = 2π ζ / √(1 − ζ²);
     ``whirl`` "forward"/"backward" (from the dominant body's x̃, ỹ motion, or the
     rotor's for pad modes); ``body`` the body with the largest share of the mode's
     kinetic energy; ``shares`` that share per body.
@@ -805,7 +805,7 @@ class NaturalFrequencies:
 
 
 TRACK_COST = 0.5
-"""Largest relative eigenvalue change |Δs|/|s| between neighbouring speeds for which
+"""Largest relative eigenvalue change ``|Δs|/|s|`` between neighbouring speeds for which
 a mode keeps its label (else it is a new mode)."""
 
 

@@ -6,7 +6,7 @@ N/m, rad, Pa). Every key is listed in :data:`SCHEMA`; unknown keys are errors,
 and physically impossible values are refused with a message naming the key and
 the limit (:class:`ConfigError`, a ``ValueError``).
 
-Conventions (orbit-model.md §1): model frame x̃ down (along gravity), ỹ
+Conventions (docs/simulator.md): model frame x̃ down (along gravity), ỹ
 horizontal, angles θ from +x̃ toward +ỹ, rotation in +θ. One bearing carries
 half the rotor: ``rotor.mass_kg`` and ``imbalance.mg_mm`` are per bearing.
 
@@ -100,7 +100,7 @@ class ImbalanceParams:
 
 @dataclass(frozen=True)
 class BearingParams:
-    """Tilting-pad bearing geometry (spec §1)."""
+    """Tilting-pad bearing geometry (docs/simulator.md)."""
 
     n_pads: int
     pad_arc: float  # rad

@@ -1,6 +1,6 @@
 """NI-DAQmx backend for the NI PCI-4472 (the official ``nidaqmx`` package).
 
-Configuration (rig-and-daq.md §3): one task, a voltage channel per enabled
+Configuration (docs/guide/hardware.md): one task, a voltage channel per enabled
 line, DC coupling, ±10 V, continuous sampling on the internal clock at the
 requested rate; the rate the board actually makes is read back from
 ``task.timing.samp_clk_rate`` and recorded.  The input buffer holds several

@@ -1,7 +1,10 @@
 """Golden-master reference results of the simulator (``reference.json``).
 
-Regenerate for review (then inspect ``git diff sim_bridge/golden/reference.json``)::
+Recompute into a new file for review (``--out``), or, as a maintainer in a
+checkout, rewrite the package's own file and inspect
+``git diff sim_bridge/golden/reference.json``::
 
+    python -m sim_bridge.golden --out golden-new.json
     python -m sim_bridge.golden --regenerate
 
 The cases are small and deterministic: plain-journal loads, the static
@@ -12,6 +15,7 @@ tests/sim_bridge/test_golden.py recomputes them and compares.
 from __future__ import annotations
 
 import json
+import sys
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -71,11 +75,20 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m sim_bridge.golden",
                                  description="Recompute the simulator's golden master.")
     ap.add_argument("--regenerate", action="store_true",
-                    help=f"overwrite {REFERENCE} (review the diff before committing)")
+                    help=f"overwrite the package's own {REFERENCE.name} ({REFERENCE}); review "
+                         "the diff before committing")
+    ap.add_argument("--out", type=Path, metavar="FILE",
+                    help="write the recomputed golden master to FILE (never an existing file)")
     args = ap.parse_args(argv)
+    if args.out is not None and args.out.exists():
+        print(f"python -m sim_bridge.golden: error: --out {args.out}: file exists", file=sys.stderr)
+        return 2
     data = compute()
     text = json.dumps(data, indent=2, sort_keys=True) + "\n"
-    if args.regenerate:
+    if args.out is not None:
+        args.out.write_text(text)
+        print(f"wrote {args.out}")
+    elif args.regenerate:
         REFERENCE.write_text(text)
         print(f"wrote {REFERENCE}")
     else:

@@ -28,10 +28,7 @@ BLOCK_TIMEOUT_S = 240
 
 #: Blocks in pages other helpers own that do not run yet, by (page, first code line).
 #: Strict xfail: once a block is fixed (or marked ``not-run``) its entry must go.
-KNOWN_BROKEN: dict[tuple[str, str], str] = {
-    ("docs/simulator.md", "from sim_bridge.identify import identify"):
-        "reads 'measured.h5', which the page never makes (use a sample recording or mark it)",
-}
+KNOWN_BROKEN: dict[tuple[str, str], str] = {}
 
 BLOCKS = all_blocks()
 STATS = {"ran": 0, "not_run": 0, "failed": 0, "known_broken": 0, "seconds": 0.0}

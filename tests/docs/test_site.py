@@ -26,14 +26,7 @@ import rigdocs  # noqa: E402
 
 #: Sphinx warnings caused by docstrings in code other helpers own, by location prefix.
 #: Strict: an entry whose warning no longer appears must be removed.
-KNOWN_WARNINGS: dict[str, str] = {
-    "sim_bridge/identify.py:docstring of sim_bridge.identify:":
-        "|ρ| read as a reST substitution (needs ``|ρ|`` or a literal)",
-    "sim_bridge/linear.py:docstring of sim_bridge.linear.Mode:":
-        "|s| read as a reST substitution (needs ``|s|`` or a literal)",
-    "sim_bridge/linear.py:docstring of sim_bridge.linear.TRACK_COST:":
-        "|Δs|/|s| read as reST substitutions (needs ``|Δs|/|s|`` or a literal)",
-}
+KNOWN_WARNINGS: dict[str, str] = {}
 
 
 @pytest.fixture(scope="session")

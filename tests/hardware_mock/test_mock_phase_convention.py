@@ -1,4 +1,4 @@
-"""The mock's phase convention against the spec's worked example (postprocessing.md §5).
+"""The mock's phase convention against the thesis's worked example (docs/background/methods.md).
 
 Rotor position vectors at response lag 0°, 90°, 180° must read measured lags
 ψX = 180°, 270°, 0° and ψY = 270°, 0°, 90° (ψ = −φ, from the tach rising edge
@@ -79,7 +79,7 @@ def test_worked_example___lag_0_90_180___measured_psi_as_in_spec(speed_rpm, lag_
         psi = _measured_lag_deg(rig, role)
         tol = 1.0 if speed_rpm < 10_000 else 0.1
         assert abs(_wrap180(psi - want)) < tol, (role, psi, want)
-        # spec §5: φ = ψ + ζ − φcorr maps back to the response lag
+        # φ = ψ + ζ − φcorr maps back to the response lag
         zeta = RIG_ZETA_DEG[role]
         phi = psi_truth + zeta - (360.0 if psi_truth + zeta >= 360.0 else 0.0)
         assert abs(_wrap180(phi - lag_deg)) < 0.05, (role, phi)
@@ -110,7 +110,7 @@ def test_orbit___1x_and_whirl___are_forward_ellipses_with_x_bigger_than_y():
         px = tr.phasor_m[plane + "H"][1][0] - tr.runout_1x_m[plane + "H"][0]
         py = tr.phasor_m[plane + "V"][1][0] - tr.runout_1x_m[plane + "V"][0]
         # x = Re(Px e^{iθ}), y = Re(Py e^{iθ}); forward (counter-clockwise, +Z) iff
-        # xc·ys − xs·yc > 0 with xc = Re Px, xs = −Im Px (postprocessing.md §4)
+        # xc·ys − xs·yc > 0 with xc = Re Px, xs = −Im Px (docs/background/methods.md)
         xc, xs, yc, ys = px.real, -px.imag, py.real, -py.imag
         assert xc * ys - xs * yc > 0
         assert abs(px) / abs(py) == pytest.approx(1.0 / 0.7)

@@ -280,7 +280,7 @@ def test_dc_position___moves_with_speed___lift_and_shift_from_rest():
 
 
 def test_drive_air___pushes_the_rotor_until_the_coastdown_starts___signal_shows_it():
-    # postprocessing.md §1: the first snapshot is pushed by the drive air, later ones not
+    # docs/background/methods.md: the first snapshot is pushed by the drive air, later ones not
     rig = SimulatedRig("coastdown", seed=4)
     p = rig.profile
     coast = next(s for s in p.segments if s.kind == "coast")

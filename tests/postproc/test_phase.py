@@ -18,7 +18,7 @@ from postproc.phase import (
     [(0.0, 180.0, 270.0), (90.0, 270.0, 0.0), (180.0, 0.0, 90.0)],
 )
 def test_worked_check_of_spec___both_probes___map_back_to_response_lag(lag_deg, psi_x, psi_y):
-    # Spec §5 worked check: ψ is the measured lag, the estimator's phase is φ = −ψ.
+    # Worked check (docs/background/methods.md): ψ is the measured lag, the estimator's φ = −ψ.
     zx, zy = RIG_ZETA_DEG["FH"], RIG_ZETA_DEG["FV"]
     assert (zx, zy) == (180.0, 90.0)
     assert response_lag_deg(-psi_x, zx) == pytest.approx(lag_deg, abs=1e-12)

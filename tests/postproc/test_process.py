@@ -441,7 +441,7 @@ def test_process___thesis_method___same_columns_and_amplitude_within_5pct(dwell,
     rows = _rows(tmp_path / "o" / "sync.csv", channel="RH")
     assert {r["method"] for r in rows} == {"thesis"}
     truth = rig.truth(_f(rows, "time_s"))
-    # the thesis method: < 5 % amplitude error above 100 Hz (spec §3); 60 krpm = 1 kHz
+    # the thesis method: < 5 % amplitude error above 100 Hz (docs/thesis-method.md); 60 krpm = 1 kHz
     assert _f(rows, "amp_um") == pytest.approx(np.abs(truth.phasor_m["RH"][1]) * 1e6, rel=0.05)
 
 
@@ -593,7 +593,7 @@ def _spec_compensation_deg(phase_deg: float, zeta_deg: float) -> float:
 
 def test_sync_csv___every_cell___equals_an_independent_scalar_computation(tmp_path):
     # each row of sync.csv against the result it came from, computed cell by cell with
-    # cmath and the spec's compensation formula (not the vectorised table code);
+    # cmath and the compensation formula (docs/background/methods.md), not the table code;
     # a failed channel's NaN phasors included
     import cmath
 

@@ -184,7 +184,7 @@ def _wrapped_diff_deg(a: float, b: float) -> float:
 def test_sign_chain___rotor_lagging_imbalance___postproc_compensated_phase_is_minus_lag(
     tmp_path, speed_rpm, lag_deg
 ) -> None:
-    # Spec postprocessing.md §5: compensated phase 0° well below the critical speed
+    # docs/background/methods.md: compensated phase 0° well below the critical speed
     # (no lag), −180° well above (rotor centre opposite the imbalance); 90° is the
     # critical itself.  The recording goes through postproc exactly as rig data do.
     from postproc.orbit import ellipse

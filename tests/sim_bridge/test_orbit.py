@@ -1,4 +1,4 @@
-"""Orbit simulation: the physical checks of orbit-model.md §7 and the run status.
+"""Orbit simulation: the physical checks of docs/simulator.md and the run status.
 
 Phase convention (contract §6): the imbalance is at rotor angle ω t, so a
 response x = Re(X e^{iωt}) with arg X = −180° lags the imbalance by 180°.
@@ -35,7 +35,7 @@ def ramp_phasors_1x(ramp):
 
 
 def forward(X, Y):
-    """orbit-model §4: forward whirl when Re(y)Im(x) − Re(x)Im(y) > 0."""
+    """docs/simulator.md: forward whirl when Re(y)Im(x) − Re(x)Im(y) > 0."""
     return Y.real * X.imag - X.real * Y.imag > 0.0
 
 
@@ -74,7 +74,7 @@ def test_static_state___rig___lower_pads_more_loaded_and_pads_balanced(rig, rig_
     kd = np.asarray(rig.pads.k_delta())
     delta = st.q[4 + 4:4 + 8]
     shear = m.cs * np.sum(m.shr / (st.film_m / m.clearance), axis=(1, 2))
-    assert np.abs(shear).max() < 2e-3 * st.pad_load_n.min()  # spec §2: ~3 orders below
+    assert np.abs(shear).max() < 2e-3 * st.pad_load_n.min()  # ~3 orders below
     np.testing.assert_allclose(kd * delta, st.pad_load_n + shear
                                + rig.pads.mass * 9.81 * np.cos(thp), rtol=1e-8)
     assert np.all(st.q[4:8] > 0.0)
@@ -263,7 +263,7 @@ def test_simulate_ramp___slow_coast_through_120krpm___1x_matches_constant_speed(
 
 
 def test_film_forces___shell_row___equals_pad_radial_plus_transverse_forces():
-    """Virtual work on x_BS (∂h/∂x_BS = cos θ) must equal the spec's shell load
+    """Virtual work on x_BS (∂h/∂x_BS = cos θ) must equal the shell load
     Σ_p [Q_δ,p e_r + F_trans,p e_t], F_trans = pa R² ∬ (P − 1) sin(θ − θp)."""
     p = apply_overrides(load_config("flexible_shell_study"),
                         ["pads.radial_stiffness_n_per_m=1e7", "solver.couette_shear=false"])

@@ -24,9 +24,9 @@ def test_load_config___bundled_rig___si_values_of_spec_section5():
     assert p.rotor.mass == pytest.approx(0.401)
     assert p.pads.radial_stiffness == (1.5e7, 0.8e7, 0.8e7, 1.5e7)
     assert p.shell.fixed
-    # u = 700 mg mm / 0.401 kg = 1.75 um (spec §3)
+    # u = 700 mg mm / 0.401 kg = 1.75 um (docs/simulator.md)
     assert p.imbalance.moment / p.rotor.mass == pytest.approx(1.746e-6, rel=1e-3)
-    # spec §2: Λ ≈ 2.6 at 120 krpm; §1: growth ≈ 3.5 um at 120 krpm (solid rotor)
+    # Λ ≈ 2.6 at 120 krpm; §1: growth ≈ 3.5 um at 120 krpm (solid rotor)
     assert p.bearing_number(120_000.0) == pytest.approx(2.6, abs=0.05)
     assert p.rotor.growth_m(p.omega(120_000.0)) == pytest.approx(3.4e-6, abs=0.3e-6)
 

@@ -126,7 +126,7 @@ def test_rigsim_sweep___summary_1x___matches_direct_fit_of_the_model_frame_run(s
 
 
 def test_rigsim_sweep___well_above_critical___compensated_phase_near_minus_180(sweep_out) -> None:
-    # orbit-model.md §7: well above the critical speed (~17 krpm on this rig) the rotor
+    # docs/simulator.md: well above the critical speed (~17 krpm on this rig) the rotor
     # lags the imbalance by ~180°; through the whole chain (solver, rig frame, synthetic
     # tach, postproc sync and ζ compensation) both probes must read ≈ −180°.  15° allows
     # for the film's damping-induced lead that the physics leaves at 120–140 krpm.

@@ -183,7 +183,7 @@ def test_settings___invalid_values___refused_at_the_control_model_unchanged(make
     assert "probe gain must be > 0" in gain.error.text()
     assert s.channel("FH").probe_gain_v_per_m == 11_000.0
     assert gain.spin.value() == pytest.approx(11.0)  # snapped back
-    # the old VI's Nyquist rule (spec §3): 100 kHz at 120 krpm sees up to 25X
+    # the old VI's Nyquist rule (docs/guide/hardware.md): 100 kHz at 120 krpm sees up to 25X
     assert w.daq_tab.nyquist.text().startswith("up to 25.0X at 120 krpm")
     rate = w.daq_tab.rate
     assert rate.set_value(200_000.0)
