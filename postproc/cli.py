@@ -63,7 +63,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         term = isinstance(err, Terminated)
         name = "SIGTERM" if term else "SIGINT"
         done = getattr(err, "finished", None)
-        after = (f" after {done} of {err.total} inputs; the finished ones keep their outputs"
+        after = (f" after {done} of {err.total} inputs; the inputs that finished keep their outputs"
                  if done is not None else "")
         print(f"postproc {args.command}: interrupted by {name}{after}", file=sys.stderr)
         return 143 if term else 130

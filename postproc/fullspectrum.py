@@ -57,6 +57,7 @@ __all__ = [
     "WhirlPeak",
     "full_spectrum",
     "order_components",
+    "full_from_rfft",
     "phasor_components",
     "whirl_peak",
 ]
@@ -126,12 +127,48 @@ def full_spectrum(x: np.ndarray, y: np.ndarray, fs: float, *, window: str = "han
     n = xa.shape[-1]
     single = np.asarray(x).dtype == np.float32 and np.asarray(y).dtype == np.float32
     w, w_sum = _window(window, n, single)
-    z = np.empty(xa.shape, dtype=np.complex64 if single else np.complex128)
-    z.real = xa - xa.mean(axis=-1, keepdims=True)
-    z.imag = ya - ya.mean(axis=-1, keepdims=True)
-    z *= w
-    spec = scipy.fft.fftshift(scipy.fft.fft(z, axis=-1, overwrite_x=True), axes=-1)
-    return FullSpectrum(_freqs(n, float(fs)), np.abs(spec) / w_sum, window)
+    dtype = np.float32 if single else np.float64
+    xw = (xa - xa.mean(axis=-1, keepdims=True)).astype(dtype) * w
+    yw = (ya - ya.mean(axis=-1, keepdims=True)).astype(dtype) * w
+    return full_from_rfft(scipy.fft.rfft(xw, axis=-1), scipy.fft.rfft(yw, axis=-1), n, fs,
+                          w_sum, window=window)
+
+
+def full_from_rfft(xf: np.ndarray, yf: np.ndarray, n: int, fs: float,
+                   w_sum: float | None = None, *, window: str = "hann") -> FullSpectrum:
+    """The full spectrum of ``x + iy`` from the one-sided transforms of ``x`` and ``y``.
+
+    With ``X``, ``Y`` the ``rfft`` of the windowed, mean-removed signals (length
+    ``n//2 + 1`` along the last axis), the transform of ``z = x + iy`` is
+    ``Z[k] = X[k] + iY[k]`` at ``+k`` (forward) and ``conj(X[k]) + i·conj(Y[k])`` at
+    ``−k`` (backward), since x and y are real: no second transform is needed.
+    Amplitudes are the circular-component radii ``|Z| / Σw`` (``w_sum``: Σw, by
+    default that of ``window`` at length ``n``).
+
+    Examples
+    --------
+    >>> t = np.arange(64) / 64.0
+    >>> x, y = np.cos(2 * np.pi * 4 * t), np.sin(2 * np.pi * 4 * t)   # forward circle, radius 1
+    >>> spec = full_from_rfft(np.fft.rfft(x), np.fft.rfft(y), 64, 64.0, 64.0, window="rect")
+    >>> round(float(spec.amp[32 + 4]), 12), round(float(spec.amp[32 - 4]), 12)
+    (1.0, 0.0)
+    """
+    xf = np.asarray(xf)
+    yf = np.asarray(yf)
+    if w_sum is None:
+        w_sum = _window(window, n, False)[1]
+    m = n // 2 + 1
+    if xf.shape != yf.shape or xf.shape[-1] != m:
+        raise ValueError(f"one-sided transforms of length n//2 + 1 = {m} expected, got "
+                         f"{xf.shape} and {yf.shape}")
+    fwd = np.abs(xf + 1j * yf)
+    bwd = np.abs(np.conj(xf) + 1j * np.conj(yf))
+    amp = np.empty((*xf.shape[:-1], n), dtype=fwd.dtype)
+    lo = n // 2                       # index of 0 Hz in the ascending (fftshift) layout
+    amp[..., lo:] = fwd[..., : n - lo]                 # 0 … +(n-1)//2 bins
+    amp[..., :lo] = bwd[..., lo - np.arange(lo)]       # −n//2 … −1 bins
+    amp /= fwd.dtype.type(w_sum)
+    return FullSpectrum(_freqs(n, float(fs)), amp, window)
 
 
 @functools.lru_cache(maxsize=16)

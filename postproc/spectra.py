@@ -94,6 +94,31 @@ def _rfftfreq(n: int, fs: float) -> np.ndarray:
     return scipy.fft.rfftfreq(n, 1.0 / fs)
 
 
+def single_rows_spectrum(x: np.ndarray, fs: float, *, window: Window = "hann",
+                         detrend: bool = True) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`amplitude_spectrum` of float32 rows, also returning the complex transform.
+
+    The batch's path: window and row means in one compiled pass, one
+    single-precision ``rfft``, ``|.|`` without ``hypot``, window and frequencies
+    cached.  The third result is each row's one-sided transform of the
+    windowed, mean-removed signal (complex64, ``(rows, n//2 + 1)``, unscaled),
+    from which :func:`postproc.fullspectrum.full_from_rfft` builds the two-sided
+    spectrum of an X/Y pair without a second transform.
+    """
+    x = np.asarray(x, dtype=np.float32)
+    if x.ndim != 2 or x.shape[1] < 2:
+        raise ValueError(f"single_rows_spectrum needs (rows, n >= 2) samples, got {x.shape}")
+    n = x.shape[1]
+    w32, gain, wk, wspec32 = _single_window(window, n)
+    xw = np.empty(x.shape, dtype=np.float32)
+    row_mean = np.empty(x.shape[0])
+    window_rows(x, w32, xw, row_mean)
+    spec = scipy.fft.rfft(xw, axis=-1, overwrite_x=True, workers=1)
+    amp = np.empty(spec.shape, dtype=np.float32)
+    spectrum_finish(spec, gain, wk, wspec32, row_mean if detrend else _NO_MEANS, n % 2 == 0, amp)
+    return _rfftfreq(n, float(fs)).copy(), amp, spec
+
+
 def amplitude_spectrum(
     x: np.ndarray,
     fs: float,
@@ -146,16 +171,8 @@ def amplitude_spectrum(
     if n < 2:
         raise ValueError(f"amplitude_spectrum needs at least 2 samples along axis {axis}, got {n}")
     if dtype == np.float32 and x.ndim == 2 and axis in (-1, 1):
-        # float32 rows (the batch cascade): window and mean in one compiled pass,
-        # |.| without hypot, window/frequencies cached
-        w32, gain, wk, wspec32 = _single_window(window, n)
-        xw = np.empty(x.shape, dtype=np.float32)
-        row_mean = np.empty(x.shape[0])
-        window_rows(x, w32, xw, row_mean)
-        spec = scipy.fft.rfft(xw, axis=-1, overwrite_x=True, workers=1)
-        amp = np.empty(spec.shape, dtype=np.float32)
-        spectrum_finish(spec, gain, wk, wspec32, row_mean if detrend else _NO_MEANS, n % 2 == 0, amp)
-        return _rfftfreq(n, float(fs)).copy(), amp
+        freq, amp, _ = single_rows_spectrum(x, fs, window=window, detrend=detrend)
+        return freq, amp
     w = _window(window, n).astype(dtype, copy=False)
     shape = [1] * x.ndim
     shape[axis] = n

@@ -20,7 +20,7 @@ import) with its channel map, and returns a
    largest sub-synchronous peak of each (:func:`postproc.spectra.subsync_peaks`,
    band clear of the 1X smeared by the speed change).
 5. **Full spectrum** of each plane with both probes (x + iy,
-   :func:`postproc.fullspectrum.full_spectrum`) and its largest
+   :func:`postproc.fullspectrum.full_from_rfft`) and its largest
    sub-synchronous peak with the whirl direction
    (:func:`postproc.fullspectrum.whirl_peak`; positive frequencies are
    forward, with the rotation).
@@ -46,7 +46,7 @@ from typing import Any
 import numpy as np
 
 from postproc._kernels.block import to_metres, window_sums
-from postproc.fullspectrum import full_spectrum, whirl_peak
+from postproc.fullspectrum import full_from_rfft, whirl_peak
 from postproc.model import PLANES, PROBE_ROLES, ChannelInfo
 from postproc.results import (
     NAN_PHASOR,
@@ -55,7 +55,7 @@ from postproc.results import (
     ProcessOptions,
     WindowAnalysis,
 )
-from postproc.spectra import amplitude_spectrum, subsync_peaks
+from postproc.spectra import single_rows_spectrum, subsync_peaks
 from postproc.sync import sync_phasors_multi, sync_response_multi
 from postproc.tach import SpeedEstimate, TachSettings, estimate_speed
 
@@ -332,7 +332,7 @@ def analyse_window(
         if nan_rows.any():
             spec_in = stack.copy()
             spec_in[nan_rows] = 0.0
-        freq, amp = amplitude_spectrum(spec_in, fs, window="hann", precision="single")
+        freq, amp, rows_rfft = single_rows_spectrum(spec_in, fs, window="hann")
         if nan_rows.any():
             amp[nan_rows] = np.nan
         peaks = subsync_peaks(freq, amp, sp, min_ratio=options.subsync_band[0],
@@ -350,7 +350,8 @@ def analyse_window(
                 c = chans[roles[k]]
                 c.phase_unc = {o: float(u) for o, u in zip(options.orders, unc[k], strict=True)
                                if math.isfinite(u)}
-        full_freq, full, whirl = _full_spectra(stack, roles, nan_rows, fs, sp, change, options)
+        full_freq, full, whirl = _full_spectra(rows_rfft, n, roles, nan_rows, fs, sp, change,
+                                               options)
     return WindowAnalysis(
         time_s=t0_s + 0.5 * n / fs, speed_hz=sp, speed_change_hz=change,
         speed_method=est.method if est is not None else "none", n_revs=n_revs, flags=flags,
@@ -362,14 +363,18 @@ def analyse_window(
     )
 
 
-def _full_spectra(stack: np.ndarray, roles: tuple[str, ...], nan_rows: np.ndarray, fs: float,
-                  speed_hz: float, change_hz: float, options: ProcessOptions
+def _full_spectra(rows_rfft: np.ndarray, n: int, roles: tuple[str, ...], nan_rows: np.ndarray,
+                  fs: float, speed_hz: float, change_hz: float, options: ProcessOptions
                   ) -> tuple[np.ndarray | None, dict[str, np.ndarray], dict[str, PlaneWhirl]]:
-    """Each plane's full spectrum (float32 amplitudes) and sub-synchronous peak."""
+    """Each plane's full spectrum (float32 amplitudes) and sub-synchronous peak.
+
+    Built from the probes' one-sided transforms the window's spectra already took
+    (:func:`postproc.fullspectrum.full_from_rfft`), not from a second transform.
+    """
     freq = None
     full: dict[str, np.ndarray] = {}
     whirl: dict[str, PlaneWhirl] = {}
-    if stack.shape[1] < 8:
+    if n < 8:
         return freq, full, whirl
     for plane, (rx, ry) in PLANES.items():
         if rx not in roles or ry not in roles:
@@ -377,7 +382,7 @@ def _full_spectra(stack: np.ndarray, roles: tuple[str, ...], nan_rows: np.ndarra
         ix, iy = roles.index(rx), roles.index(ry)
         if nan_rows[ix] or nan_rows[iy]:
             continue
-        spec = full_spectrum(stack[ix], stack[iy], fs)
+        spec = full_from_rfft(rows_rfft[ix], rows_rfft[iy], n, fs)
         freq = spec.freq_hz
         full[plane] = spec.amp.astype(np.float32)
         pk = whirl_peak(spec, speed_hz, min_ratio=options.subsync_band[0],
