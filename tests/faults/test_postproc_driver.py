@@ -20,7 +20,7 @@ import pytest
 
 from .proc_tools import Child, run_cli, write_good_recording
 
-N_INPUTS = 4
+N_INPUTS = 8  # enough that the batch cannot finish between the first "wrote" line and the signal
 
 
 @pytest.fixture(scope="module")
