@@ -69,7 +69,8 @@ class CoastdownFit:
         return self.n0_hz * np.exp(-(np.asarray(t_s, dtype=np.float64) - self.t0_s) / self.tau_s)
 
 
-def _failed(msg: str) -> CoastdownFit:
+def no_fit(msg: str) -> CoastdownFit:
+    """A :class:`CoastdownFit` that says why there is none (``ok=False``, NaNs)."""
     nan = float("nan")
     return CoastdownFit(nan, nan, nan, nan, nan, 0, nan, ok=False, message=msg)
 
@@ -139,19 +140,19 @@ def fit_coastdown(
     if t_range_s is None:
         t0, t1 = fit_range(t, s, start_fraction=start_fraction, min_speed_hz=min_speed_hz)
         if not np.isfinite(t0):
-            return _failed("no coast-down found (speed never falls below "
+            return no_fit("no coast-down found (speed never falls below "
                            f"{start_fraction:.0%} of its peak above {min_speed_hz * 60:.0f} rpm)")
     else:
         t0, t1 = (float(v) for v in t_range_s)
     sel = np.isfinite(t) & np.isfinite(s) & (s > 0) & (t >= t0) & (t <= t1)
     tt, ss = t[sel], s[sel]
     if tt.size < 3:
-        return _failed(f"only {tt.size} valid points in the fitted range {t0:.3g}..{t1:.3g} s")
+        return no_fit(f"only {tt.size} valid points in the fitted range {t0:.3g}..{t1:.3g} s")
     t0 = float(tt.min())
     x = tt - t0
     slope, icpt = np.polyfit(x, np.log(ss), 1)
     if not slope < 0:
-        return _failed("speed does not decay over the fitted range")
+        return no_fit("speed does not decay over the fitted range")
     p0 = (float(np.exp(icpt)), float(-1.0 / slope))
 
     def model(x: np.ndarray, n0: float, tau: float) -> np.ndarray:
@@ -160,7 +161,7 @@ def fit_coastdown(
     try:
         popt, pcov = scipy.optimize.curve_fit(model, x, ss, p0=p0, absolute_sigma=False)
     except (RuntimeError, ValueError) as exc:
-        return _failed(f"exponential fit failed: {exc}")
+        return no_fit(f"exponential fit failed: {exc}")
     n0, tau = (float(v) for v in popt)
     resid = ss - model(x, n0, tau)
     # A perfect fit gives a zero covariance; an undetermined one inf.

@@ -31,7 +31,7 @@ import numpy as np
 
 from postproc.baseline import run_direction, slow_roll_phasor, subtract_by_direction
 from postproc.centerline import centerline
-from postproc.coastdown import fit_coastdown
+from postproc.coastdown import fit_coastdown, no_fit
 from postproc.model import PLANES
 from postproc.recording import Recording
 from postproc.results import (
@@ -297,7 +297,12 @@ def process_recording(
         result.centerline = centerline(
             speeds, {r: np.array([w.channels[r].mean_m for w in result.windows]) for r in roles})
         times = result.time_s
-        result.coastdown = fit_coastdown(times, speeds)
+        unknown = sum(1 for g in rec.gaps if g.lost_samples < 0)
+        # across a gap of unknown length (old VI files without usable file times) the
+        # time between windows is unknown, so there is no decay to fit
+        result.coastdown = fit_coastdown(times, speeds) if not unknown else no_fit(
+            f"{unknown} gap(s) of unknown length in the recording: no time base across them, "
+            "so no coast-down time constant can be fitted")
         thr_m = options.subsync_threshold_um * 1e-6
         for r in roles:
             result.whirl[r] = whirl_events(times, speeds * 60.0, result.subsync(r)[1], thr_m)

@@ -56,3 +56,32 @@ def test_fit_range___nan_speeds_and_runup_only___handled():
     t0, t1 = fit_range(t, s)
     assert 7.0 < t0 < 8.5 and 120 < t1 < 135
     assert all(np.isnan(fit_range(np.arange(10.0), np.arange(10.0))))
+
+
+def test_process___gaps_of_unknown_length___no_coastdown_fit_and_says_why(tmp_path) -> None:
+    """Old VI files without usable file times: the time between snapshots is unknown."""
+    from postproc import synth
+    from postproc.model import rig_channels
+    from postproc.process import process_recording
+    from postproc.recording import RecordingWriter, open_recording
+    from postproc.results import ProcessOptions
+
+    fs, n = 100_000.0, 20_000
+    chans = rig_channels()
+    with RecordingWriter(tmp_path / "old.h5", chans, fs, source="legacy", device="VI") as w:
+        for k, speed_rpm in enumerate((60_000.0, 50_000.0, 40_000.0, 30_000.0)):
+            if k:
+                w.add_gap(-1, "between legacy files, length unknown")
+            f = speed_rpm / 60.0
+            tach, _ = synth.tach_signal(n, fs, f)
+            theta = synth.angle(np.arange(n) / fs, f)
+            rows = [synth.order_signal(theta, {1: 2e-6 + 0j}, dc=-0.45e-3) * ch.volts_per_m
+                    for ch in chans[:4]]
+            start = w.n_samples
+            w.append(np.vstack([*rows, tach]))
+            w.add_snapshot(start, w.n_samples, "timed")
+    with open_recording(tmp_path / "old.h5") as rec:
+        res = process_recording(rec, None, ProcessOptions(orders=(1.0,), figures=False))
+    assert np.allclose(res.speed_hz * 60.0, [60_000, 50_000, 40_000, 30_000], rtol=1e-4)
+    assert not res.coastdown.ok and np.isnan(res.coastdown.tau_s)
+    assert "3 gap(s) of unknown length" in res.coastdown.message
