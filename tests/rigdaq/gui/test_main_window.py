@@ -407,8 +407,8 @@ def test_calibrate_action___wizard_on_the_running_rig___accepted_gain_in_the_liv
     from tests.calibration.wizard_driver import drive
 
     w = make("dwell", speed=1.0)  # the dwell's 20 s of signal outlast the wizard
-    st0 = _wait_state(qtbot, w, lambda st: "FV" in st.phasors)
-    amp0 = st0.phasors["FV"][1.0][0]
+    st0 = _wait_state(qtbot, w, lambda st: "FV" in st.phasors and "FH" in st.phasors)
+    ratio0 = st0.phasors["FV"][1.0][0] / st0.phasors["FH"][1.0][0]
     gain0 = w.engine.channels[1].probe_gain_v_per_m  # the live view starts on these channels
     assert w.calibrate_action.isEnabled() and w.probe_tab.calibrate_button.isEnabled()
     qtbot.mouseClick(w.probe_tab.calibrate_button, QtCore.Qt.MouseButton.LeftButton)
@@ -439,9 +439,13 @@ def test_calibrate_action___wizard_on_the_running_rig___accepted_gain_in_the_liv
     # the live view converts FV with the new gain at once: the amplitude scales by the ratio
     assert w.engine.running
     seq = w.live.latest().seq
-    st = _wait_state(qtbot, w, lambda st: st.seq > seq + 1 and "FV" in st.phasors)
-    # the dwell's 1X is steady; 2 % covers noise and window-to-window change
-    assert st.phasors["FV"][1.0][0] == pytest.approx(amp0 * gain0 / rec.gain_v_per_m, rel=2e-2)
+    st = _wait_state(qtbot, w, lambda st: st.seq > seq + 1 and "FV" in st.phasors
+                     and "FH" in st.phasors)
+    # FV against FH (whose gain did not change), so a slow machine whose wizard outlasts
+    # the dwell and reads the start of the coast-down still compares like with like; the
+    # orbit's FV/FH ratio is steady there, 2 % covers noise and window-to-window change
+    ratio = st.phasors["FV"][1.0][0] / st.phasors["FH"][1.0][0]
+    assert ratio == pytest.approx(ratio0 * gain0 / rec.gain_v_per_m, rel=2e-2)
     assert w.engine.settings.channel("FV").calibration_id == rec.id
     wiz.accept()
     assert w.wizard is None
