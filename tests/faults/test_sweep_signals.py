@@ -86,7 +86,6 @@ def test_rigsim_sweep___sigint_on_local_pool___finished_kept_then_resume_runs_on
                   timeout_s=180)
     assert res.returncode == 0, res.stderr
     assert f"resuming {out}: {n_done} of {N} speeds done, running {N - n_done}" in res.stderr
-    assert f"{n_done} of {N} speeds done, running {N - n_done}" in res.stderr  # only the missing ones
     rows = _rows(out)
     assert [float(r["speed_rpm"]) for r in rows] == [10_000.0 * k for k in range(1, N + 1)]
     assert all(r["status"] in ("ok", "contact", "unstable") for r in rows)
