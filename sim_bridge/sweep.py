@@ -25,9 +25,10 @@ import os
 import shutil
 import signal
 import sys
+import threading
 import time
 from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, TextIO
 
@@ -295,17 +296,34 @@ def _run_local(
 ) -> None:
     ctx = multiprocessing.get_context("spawn")
     pool = ProcessPoolExecutor(max_workers=n_workers, mp_context=ctx, initializer=_worker_init)
+    # A stop signal only records itself here and the loop below acts on it between
+    # waits: raised at an arbitrary point (inside the executor's future locks) it can
+    # leave a lock held, and the pool's manager thread then blocks the exit for ever.
+    stops: list[int] = []
+    main = threading.current_thread() is threading.main_thread()
+    previous = {}
+    if main:
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            previous[sig] = signal.signal(sig, lambda signum, frame: stops.append(signum))
     try:
         futures = {
             pool.submit(_run_one, simulate, params, speed, *args): i
             for i, speed in enumerate(speeds)
         }
-        for fut in as_completed(futures):
-            i = futures[fut]
-            finished(i, _result_or_raise(fut, speeds[i]))
+        pending = set(futures)
+        while pending:
+            if stops:
+                raise SweepStop(stops[0])
+            done, pending = wait(pending, timeout=0.2, return_when=FIRST_COMPLETED)
+            for fut in done:
+                i = futures[fut]
+                finished(i, _result_or_raise(fut, speeds[i]))
     except BaseException:
         _kill_pool(pool)
         raise
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
     pool.shutdown(wait=True)
 
 
