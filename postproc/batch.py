@@ -24,13 +24,14 @@ output folder of the ones that did not.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import multiprocessing
 import shutil
 import signal
 import sys
 import tempfile
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -53,8 +54,46 @@ from postproc.results import (
 )
 from postproc.tables import write_tables
 
-__all__ = ["InputOutcome", "check_out_dir", "exit_status", "process_inputs", "process_one",
-           "progress_bar", "write_outputs"]
+__all__ = ["InputOutcome", "Terminated", "check_out_dir", "exit_status", "on_stop_signal",
+           "process_inputs", "process_one", "progress_bar", "stop_signals",
+           "write_outputs"]
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised where the program is so it stops like Ctrl-C (cleanly, one line)."""
+
+
+#: Stop signals received by :func:`on_stop_signal` during this run.  Python
+#: runs a signal handler wherever the main thread is, and an exception raised
+#: inside a garbage-collector or weakref callback is printed and dropped
+#: ("Exception ignored in ..."), so the batch also checks this list after each
+#: input: a stop request is never lost.
+_received: list[int] = []
+
+
+def on_stop_signal(signum: int, frame: object) -> None:
+    """Signal handler for SIGINT and SIGTERM: record the signal, then raise."""
+    _received.append(signum)
+    raise Terminated() if signum == signal.SIGTERM else KeyboardInterrupt()
+
+
+@contextlib.contextmanager
+def stop_signals() -> Iterator[None]:
+    """Install :func:`on_stop_signal` for SIGINT and SIGTERM (main thread) for a run."""
+    _received.clear()
+    previous = {sig: signal.signal(sig, on_stop_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+        _received.clear()
+
+
+def _raise_if_stopped() -> None:
+    """Raise the stop a signal handler asked for if its exception was swallowed."""
+    if _received:
+        raise Terminated() if _received[0] == signal.SIGTERM else KeyboardInterrupt()
 
 
 def write_outputs(result: ProcessResult, out_dir: str | Path, *, figure_workers: int = 1
@@ -381,6 +420,7 @@ def process_inputs(
             print(line, file=stream)
         if bar is not None:
             bar.update(1)
+        _raise_if_stopped()
 
     try:
         if scheduler is not None:
@@ -391,6 +431,7 @@ def process_inputs(
             _run_serial(jobs, options, base_result, bool(progress_bar),
                         figure_workers if figure_workers is not None else figures.default_workers(),
                         report_done)
+        _raise_if_stopped()
     except KeyboardInterrupt as err:
         _forget_unfinished(jobs, done, out)
         err.finished, err.total = sum(o.result is not None for o in done.values()), len(jobs)

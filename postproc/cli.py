@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import argparse
 import math
-import signal
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -20,7 +19,7 @@ from typing import Any
 
 from postproc import compare, legacy
 from postproc.baseline import DEFAULT_TOLERANCE_RPM
-from postproc.batch import process_inputs
+from postproc.batch import Terminated, process_inputs, stop_signals
 from postproc.model import CLIP_LEVEL_V
 from postproc.phase import zeta_from_text
 from postproc.results import ProcessOptions
@@ -40,21 +39,13 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-class Terminated(KeyboardInterrupt):
-    """SIGTERM, raised where the program is so it stops like Ctrl-C (cleanly, one line)."""
-
-
-def _on_sigterm(signum: int, frame: object) -> None:
-    raise Terminated()
-
-
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``postproc`` console script; returns the exit status."""
     parser = build_parser()
     args = parser.parse_args(argv)
-    previous = signal.signal(signal.SIGTERM, _on_sigterm)
     try:
-        return int(args.func(args) or 0)
+        with stop_signals():
+            return int(args.func(args) or 0)
     except (FileNotFoundError, FileExistsError, NotADirectoryError, ValueError) as err:
         # bad input: one clear line, no traceback (FormatError is a ValueError)
         print(f"postproc {args.command}: error: {err}", file=sys.stderr)
@@ -67,8 +58,6 @@ def main(argv: Sequence[str] | None = None) -> int:
                  if done is not None else "")
         print(f"postproc {args.command}: interrupted by {name}{after}", file=sys.stderr)
         return 143 if term else 130
-    finally:
-        signal.signal(signal.SIGTERM, previous)
 
 
 # --------------------------------------------------------------------------- process

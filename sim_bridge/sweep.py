@@ -66,6 +66,13 @@ class SweepStop(KeyboardInterrupt):
         self.signum = int(signum)
 
 
+#: Stop signals received by the command's handler (:func:`_raise_stop`).  A
+#: handler's exception raised inside a garbage-collector or weakref callback is
+#: printed and dropped by Python, so the sweep also checks this list after each
+#: finished speed: a stop request is never lost.
+_received: list[int] = []
+
+
 class SweepInterrupted(Exception):
     """A sweep stopped by a signal; carries the runs that had finished.
 
@@ -249,6 +256,8 @@ def run_sweep(
         if on_result is not None:
             on_result(i, run)
         report(done, len(speeds), run)
+        if _received:
+            raise SweepStop(_received[0])
 
     try:
         if scheduler:
@@ -629,6 +638,7 @@ class _SweepError(ValueError):
 def _cmd_sweep(args: argparse.Namespace) -> int:
     """``rigsim sweep``: exit 0 when complete, 130 / 143 when stopped by SIGINT / SIGTERM."""
     previous = signal.getsignal(signal.SIGTERM)
+    _received.clear()
     stop: Callable[[int, Any], None] = lambda signum, frame: _raise_stop(signum)  # noqa: E731
     signal.signal(signal.SIGTERM, stop)
     signal.signal(signal.SIGINT, stop)
@@ -644,9 +654,11 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     finally:
         signal.signal(signal.SIGTERM, previous)
         signal.signal(signal.SIGINT, signal.default_int_handler)
+        _received.clear()
 
 
 def _raise_stop(signum: int) -> None:
+    _received.append(signum)
     raise SweepStop(signum)
 
 

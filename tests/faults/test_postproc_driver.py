@@ -91,3 +91,53 @@ def test_postproc_process___input_that_cannot_be_opened___leaves_no_empty_folder
     assert "broken.h5: truncated recording" in res.stdout + res.stderr
     assert (inputs / "mixed" / "in1" / "sync.csv").is_file()
     assert not (inputs / "mixed" / "broken").exists()
+
+
+class _SwallowedSignalStream:
+    """A text stream that, on the first line it is given, takes a stop signal whose
+    exception Python swallows: the handler runs inside a finaliser, as it does when
+    the signal lands while the garbage collector runs a weakref callback (seen in CI:
+    "Exception ignored in: <function WeakValueDictionary...>")."""
+
+    def __init__(self, signum: int) -> None:
+        self.signum, self.fired, self.text = signum, False, []
+
+    def write(self, text: str) -> int:
+        if not self.fired:
+            self.fired = True
+            from postproc.batch import on_stop_signal
+
+            class _Finaliser:
+                def __del__(inner) -> None:
+                    on_stop_signal(self.signum, None)
+
+            _Finaliser()  # finalised at once; its exception is printed and dropped
+        self.text.append(text)
+        return len(text)
+
+    def flush(self) -> None:
+        pass
+
+
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
+def test_postproc_process___stop_signal_swallowed_by_a_finaliser___batch_still_stops(
+    inputs: Path, signum: int, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import sys
+
+    from postproc.batch import Terminated, process_inputs, stop_signals
+    from postproc.results import ProcessOptions
+
+    out = inputs / f"swallowed_{signum}"
+    names = [str(inputs / f"in{k}.h5") for k in range(1, N_INPUTS + 1)]
+    stream = _SwallowedSignalStream(signum)
+    swallowed: list[BaseException | None] = []
+    monkeypatch.setattr(sys, "unraisablehook", lambda u: swallowed.append(u.exc_value))
+    with stop_signals(), pytest.raises(KeyboardInterrupt) as info:
+        process_inputs(names, out, stream=stream, progress_bar=False,
+                       options=ProcessOptions(figures=False))
+    assert stream.fired and len(swallowed) == 1 and isinstance(swallowed[0], KeyboardInterrupt)
+    assert isinstance(info.value, Terminated) == (signum == signal.SIGTERM)
+    assert (info.value.finished, info.value.total) == (1, N_INPUTS)
+    done = [d.name for d in sorted(out.iterdir()) if d.is_dir()]
+    assert done == ["in1"]
