@@ -138,6 +138,25 @@ def split_runs(speed: ArrayLike) -> list[np.ndarray]:
     return parts or [idx]
 
 
+def runs_with_main(speed: ArrayLike) -> list[tuple[np.ndarray, bool]]:
+    """:func:`split_runs` with the main run marked: ``(indices, is_main)`` pairs.
+
+    The main run is the one with the most finite speeds (the coast-down of a
+    coast-down test); curves along speed draw it in full colour and in the
+    legend, the other run faint.  Used by the batch figures and the live Bode
+    view, so both show a test the same way.
+
+    Examples
+    --------
+    >>> [(r.tolist(), m) for r, m in runs_with_main([100.0, 900.0, 600.0, 300.0])]
+    [([0, 1], False), ([1, 2, 3], True)]
+    """
+    s = np.asarray(speed, dtype=np.float64)
+    parts = split_runs(s)
+    main = max(range(len(parts)), key=lambda i: int(np.isfinite(s[parts[i]]).sum()))
+    return [(p, i == main) for i, p in enumerate(parts)]
+
+
 def display_unwrap(phase_deg: ArrayLike, speed: ArrayLike) -> np.ndarray:
     """The one display convention for phase curves: continuous along speed, per run.
 

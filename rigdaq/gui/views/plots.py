@@ -16,7 +16,7 @@ import pyqtgraph as pg
 from PySide6 import QtCore, QtWidgets
 
 from postproc.model import PLANES, PROBE_ROLES
-from postproc.phase import split_runs
+from postproc.phase import runs_with_main, split_runs
 from rigdaq.gui.style import (
     PLANE_COLOURS,
     ROLE_COLOURS,
@@ -39,6 +39,12 @@ def _joined(values: np.ndarray, runs: list[np.ndarray]) -> np.ndarray:
     for run in runs[1:]:
         out += [np.array([np.nan]), values[run]]
     return np.concatenate(out)
+
+
+def _faint(role: str) -> tuple[int, int, int, int]:
+    """A role's colour at 30 % opacity: the secondary run of a curve along speed."""
+    c = pg.mkColor(ROLE_COLOURS[role])
+    return (c.red(), c.green(), c.blue(), 77)
 
 
 class _LayoutView(QtWidgets.QWidget):
@@ -393,10 +399,18 @@ class BodeView(QtWidgets.QWidget):
         )
         self.phase.setXLink(self.amp)
         self.phase.setYRange(-360, 45)  # display_unwrap: fastest point in (−360, 0], leads above 0
+        # the main run (the coast-down) in full colour; the other run (the run-up
+        # before the top speed) faint, as in the batch's Bode figures
         self.amp_curves = {r: self.amp.plot(pen=pen(r, width=2), name=r) for r in PROBE_ROLES}
+        self.amp_faint = {r: self.amp.plot(pen=pen(_faint(r), width=1)) for r in PROBE_ROLES}
         self.phase_curves = {
             r: self.phase.plot(pen=None, symbol="o", symbolSize=3,
                                symbolBrush=ROLE_COLOURS[r], symbolPen=None)
+            for r in PROBE_ROLES
+        }
+        self.phase_faint = {
+            r: self.phase.plot(pen=None, symbol="o", symbolSize=3,
+                               symbolBrush=_faint(r), symbolPen=None)
             for r in PROBE_ROLES
         }
         self.table = QtWidgets.QTableWidget(len(PROBE_ROLES), len(self.TABLE_ORDERS))
@@ -429,13 +443,23 @@ class BodeView(QtWidgets.QWidget):
         amp = h.extents.get("amp1x_um")
         if amp is not None:
             self.y_range.update((0.0, amp[1]))
+        runs = runs_with_main(h.speed_krpm)
+        main = next(p for p, is_main in runs if is_main)
+        other = [p for p, is_main in runs if not is_main]
         for r in PROBE_ROLES:
             if r in h.amp1x_um:
-                self.amp_curves[r].setData(h.speed_krpm, h.amp1x_um[r])
-                self.phase_curves[r].setData(h.speed_krpm, h.phase1x_deg[r])
+                self.amp_curves[r].setData(h.speed_krpm[main], h.amp1x_um[r][main])
+                self.phase_curves[r].setData(h.speed_krpm[main], h.phase1x_deg[r][main])
+                if other:
+                    self.amp_faint[r].setData(h.speed_krpm[other[0]], h.amp1x_um[r][other[0]])
+                    self.phase_faint[r].setData(h.speed_krpm[other[0]],
+                                                h.phase1x_deg[r][other[0]])
+                else:
+                    self.amp_faint[r].setData(_EMPTY, _EMPTY)
+                    self.phase_faint[r].setData(_EMPTY, _EMPTY)
             else:
-                self.amp_curves[r].setData(_EMPTY, _EMPTY)
-                self.phase_curves[r].setData(_EMPTY, _EMPTY)
+                for c in (self.amp_curves, self.amp_faint, self.phase_curves, self.phase_faint):
+                    c[r].setData(_EMPTY, _EMPTY)
         for i, r in enumerate(PROBE_ROLES):
             ph = state.phasors.get(r, {})
             for j, order in enumerate(self.TABLE_ORDERS):

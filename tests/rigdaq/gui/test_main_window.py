@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 from PySide6 import QtCore
 
+from postproc.phase import runs_with_main
 from postproc.recording import open_recording
 from rigdaq.gui.app import build_world, make_window, parser
 from rigdaq.gui.main_window import VIEW_NAMES
@@ -110,8 +111,9 @@ def test_views___each_main_view___curves_hold_the_live_state(make, qtbot):
             assert "1X ellipse" in v.labels["Front"].toPlainText()
         elif name == "Bode":
             x, y = _curve(v.amp_curves["FV"])
-            np.testing.assert_array_equal(x, st.history.speed_krpm)
-            np.testing.assert_array_equal(y, st.history.amp1x_um["FV"])
+            main = next(p for p, m in runs_with_main(st.history.speed_krpm) if m)
+            np.testing.assert_array_equal(x, st.history.speed_krpm[main])
+            np.testing.assert_array_equal(y, st.history.amp1x_um["FV"][main])
             assert "∠" in v.table.item(0, 0).text()
         elif name == "Cascade":
             img = v.image.image

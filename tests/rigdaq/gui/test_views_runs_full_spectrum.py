@@ -1,4 +1,4 @@
-"""Live views: centerline vs speed drawn per run; the full spectrum in the spectra tab."""
+"""Live views: centerline vs speed and the Bode drawn per run; the full spectrum in the spectra tab."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from rigdaq.gui.views.plots import CenterlineView
+from rigdaq.gui.views.plots import BodeView, CenterlineView
 from rigdaq.live import LiveHistory
 
 
@@ -30,6 +30,34 @@ def test_centerline_vs_speed___spinup_then_coastdown___two_curves_not_joined(qtb
     np.testing.assert_array_equal(y[4:], pos[2:])
     # no segment of the drawn line joins the 10 krpm start to the 20 krpm end
     assert view.vs_speed_curves["FH"].opts["connect"] == "finite"
+
+
+def test_bode___spinup_then_coastdown___coast_down_main_run_up_faint_not_joined(qtbot) -> None:
+    view = BodeView()
+    qtbot.addWidget(view)
+    # 3 windows spinning up to 90 krpm, then 4 coasting down to 20 krpm (the main run)
+    speed = np.array([10.0, 50.0, 90.0, 80.0, 60.0, 40.0, 20.0])
+    amp = np.array([1.0, 3.0, 9.0, 8.0, 6.0, 4.0, 2.0])
+    phase = -10.0 * np.arange(speed.size)
+    h = LiveHistory(t_s=np.arange(speed.size, dtype=np.float64), speed_krpm=speed,
+                    amp1x_um={"FV": amp}, phase1x_deg={"FV": phase},
+                    extents={"speed_krpm": (10.0, 90.0), "amp1x_um": (1.0, 9.0)})
+    view.update_state(SimpleNamespace(history=h, phasors={}))
+    x, y = view.amp_curves["FV"].getData()
+    np.testing.assert_array_equal(x, speed[2:])      # coast-down from the top, full colour
+    np.testing.assert_array_equal(y, amp[2:])
+    xf, yf = view.amp_faint["FV"].getData()
+    np.testing.assert_array_equal(xf, speed[:3])     # run-up to the top, faint
+    np.testing.assert_array_equal(yf, amp[:3])
+    assert view.amp_faint["FV"].opts["pen"].color().alpha() < 100
+    np.testing.assert_array_equal(view.phase_curves["FV"].getData()[1], phase[2:])
+    np.testing.assert_array_equal(view.phase_faint["FV"].getData()[1], phase[:3])
+    # a coast-down with no run-up: one curve, nothing faint
+    h2 = LiveHistory(t_s=np.arange(4.0), speed_krpm=speed[3:], amp1x_um={"FV": amp[3:]},
+                     phase1x_deg={"FV": phase[3:]}, extents={})
+    view.update_state(SimpleNamespace(history=h2, phasors={"FV": {}}))
+    np.testing.assert_array_equal(view.amp_curves["FV"].getData()[0], speed[3:])
+    assert view.amp_faint["FV"].getData()[0] is None or view.amp_faint["FV"].getData()[0].size == 0
 
 
 def test_spectra_tab___forward_front_backward_rear___full_spectrum_peaks_on_their_sides(
