@@ -39,7 +39,7 @@ from typing import Any, TextIO
 
 from tqdm import tqdm
 
-from postproc import figures, report
+from postproc import cluster, figures, report
 from postproc.legacy import import_legacy_folder
 from postproc.process import process_recording
 from postproc.recording import Recording, open_recording
@@ -75,6 +75,15 @@ def on_stop_signal(signum: int, frame: object) -> None:
     """Signal handler for SIGINT and SIGTERM: record the signal, then raise."""
     _received.append(signum)
     raise Terminated() if signum == signal.SIGTERM else KeyboardInterrupt()
+
+
+def _checked(progress: Callable[[int, int], None] | None) -> Callable[[int, int], None]:
+    """``progress`` (may be None) that also acts on a swallowed stop signal after each window."""
+    def step(done: int, total: int) -> None:
+        if progress is not None:
+            progress(done, total)
+        _raise_if_stopped()
+    return step
 
 
 @contextlib.contextmanager
@@ -226,11 +235,11 @@ def process_one(path: str | Path, target: str | Path, options: ProcessOptions,
                 outcome.lines.append(f"{path}: error: {'; '.join(inp.errors)}")
                 return outcome
             try:
+                bar = progress_bar(path.name, enabled=True) if progress else None
                 res = process_recording(inp.rec, target, options, baseline=baseline,
-                                        source=str(path),
-                                        progress=progress_bar(path.name, enabled=True)
-                                        if progress else None)
+                                        source=str(path), progress=_checked(bar))
                 res.errors += inp.errors
+                _raise_if_stopped()
                 write_outputs(res, target, figure_workers=figure_workers)
             except Exception as err:  # noqa: BLE001 - report it, go on with the next input
                 outcome.lines.append(f"{path}: error: {type(err).__name__}: {err}")
@@ -310,17 +319,9 @@ def _run_local(jobs: _Jobs, options: ProcessOptions, base: ProcessResult | None,
 
 def _run_dask(jobs: _Jobs, options: ProcessOptions, base: ProcessResult | None, scheduler: str,
               report_done: _Report, timeout_s: float) -> None:
-    from distributed import Client
     from distributed import as_completed as dask_as_completed
 
-    try:
-        client = Client(scheduler, timeout=f"{timeout_s}s", set_as_default=False)
-    except (OSError, TimeoutError) as exc:
-        raise ValueError(
-            f"--scheduler {scheduler}: cannot reach the Dask scheduler ({exc}); start one with "
-            "`dask scheduler` and workers with `dask worker ADDRESS`, or omit --scheduler"
-        ) from None
-    with client:
+    with cluster.connect(scheduler, timeout_s) as client:
         base_f = client.scatter(base, broadcast=True) if base is not None else None
         futures = [client.submit(process_one, str(p), str(t), options, base_f, name=n, pure=False)
                    for p, t, n in jobs]

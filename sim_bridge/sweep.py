@@ -35,6 +35,7 @@ from typing import TYPE_CHECKING, Any, TextIO
 import numpy as np
 from tqdm import tqdm
 
+from postproc import cluster
 from sim_bridge.params import MAX_GRID_VALUES, parse_grid_values
 
 if TYPE_CHECKING:  # pragma: no cover - typing only
@@ -360,17 +361,9 @@ def _run_dask(
     finished: ResultFn,
     connect_timeout_s: float,
 ) -> None:
-    from distributed import Client
     from distributed import as_completed as dask_as_completed
 
-    try:
-        client = Client(scheduler, timeout=f"{connect_timeout_s}s", set_as_default=False)
-    except (OSError, TimeoutError) as exc:
-        raise ConnectionError(
-            f"cannot reach the Dask scheduler at {scheduler!r} ({exc}); start one with "
-            "`dask scheduler` and workers with `dask worker ADDRESS`, or omit --scheduler"
-        ) from exc
-    with client:
+    with cluster.connect(scheduler, connect_timeout_s) as client:
         futures = []
         try:
             params_future = client.scatter(params, broadcast=True)

@@ -210,7 +210,8 @@ def test_unreachable_scheduler___one_line_error(tmp_path, capsys):
                          ids=["sigterm", "ctrl-c"])
 def test_signal_during_several_inputs___finished_kept_one_line_no_traceback(tmp_path, sig, code):
     record(tmp_path / "a.h5", replace(SCENARIOS["dwell"], duration_s=0.4))
-    record(tmp_path / "b.h5", replace(SHORT, duration_s=20.0))   # long enough to be interrupted
+    # long enough to be interrupted: ~0.6 s of processing at 100x real time
+    record(tmp_path / "b.h5", replace(SHORT, duration_s=60.0))
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)}
     proc = subprocess.Popen([sys.executable, "-m", "postproc.cli", "process",
                              str(tmp_path / "a.h5"), str(tmp_path / "b.h5"), "--out",
@@ -220,7 +221,7 @@ def test_signal_during_several_inputs___finished_kept_one_line_no_traceback(tmp_
     while not (tmp_path / "o" / "a" / "summary.json").exists():
         assert proc.poll() is None and time.monotonic() < deadline, "a.h5 never finished"
         time.sleep(0.05)
-    time.sleep(0.3)    # inside b.h5 by now
+    time.sleep(0.1)    # a.h5's last files written, inside b.h5 by now
     proc.send_signal(sig)
     out, err = proc.communicate(timeout=60)
     assert proc.returncode == code, (out, err)
