@@ -235,7 +235,8 @@ def write_calibration_points(folder: Path, *, seed: int = 11) -> list[Path]:
 
 def _readme_text() -> str:
     doc = sys.modules[__name__].__doc__ or ""
-    body = doc.split("Contents of the folder", 1)[1].split("\n", 1)[1]
+    # the list after the "Contents of the folder (...):" paragraph, however it is wrapped
+    body = doc.split("Contents of the folder", 1)[1].split("\n\n", 1)[1]
     return ("Sample data of rotor-rig-tools, written by\n\n"
             "    python -m hardware_mock.sample_data OUT_DIR\n\n" + body.strip() + "\n")
 

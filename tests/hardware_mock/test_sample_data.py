@@ -27,6 +27,10 @@ def test_sample_data___every_documented_file___written_and_small(sample) -> None
     assert {f"legacy/FFT_data_{k:04d}.txt" for k in range(1, 9)} <= names
     assert {f"calibration/{p}_{m}.csv" for p in ("FH", "FV", "RH", "RV")
             for m in ("multimeter", "daq")} | {"calibration/failed_multimeter.csv"} <= names
+    # README.txt: the command, then the list of files, no broken sentence between them
+    readme = (out / "README.txt").read_text(encoding="utf-8").split("\n\n")
+    assert readme[1].strip() == "python -m hardware_mock.sample_data OUT_DIR"
+    assert readme[2].startswith("``coastdown.h5``"), readme[2]
     size_mb = sum(p.stat().st_size for p in files) / 1e6
     assert size_mb < 15, f"{size_mb:.1f} MB: the sample set must stay a few MB"
 
