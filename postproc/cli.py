@@ -17,7 +17,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from postproc import compare, legacy
+from postproc import compare, legacy, report
 from postproc.baseline import DEFAULT_TOLERANCE_RPM
 from postproc.batch import Terminated, process_inputs, stop_signals
 from postproc.model import CLIP_LEVEL_V
@@ -142,6 +142,10 @@ def _add_process(sub: Any) -> None:
                    "tcp://host:8786 (overrides --workers)")
     p.add_argument("--scheduler-timeout-s", type=float, default=10.0,
                    help="how long to try reaching --scheduler (default: %(default)s s)")
+    p.add_argument("--identified", type=Path, default=None, metavar="IDDIR",
+                   help="output folder of `rigsim identify` for this recording: report.html "
+                   "gains an 'Identified model' section (fit.json's values ± 1 sigma, misfit "
+                   "before/after, the fitted Bode plots, copied to DIR/identified/); one INPUT")
     p.set_defaults(func=_run_process)
 
 
@@ -156,11 +160,19 @@ def _run_process(args: Any) -> int:
         figures=not args.no_figures,
         figure_formats=tuple(f.strip().lower() for f in args.figure_formats.split(",") if f.strip()),
     )
-    status, _ = process_inputs(args.inputs, args.out, options, baseline=args.baseline,
-                               progress_bar=False if args.no_progress else None,
-                               strict=args.strict, workers=args.workers,
-                               scheduler=args.scheduler,
-                               scheduler_timeout_s=args.scheduler_timeout_s)
+    if args.identified is not None:  # checked before the processing, not after it
+        if len(args.inputs) != 1 or args.no_figures:
+            raise ValueError("--identified adds a section to the report of one recording: give "
+                             "one INPUT and no --no-figures")
+        report.load_identified(args.identified)
+    status, results = process_inputs(args.inputs, args.out, options, baseline=args.baseline,
+                                     progress_bar=False if args.no_progress else None,
+                                     strict=args.strict, workers=args.workers,
+                                     scheduler=args.scheduler,
+                                     scheduler_timeout_s=args.scheduler_timeout_s)
+    if args.identified is not None and results:
+        path = report.write_report(results[0], args.out, identified=args.identified)
+        print(f"{path}: with the identified model of {args.identified}")
     return status
 
 

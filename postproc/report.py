@@ -7,12 +7,20 @@ fit, the onset/end speeds of sub-synchronous vibration, every figure, and the
 list of output files.  The orbit views (gallery across speeds, nX-filtered
 orbits, centerline in the clearance circle, polar with speed labels) are on
 their own page, ``orbits.html``, linked from the report.
+
+With an identification folder (``postproc process REC --out DIR --identified
+IDDIR``, IDDIR written by ``rigsim identify``) the report gains an
+"Identified model" section: its ``fit.json`` is read as data (this package
+does not import the simulator), and its figures are copied to
+``DIR/identified/`` so the report folder stays self-contained.
 """
 
 from __future__ import annotations
 
 import html
+import json
 import math
+import shutil
 from collections.abc import Sequence
 from datetime import UTC, datetime
 from pathlib import Path
@@ -63,6 +71,20 @@ _CAPTIONS = {
 ORBIT_VIEWS = ("orbit_gallery", "orbit_nx", "centerline_clearance", "polar_speed")
 """Figure stems shown on ``orbits.html`` rather than in the report."""
 
+IDENTIFIED_DIR = "identified"
+"""Subfolder of the report folder receiving the identification's files."""
+IDENTIFIED_FILES = ("fit.json", "identified.toml", "fit_bode_front.png", "fit_bode_rear.png",
+                    "misfit_map.png")
+"""Files of a ``rigsim identify`` folder copied next to the report (those present)."""
+_IDENTIFIED_CAPTIONS = {
+    "fit_bode_front.png": "Front plane: measured 1X (±2σ), the prediction with the configured "
+                          "values, the fitted model and the transient simulation at the fit.",
+    "fit_bode_rear.png": "Rear plane: measured 1X (±2σ), the prediction with the configured "
+                         "values, the fitted model and the transient simulation at the fit.",
+    "misfit_map.png": "Misfit around the optimum over the two most influential parameters, "
+                      "with the 1σ ellipse of the covariance.",
+}
+
 
 def _e(v: Any) -> str:
     if isinstance(v, float):
@@ -88,8 +110,10 @@ def _figure(png: str) -> str:
             "</figcaption></figure>")
 
 
-def render_report(result: ProcessResult, pngs: Sequence[str], files: Sequence[str]) -> str:
-    """The HTML text of the report."""
+def render_report(result: ProcessResult, pngs: Sequence[str], files: Sequence[str],
+                  identified: dict[str, Any] | None = None) -> str:
+    """The HTML text of the report (``identified``: :func:`load_identified`'s dict, whose
+    figures are in the report folder's ``identified/``)."""
     from postproc.results import FAIL_FLAGS, summary_dict
 
     s = summary_dict(result)
@@ -178,6 +202,8 @@ def render_report(result: ProcessResult, pngs: Sequence[str], files: Sequence[st
           for r, evs in result.whirl.items() for e in evs]
     parts.append(_table(ev, ("probe", "onset (rpm)", "end (rpm)", "time (s)", "peak (µm)"))
                  if ev else f"<p>No stretch above {result.options.subsync_threshold_um:g} µm.</p>")
+    if identified is not None:
+        parts.append(render_identified(identified, result.source))
     parts.append("<h2>Figures</h2>")
     views = [p for p in pngs if p.startswith(ORBIT_VIEWS)]
     if views:
@@ -191,16 +217,31 @@ def render_report(result: ProcessResult, pngs: Sequence[str], files: Sequence[st
     return "\n".join(parts)
 
 
-def write_report(result: ProcessResult, out_dir: str | Path) -> Path:
-    """Write ``report.html`` (and ``orbits.html``) showing every PNG the run wrote."""
+def write_report(result: ProcessResult, out_dir: str | Path,
+                 identified: str | Path | None = None) -> Path:
+    """Write ``report.html`` (and ``orbits.html``) showing every PNG the run wrote.
+
+    ``identified``: a ``rigsim identify`` output folder; its files are copied to
+    ``out_dir/identified/`` and the report gains the "Identified model" section.
+
+    Raises
+    ------
+    ValueError
+        ``identified`` is not a usable identification folder (names the file and field).
+    """
     out = Path(out_dir)
-    files = list(result.outputs)
+    ident = None
+    copied: list[str] = []
+    if identified is not None:
+        ident = load_identified(identified)
+        copied = copy_identified(ident, out)
+    files = list(dict.fromkeys([*result.outputs, *copied]))
     order = ("bode", "polar", "orbit", "cascade", "waterfall", "fullspectrum", "subsync",
              "centerline", "coastdown")
     pngs = sorted((f for f in files if f.endswith(".png")),
                   key=lambda f: (next((i for i, k in enumerate(order) if f.startswith(k)), 99), f))
     views = [p for p in pngs if p.startswith(ORBIT_VIEWS)]
-    extra = ["report.html"]
+    extra = [] if "report.html" in files else ["report.html"]
     if views:
         name = _e(result.metadata.get("test_id") or Path(result.source).name)
         page = ("<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'>"
@@ -208,10 +249,137 @@ def write_report(result: ProcessResult, out_dir: str | Path) -> Path:
                 f"<h1>Orbit views: {name}</h1><p><a href='report.html'>back to the report</a>"
                 "</p>" + "\n".join(_figure(p) for p in views) + "</body></html>")
         (out / "orbits.html").write_text(page, encoding="utf-8")
-        extra.append("orbits.html")
+        if "orbits.html" not in files:
+            extra.append("orbits.html")
     path = out / "report.html"
-    path.write_text(render_report(result, pngs, [*files, *extra]), encoding="utf-8")
+    path.write_text(render_report(result, pngs, [*files, *extra], ident), encoding="utf-8")
     return path
+
+
+# --------------------------------------------------------------------------- identified model
+
+
+def load_identified(folder: str | Path) -> dict[str, Any]:
+    """Read a ``rigsim identify`` output folder: its ``fit.json`` with ``folder`` and
+    ``figures`` (the PNGs present) added.
+
+    Raises
+    ------
+    ValueError
+        The folder or its ``fit.json`` is missing, not JSON, or lacks a field the
+        section shows (``parameters`` with ``value``/``sigma``/``bounds``, ``misfit``).
+    """
+    folder = Path(folder)
+    if not folder.is_dir():
+        raise ValueError(f"--identified {folder}: not a folder (give the --out folder of "
+                         "rigsim identify)")
+    path = folder / "fit.json"
+    if not path.is_file():
+        raise ValueError(f"--identified {folder}: no fit.json in it (give the --out folder of "
+                         "rigsim identify)")
+    try:
+        fit = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise ValueError(f"{path}: not readable as JSON ({exc})") from None
+    if not isinstance(fit, dict):
+        raise ValueError(f"{path}: expected a JSON object, got {type(fit).__name__}")
+    params = fit.get("parameters")
+    if not isinstance(params, dict) or not params:
+        raise ValueError(f"{path}: field 'parameters' missing or empty (not a rigsim identify "
+                         "fit.json)")
+    for key, p in params.items():
+        if not isinstance(p, dict):
+            raise ValueError(f"{path}: parameters.{key}: expected an object")
+        for f in ("value", "sigma", "bounds"):
+            if f not in p:
+                raise ValueError(f"{path}: parameters.{key}.{f} missing")
+    if not isinstance(fit.get("misfit"), dict):
+        raise ValueError(f"{path}: field 'misfit' missing (not a rigsim identify fit.json)")
+    fit["folder"] = str(folder)
+    fit["figures"] = [n for n in IDENTIFIED_FILES if n.endswith(".png") and (folder / n).is_file()]
+    return fit
+
+
+def copy_identified(ident: dict[str, Any], out_dir: str | Path) -> list[str]:
+    """Copy the identification's files to ``out_dir/identified/``; their relative paths."""
+    src = Path(ident["folder"])
+    dst = Path(out_dir) / IDENTIFIED_DIR
+    dst.mkdir(parents=True, exist_ok=True)
+    done = []
+    for name in IDENTIFIED_FILES:
+        if (src / name).is_file():
+            if (src / name).resolve() != (dst / name).resolve():
+                shutil.copyfile(src / name, dst / name)
+            done.append(f"{IDENTIFIED_DIR}/{name}")
+    return done
+
+
+def _pm(value: Any, sigma: Any) -> str:
+    if not isinstance(value, int | float):
+        return "—"
+    if not isinstance(sigma, int | float) or not math.isfinite(sigma) or sigma <= 0:
+        return f"{value:.6g}"
+    # as many digits as the 1σ supports, two significant digits of σ
+    digits = max(0, 1 - math.floor(math.log10(sigma)))
+    return f"{value:.{digits}f} ± {sigma:.2g}"
+
+
+def render_identified(fit: dict[str, Any], source: str = "") -> str:
+    """The "Identified model" section of the report from a :func:`load_identified` dict."""
+    measured = fit.get("measured") or {}
+    rec = str(measured.get("recording") or "")
+    parts = ["<h2>Identified model</h2>",
+             f"<p>From <code>rigsim identify</code> ({_e(fit.get('folder', ''))}), fitted to "
+             f"{_e(rec or 'a recording')}: {_e(measured.get('points', '?'))} 1X points of the "
+             f"probes {_e(', '.join(measured.get('probes') or []))}"
+             + (f", {len(measured.get('excluded') or [])} window(s) left out (listed in "
+                "fit.json)" if measured.get("excluded") else "") + ". Values ± 1σ; the σ "
+             "comes from the Jacobian at the optimum, scaled by max(1, χ²/dof).</p>"]
+    if rec and source and Path(rec).name != Path(source).name:
+        parts.append(f"<p class='bad'>The identification was made from {_e(Path(rec).name)}, "
+                     f"not from this report's recording {_e(Path(source).name)}.</p>")
+    rows = []
+    for key, p in fit["parameters"].items():
+        lo, hi = (p.get("bounds") or [None, None])[:2]
+        if p.get("determined", True) is False:
+            state = "not determined (configured value kept)"
+        elif p.get("poorly_determined"):
+            state = "poorly determined"
+        else:
+            state = "determined"
+        ini = p.get("initial")
+        rows.append((key, _pm(p.get("value"), p.get("sigma")),
+                     f"{ini:.6g}" if isinstance(ini, int | float) else "—",
+                     f"{lo:g} … {hi:g}" if isinstance(lo, int | float) and isinstance(
+                         hi, int | float) else "—", state, p.get("reason") or ""))
+    parts.append(_table(rows, ("parameter", "value ± 1σ", "configured", "bounds", "status",
+                               "reason")))
+    poor = fit.get("poorly_determined") or [
+        {"key": k, "why": p.get("reason", "")} for k, p in fit["parameters"].items()
+        if p.get("poorly_determined")]
+    if poor:
+        parts.append("<p class='bad'>Poorly determined: "
+                     + "; ".join(f"{_e(q.get('key'))} ({_e(q.get('why', ''))})" for q in poor)
+                     + ".</p>")
+    m = fit["misfit"]
+
+    def chi(k: str) -> str:
+        v = m.get(k)
+        return "—" if not isinstance(v, int | float) else f"{v:.4g}"
+
+    parts.append(_table([
+        ("configured values (before)", chi("chi2_initial"), chi("reduced_chi2_initial")),
+        ("fitted model (after)", chi("chi2_fit_surrogate"), chi("reduced_chi2_fit_surrogate")),
+        ("plain linear model at the fit", chi("chi2_fit_linear"), chi("reduced_chi2_fit_linear")),
+        ("transient simulation at the fit", chi("chi2_fit_transient"),
+         chi("reduced_chi2_fit_transient")),
+    ], ("misfit", "χ²", f"χ² / dof (dof = {_e(m.get('dof', '?'))})")))
+    for name in fit.get("figures") or []:
+        rel = f"{IDENTIFIED_DIR}/{name}"
+        parts.append(f'<figure><a href="{html.escape(rel)}"><img src="{html.escape(rel)}" '
+                     f'alt="{html.escape(rel)}"></a><figcaption>{html.escape(rel)} — '
+                     f"{html.escape(_IDENTIFIED_CAPTIONS.get(name, ''))}</figcaption></figure>")
+    return "\n".join(parts)
 
 
 def _num(v: Any, fmt: str) -> str:
