@@ -17,19 +17,25 @@ Printed, all measured in this run:
 * surrogate evaluations per second (one evaluation = the linear 1X response at
   every used speed) and per speed, warm, in this process;
 * the wall time of the whole identification with 1 and with 2 local workers, their
-  ratio to the 60 s target, the speed-up 1 → 2 workers, and the CPU time of this
-  process and its workers (load-independent: the machine is shared);
+  ratio to the 60 s target, the speed-up 1 → 2 workers, the load average, and the
+  CPU time of this process and of its workers (load-independent: the machine is
+  shared) with the wall time they imply on an idle machine (this process's CPU plus
+  the workers' divided by their number: this process waits while they compute);
 * the time of each stage and the recovered values against the truth (error / σ).
 
 Usage::
 
     .venv/bin/python benchmarks/bench_identify.py [--workers 1,2] [--revs 30]
-        [--corrections 3] [--cache DIR]
+        [--corrections 3] [--cache DIR] [--convergence]
+
+``--convergence`` adds the measurement behind the choice of revolutions and steps
+per revolution of the transient sweeps (see ``convergence``).
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import resource
 import tempfile
 import time
@@ -41,10 +47,53 @@ START = ["bearing.clearance_um=33.8", "imbalance.mg_mm=520", "imbalance.phase_de
 FREE = ["bearing.clearance_um=31.5:35", "imbalance.mg_mm=500:900", "imbalance.phase_deg=-90:90"]
 
 
-def _cpu_s() -> float:
+def _cpu_s() -> tuple[float, float]:
+    """CPU seconds of (this process, its finished child processes)."""
     me = resource.getrusage(resource.RUSAGE_SELF)
     ch = resource.getrusage(resource.RUSAGE_CHILDREN)
-    return me.ru_utime + me.ru_stime + ch.ru_utime + ch.ru_stime
+    return me.ru_utime + me.ru_stime, ch.ru_utime + ch.ru_stime
+
+
+def _rotor_1x(run, start_rev: int, stop_rev: int) -> tuple[complex, complex]:
+    """1X phasors (m) of the rotor's x and y over revolutions [start_rev, stop_rev) of
+    the kept part of ``run`` (least squares on cos, sin and a constant)."""
+    import numpy as np
+
+    spr = run.samples_per_rev
+    sl = slice(start_rev * spr, stop_rev * spr)
+    th = 2.0 * np.pi * (np.arange(sl.stop - sl.start) + 1) / spr
+    a = np.stack([np.cos(th), np.sin(th), np.ones_like(th)], axis=1)
+    out = []
+    for sig in (run.rotor_x_m[sl], run.rotor_y_m[sl]):
+        c = np.linalg.lstsq(a, sig, rcond=None)[0]
+        out.append(complex(c[0], -c[1]))
+    return out[0], out[1]
+
+
+def convergence(truth, speeds_krpm=(10, 16, 24, 34, 100, 110, 128)) -> None:
+    """How many revolutions and steps per revolution a 1X from static equilibrium needs:
+    the 1X of the 10 revolutions ending at revolution N against that of revolutions
+    50-60, and the 1X after 30 revolutions at 50/70/200 steps per revolution against
+    the default 100 (rotor x / y, nm; compare with the data's median σ)."""
+    from sim_bridge.orbit import simulate_speed
+
+    print("\n1X convergence from static equilibrium (|deviation| x/y, nm):")
+    for s in speeds_krpm:
+        run = simulate_speed(truth, s * 1e3, revs=60, keep_revs=60)
+        ref = _rotor_1x(run, 50, 60)
+        devs = []
+        for n in (15, 20, 25, 30, 40, 50):
+            v = _rotor_1x(run, n - 10, n)
+            devs.append(f"{n} revs {abs(v[0] - ref[0]) * 1e9:.1f}/{abs(v[1] - ref[1]) * 1e9:.1f}")
+        base = simulate_speed(truth, s * 1e3, revs=30, keep_revs=10)
+        b = _rotor_1x(base, 0, 10)
+        steps = []
+        for spr in (50, 70, 200):
+            v = _rotor_1x(simulate_speed(truth, s * 1e3, revs=30, keep_revs=10,
+                                         samples_per_rev=spr), 0, 10)
+            steps.append(f"{spr}/rev {abs(v[0] - b[0]) * 1e9:.1f}/{abs(v[1] - b[1]) * 1e9:.1f}")
+        print(f"  {s:4.0f} krpm, |1X| {abs(ref[0]) * 1e6:.2f} um: vs revs 50-60: "
+              + ", ".join(devs) + "; 30 revs vs 100 steps/rev: " + ", ".join(steps))
 
 
 def main() -> int:
@@ -54,6 +103,9 @@ def main() -> int:
                     help="revolutions per speed, synthetic data and transient sweeps (default 30)")
     ap.add_argument("--corrections", type=int, default=3)
     ap.add_argument("--cache", type=Path, default=None, help="folder keeping the synthetic data")
+    ap.add_argument("--convergence", action="store_true",
+                    help="also print how the transient 1X converges with revolutions and steps "
+                    "per revolution (about 10 s of CPU)")
     args = ap.parse_args()
 
     import numpy as np
@@ -89,6 +141,8 @@ def main() -> int:
         add_probe_noise(rec, PROBE_NOISE_M, seed=60)
         print(f"synthetic coast-down: 60 speeds x {args.revs} revs in "
               f"{time.perf_counter() - t0:.1f} s (not part of the timing)")
+    if args.convergence:
+        convergence(apply_overrides(rig, [f"{k}={v!r}" for k, v in TRUTH.items()]))
     start = apply_overrides(rig, START)
     meas = measured_from_recording(rec)
     print(f"measured: {meas.n_points} of 60 windows used ({len(meas.excluded)} left out, "
@@ -110,14 +164,21 @@ def main() -> int:
 
     walls = {}
     for w in (int(v) for v in args.workers.split(",")):
-        cpu0, t0 = _cpu_s(), time.perf_counter()
+        (me0, ch0), t0 = _cpu_s(), time.perf_counter()
         res = identify(rec, start, free=FREE, workers=w, transient_revs=args.revs,
                        transient_keep_revs=10, corrections=args.corrections)
         wall = time.perf_counter() - t0
-        cpu = _cpu_s() - cpu0
+        me1, ch1 = _cpu_s()
+        me, ch = me1 - me0, ch1 - ch0
+        load = os.getloadavg()[0]
         walls[w] = wall
+        # this process waits while the workers compute, so an idle machine with w cores
+        # takes about its own CPU time plus the workers' shared out over the w cores
+        idle = me + ch / w
         print(f"\nworkers {w}: identification {wall:.1f} s wall ({wall / TARGET_S:.2f} x the "
-              f"{TARGET_S:.0f} s target), CPU {cpu:.1f} s (this process + workers); "
+              f"{TARGET_S:.0f} s target) at load average {load:.1f} on {os.cpu_count()} cores; "
+              f"CPU {me + ch:.1f} s ({me:.1f} s this process, {ch:.1f} s workers) -> about "
+              f"{idle:.1f} s on an idle machine ({idle / TARGET_S:.2f} x the target); "
               f"{res.evaluations} surrogate evaluations, {res.transient_speeds} transient runs "
               f"({len(res.history)} sweeps)")
         print("  stages: " + ", ".join(f"{k} {v:.1f} s" for k, v in res.stage_times_s.items()))

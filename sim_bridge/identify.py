@@ -115,6 +115,8 @@ NOT_DETERMINED = 1.0
 (in units of the noise) is not determined by the data."""
 POOR_SIGMA_FRACTION = 0.25
 POOR_CORRELATION = 0.98
+WARM_SPEED_RPM = 20e3
+"""Speed of the workers' warm-up computation (any speed the model can run)."""
 FD_STEP = 1e-4
 """Forward-difference step in the scaled (0..1) parameter."""
 
@@ -404,7 +406,7 @@ class _Executor:
     """
 
     def __init__(self, workers: int | None, scheduler: str | None,
-                 connect_timeout_s: float = 10.0) -> None:
+                 connect_timeout_s: float = 10.0, warm: SimParams | None = None) -> None:
         import os
 
         if workers is not None and (int(workers) != workers or workers < 1):
@@ -427,6 +429,20 @@ class _Executor:
             self.n_workers = max(1, len(self._client.scheduler_info().get("workers", {})))
         else:
             self.n_workers = int(workers or os.cpu_count() or 1)
+            if warm is not None and self.n_workers > 1:
+                # start the workers now: their imports and the loading of the compiled
+                # kernels overlap with the caller's work until the first map
+                self._start_pool(warm)
+
+    def _start_pool(self, warm: SimParams | None = None) -> None:
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor
+
+        self._pool = ProcessPoolExecutor(max_workers=self.n_workers,
+                                         mp_context=multiprocessing.get_context("spawn"),
+                                         initializer=_warm_worker, initargs=(warm,))
+        for _ in range(self.n_workers):  # one task each spawns every worker at once
+            self._pool.submit(_noop)
 
     def map(self, fn: Any, items: Sequence[Any]) -> list[Any]:
         items = list(items)
@@ -438,11 +454,7 @@ class _Executor:
         if self.n_workers == 1 or len(items) == 1:
             return [fn(it) for it in items]
         if self._pool is None:
-            import multiprocessing
-            from concurrent.futures import ProcessPoolExecutor
-
-            self._pool = ProcessPoolExecutor(max_workers=self.n_workers,
-                                             mp_context=multiprocessing.get_context("spawn"))
+            self._start_pool()
         return list(self._pool.map(fn, items))
 
     def close(self) -> None:
@@ -458,6 +470,26 @@ class _Executor:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+def _noop() -> None:
+    """A task that only makes the pool start a worker."""
+
+
+def _warm_worker(params: SimParams | None) -> None:
+    """Worker start-up: import the models and load their compiled kernels (numba's
+    on-disk cache) with one tiny linear response and one revolution of the transient
+    solver, so the first real task does not pay for it."""
+    from sim_bridge.linear import unbalance_response
+    from sim_bridge.orbit import simulate_speed
+
+    if params is None:
+        return
+    try:
+        unbalance_response(params, [WARM_SPEED_RPM])
+        simulate_speed(params, WARM_SPEED_RPM, revs=1, keep_revs=1)
+    except Exception:  # noqa: BLE001 - only a warm-up: the real tasks report any failure
+        pass
 
 
 def _unit_task(task: tuple[SimParams, np.ndarray, tuple[str, ...]]) -> np.ndarray:
@@ -837,9 +869,13 @@ def identify(recording: str | Path | Measured, params: SimParams, *,
     transient : bool
         Run the transient sweeps at all (False: surrogate only).
     transient_revs, transient_keep_revs
-        Revolutions simulated and kept per speed in the transient sweeps (the rig's
-        1X settles within 30–40 revolutions from static equilibrium outside the whirl band;
-        a synthetic recording made with the same revolutions is matched exactly).
+        Revolutions simulated and kept per speed in the transient sweeps, each from
+        static equilibrium. Away from the whirl band (10–30 krpm) the rig's 1X is
+        within 1 nm of its settled value after 15–30 revolutions; next to it (34 and
+        100–128 krpm) 30 revolutions still leave 10–35 nm and 40 revolutions 6–18 nm
+        (``benchmarks/bench_identify.py --convergence``). A synthetic recording made
+        with the same revolutions is matched exactly; a measured (settled) coast-down
+        needs enough revolutions for that residue to fall below its noise.
     xtol
         Least-squares step tolerance in the scaled parameters (fraction of the range).
     include_whirl
@@ -883,14 +919,20 @@ def identify(recording: str | Path | Measured, params: SimParams, *,
                           "misfit is always part of the objective)")
     if corrections < 0 or n_starts < 1 or n_local < 1:
         raise ConfigError("corrections must be >= 0, n_starts and n_local >= 1")
-    t0 = time.perf_counter()
-    meas = recording if isinstance(recording, Measured) else measured_from_recording(
-        recording, probes=probes, speed_range_rpm=speed_range_rpm, include_whirl=include_whirl,
-        sigma_floor_m=sigma_floor_m)
-    stages["measured"] = time.perf_counter() - t0
-    _check_bounds(params, free_t, meas.speeds_rpm)
-    for s in meas.speeds_rpm:
-        params.check_speed(float(s))
+    # the pool starts first: its workers get ready while this process reads the recording
+    ex = _Executor(workers, scheduler, connect_timeout_s, warm=params)
+    try:
+        t0 = time.perf_counter()
+        meas = recording if isinstance(recording, Measured) else measured_from_recording(
+            recording, probes=probes, speed_range_rpm=speed_range_rpm,
+            include_whirl=include_whirl, sigma_floor_m=sigma_floor_m)
+        stages["measured"] = time.perf_counter() - t0
+        _check_bounds(params, free_t, meas.speeds_rpm)
+        for s in meas.speeds_rpm:
+            params.check_speed(float(s))
+    except BaseException:
+        ex.close()
+        raise
     use_onset = "subsync" in targets and math.isfinite(meas.onset_rpm)
     onset_speeds = np.zeros(0)
     if use_onset:
@@ -910,7 +952,7 @@ def identify(recording: str | Path | Measured, params: SimParams, *,
     chi2_tr: float | None = None
     pred_tr: np.ndarray | None = None
     n_transient = 0
-    with _Executor(workers, scheduler, connect_timeout_s) as ex:
+    with ex:
         ev = _Evaluator(problem, ex)
         # the initial prediction: configured values (they may lie outside the bounds)
         t0 = time.perf_counter()
