@@ -293,6 +293,14 @@ def load_identified(folder: str | Path) -> dict[str, Any]:
         for f in ("value", "sigma", "bounds"):
             if f not in p:
                 raise ValueError(f"{path}: parameters.{key}.{f} missing")
+        b = p["bounds"]
+        if not (isinstance(b, list) and len(b) == 2
+                and all(isinstance(v, int | float) for v in b)):
+            raise ValueError(f"{path}: parameters.{key}.bounds must be [LO, HI] (numbers), "
+                             f"got {b!r}")
+        if not isinstance(p["value"], int | float):
+            raise ValueError(f"{path}: parameters.{key}.value must be a number, got "
+                             f"{p['value']!r}")
     if not isinstance(fit.get("misfit"), dict):
         raise ValueError(f"{path}: field 'misfit' missing (not a rigsim identify fit.json)")
     fit["folder"] = str(folder)
@@ -340,7 +348,7 @@ def render_identified(fit: dict[str, Any], source: str = "") -> str:
                      f"not from this report's recording {_e(Path(source).name)}.</p>")
     rows = []
     for key, p in fit["parameters"].items():
-        lo, hi = (p.get("bounds") or [None, None])[:2]
+        lo, hi = p["bounds"]
         if p.get("determined", True) is False:
             state = "not determined (configured value kept)"
         elif p.get("poorly_determined"):
@@ -350,8 +358,7 @@ def render_identified(fit: dict[str, Any], source: str = "") -> str:
         ini = p.get("initial")
         rows.append((key, _pm(p.get("value"), p.get("sigma")),
                      f"{ini:.6g}" if isinstance(ini, int | float) else "—",
-                     f"{lo:g} … {hi:g}" if isinstance(lo, int | float) and isinstance(
-                         hi, int | float) else "—", state, p.get("reason") or ""))
+                     f"{lo:g} … {hi:g}", state, p.get("reason") or ""))
     parts.append(_table(rows, ("parameter", "value ± 1σ", "configured", "bounds", "status",
                                "reason")))
     poor = fit.get("poorly_determined") or [

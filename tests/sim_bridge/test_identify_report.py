@@ -109,6 +109,7 @@ def test_postproc_identified___report_section_matches_fit_json_and_figures_are_c
     ("no_fit", "no fit.json in it"),
     ("bad_json", "fit.json: not readable as JSON"),
     ("no_params", "field 'parameters' missing"),
+    ("bad_bounds", "parameters.imbalance.mg_mm.bounds must be [LO, HI]"),
     ("two_inputs", "give one INPUT and no --no-figures"),
     ("no_figures", "give one INPUT and no --no-figures"),
 ])
@@ -126,6 +127,11 @@ def test_postproc_identified___bad_folder_or_options___one_line_exit_2_before_pr
     elif case in ("bad_json", "no_params"):
         target.mkdir()
         (target / "fit.json").write_text("{not json" if case == "bad_json" else '{"misfit": {}}')
+    elif case == "bad_bounds":  # the real fit.json with one field broken
+        target.mkdir()
+        fit = json.loads((iddir / "fit.json").read_text())
+        fit["parameters"]["imbalance.mg_mm"]["bounds"] = "500:900"
+        (target / "fit.json").write_text(json.dumps(fit))
     else:
         target = iddir
         extra = [str(rec)] if case == "two_inputs" else ["--no-figures"]
