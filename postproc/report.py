@@ -238,7 +238,7 @@ def write_report(result: ProcessResult, out_dir: str | Path,
     files = list(dict.fromkeys([*result.outputs, *copied]))
     order = ("bode", "polar", "orbit", "cascade", "waterfall", "fullspectrum", "subsync",
              "centerline", "coastdown")
-    pngs = sorted((f for f in files if f.endswith(".png")),
+    pngs = sorted((f for f in files if f.endswith(".png") and f not in copied),
                   key=lambda f: (next((i for i, k in enumerate(order) if f.startswith(k)), 99), f))
     views = [p for p in pngs if p.startswith(ORBIT_VIEWS)]
     extra = [] if "report.html" in files else ["report.html"]

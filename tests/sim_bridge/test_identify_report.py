@@ -96,7 +96,7 @@ def test_postproc_identified___report_section_matches_fit_json_and_figures_are_c
     for name in ("fit_bode_front.png", "fit_bode_rear.png"):
         copied = out / "identified" / name
         assert copied.read_bytes() == (iddir / name).read_bytes()
-        assert f'<img src="identified/{name}"' in page
+        assert page.count(f'<img src="identified/{name}"') == 1  # in the section only
     assert (out / "identified" / "fit.json").is_file()
     assert not (out / "identified" / "misfit_map.png").exists()  # --map-grid 0 wrote none
     # the output list names the copies once, the report itself once
