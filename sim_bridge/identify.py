@@ -82,6 +82,7 @@ from typing import Any
 
 import numpy as np
 
+from postproc import cluster
 from sim_bridge.params import SCHEMA, ConfigError, SimParams, apply_overrides, params_to_dict
 
 __all__ = [
@@ -416,16 +417,7 @@ class _Executor:
         self._pool: Any = None
         self._client: Any = None
         if scheduler:
-            from distributed import Client
-
-            try:
-                self._client = Client(scheduler, timeout=f"{connect_timeout_s}s",
-                                      set_as_default=False)
-            except (OSError, TimeoutError) as exc:
-                raise ConnectionError(
-                    f"cannot reach the Dask scheduler at {scheduler!r} ({exc}); start one with "
-                    "`dask scheduler` and workers with `dask worker ADDRESS`, or omit "
-                    "--scheduler") from exc
+            self._client = cluster.connect(scheduler, connect_timeout_s)
             self.n_workers = max(1, len(self._client.scheduler_info().get("workers", {})))
         else:
             self.n_workers = int(workers or os.cpu_count() or 1)
