@@ -6,8 +6,10 @@ Figures printed (each with its target and PASS/MISS):
    the whole ``impedance()`` call (static solution + linearisation + 20 ν) and
    the 20 ν alone from an existing linearisation (CPU time);
 2. a natural-frequency map of 60 speeds (eigen method) on 2 worker processes (wall);
-3. a 20 × 20 stability map (clearance × pad tilt stiffness, eigenvalues at
-   ``--map-speeds`` speeds per point) on 2 workers (wall);
+3. a 20 × 20 stability map (clearance × pad tilt stiffness; scan ``--map-speeds``,
+   onset bracket narrowed to ``--map-resolution`` krpm) on 2 workers: wall time and
+   the CPU seconds of the workers, and — in the same run, on 3 points of the map —
+   CPU and onset against a plain scan at the resolution step (the dense method);
 4. grid convergence of the rig's rotor natural frequencies and damping at 60 krpm
    (13 × 8, 19 × 11, 25 × 15, 31 × 18): the coarsest grid within 0.5 % of the finest.
 
@@ -54,6 +56,8 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--skip-map", action="store_true", help="skip the 20x20 stability map")
     ap.add_argument("--map-speeds", default="20:90:10", help="krpm START:STOP:STEP per map point")
+    ap.add_argument("--map-resolution", type=float, default=1.0,
+                    help="krpm to which each point's onset is bracketed")
     args = ap.parse_args()
     rig = load_config("rig")
     nu = np.linspace(0.2, 4.0, 20)
@@ -95,15 +99,34 @@ def main() -> None:
     if not args.skip_map:
         a, b, st = (float(v) for v in args.map_speeds.split(":"))
         mspeeds = np.arange(a, b + 1e-9, st) * 1e3
+        res = args.map_resolution * 1e3
         vary = [("bearing.clearance_um", np.linspace(26.0, 40.0, 20)),
                 ("pads.tilt_stiffness_n_m_per_rad", np.linspace(5.0, 100.0, 20))]
-        w0 = time.perf_counter()
-        smap = stability_map(rig, vary, mspeeds, workers=2)
+        c0, w0 = os.times(), time.perf_counter()
+        smap = stability_map(rig, vary, mspeeds, resolution_rpm=res, workers=2)
         wall = time.perf_counter() - w0
+        c1 = os.times()
+        cpu = (c1.children_user + c1.children_system + c1.user + c1.system
+               - c0.children_user - c0.children_system - c0.user - c0.system)
         n_unst = sum(p.onset_speed_rpm is not None for p in smap.points)
-        print(f"stability map 20x20 (clearance x tilt stiffness), {mspeeds.size} speeds per point, "
-              f"2 workers: {wall:.1f} s wall ({n_unst} of 400 unstable in range)   target <= "
-              f"{T_SMAP_S:.0f} s  {_verdict(wall <= T_SMAP_S)}")
+        print(f"stability map 20x20 (clearance x tilt stiffness), scan {args.map_speeds} krpm, "
+              f"onset to {args.map_resolution:g} krpm, 2 workers: {wall:.1f} s wall, {cpu:.1f} "
+              f"CPU-s incl. this process ({n_unst} of 400 unstable in range)   target <= "
+              f"{T_SMAP_S:.0f} s wall on 2 idle cores  {_verdict(wall <= T_SMAP_S)}")
+        # the same run: 3 of its points against a plain scan at the resolution step
+        sub = [("bearing.clearance_um", [29.0, 33.0, 36.0]),
+               ("pads.tilt_stiffness_n_m_per_rad", [50.0])]
+        t0 = time.process_time()
+        ref = stability_map(rig, sub, np.arange(a * 1e3, b * 1e3 + 1e-6, res))
+        t_dense = time.process_time() - t0
+        t0 = time.process_time()
+        fine = stability_map(rig, sub, mspeeds, resolution_rpm=res)
+        t_fine = time.process_time() - t0
+        dev = max(abs(p.onset_speed_rpm - q.onset_speed_rpm)
+                  for p, q in zip(fine.points, ref.points, strict=True))
+        print(f"  3 points vs a plain scan at {args.map_resolution:g} krpm steps: onset within "
+              f"{dev:.0f} rpm (resolution {res:.0f} rpm), CPU {t_fine:.2f} s vs {t_dense:.2f} s "
+              f"(ratio {t_dense / t_fine:.1f})  {_verdict(dev <= res)}")
 
     # grid convergence of the rotor modes at 60 krpm
     grids = [(13, 8), (19, 11), (25, 15), (31, 18)]

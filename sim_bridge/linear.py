@@ -76,6 +76,7 @@ __all__ = [
     "oscillatory_roots",
     "parse_freq_ratios",
     "plain_journal_coefficients",
+    "root_mode",
     "run_tasks",
     "stability_map",
     "two_mass_impedance",
@@ -1018,22 +1019,33 @@ def run_tasks(fn, items: Sequence, *, workers: int | None = 1, scheduler: str | 
 
 @dataclass(frozen=True)
 class StabilityPoint:
-    """Stability at one parameter combination over the speed range."""
+    """Stability at one parameter combination over the speed range.
+
+    ``onset_bracket_rpm`` is the width of the speed interval (stable at its lower end,
+    unstable at its upper end) inside which the onset was interpolated: the onset's
+    resolution (None when stable in range, or when unstable already at the first speed).
+    ``min_damping_ratio`` is the lowest modal damping ratio at the scan speeds up to and
+    including the first unstable one (all of them for a point stable in range).
+    """
 
     values: tuple[float, ...]
     onset_speed_rpm: float | None
     whirl_ratio: float | None
     mode: str  # body and whirl of the mode that goes unstable ("rotor-forward")
-    min_damping_ratio: float  # lowest modal damping ratio over all speeds and modes
+    min_damping_ratio: float
     status: str  # "ok", or why some speeds had no equilibrium ("contact at 3 speeds")
+    onset_bracket_rpm: float | None = None
 
 
 @dataclass(frozen=True)
 class StabilityMap:
+    """Result of :func:`stability_map` (``resolution_rpm`` as requested, None: scan step)."""
+
     keys: tuple[str, ...]
     axes: tuple[np.ndarray, ...]
     speeds_rpm: np.ndarray
     points: tuple[StabilityPoint, ...]  # row-major over the axes (last key fastest)
+    resolution_rpm: float | None = None
 
     def onset_grid(self) -> np.ndarray:
         """Onset speed (rpm, NaN where stable) shaped like the axes."""
@@ -1056,51 +1068,130 @@ def oscillatory_roots(lin: Linearization) -> np.ndarray:
     return osc[-osc.real / np.abs(osc) < MAX_MODE_DAMPING]
 
 
-def _stability_task(task: tuple[SimParams, tuple[float, ...], np.ndarray]) -> StabilityPoint:
-    """Onset where the least damped root turns unstable: its ζ interpolated against the
-    nearest root (relative |Δs|) of the previous speed; named by one eigenvector
-    solution at the first unstable speed."""
-    params, values, speeds = task
-    roots: list[np.ndarray | None] = []
-    bad = []
-    for s in speeds:
+def root_mode(lin: Linearization, lam: complex) -> Mode:
+    """The mode of one known eigenvalue ``lam`` of :meth:`Linearization.state_matrix`.
+
+    Its eigenvector by inverse iteration (one complex LU of ``A − λI``, three solves)
+    instead of the full eigen-decomposition :func:`eigen_modes` needs; classified as
+    there (body by kinetic-energy share, whirl of the dominant body).
+    """
+    import scipy.linalg as sla
+
+    a, act, _ = lin.state_matrix()
+    n = a.shape[0]
+    shifted = a.astype(complex)
+    shifted[np.diag_indices(n)] -= lam * (1.0 + 1e-12)
+    lu = sla.lu_factor(shifted, overwrite_a=True, check_finite=False)
+    x = np.random.default_rng(0).standard_normal(n) + 0j
+    for _ in range(3):
+        x = sla.lu_solve(lu, x, check_finite=False)
+        x /= np.linalg.norm(x)
+    q = np.zeros(lin.model.nq, dtype=complex)
+    q[act] = x[:act.size]
+    return _mode_from(lam, q, lin.model)
+
+
+def _least_damped(roots: np.ndarray) -> complex:
+    return complex(roots[np.argmax(roots.real / np.abs(roots))])
+
+
+def _zeta(lam: complex) -> float:
+    return -lam.real / abs(lam)
+
+
+def _stability_task(task: tuple[SimParams, tuple[float, ...], np.ndarray, float | None]
+                    ) -> StabilityPoint:
+    """Onset of instability at one grid point.
+
+    The scan speeds are taken in ascending order up to the first with an unstable
+    oscillatory root (Re s > 0); the bracket (last stable scan speed, first unstable
+    one) is then narrowed on the sign of the least damped root's real part until it is
+    at most ``resolution`` wide, each trial speed placed where ζ interpolates to zero
+    (a bisection step whenever that did not halve the bracket). The onset is ζ of the
+    least damped root at the upper end, interpolated linearly against the nearest
+    root (relative |Δs|) at the lower end; the mode is named at the upper end
+    (:func:`root_mode`).
+    """
+    params, values, speeds, resolution = task
+    bad: list[str] = []
+    zmins: list[float] = []
+
+    def roots_at(s: float) -> np.ndarray | None:
         lin = linearize(params, float(s))
         if not lin.ok:
             bad.append(lin.status)
-            roots.append(None)
-            continue
-        roots.append(oscillatory_roots(lin))
-    zmins = [float(np.min(-r.real / np.abs(r))) for r in roots if r is not None and r.size]
-    onset = whirl = None
-    mode = ""
-    for i, r in enumerate(roots):
-        if r is None or not r.size or not np.any(r.real > 0):
-            continue
-        lam_i = r[np.argmax(r.real / np.abs(r))]
-        z_i = -lam_i.real / abs(lam_i)
-        f_i = lam_i.imag / (2 * math.pi)
-        prev = roots[i - 1] if i > 0 else None
-        if prev is None or not prev.size:
-            sp, fr = float(speeds[i]), f_i
-        else:
-            lam_p = prev[np.argmin(np.abs(prev - lam_i) / np.abs(lam_i))]
-            z_p = -lam_p.real / abs(lam_p)
-            t = z_p / (z_p - z_i) if z_p > 0 else 1.0
-            sp = float(speeds[i - 1] + t * (speeds[i] - speeds[i - 1]))
-            fr = lam_p.imag / (2 * math.pi) + t * (f_i - lam_p.imag / (2 * math.pi))
-        onset, whirl = sp, float(fr * 60.0 / sp)
-        unstable = [md for md in eigen_modes(linearize(params, float(speeds[i])))
-                    if md.damping_ratio < 0.0]
-        if unstable:
-            md = min(unstable, key=lambda m: m.damping_ratio)
-            mode = f"{md.body}-{md.whirl}"
-        break
+            return None
+        return oscillatory_roots(lin)
+
+    def unstable(r: np.ndarray | None) -> bool:
+        return r is not None and r.size > 0 and bool(np.any(r.real > 0))
+
+    first = None
+    prev: np.ndarray | None = None
+    for i, s in enumerate(speeds):
+        r = roots_at(s)
+        if r is not None and r.size:
+            zmins.append(float(np.min(-r.real / np.abs(r))))
+        if unstable(r):
+            first = i
+            break
+        prev = r
     status = "ok" if not bad else f"{bad[0]} at {len(bad)} of {speeds.size} speeds"
-    return StabilityPoint(values, onset, whirl, mode, min(zmins) if zmins else math.nan, status)
+    zmin = min(zmins) if zmins else math.nan
+    if first is None:
+        return StabilityPoint(values, None, None, "", zmin, status)
+    hi, r_hi = float(speeds[first]), r
+    lam_hi = _least_damped(r_hi)
+    if first == 0 or prev is None or not prev.size:
+        onset, whirl, bracket = hi, lam_hi.imag / (2 * math.pi) * 60.0 / hi, None
+    else:
+        lo, r_lo = float(speeds[first - 1]), prev
+
+        def crossing(lo: float, r_lo: np.ndarray, hi: float, lam_hi: complex
+                     ) -> tuple[float, float, complex]:
+            lam_lo = complex(r_lo[np.argmin(np.abs(r_lo - lam_hi) / abs(lam_hi))])
+            z_lo, z_hi = _zeta(lam_lo), _zeta(lam_hi)
+            t = z_lo / (z_lo - z_hi) if z_lo > 0 else 1.0
+            return lo + t * (hi - lo), t, lam_lo
+
+        while resolution is not None and hi - lo > resolution:
+            width = hi - lo
+            est, _, _ = crossing(lo, r_lo, hi, lam_hi)
+            a = min(max(est - 0.5 * resolution, lo + 0.05 * width), hi - 0.05 * width)
+            trials = [a, min(a + resolution, hi - 0.05 * width)]
+            for k, s in enumerate(trials):
+                if not lo < s < hi or (k == 1 and hi - lo <= resolution):
+                    continue
+                r = roots_at(s)
+                if r is None or not r.size:
+                    trials = []
+                    break
+                if unstable(r):
+                    hi, r_hi, lam_hi = s, r, _least_damped(r)
+                    break
+                lo, r_lo = s, r
+            if not trials:  # no equilibrium inside the bracket: keep what we have
+                break
+            if hi - lo > 0.5 * width:
+                s = 0.5 * (lo + hi)
+                r = roots_at(s)
+                if r is None or not r.size:
+                    break
+                if unstable(r):
+                    hi, r_hi, lam_hi = s, r, _least_damped(r)
+                else:
+                    lo, r_lo = s, r
+        onset, t, lam_lo = crossing(lo, r_lo, hi, lam_hi)
+        fr = (lam_lo.imag + t * (lam_hi.imag - lam_lo.imag)) / (2 * math.pi)
+        whirl, bracket = fr * 60.0 / onset, hi - lo
+    md = root_mode(linearize(params, hi), lam_hi)
+    return StabilityPoint(values, float(onset), float(whirl), f"{md.body}-{md.whirl}", zmin,
+                          status, bracket)
 
 
 def stability_map(params: SimParams, vary: Sequence[tuple[str, Sequence[float]]],
-                  speeds_rpm: Sequence[float] | np.ndarray, *, workers: int | None = 1,
+                  speeds_rpm: Sequence[float] | np.ndarray, *,
+                  resolution_rpm: float | None = None, workers: int | None = 1,
                   scheduler: str | None = None) -> StabilityMap:
     """Onset speed of instability and lowest modal damping over a parameter grid.
 
@@ -1112,8 +1203,18 @@ def stability_map(params: SimParams, vary: Sequence[tuple[str, Sequence[float]]]
         One or two config keys (``"bearing.clearance_um"``, TOML units) and their
         values; the grid is their outer product.
     speeds_rpm : sequence of float
-        Speeds at which the eigenvalues are computed at every grid point (ascending);
-        the onset is interpolated between them.
+        Scan speeds (ascending). At every grid point the eigenvalues are computed at
+        these speeds up to the first unstable one; the onset lies between it and the
+        scan speed before (see ``resolution_rpm``). A window of instability narrower
+        than the scan step can be missed, as with any speed list.
+    resolution_rpm : float, optional
+        Width, rpm, to which that bracket is narrowed before the onset is interpolated
+        in ζ inside it: trial speeds on the sign of the least damped root's real part,
+        placed where ζ interpolates to zero (≈ 2 eigenvalue solutions per point when
+        ζ is close to linear). The onset then agrees with the one a scan at a step of
+        ``resolution_rpm`` finds to within ``resolution_rpm`` (tested). None (default):
+        interpolate within the scan step. Each point reports its bracket width
+        (``onset_bracket_rpm``).
     workers, scheduler
         As :func:`natural_frequencies` (one task per grid point).
 
@@ -1135,6 +1236,12 @@ def stability_map(params: SimParams, vary: Sequence[tuple[str, Sequence[float]]]
     speeds = np.atleast_1d(np.asarray(speeds_rpm, dtype=float))
     if speeds.size == 0:
         raise ConfigError("speeds_rpm: no speed given")
+    if np.any(np.diff(speeds) <= 0.0):
+        raise ConfigError("speeds_rpm: the scan speeds must be strictly ascending")
+    if resolution_rpm is not None and not (math.isfinite(resolution_rpm)
+                                           and resolution_rpm > 0.0):
+        raise ConfigError(f"resolution_rpm: must be finite and > 0, got {resolution_rpm!r}")
+    res = None if resolution_rpm is None else float(resolution_rpm)
     grids = np.meshgrid(*axes, indexing="ij")
     tasks = []
     for idx in np.ndindex(grids[0].shape):
@@ -1147,6 +1254,6 @@ def stability_map(params: SimParams, vary: Sequence[tuple[str, Sequence[float]]]
         except ConfigError as exc:
             where = ", ".join(f"{k} = {v:g}" for k, v in zip(keys, vals, strict=True))
             raise ConfigError(f"--vary at {where}: {exc}") from None
-        tasks.append((p, vals, speeds))
+        tasks.append((p, vals, speeds, res))
     points = run_tasks(_stability_task, tasks, workers=workers, scheduler=scheduler)
-    return StabilityMap(keys, axes, speeds, tuple(points))
+    return StabilityMap(keys, axes, speeds, tuple(points), res)

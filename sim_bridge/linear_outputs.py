@@ -392,15 +392,21 @@ def write_unbalance_response(resp: UnbalanceResponse, out: str | Path) -> list[P
 
 
 def write_stability_map(smap: Any, out: str | Path, *, title: str = "") -> list[Path]:
-    """``stability_map.csv`` (one row per grid point) and ``stability_map.png``."""
+    """``stability_map.csv`` (one row per grid point) and ``stability_map.png``.
+
+    ``onset_bracket_rpm``: width of the speed interval (stable below, unstable above) the
+    onset was interpolated in (empty when stable in range or unstable at the first speed).
+    """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    cols = [*smap.keys, "onset_speed_rpm", "whirl_ratio", "mode", "min_damping_ratio", "status"]
+    cols = [*smap.keys, "onset_speed_rpm", "whirl_ratio", "mode", "min_damping_ratio",
+            "onset_bracket_rpm", "status"]
     rows = []
     for pt in smap.points:
         r = dict(zip(smap.keys, pt.values, strict=True))
         r.update(onset_speed_rpm=pt.onset_speed_rpm, whirl_ratio=pt.whirl_ratio, mode=pt.mode,
-                 min_damping_ratio=pt.min_damping_ratio, status=pt.status)
+                 min_damping_ratio=pt.min_damping_ratio, onset_bracket_rpm=pt.onset_bracket_rpm,
+                 status=pt.status)
         rows.append(r)
     files = [_write(out / "stability_map.csv", cols, rows)]
     plt = _plt()

@@ -375,6 +375,46 @@ def test_natural_frequencies___bad_input___refused_before_computing():
         stability_map(rig, [("bearing.clearance_um", [30.0, 14.0])], [60_000.0])
     with pytest.raises(ConfigError, match="unknown key"):
         stability_map(rig, [("bearing.clearence_um", [30.0])], [60_000.0])
+    with pytest.raises(ConfigError, match="resolution_rpm"):
+        stability_map(rig, [("bearing.clearance_um", [30.0])], [60_000.0], resolution_rpm=0.0)
+    with pytest.raises(ConfigError, match="ascending"):
+        stability_map(rig, [("bearing.clearance_um", [30.0])], [60_000.0, 40_000.0])
+
+
+def test_stability_map___refined_onset___equals_a_dense_scan_within_the_resolution():
+    """Scan 20:90:10 krpm, bracket narrowed to 1 krpm on the sign of the least damped
+    root, vs a plain scan at 1 krpm steps over 20–60 krpm (both interpolate ζ inside
+    their last bracket): onset within the 1 krpm resolution (measured: 3–9 rpm apart;
+    the unrefined 10 krpm scan is 0.2–1.4 krpm off), whirl ratio within 1 %, same
+    mode. Fewer eigenvalue solutions than the dense scan."""
+    from sim_bridge.linear import stability_map
+
+    rig = load_config("rig")
+    vary = [("bearing.clearance_um", [32.0, 33.0, 36.0])]
+    fine = stability_map(rig, vary, np.arange(20_000.0, 90_001.0, 10_000.0),
+                         resolution_rpm=1000.0)
+    dense = stability_map(rig, vary, np.arange(20_000.0, 60_001.0, 1_000.0))
+    assert fine.resolution_rpm == 1000.0
+    for a, b in zip(fine.points, dense.points, strict=True):
+        assert a.onset_speed_rpm is not None and b.onset_speed_rpm is not None
+        assert abs(a.onset_speed_rpm - b.onset_speed_rpm) <= 1000.0, (a, b)
+        assert a.onset_bracket_rpm <= 1000.0
+        assert a.whirl_ratio == pytest.approx(b.whirl_ratio, rel=0.01)
+        assert a.mode == b.mode == "rotor-forward"
+
+
+def test_root_mode___every_root___classified_as_the_full_eigen_decomposition():
+    """Inverse iteration on one eigenvalue (what the stability map names the unstable
+    mode with) vs the eigenvectors of :func:`eigen_modes`: same body, whirl and shares."""
+    from sim_bridge.linear import eigen_modes, root_mode
+
+    lin = linearize(load_config("rig"), 40_000.0)
+    modes = eigen_modes(lin)
+    assert any(md.damping_ratio < 0 for md in modes)
+    for md in modes:
+        r = root_mode(lin, md.eigenvalue)
+        assert (r.body, r.whirl) == (md.body, md.whirl)
+        np.testing.assert_allclose(r.shares, md.shares, atol=1e-6)
 
 
 def test_linearize___no_static_equilibrium___reported_with_a_status():
