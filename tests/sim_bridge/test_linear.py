@@ -447,3 +447,79 @@ def test_flexible_shell___rotor_critical___a_little_below_the_transient_first_1x
     peak = _peak(s, np.array([r["amp_1x_x_um"] for r in rows]))
     assert len(crit) == 1
     assert 0.6 * peak < crit[0] < peak
+
+
+# --------------------------------------------------------------------------- shell 1X peak
+
+
+def _shell_1x_m(run):
+    """0-pk 1X amplitude of the shell's x̃ motion over a run's kept (whole) revolutions.
+
+    A Hann-windowed DFT at exactly 1X: a super-synchronous whirl at 1.09–1.10X lies
+    4.5–5 DFT bins away over 50 revolutions, where the window passes at most 0.4 % of
+    it (≈ 1 % of the 1X at the study's whirl, 3× the 1X); a plain DFT of the same
+    revolutions passes up to 7 % of it and scatters the 1X by up to 25 %.
+    """
+    x, t = np.asarray(run.shell_x_m), np.asarray(run.t_s)
+    win = np.hanning(x.size)
+    xm = x - np.sum(x * win) / win.sum()
+    om = run.speed_rpm * math.pi / 30.0
+    return abs(2.0 * np.sum(xm * win * np.exp(-1j * om * t)) / win.sum())
+
+
+SHELL_STUDY = ["shell.mass_kg=0.3"]
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(900)
+def test_flexible_shell_stable_shell_mode___transient_1x_peak___at_the_linear_response_peak():
+    """m_BS = 0.3 kg with the viscous (reference) support model, whose shell modes stay
+    stable to 98.9 krpm: the transient sweep's shell 1X peak (80–90 krpm / 2 krpm, 120
+    revs, parabola) equals the linear unbalance response's shell peak (measured 84.50 vs
+    84.45 krpm; test 1 %). The shell mode carrying that peak is heavily damped (ζ ≈ 0.5
+    near 1X, amplification factor ≈ 1.9): its Campbell 1X crossing (damped Im s, the
+    critical speed the CSV lists) lies above the peak, measured 89.0 krpm = +5.3 %; its
+    undamped |s| never reaches 1X (|s|/ω ≥ 1.05)."""
+    from sim_bridge.linear import natural_frequencies
+    from sim_bridge.sweep import run_sweep
+
+    p = apply_overrides(load_config("flexible_shell_study"),
+                        SHELL_STUDY + ["shell.damping_model=reference"])
+    speeds = np.array([80_000.0 + 2000.0 * k for k in range(6)])
+    runs = run_sweep(p, list(speeds), revs=120, keep_revs=40, workers=2, progress=False)
+    assert all(r.status == "ok" for r in runs)
+    peak_tr = _peak(speeds, np.array([_shell_1x_m(r) for r in runs]))
+    lin = unbalance_response(p, np.arange(78_000.0, 92_001.0, 250.0))
+    peak_lin = _peak(lin.speeds_rpm, np.abs(lin.shell_x_m))
+    assert peak_tr == pytest.approx(peak_lin, rel=0.01)
+    nf = natural_frequencies(p, np.arange(50_000.0, 100_001.0, 2_000.0))
+    assert nf.onset.onset_speed_rpm is None or nf.onset.onset_speed_rpm > speeds[-1]
+    crit = [c.critical_speed_rpm for c in nf.critical_speeds if c.body == "shell"]
+    nearest = min(crit, key=lambda c: abs(c - peak_tr))
+    assert 1.03 * peak_tr < nearest < 1.08 * peak_tr
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(900)
+def test_flexible_shell___shell_1x___linear_below_the_onset_shifted_by_the_whirl_above():
+    """The study's case (m_BS = 0.3 kg, Maxwell support): below the linear onset (70.3
+    krpm) the transient shell 1X equals the linear unbalance response (measured 0.0–0.4 %
+    at 60 and 66 krpm; test 1 %). Above it the forward shell mode whirls at ~1.1X on a
+    limit cycle (whirl 2.6 um, 3× the 1X; min film 1.3 um at 78 krpm) and the transient
+    1X peak (200 revs, 50 kept; measured 78.6 krpm, 400 revs: 78.6) lies below the linear
+    response peak (84.2 krpm), measured −6.7 %, and 12.6 % below the shell mode's nearer
+    1X crossing (89.9 krpm): the 5 % criterion against a linear critical speed cannot
+    hold here (test: 3–10 % below the linear peak)."""
+    from sim_bridge.sweep import run_sweep
+
+    p = apply_overrides(load_config("flexible_shell_study"), SHELL_STUDY)
+    speeds = np.array([60_000.0, 66_000.0, 76_000.0, 78_000.0, 80_000.0, 82_000.0])
+    runs = run_sweep(p, list(speeds), revs=200, keep_revs=50, workers=2, progress=False)
+    assert all(r.status == "ok" for r in runs)
+    amp = np.array([_shell_1x_m(r) for r in runs])
+    lin = unbalance_response(p, speeds[:2])
+    np.testing.assert_allclose(amp[:2], np.abs(lin.shell_x_m), rtol=0.01)
+    peak_tr = _peak(speeds[2:], amp[2:])
+    ub = unbalance_response(p, np.arange(78_000.0, 92_001.0, 250.0))
+    peak_lin = _peak(ub.speeds_rpm, np.abs(ub.shell_x_m))
+    assert 0.90 * peak_lin < peak_tr < 0.97 * peak_lin
