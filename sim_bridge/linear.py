@@ -31,8 +31,8 @@ two-mass impedance of the modal-stiffness method.
 Public API
 ----------
 :func:`linearize`, :func:`impedance`, :func:`unbalance_response`,
-:func:`natural_frequencies`, :func:`stability_map` (see each docstring and
-docs/simulator.md).
+:func:`natural_frequencies`, :func:`stability_map`, :func:`root_mode` (see each
+docstring and docs/simulator.md).
 
 >>> from sim_bridge.params import load_config
 >>> imp = impedance(load_config("rig"), 60_000.0, [0.5, 1.0])
@@ -1091,6 +1091,10 @@ def root_mode(lin: Linearization, lam: complex) -> Mode:
     return _mode_from(lam, q, lin.model)
 
 
+MAX_BRACKET_STEPS = 60
+"""Bound on the narrowing steps of an onset bracket (each at least halves it)."""
+
+
 def _least_damped(roots: np.ndarray) -> complex:
     return complex(roots[np.argmax(roots.real / np.abs(roots))])
 
@@ -1154,8 +1158,10 @@ def _stability_task(task: tuple[SimParams, tuple[float, ...], np.ndarray, float 
             t = z_lo / (z_lo - z_hi) if z_lo > 0 else 1.0
             return lo + t * (hi - lo), t, lam_lo
 
-        while resolution is not None and hi - lo > resolution:
+        for _ in range(MAX_BRACKET_STEPS if resolution is not None else 0):
             width = hi - lo
+            if width <= resolution:
+                break
             est, _, _ = crossing(lo, r_lo, hi, lam_hi)
             a = min(max(est - 0.5 * resolution, lo + 0.05 * width), hi - 0.05 * width)
             trials = [a, min(a + resolution, hi - 0.05 * width)]
