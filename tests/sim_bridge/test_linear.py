@@ -384,9 +384,9 @@ def test_natural_frequencies___bad_input___refused_before_computing():
 def test_stability_map___refined_onset___equals_a_dense_scan_within_the_resolution():
     """Scan 20:90:10 krpm, bracket narrowed to 1 krpm on the sign of the least damped
     root, vs a plain scan at 1 krpm steps over 20–60 krpm (both interpolate ζ inside
-    their last bracket): onset within the 1 krpm resolution (measured: 3–9 rpm apart;
-    the unrefined 10 krpm scan is 0.2–1.4 krpm off), whirl ratio within 1 %, same
-    mode. Fewer eigenvalue solutions than the dense scan."""
+    their last bracket): onset within the 1 krpm resolution (measured ≤ 10 rpm apart on
+    20 points of the benchmark map; the unrefined 10 krpm scan is 0.1–1.4 krpm off),
+    whirl ratio within 1 %, same mode."""
     from sim_bridge.linear import stability_map
 
     rig = load_config("rig")
