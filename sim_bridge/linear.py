@@ -31,7 +31,7 @@ two-mass impedance of the modal-stiffness method.
 Public API
 ----------
 :func:`linearize`, :func:`impedance`, :func:`unbalance_response`,
-:func:`natural_frequencies`, :func:`stability_map`, :func:`root_mode` (see each
+:func:`natural_frequencies`, :func:`stability_map`, :func:`root_mode`, :func:`root_near` (see each
 docstring and docs/simulator.md).
 
 >>> from sim_bridge.params import load_config
@@ -77,6 +77,7 @@ __all__ = [
     "parse_freq_ratios",
     "plain_journal_coefficients",
     "root_mode",
+    "root_near",
     "run_tasks",
     "stability_map",
     "two_mass_impedance",
@@ -1068,6 +1069,22 @@ def oscillatory_roots(lin: Linearization) -> np.ndarray:
     return osc[-osc.real / np.abs(osc) < MAX_MODE_DAMPING]
 
 
+def _inverse_iteration(a: np.ndarray, shift: complex, iters: int) -> np.ndarray:
+    """Unit eigenvector of ``a`` for the eigenvalue nearest ``shift`` (shift-invert
+    power iteration: one complex LU of ``a − shift·I``, ``iters`` solves)."""
+    import scipy.linalg as sla
+
+    n = a.shape[0]
+    shifted = a.astype(complex)
+    shifted[np.diag_indices(n)] -= shift
+    lu = sla.lu_factor(shifted, overwrite_a=True, check_finite=False)
+    x = np.random.default_rng(0).standard_normal(n) + 0j
+    for _ in range(iters):
+        x = sla.lu_solve(lu, x, check_finite=False)
+        x /= np.linalg.norm(x)
+    return x
+
+
 def root_mode(lin: Linearization, lam: complex) -> Mode:
     """The mode of one known eigenvalue ``lam`` of :meth:`Linearization.state_matrix`.
 
@@ -1075,20 +1092,34 @@ def root_mode(lin: Linearization, lam: complex) -> Mode:
     instead of the full eigen-decomposition :func:`eigen_modes` needs; classified as
     there (body by kinetic-energy share, whirl of the dominant body).
     """
-    import scipy.linalg as sla
-
     a, act, _ = lin.state_matrix()
-    n = a.shape[0]
-    shifted = a.astype(complex)
-    shifted[np.diag_indices(n)] -= lam * (1.0 + 1e-12)
-    lu = sla.lu_factor(shifted, overwrite_a=True, check_finite=False)
-    x = np.random.default_rng(0).standard_normal(n) + 0j
-    for _ in range(3):
-        x = sla.lu_solve(lu, x, check_finite=False)
-        x /= np.linalg.norm(x)
+    x = _inverse_iteration(a, lam * (1.0 + 1e-12), 3)
     q = np.zeros(lin.model.nq, dtype=complex)
     q[act] = x[:act.size]
     return _mode_from(lam, q, lin.model)
+
+
+ROOT_TOL = 1e-8
+"""Relative residual ``‖A x − λ x‖ / |λ|`` below which :func:`root_near` accepts a root."""
+
+
+def root_near(lin: Linearization, guess: complex) -> complex:
+    """The eigenvalue of :meth:`Linearization.state_matrix` nearest ``guess``.
+
+    Shift-invert iteration from ``guess`` (six solves on one complex LU, ~1/6 of the
+    cost of all eigenvalues for the rig) and the Rayleigh quotient; when that does not
+    converge (residual above :data:`ROOT_TOL`), the nearest of all eigenvalues.
+    """
+    a, _, _ = lin.state_matrix()
+    x = _inverse_iteration(a, guess, 6)
+    ax = a @ x
+    lam = complex(np.vdot(x, ax))
+    if np.linalg.norm(ax - lam * x) <= ROOT_TOL * abs(lam):
+        return lam
+    import scipy.linalg as sla
+
+    every = sla.eigvals(a, overwrite_a=True, check_finite=False)
+    return complex(every[np.argmin(np.abs(every - guess))])
 
 
 MAX_BRACKET_STEPS = 60
@@ -1108,12 +1139,13 @@ def _stability_task(task: tuple[SimParams, tuple[float, ...], np.ndarray, float 
     """Onset of instability at one grid point.
 
     The scan speeds are taken in ascending order up to the first with an unstable
-    oscillatory root (Re s > 0); the bracket (last stable scan speed, first unstable
-    one) is then narrowed on the sign of the least damped root's real part until it is
-    at most ``resolution`` wide, each trial speed placed where ζ interpolates to zero
-    (a bisection step whenever that did not halve the bracket). The onset is ζ of the
-    least damped root at the upper end, interpolated linearly against the nearest
-    root (relative |Δs|) at the lower end; the mode is named at the upper end
+    oscillatory root (Re s > 0). The least damped root there and the nearest root
+    (relative |Δs|) at the scan speed before bound the bracket; it is narrowed on the
+    sign of that root's real part until at most ``resolution`` wide, the root followed
+    to each trial speed by :func:`root_near` from its value interpolated between the
+    ends, the trials placed where ζ interpolates to zero (a bisection step whenever
+    that did not halve the bracket). The onset is where ζ of that root interpolates
+    linearly to zero between the ends; the mode is named at the upper end
     (:func:`root_mode`).
     """
     params, values, speeds, resolution = task
@@ -1151,43 +1183,48 @@ def _stability_task(task: tuple[SimParams, tuple[float, ...], np.ndarray, float 
     else:
         lo, r_lo = float(speeds[first - 1]), prev
 
-        def crossing(lo: float, r_lo: np.ndarray, hi: float, lam_hi: complex
-                     ) -> tuple[float, float, complex]:
-            lam_lo = complex(r_lo[np.argmin(np.abs(r_lo - lam_hi) / abs(lam_hi))])
+        lam_lo = complex(r_lo[np.argmin(np.abs(r_lo - lam_hi) / abs(lam_hi))])
+
+        def crossing(lo: float, lam_lo: complex, hi: float, lam_hi: complex
+                     ) -> tuple[float, float]:
             z_lo, z_hi = _zeta(lam_lo), _zeta(lam_hi)
             t = z_lo / (z_lo - z_hi) if z_lo > 0 else 1.0
-            return lo + t * (hi - lo), t, lam_lo
+            return lo + t * (hi - lo), t
+
+        def follow(s: float) -> complex | None:
+            """The bracketed root at trial speed s (None: no equilibrium there)."""
+            lin = linearize(params, float(s))
+            if not lin.ok:
+                return None
+            t = (s - lo) / (hi - lo)
+            return root_near(lin, lam_lo + t * (lam_hi - lam_lo))
+
+        def narrow(s: float) -> bool:
+            """Move one end of the bracket to trial speed s (False: no equilibrium)."""
+            nonlocal lo, hi, lam_lo, lam_hi
+            lam = follow(s)
+            if lam is None:
+                return False
+            if lam.real > 0:
+                hi, lam_hi = s, lam
+            else:
+                lo, lam_lo = s, lam
+            return True
 
         for _ in range(MAX_BRACKET_STEPS if resolution is not None else 0):
             width = hi - lo
             if width <= resolution:
                 break
-            est, _, _ = crossing(lo, r_lo, hi, lam_hi)
+            est, _ = crossing(lo, lam_lo, hi, lam_hi)
             a = min(max(est - 0.5 * resolution, lo + 0.05 * width), hi - 0.05 * width)
-            trials = [a, min(a + resolution, hi - 0.05 * width)]
-            for k, s in enumerate(trials):
-                if not lo < s < hi or (k == 1 and hi - lo <= resolution):
-                    continue
-                r = roots_at(s)
-                if r is None or not r.size:
-                    trials = []
-                    break
-                if unstable(r):
-                    hi, r_hi, lam_hi = s, r, _least_damped(r)
-                    break
-                lo, r_lo = s, r
-            if not trials:  # no equilibrium inside the bracket: keep what we have
+            if not narrow(a):
+                break  # no equilibrium inside the bracket: keep what we have
+            b = min(a + resolution, hi - 0.05 * width)
+            if lo == a and hi - lo > resolution and lo < b < hi and not narrow(b):
                 break
-            if hi - lo > 0.5 * width:
-                s = 0.5 * (lo + hi)
-                r = roots_at(s)
-                if r is None or not r.size:
-                    break
-                if unstable(r):
-                    hi, r_hi, lam_hi = s, r, _least_damped(r)
-                else:
-                    lo, r_lo = s, r
-        onset, t, lam_lo = crossing(lo, r_lo, hi, lam_hi)
+            if hi - lo > max(0.5 * width, resolution) and not narrow(0.5 * (lo + hi)):
+                break
+        onset, t = crossing(lo, lam_lo, hi, lam_hi)
         fr = (lam_lo.imag + t * (lam_hi.imag - lam_lo.imag)) / (2 * math.pi)
         whirl, bracket = fr * 60.0 / onset, hi - lo
     md = root_mode(linearize(params, hi), lam_hi)

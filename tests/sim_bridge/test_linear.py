@@ -417,6 +417,26 @@ def test_root_mode___every_root___classified_as_the_full_eigen_decomposition():
         np.testing.assert_allclose(r.shares, md.shares, atol=1e-6)
 
 
+def test_root_near___guess_1_percent_off___the_nearest_of_all_eigenvalues():
+    """Shift-invert from a guess 1 % off each mechanical root (what the onset bracket
+    follows its root with) vs all eigenvalues of the state matrix: the nearest one to
+    1e-9 (for the rotor modes the root itself; the pad radial modes come in pairs
+    0.05 % apart, where the nearest may be the partner)."""
+    import scipy.linalg as sla
+
+    from sim_bridge.linear import eigen_modes, root_near
+
+    lin = linearize(load_config("rig"), 40_000.0)
+    every = sla.eigvals(lin.state_matrix()[0])
+    for md in eigen_modes(lin):
+        guess = md.eigenvalue * complex(1.01, 0.005)
+        want = every[np.argmin(np.abs(every - guess))]
+        got = root_near(lin, guess)
+        assert abs(got - want) <= 1e-9 * abs(want), (got, want)
+        if md.body == "rotor":
+            assert abs(got - md.eigenvalue) <= 1e-9 * abs(want)
+
+
 def test_linearize___no_static_equilibrium___reported_with_a_status():
     # a heavy static side load closes the film: no equilibrium, a status not NaN rows
     from sim_bridge.linear import natural_frequencies
