@@ -111,7 +111,8 @@ def main() -> None:
         n_unst = sum(p.onset_speed_rpm is not None for p in smap.points)
         print(f"stability map 20x20 (clearance x tilt stiffness), scan {args.map_speeds} krpm, "
               f"onset to {args.map_resolution:g} krpm, 2 workers: {wall:.1f} s wall, {cpu:.1f} "
-              f"CPU-s incl. this process ({n_unst} of 400 unstable in range)   target <= "
+              f"CPU-s incl. this process, {cpu / cpu1:.1f}x the 60-speed map's CPU above "
+              f"({n_unst} of 400 unstable in range)   target <= "
               f"{T_SMAP_S:.0f} s wall on 2 idle cores  {_verdict(wall <= T_SMAP_S)}")
         # the same run: 3 of its points against a plain scan at the resolution step
         sub = [("bearing.clearance_um", [29.0, 33.0, 36.0]),
