@@ -1,7 +1,7 @@
 """Suite-wide test configuration.
 
-Qt runs on the offscreen platform, matplotlib on Agg, and the applications'
-settings and calibration folders point into a per-session temporary folder so
+Qt runs on the offscreen platform, matplotlib on Agg, BLAS on one thread, and
+the applications' settings and calibration folders point into a per-session temporary folder so
 tests never read or write the user's real configuration.
 """
 
@@ -16,6 +16,11 @@ import pytest
 
 os.environ.setdefault("QT_QPA_PLATFORM", "offscreen")
 os.environ.setdefault("MPLBACKEND", "Agg")
+# One BLAS thread (set before numpy is first imported, here): the eigen and
+# least-squares solves of the tests are small, and on a 2-core machine a
+# threaded BLAS competing with the suite's worker processes makes them ~10x slower.
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
 _SESSION_TMP = tempfile.mkdtemp(prefix="rigtests-")
 os.environ.setdefault("RIGDAQ_CONFIG_DIR", os.path.join(_SESSION_TMP, "config"))
 os.environ.setdefault("RIGCAL_DIR", os.path.join(_SESSION_TMP, "calibrations"))
