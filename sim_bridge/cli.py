@@ -34,6 +34,7 @@ from __future__ import annotations
 import argparse
 import importlib.util
 import json
+import math
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -250,8 +251,21 @@ def _add_stability_map(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--vary", action="append", required=True, metavar="KEY=START:STOP:STEP",
                    help="config key and range, e.g. bearing.clearance_um=30:36:1 (once or twice)")
     p.add_argument("--speeds-krpm", required=True, metavar="START:STOP:STEP")
+    p.add_argument("--resolution-krpm", type=_resolution_krpm, default=1.0, metavar="R",
+                   help="narrow each onset to R krpm between the scan speeds (default: "
+                   "%(default)s; 0: interpolate within the scan step)")
     _add_parallel(p, None)
     p.set_defaults(func=_cmd_stability_map)
+
+
+def _resolution_krpm(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not (math.isfinite(value) and value >= 0.0):
+        raise argparse.ArgumentTypeError(f"{text!r}: give a resolution >= 0 in krpm, e.g. 1")
+    return value
 
 
 def _cmd_stability_map(args: argparse.Namespace) -> int:
@@ -265,7 +279,8 @@ def _cmd_stability_map(args: argparse.Namespace) -> int:
     speeds = parse_speeds_krpm(args.speeds_krpm)
     try:
         smap = stability_map(params, vary, speeds, workers=args.workers,
-                             scheduler=args.scheduler)
+                             scheduler=args.scheduler,
+                             resolution_rpm=args.resolution_krpm * 1e3 or None)
     except ConnectionError as exc:
         print(f"rigsim stability-map: error: {exc}", file=sys.stderr)
         return 2

@@ -85,7 +85,25 @@ def test_stability_map_cli___one_key___csv_and_plot(tmp_path):
     rows = _rows(tmp_path / "stability_map.csv")
     assert rows[0]["onset_speed_rpm"] == ""  # 28 um: stable in range
     assert 20_000 < float(rows[1]["onset_speed_rpm"]) < 40_000
+    assert float(rows[1]["onset_bracket_rpm"]) <= 1_000  # --resolution-krpm 1 by default
     assert (tmp_path / "stability_map.png").stat().st_size > 10_000
+    # --resolution-krpm 0: interpolated within the 10 krpm scan step, near the refined onset
+    assert main(["stability-map", "rig", "--vary", "bearing.clearance_um=34", "--speeds-krpm",
+                 "20:60:10", "--out", str(tmp_path / "coarse"), "--workers", "1",
+                 "--resolution-krpm", "0"]) == 0
+    coarse = _rows(tmp_path / "coarse" / "stability_map.csv")[0]
+    assert float(coarse["onset_bracket_rpm"]) == pytest.approx(10_000)
+    assert float(coarse["onset_speed_rpm"]) == pytest.approx(float(rows[1]["onset_speed_rpm"]),
+                                                             abs=2_000)
+
+
+def test_stability_map_cli___negative_resolution___refused_exit_2(tmp_path, capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["stability-map", "rig", "--vary", "bearing.clearance_um=34", "--speeds-krpm",
+              "20:60:10", "--out", str(tmp_path / "x"), "--resolution-krpm", "-1"])
+    assert exc.value.code == 2
+    assert "--resolution-krpm: '-1': give a resolution >= 0" in capsys.readouterr().err
+    assert not (tmp_path / "x").exists()
 
 
 @pytest.fixture(scope="module")
