@@ -49,6 +49,7 @@ import numpy as np
 import scipy.fft
 import scipy.signal
 
+from postproc._kernels.spectra import full_amp, whirl_search
 from postproc.spectra import interpolate_peak, subsync_band_hz
 
 __all__ = [
@@ -161,13 +162,10 @@ def full_from_rfft(xf: np.ndarray, yf: np.ndarray, n: int, fs: float,
     if xf.shape != yf.shape or xf.shape[-1] != m:
         raise ValueError(f"one-sided transforms of length n//2 + 1 = {m} expected, got "
                          f"{xf.shape} and {yf.shape}")
-    fwd = np.abs(xf + 1j * yf)
-    bwd = np.abs(np.conj(xf) + 1j * np.conj(yf))
-    amp = np.empty((*xf.shape[:-1], n), dtype=fwd.dtype)
-    lo = n // 2                       # index of 0 Hz in the ascending (fftshift) layout
-    amp[..., lo:] = fwd[..., : n - lo]                 # 0 … +(n-1)//2 bins
-    amp[..., :lo] = bwd[..., lo - np.arange(lo)]       # −n//2 … −1 bins
-    amp /= fwd.dtype.type(w_sum)
+    ctype = np.result_type(xf, yf, np.complex64)       # complex64 stays single precision
+    amp = np.empty((*xf.shape[:-1], n), dtype=np.finfo(ctype).dtype)
+    full_amp(xf.astype(ctype, copy=False).reshape(-1, m), yf.astype(ctype, copy=False).reshape(-1, m),
+             amp.dtype.type(w_sum), amp.reshape(-1, n))   # compiled: both halves in one pass
     return FullSpectrum(_freqs(n, float(fs)), amp, window)
 
 
@@ -303,19 +301,17 @@ def whirl_peak(spec: FullSpectrum, speed_hz: float, *, min_ratio: float = 0.1,
         raise ValueError(f"whirl_peak takes one spectrum (1-D amp), got shape {spec.amp.shape}")
     if not (math.isfinite(speed_hz) and speed_hz > 0):
         return _NO_PEAK
-    f_pos, a_pos = spec.forward()
-    f_neg, a_neg = spec.backward()
-    m = min(f_pos.size, f_neg.size)
-    lo, hi = subsync_band_hz(f_pos[:m], speed_hz, min_ratio=min_ratio, max_ratio=max_ratio,
-                             speed_change_hz=speed_change_hz)
-    band = np.flatnonzero((f_pos[:m] >= lo) & (f_pos[:m] <= hi))
-    if band.size == 0:
+    freq = spec.freq_hz
+    zero = int(np.searchsorted(freq, 0.0))
+    m = min(freq.size - zero, zero + 1)
+    lo, hi = subsync_band_hz(freq[zero:zero + m], speed_hz, min_ratio=min_ratio,
+                             max_ratio=max_ratio, speed_change_hz=speed_change_hz)
+    out = np.empty(4)
+    # compiled: both band maxima and the refined peaks at ±f in one pass
+    if not whirl_search(np.asarray(freq, dtype=np.float64), spec.amp, zero, lo, hi,
+                        spec.window == "hann", out):
         return _NO_PEAK
-    kf = int(band[np.argmax(a_pos[band])])
-    kb = int(band[np.argmax(a_neg[band])])
-    f0 = float(f_pos[kf] if a_pos[kf] >= a_neg[kb] else f_neg[kb])
-    ff, af = _peak_near(spec, spec.amp, f0, 1)
-    fb, ab = _peak_near(spec, spec.amp, -f0, 1)
+    ff, af, fb, ab = out.tolist()
     forward = af >= ab
-    freq = ff if forward else -fb
-    return WhirlPeak(freq, af, ab, "forward" if forward else "backward", freq / speed_hz)
+    freq_hz = ff if forward else -fb
+    return WhirlPeak(freq_hz, af, ab, "forward" if forward else "backward", freq_hz / speed_hz)

@@ -560,6 +560,12 @@ def json_safe(value: Any) -> Any:
     ``json.dumps`` would write bare ``NaN``/``Infinity``, which is not JSON.
     Containers are rebuilt (dicts, lists, tuples); numpy scalars become Python numbers.
     """
+    t = type(value)
+    # exact types first: result.json holds tens of thousands of plain floats and strings
+    if t is float:
+        return value if value - value == 0.0 else None     # NaN and ±inf give NaN
+    if t is str or t is int or t is bool or value is None:
+        return value
     if isinstance(value, dict):
         return {k: json_safe(v) for k, v in value.items()}
     if isinstance(value, list | tuple):

@@ -46,6 +46,7 @@ from typing import Any
 import numpy as np
 
 from postproc._kernels.block import to_metres, window_sums
+from postproc._kernels.spectra import band_medians
 from postproc.fullspectrum import full_from_rfft, whirl_peak
 from postproc.model import PLANES, PROBE_ROLES, ChannelInfo
 from postproc.results import (
@@ -190,10 +191,7 @@ def noise_floor(freq_hz: np.ndarray, amp: np.ndarray, speed_hz: float, orders: S
         near = 4 * df + o * sweep
         k0 = max(int((fc - half) / df), 1)
         k1 = min(int((fc + half) / df) + 1, freq_hz.size)
-        d = np.abs(freq_hz[k0:k1] - fc)
-        sel = np.flatnonzero(d > near) + k0
-        if sel.size >= 8:
-            out[:, j] = np.median(amp[:, sel], axis=1)
+        band_medians(freq_hz, amp, k0, k1, fc, near, out[:, j])   # compiled (>= 8 bins)
     return out
 
 
@@ -384,7 +382,7 @@ def _full_spectra(rows_rfft: np.ndarray, n: int, roles: tuple[str, ...], nan_row
             continue
         spec = full_from_rfft(rows_rfft[ix], rows_rfft[iy], n, fs)
         freq = spec.freq_hz
-        full[plane] = spec.amp.astype(np.float32)
+        full[plane] = spec.amp.astype(np.float32, copy=False)
         pk = whirl_peak(spec, speed_hz, min_ratio=options.subsync_band[0],
                         max_ratio=options.subsync_band[1],
                         speed_change_hz=change_hz if math.isfinite(change_hz) else 0.0)

@@ -206,6 +206,59 @@ def hann_peaks_py(freq_hz: np.ndarray, amp: np.ndarray, a: int, b: int, out: np.
         out[c] = (freq_hz[k] + delta * df, ak * (1 - delta * delta) / sinc)
 
 
+def full_amp_py(xf: np.ndarray, yf: np.ndarray, w_sum: float, out: np.ndarray) -> None:
+    """Plain-NumPy twin of :func:`full_amp` (complex sums, ``np.abs``, index reversal)."""
+    n = out.shape[1]
+    fwd = np.abs(xf + 1j * yf)
+    bwd = np.abs(np.conj(xf) + 1j * np.conj(yf))
+    lo = n // 2
+    out[:, lo:] = fwd[:, : n - lo]
+    out[:, :lo] = bwd[:, lo - np.arange(lo)]
+    out /= out.dtype.type(w_sum)
+
+
+def _near_py(freq_hz: np.ndarray, amp: np.ndarray, f_hz: float, hann: bool) -> tuple[float, float]:
+    df = float(freq_hz[1] - freq_hz[0])
+    k0 = int(np.clip(np.rint((f_hz - freq_hz[0]) / df), 0, freq_hz.size - 1))
+    lo, hi = max(k0 - 1, 1), min(k0 + 2, freq_hz.size - 1)
+    if hi <= lo:
+        return math.nan, math.nan
+    k = lo + int(np.argmax(amp[lo:hi]))
+    if np.isnan(amp[k]):
+        return math.nan, math.nan
+    if not hann:
+        return float(freq_hz[k]), float(amp[k])
+    out = np.empty((1, 2))
+    hann_peaks_py(freq_hz, amp[None, :], k, k + 1, out)
+    return float(out[0, 0]), float(out[0, 1])
+
+
+def whirl_search_py(freq_hz: np.ndarray, amp: np.ndarray, zero: int, lo_hz: float, hi_hz: float,
+                    hann: bool, out: np.ndarray) -> bool:
+    """Plain-NumPy twin of :func:`whirl_search` (mirrored halves, ``np.argmax`` over the band)."""
+    f_pos, a_pos = freq_hz[zero:], amp[zero:]
+    f_neg, a_neg = -freq_hz[zero::-1], amp[zero::-1]
+    m = min(f_pos.size, f_neg.size)
+    band = np.flatnonzero((f_pos[:m] >= lo_hz) & (f_pos[:m] <= hi_hz))
+    if band.size == 0:
+        return False
+    kf = int(band[np.argmax(a_pos[band])])
+    kb = int(band[np.argmax(a_neg[band])])
+    f0 = float(f_pos[kf] if a_pos[kf] >= a_neg[kb] else f_neg[kb])
+    out[:2] = _near_py(freq_hz, amp, f0, hann)
+    out[2:] = _near_py(freq_hz, amp, -f0, hann)
+    return True
+
+
+def band_medians_py(freq_hz: np.ndarray, amp: np.ndarray, k0: int, k1: int, fc_hz: float,
+                    near_hz: float, out: np.ndarray) -> int:
+    """Plain-NumPy twin of :func:`band_medians` (``np.median`` of the selected columns)."""
+    sel = np.flatnonzero(np.abs(freq_hz[k0:k1] - fc_hz) > near_hz) + k0
+    if sel.size >= 8:
+        out[:] = np.median(amp[:, sel], axis=1)
+    return int(sel.size)
+
+
 def interval_median_py(times: np.ndarray, tol: float) -> tuple[float, bool]:
     """Plain-NumPy twin of :func:`interval_median` (the ratio test of the old code)."""
     d = np.diff(times)
@@ -277,7 +330,10 @@ TWINS: dict[str, Callable[..., object]] = {
     "block.to_metres": to_metres_py,
     "block.window_rows": window_rows_py,
     "block.window_sums": window_sums_py,
+    "spectra.band_medians": band_medians_py,
+    "spectra.full_amp": full_amp_py,
     "spectra.hann_peaks": hann_peaks_py,
+    "spectra.whirl_search": whirl_search_py,
     "spectra.spectrum_finish": spectrum_finish_py,
     "sync.angle_fit": angle_fit_py,
     "linalg.cheb_fit": cheb_fit_py,

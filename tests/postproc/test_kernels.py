@@ -270,3 +270,82 @@ def test_hann_peaks_kernel___matches_interpolate_peak_row_by_row():
     assert np.isnan(fast[2]).all()
 
 
+
+
+def _pair_rfft(seed: int, dtype: type = np.float32) -> tuple[np.ndarray, np.ndarray]:
+    """One-sided transforms of a noisy forward 1X with a backward sub-synchronous whirl."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(N) / FS
+    w = np.hanning(N)
+    x = 3.0 * np.cos(2 * np.pi * 301.3 * t) + 0.4 * np.cos(2 * np.pi * 122.7 * t)
+    y = 3.0 * np.sin(2 * np.pi * 301.3 * t) - 0.4 * np.sin(2 * np.pi * 122.7 * t)
+    xw = ((x + 0.01 * rng.standard_normal(N)) * w).astype(dtype)
+    yw = ((y + 0.01 * rng.standard_normal(N)) * w).astype(dtype)
+    return np.fft.rfft(xw).astype(np.result_type(dtype, np.complex64)), \
+        np.fft.rfft(yw).astype(np.result_type(dtype, np.complex64))
+
+
+@covers("spectra.full_amp")
+def test_full_amp_kernel___matches_numpy_twin_to_an_ulp_both_layouts_and_precisions():
+    for n in (N, N - 1):                          # even and odd lengths: the 0 Hz bin moves
+        xf, yf = _pair_rfft(4)
+        xf, yf = xf[None, : n // 2 + 1], yf[None, : n // 2 + 1]
+        fast, slow = np.empty((1, n), np.float32), np.empty((1, n), np.float32)
+        spectra.full_amp(xf, yf, np.float32(0.5 * n), fast)
+        tw.full_amp_py(xf, yf, 0.5 * n, slow)
+        # NumPy's complex64 |.| is within 1 ulp of the correctly rounded modulus ...
+        np.testing.assert_allclose(fast, slow, rtol=2.5e-7, atol=0)
+        # ... which the kernel forms exactly: the same float32 sums, a float64 sqrt
+        z = xf + 1j * yf
+        exact = np.sqrt(z.real.astype(float) ** 2 + z.imag.astype(float) ** 2).astype(np.float32)
+        np.testing.assert_array_equal(fast[0, n // 2:], exact[0, : n - n // 2] / np.float32(0.5 * n))
+    xf, yf = _pair_rfft(5, np.float64)
+    fast, slow = np.empty((1, N)), np.empty((1, N))
+    spectra.full_amp(xf[None], yf[None], 0.5 * N, fast)
+    tw.full_amp_py(xf[None], yf[None], 0.5 * N, slow)
+    np.testing.assert_allclose(fast, slow, rtol=1e-15, atol=0)   # sqrt vs hypot: an ulp or two
+    k = N // 2 + int(round(301.3 * N / FS))       # the forward 1X is on the positive side
+    assert fast[0, k] > 2.0 and fast[0, N // 2 - (k - N // 2)] < 0.1
+
+
+@covers("spectra.whirl_search")
+def test_whirl_search_kernel___matches_twin_on_tones_ties_nan_and_an_empty_band():
+    xf, yf = _pair_rfft(6)
+    amp = np.empty((1, N), np.float32)
+    spectra.full_amp(xf[None], yf[None], np.float32(0.5 * N), amp)
+    row = amp[0]
+    freq = np.fft.fftshift(np.fft.fftfreq(N, 1.0 / FS))
+    z = N // 2
+    cases = [(row, 30.0, 270.0, True), (row, 30.0, 270.0, False), (row, 400.0, 300.0, True)]
+    tie = row.copy()
+    tie[z + 40], tie[z - 40] = 1.0, 1.0          # equal forward and backward maxima
+    nan = row.copy()
+    nan[z - 30] = np.nan                         # a NaN in the backward band wins its argmax
+    cases += [(tie, 30.0, 270.0, True), (nan, 30.0, 270.0, True)]
+    for r, lo, hi, hann in cases:
+        fast, slow = np.full(4, -1.0), np.full(4, -1.0)
+        got = spectra.whirl_search(freq, r, z, lo, hi, hann, fast)
+        assert got == tw.whirl_search_py(freq, r, z, lo, hi, hann, slow)
+        np.testing.assert_allclose(fast, slow, rtol=1e-7)     # α in float32 vs float64
+    assert not spectra.whirl_search(freq, row, z, 400.0, 300.0, True, fast)
+    spectra.whirl_search(freq, row, z, 30.0, 270.0, True, fast)
+    assert fast[2] == pytest.approx(-122.7, abs=0.01) and fast[3] == pytest.approx(0.4, rel=1e-3)
+
+
+@covers("spectra.band_medians")
+def test_band_medians_kernel___equals_numpy_median_odd_even_nan_and_too_few_bins():
+    rng = np.random.default_rng(9)
+    freq = np.arange(2001) * 5.0
+    amp32 = rng.rayleigh(1e-6, (3, 2001)).astype(np.float32)
+    amp32[2, 530] = np.nan
+    for amp in (amp32, amp32.astype(np.float64)):
+        for k0, k1, fc, near in ((480, 561, 2600.0, 20.0), (480, 560, 2600.0, 20.0),
+                                 (480, 561, 2600.0, 0.0), (500, 510, 2525.0, 20.0)):
+            fast, slow = np.full(3, -1.0), np.full(3, -1.0)
+            n = spectra.band_medians(freq, amp, k0, k1, fc, near, fast)
+            assert n == tw.band_medians_py(freq, amp, k0, k1, fc, near, slow)
+            np.testing.assert_array_equal(fast, slow)   # a median selects: no rounding
+            if n < 8:
+                assert (fast == -1.0).all()
+            else:
+                assert np.isnan(fast[2]) and np.isfinite(fast[:2]).all()

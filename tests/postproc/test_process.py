@@ -649,3 +649,17 @@ def test_result_json___written_by_process___reads_back_the_same_windows(short_ru
             np.testing.assert_equal([ca.mean_m, ca.subsync_amp_m], [cb.mean_m, cb.subsync_amp_m])
     # the ellipses drawn from the read-back phasors are the tables' ellipses
     np.testing.assert_array_equal(back.major_m("Front"), res.major_m("Front"))
+
+
+def test_json_safe___non_finite_floats_numpy_scalars_and_containers___null_python_and_lists():
+    from collections import OrderedDict
+
+    from postproc.results import json_safe
+
+    value = {"a": [1.5, math.nan, math.inf, -math.inf, np.float32(np.nan), np.float64(2.5),
+                   np.int64(3), np.bool_(True), (1, "x"), None, True],
+             "b": OrderedDict(c=math.nan), "d": "text"}
+    out = json_safe(value)
+    assert out == {"a": [1.5, None, None, None, None, 2.5, 3, True, [1, "x"], None, True],
+                   "b": {"c": None}, "d": "text"}
+    assert type(out["a"][5]) is float and type(out["a"][6]) is int and type(out["a"][7]) is bool
