@@ -43,7 +43,7 @@ from postproc.results import (
     finalise_status,
 )
 from postproc.spectra import CascadeWriter, whirl_events
-from postproc.tach import TachSettings
+from postproc.tach import TachEdges, TachSettings
 from postproc.window import analyse_window, speed_of
 
 __all__ = ["FULL_SPECTRUM_MAX_FRACTION", "Window", "BlockReader", "plan_windows",
@@ -129,11 +129,16 @@ class BlockReader:
         return raw, t0, n_gaps
 
 
-def _orbit_window(w: WindowAnalysis, fs: float) -> dict:
+def _orbit_window(pick: tuple[WindowAnalysis, np.ndarray, TachEdges | None] | None, fs: float
+                  ) -> dict | None:
+    """The orbit plot's data of a window kept as ``(window, its probes_m, its edges)``."""
+    if pick is None:
+        return None
+    w, probes_m, edges = pick
     return {
         "index": w.index, "time_s": w.time_s, "speed_hz": w.speed_hz, "fs": fs,
-        "probes_m": {r: w.probes_m[k].astype(np.float64) for k, r in enumerate(w.roles)},
-        "edges_s": w.edges_s,
+        "probes_m": {r: probes_m[k].astype(np.float64) for k, r in enumerate(w.roles)},
+        "edges_s": np.zeros(0) if edges is None else np.asarray(edges.times_s),
         "phasors": {r: dict(c.phasors) for r, c in w.channels.items()},
     }
 
@@ -222,6 +227,10 @@ def process_recording(
     planes = tuple(pl for pl, (rx, ry) in PLANES.items() if rx in roles and ry in roles)
     last_kept_rpm = math.nan
     peak_amp = 0.0
+    # the fastest clean window and the one of largest 1X, kept with their samples and
+    # converted for the orbit plots once, after the loop (a coast-down replaces the
+    # largest-1X window dozens of times)
+    orbit_pick = peak_pick = None
     try:
         for k, win in enumerate(plan):
             try:
@@ -270,12 +279,11 @@ def process_recording(
             result.windows.append(w)
             if (k > 0 and not w.flags and math.isfinite(w.speed_hz) and w.probes_m is not None
                     and not any(c.flags for c in w.channels.values())
-                    and (result.orbit_window is None
-                         or w.speed_hz > result.orbit_window["speed_hz"])):
-                result.orbit_window = _orbit_window(w, fs)
+                    and (orbit_pick is None or w.speed_hz > orbit_pick[0].speed_hz)):
+                orbit_pick = (w, w.probes_m, w.edges)
             a1 = _peak_1x(w)
             if a1 > peak_amp:
-                peak_amp, result.peak_window = a1, _orbit_window(w, fs)
+                peak_amp, peak_pick = a1, (w, w.probes_m, w.edges)
             w.edges = w.probes_m = w.spectra = w.freq_hz = None
             w.full_spectra = w.full_freq_hz = None
             if progress is not None:
@@ -285,6 +293,8 @@ def process_recording(
             writer.close()
         if full_writer is not None:
             full_writer.close()
+    result.orbit_window = _orbit_window(orbit_pick, fs)
+    result.peak_window = _orbit_window(peak_pick, fs)
     finalise_status(result.windows, mode)
     statuses = {w.status for w in result.windows}
     if statuses and statuses <= {"failed", "skipped"} and "failed" in statuses:

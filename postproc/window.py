@@ -45,7 +45,7 @@ from typing import Any
 
 import numpy as np
 
-from postproc._kernels.block import to_metres, window_sums
+from postproc._kernels.block import level_span, to_metres, window_sums
 from postproc._kernels.spectra import band_medians
 from postproc.fullspectrum import full_from_rfft, whirl_peak
 from postproc.model import PLANES, PROBE_ROLES, ChannelInfo
@@ -163,12 +163,12 @@ def tach_is_digital(tach: np.ndarray, n_edges: int) -> bool:
     """
     if tach.size == 0 or n_edges < 1:
         return False
-    lo, hi = float(np.nanmin(tach)), float(np.nanmax(tach))
+    x = np.ascontiguousarray(tach, dtype=tach.dtype if tach.dtype.kind == "f" else np.float64)
+    lo, hi, mid = level_span(x, 0.1)   # compiled: two passes
     swing = hi - lo
     if not (math.isfinite(swing) and swing > 0):
         return False
-    mid = np.count_nonzero((tach > lo + 0.1 * swing) & (tach < hi - 0.1 * swing))
-    return int(mid) < 0.5 * n_edges
+    return mid < 0.5 * n_edges
 
 
 def noise_floor(freq_hz: np.ndarray, amp: np.ndarray, speed_hz: float, orders: Sequence[float],

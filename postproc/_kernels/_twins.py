@@ -169,6 +169,17 @@ def window_sums_py(x: np.ndarray, i0: int, i1: int, out: np.ndarray) -> None:
     out[:, 2] = np.isnan(xx).sum(axis=1)
 
 
+def level_span_py(x: np.ndarray, frac: float) -> tuple[float, float, int]:
+    """Plain-NumPy twin of :func:`level_span` (``nanmin``/``nanmax``, a boolean count)."""
+    if not np.any(~np.isnan(x)):
+        return math.nan, math.nan, 0
+    lo, hi = float(np.nanmin(x)), float(np.nanmax(x))
+    swing = hi - lo
+    if not (math.isfinite(swing) and swing > 0):
+        return lo, hi, 0
+    return lo, hi, int(np.count_nonzero((x > lo + frac * swing) & (x < hi - frac * swing)))
+
+
 def spectrum_finish_py(spec: np.ndarray, scale: float, wk: np.ndarray, wspec: np.ndarray,
                        means: np.ndarray, halve_last: bool, out: np.ndarray) -> None:
     """Plain-NumPy twin of :func:`spectrum_finish`."""
@@ -327,6 +338,7 @@ def cheb_fit_py(u: np.ndarray, r: np.ndarray, deg: int) -> tuple[np.ndarray, flo
 
 
 TWINS: dict[str, Callable[..., object]] = {
+    "block.level_span": level_span_py,
     "block.to_metres": to_metres_py,
     "block.window_rows": window_rows_py,
     "block.window_sums": window_sums_py,

@@ -7,10 +7,12 @@ Rules: :mod:`postproc._kernels`; twins: :mod:`postproc._kernels._twins`.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba import njit
 
-__all__ = ["to_metres", "window_rows", "window_sums"]
+__all__ = ["level_span", "to_metres", "window_rows", "window_sums"]
 
 @njit(cache=True)
 def to_metres(raw: np.ndarray, scale: np.ndarray, offset: np.ndarray, out: np.ndarray) -> None:
@@ -77,3 +79,43 @@ def window_rows(x: np.ndarray, w: np.ndarray, out: np.ndarray, means: np.ndarray
             tot += v
             out[c, s] = v * w[s]
         means[c] = tot / n
+
+
+@njit(cache=True)
+def level_span(x: np.ndarray, frac: float) -> tuple[float, float, int]:
+    """``(min, max, count)`` of ``x`` ignoring NaN; ``count`` = samples strictly inside the span.
+
+    Inside means ``min + frac·swing < x < max − frac·swing`` with
+    ``swing = max − min``, the bounds rounded to ``x``'s dtype first (as a
+    NumPy comparison of a float32 array with a Python float does).  ``count``
+    is 0 when the swing is not finite and positive; ``min``/``max`` are NaN
+    when ``x`` has no number.  The digital-tach test of
+    :func:`postproc.window.tach_is_digital` in two passes.
+    """
+    lo = math.inf
+    hi = -math.inf
+    seen = False
+    for i in range(x.size):
+        v = x[i]
+        if v == v:
+            seen = True
+            if v < lo:
+                lo = float(v)
+            if v > hi:
+                hi = float(v)
+    if not seen:
+        return math.nan, math.nan, 0
+    swing = hi - lo
+    if not (math.isfinite(swing) and swing > 0.0):
+        return lo, hi, 0
+    bounds = np.empty(2, dtype=x.dtype)
+    bounds[0] = lo + frac * swing
+    bounds[1] = hi - frac * swing
+    a = bounds[0]
+    b = bounds[1]
+    count = 0
+    for i in range(x.size):
+        v = x[i]
+        if v > a and v < b:
+            count += 1
+    return lo, hi, count

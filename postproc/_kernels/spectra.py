@@ -163,7 +163,9 @@ def whirl_search(freq_hz: np.ndarray, amp: np.ndarray, zero: int, lo_hz: float, 
     ``+|f0|`` and ``−|f0|`` the largest of the three nearest bins is taken
     and, with ``hann``, refined as a Hann-window tone (the rule of
     :func:`hann_peaks`).  ``out = (f+, a+, f−, a−)``; ``False`` (``out``
-    untouched) when the band holds no bin.
+    untouched) when the band holds no bin.  The scan stops at the first bin
+    above ``hi_hz`` (the band is a few hundred bins of a spectrum of
+    thousands).
     Twin: :func:`postproc._kernels._twins.whirl_search_py`.
     """
     n = amp.size
@@ -174,7 +176,9 @@ def whirl_search(freq_hz: np.ndarray, amp: np.ndarray, zero: int, lo_hz: float, 
     bb = 0.0
     for i in range(m):
         f = freq_hz[zero + i]
-        if not (f >= lo_hz and f <= hi_hz):
+        if f > hi_hz:
+            break
+        if not f >= lo_hz:
             continue
         vf = float(amp[zero + i])
         vb = float(amp[zero - i])

@@ -349,3 +349,21 @@ def test_band_medians_kernel___equals_numpy_median_odd_even_nan_and_too_few_bins
                 assert (fast == -1.0).all()
             else:
                 assert np.isnan(fast[2]) and np.isfinite(fast[:2]).all()
+
+
+@covers("block.level_span")
+def test_level_span_kernel___matches_twin_on_float32_pulses_nan_flat_and_empty_input():
+    rng = np.random.default_rng(10)
+    pulses = np.where(np.sin(np.arange(N) * 0.07) > 0, 5.0, 0.0) + 0.01 * rng.standard_normal(N)
+    ramp = np.linspace(-1.0, 1.0, 1001)
+    ramp[::97] = np.nan
+    edge = np.array([0.0, 0.5, 4.5, 5.0], dtype=np.float32)   # 0.5 and 4.5: exactly on a bound
+    cases = [pulses.astype(np.float32), pulses, ramp, ramp.astype(np.float32), edge,
+             np.full(10, 2.0), np.full(5, np.nan), np.zeros(0)]
+    for x in cases:
+        fast = block.level_span(x, 0.1)
+        slow = tw.level_span_py(x, 0.1)
+        np.testing.assert_array_equal(np.array(fast[:2]), np.array(slow[:2]))
+        assert fast[2] == slow[2]
+    assert 780 < block.level_span(ramp, 0.1)[2] < 800       # 80 % of 1001 samples, less the NaNs
+    assert block.level_span(edge, 0.1)[2] == 0
