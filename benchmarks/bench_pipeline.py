@@ -87,16 +87,27 @@ def run_once(path: Path, out: Path) -> tuple[float, float, int, float]:
     return dt, res.duration_s, len(res.windows), cpu
 
 
+WINDOW_STAGES = {
+    "  tach (estimate_speed)": ("tach.py", "estimate_speed"),
+    "  probes to metres, means, checks (_probe_checks)": ("window.py", "_probe_checks"),
+    "  sync fit (_fit: sync_phasors_multi)": ("window.py", "_fit"),
+    "  digital-tach test (tach_is_digital)": ("window.py", "tach_is_digital"),
+    "  spectra (single_rows_spectrum)": ("spectra.py", "single_rows_spectrum"),
+    "  sub-sync peaks (subsync_peaks)": ("spectra.py", "subsync_peaks"),
+    "  noise floor, phase unc. (_phase_unc)": ("window.py", "_phase_unc"),
+    "  full spectra, whirl peaks (_full_spectra)": ("window.py", "_full_spectra"),
+}
+"""The steps of :func:`postproc.window.analyse_window`, each a function of its own so
+that the profile can attribute it; together they must cover >= 90 % of the window total."""
+
 STAGES = {
     "read (Recording.read_block)": ("recording.py", "read_block"),
     "window analysis, total": ("window.py", "analyse_window"),
-    "  tach (estimate_speed)": ("tach.py", "estimate_speed"),
-    "  sync fit (sync_phasors_multi)": ("sync.py", "sync_phasors_multi"),
-    "  spectra (amplitude_spectrum)": ("spectra.py", "amplitude_spectrum"),
-    "  sub-sync peaks (subsync_peaks)": ("spectra.py", "subsync_peaks"),
-    "cascade file (CascadeWriter.append)": ("spectra.py", "append"),
+    **WINDOW_STAGES,
+    "cascade files (CascadeWriter.append)": ("spectra.py", "append"),
     "tables (write_tables)": ("tables.py", "write_tables"),
     "  ellipses, all windows (ProcessResult.ellipses)": ("results.py", "ellipses"),
+    "result.json data (result_to_dict)": ("results.py", "result_to_dict"),
 }
 """Functions of the production path whose cumulative time the breakdown prints."""
 
@@ -174,7 +185,11 @@ def main() -> int:
     print(f"breakdown: cProfile of one more pass ({total:.3f} s under the profiler, which "
           "slows small calls; shares of that total):")
     for k, v in stages.items():
-        print(f"  {k:48s} {v:6.3f} s  {100 * v / total:5.1f} %")
+        print(f"  {k:52s} {v:6.3f} s  {100 * v / total:5.1f} %")
+    win = stages["window analysis, total"]
+    listed = sum(stages[k] for k in WINDOW_STAGES)
+    print(f"  the listed window stages cover {100 * listed / max(win, 1e-12):.0f} % of the window "
+          f"analysis (rest {win - listed:.3f} s: its own lines, the result objects)")
     load = os.getloadavg()[0]
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else 1
     share = min(p[3] / p[0] for p in passes if p[0] == best)

@@ -279,6 +279,60 @@ def analyse_window(
 
     roles = cmap.roles
     k_roles = len(roles)
+    stack, nan_rows, fit_rows, chans = _probe_checks(block, cmap, edges, fs, options, can_sync)
+    if fit_rows:
+        _fit(stack, fit_rows, roles, chans, fs, edges, options)
+
+    freq = amp = None
+    digital = False
+    if edges is not None and cmap.tach_row is not None:
+        digital = cmap.tach_units == "1" or tach_is_digital(block[cmap.tach_row], edges.n_edges)
+    full_freq = None
+    full: dict[str, np.ndarray] = {}
+    whirl: dict[str, PlaneWhirl] = {}
+    if k_roles:
+        spec_in = stack
+        if nan_rows.any():
+            spec_in = stack.copy()
+            spec_in[nan_rows] = 0.0
+        freq, amp, rows_rfft = single_rows_spectrum(spec_in, fs, window="hann")
+        if nan_rows.any():
+            amp[nan_rows] = np.nan
+        peaks = subsync_peaks(freq, amp, sp, min_ratio=options.subsync_band[0],
+                              max_ratio=options.subsync_band[1], speed_change_hz=change)
+        for k, role in enumerate(roles):
+            if not nan_rows[k]:
+                c = chans[role]
+                c.subsync_hz, c.subsync_amp_m, c.whirl_ratio = peaks[k].tolist()
+        if fit_rows:
+            _phase_unc(freq, amp, chans, roles, fit_rows, sp, change, fs, digital, options.orders)
+        full_freq, full, whirl = _full_spectra(rows_rfft, n, roles, nan_rows, fs, sp, change,
+                                               options)
+    return WindowAnalysis(
+        time_s=t0_s + 0.5 * n / fs, speed_hz=sp, speed_change_hz=change,
+        speed_method=est.method if est is not None else "none", n_revs=n_revs, flags=flags,
+        message=message, channels=chans, orders=options.orders,
+        n_missing_pulses=int(edges.n_missing) if edges is not None else 0,
+        n_extra_pulses=int(edges.n_extra) if edges is not None else 0,
+        start=0, stop=n, edges=edges, probes_m=stack, freq_hz=freq, spectra=amp,
+        whirl=whirl, tach_digital=digital, full_freq_hz=full_freq, full_spectra=full,
+    )
+
+
+def _probe_checks(block: np.ndarray, cmap: ChannelMap, edges: Any, fs: float,
+                  options: ProcessOptions, can_sync: bool
+                  ) -> tuple[np.ndarray, np.ndarray, list[int], dict[str, ChannelAnalysis]]:
+    """The probes in metres and each one's checks: ``(stack, nan_rows, fit_rows, channels)``.
+
+    ``stack`` holds the probes in metres (float32, rows in ``cmap.roles``
+    order); a probe with NaN samples is flagged ``nan_samples``, one touching
+    the ±``clip_v`` rail ``clipped``; the mean over the whole revolutions
+    between the first and last edge is the centerline point.  ``fit_rows``
+    are the rows that passed, when the window can be fitted at all.
+    """
+    n = block.shape[1]
+    roles = cmap.roles
+    k_roles = len(roles)
     raw = block[cmap.probe_rows[0]:cmap.probe_rows[-1] + 1] if cmap.contiguous else block[cmap.probe_rows]
     stack = np.empty((k_roles, n), dtype=np.float32)
     if k_roles:
@@ -315,50 +369,20 @@ def analyse_window(
             fit_rows.append(k)
         chans[role] = ChannelAnalysis(role, dict.fromkeys(options.orders, NAN_PHASOR), cflags, mean,
                                       message=cmsg, raw_min=lo[k], raw_max=hi[k])
-    if fit_rows:
-        _fit(stack, fit_rows, roles, chans, fs, edges, options)
+    return stack, nan_rows, fit_rows, chans
 
-    freq = amp = None
-    digital = False
-    if edges is not None and cmap.tach_row is not None:
-        digital = cmap.tach_units == "1" or tach_is_digital(block[cmap.tach_row], edges.n_edges)
-    full_freq = None
-    full: dict[str, np.ndarray] = {}
-    whirl: dict[str, PlaneWhirl] = {}
-    if k_roles:
-        spec_in = stack
-        if nan_rows.any():
-            spec_in = stack.copy()
-            spec_in[nan_rows] = 0.0
-        freq, amp, rows_rfft = single_rows_spectrum(spec_in, fs, window="hann")
-        if nan_rows.any():
-            amp[nan_rows] = np.nan
-        peaks = subsync_peaks(freq, amp, sp, min_ratio=options.subsync_band[0],
-                              max_ratio=options.subsync_band[1], speed_change_hz=change)
-        for k, role in enumerate(roles):
-            if not nan_rows[k]:
-                c = chans[role]
-                c.subsync_hz, c.subsync_amp_m, c.whirl_ratio = peaks[k].tolist()
-        if fit_rows:
-            noise = noise_floor(freq, amp, sp, options.orders, change)
-            amps = np.abs(np.array([[chans[r].phasors[o] for o in options.orders]
-                                    for r in roles], dtype=np.complex128))
-            unc = phase_uncertainty(amps, noise, options.orders, sp, fs, digital)
-            for k in fit_rows:
-                c = chans[roles[k]]
-                c.phase_unc = {o: float(u) for o, u in zip(options.orders, unc[k], strict=True)
-                               if math.isfinite(u)}
-        full_freq, full, whirl = _full_spectra(rows_rfft, n, roles, nan_rows, fs, sp, change,
-                                               options)
-    return WindowAnalysis(
-        time_s=t0_s + 0.5 * n / fs, speed_hz=sp, speed_change_hz=change,
-        speed_method=est.method if est is not None else "none", n_revs=n_revs, flags=flags,
-        message=message, channels=chans, orders=options.orders,
-        n_missing_pulses=int(edges.n_missing) if edges is not None else 0,
-        n_extra_pulses=int(edges.n_extra) if edges is not None else 0,
-        start=0, stop=n, edges=edges, probes_m=stack, freq_hz=freq, spectra=amp,
-        whirl=whirl, tach_digital=digital, full_freq_hz=full_freq, full_spectra=full,
-    )
+
+def _phase_unc(freq: np.ndarray, amp: np.ndarray, chans: dict[str, ChannelAnalysis],
+               roles: tuple[str, ...], fit_rows: list[int], speed_hz: float, change_hz: float,
+               fs: float, digital: bool, orders: tuple[float, ...]) -> None:
+    """``phase_unc`` of the fitted probes (:func:`noise_floor`, :func:`phase_uncertainty`)."""
+    noise = noise_floor(freq, amp, speed_hz, orders, change_hz)
+    amps = np.abs(np.array([[chans[r].phasors[o] for o in orders] for r in roles],
+                           dtype=np.complex128))
+    unc = phase_uncertainty(amps, noise, orders, speed_hz, fs, digital)
+    for k in fit_rows:
+        chans[roles[k]].phase_unc = {o: float(u) for o, u in zip(orders, unc[k], strict=True)
+                                     if math.isfinite(u)}
 
 
 def _full_spectra(rows_rfft: np.ndarray, n: int, roles: tuple[str, ...], nan_rows: np.ndarray,
