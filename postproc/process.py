@@ -221,7 +221,9 @@ def process_recording(
     n_longest = max((w.stop - w.start for w in plan), default=0)
     grid = np.fft.rfftfreq(max(n_longest, 2), 1.0 / fs)
     full_grid = np.fft.fftshift(np.fft.fftfreq(max(n_longest, 2), 1.0 / fs))
-    full_keep = np.abs(full_grid) <= FULL_SPECTRUM_MAX_FRACTION * fs
+    kept = np.flatnonzero(np.abs(full_grid) <= FULL_SPECTRUM_MAX_FRACTION * fs)
+    full_keep = slice(int(kept[0]), int(kept[-1]) + 1)   # |f| <= limit: one run of the ascending grid
+    n_full = full_grid.size
     full_grid = full_grid[full_keep]
     full_writer: CascadeWriter | None = None
     planes = tuple(pl for pl, (rx, ry) in PLANES.items() if rx in roles and ry in roles)
@@ -265,7 +267,7 @@ def process_recording(
                                                     planes, window="hann",
                                                     sample_rate_hz=fs,
                                                     expected_rows=len(plan) - k)
-                    if w.full_freq_hz.size == full_keep.size:
+                    if w.full_freq_hz.size == n_full:
                         frows = {p: a[full_keep] for p, a in w.full_spectra.items()}
                     else:
                         frows = {p: np.interp(full_grid, w.full_freq_hz, a, left=np.nan,

@@ -625,8 +625,14 @@ RESULT_SCHEMA = "postproc.result/1"
 """``schema`` of ``result.json``."""
 
 
-def _c(p: complex) -> list[float]:
-    return [p.real, p.imag]
+def _f(x: float) -> float | None:
+    """``x`` as a JSON number: ``None`` (``null``) when it is not finite."""
+    x = float(x)
+    return x if x - x == 0.0 else None
+
+
+def _c(p: complex) -> list[float | None]:
+    return [_f(p.real), _f(p.imag)]
 
 
 def result_to_dict(result: ProcessResult) -> dict[str, Any]:
@@ -637,7 +643,7 @@ def result_to_dict(result: ProcessResult) -> dict[str, Any]:
     tables and figures are drawn from the same numbers.
     """
     o = result.options
-    return json_safe({
+    data = json_safe({
         "schema": RESULT_SCHEMA, "source": result.source, "recording": result.recording_path,
         "sample_rate_hz": result.sample_rate_hz, "duration_s": result.duration_s,
         "metadata": result.metadata, "device": result.device, "rec_source": result.rec_source,
@@ -647,24 +653,26 @@ def result_to_dict(result: ProcessResult) -> dict[str, Any]:
                     "min_revs": o.min_revs, "thesis_variant": o.thesis_variant, "clip_v": o.clip_v,
                     "subsync_threshold_um": o.subsync_threshold_um,
                     "subsync_band": list(o.subsync_band)},
-        "windows": [{
-            "index": int(w.index), "start": int(w.start), "stop": int(w.stop), "label": w.label,
-            "time_s": float(w.time_s), "speed_hz": float(w.speed_hz),
-            "speed_change_hz": float(w.speed_change_hz), "speed_method": w.speed_method,
-            "n_revs": int(w.n_revs), "flags": w.flags, "message": w.message, "status": w.status,
-            "tach_digital": bool(w.tach_digital),
-            "channels": {r: {"phasors": [_c(complex(c.phasors[k])) for k in o.orders],
-                             "flags": c.flags, "message": c.message, "mean_m": float(c.mean_m),
-                             "subsync": [float(c.subsync_hz), float(c.subsync_amp_m),
-                                         float(c.whirl_ratio)],
-                             "phase_unc_rad": [float(c.phase_unc.get(k, math.nan))
-                                               for k in o.orders]}
-                         for r, c in w.channels.items()},
-            "whirl": {p: [float(v.freq_hz), float(v.forward_m), float(v.backward_m), v.direction]
-                      for p, v in w.whirl.items()},
-        } for w in result.windows],
-        "errors": result.errors, "warnings": result.warnings,
     })
+    # the windows are built JSON-safe (_f: non-finite -> null) rather than passed through
+    # json_safe, which would copy their tens of thousands of values a second time
+    data["windows"] = [{
+        "index": int(w.index), "start": int(w.start), "stop": int(w.stop), "label": w.label,
+        "time_s": _f(w.time_s), "speed_hz": _f(w.speed_hz),
+        "speed_change_hz": _f(w.speed_change_hz), "speed_method": w.speed_method,
+        "n_revs": int(w.n_revs), "flags": list(w.flags), "message": w.message,
+        "status": w.status, "tach_digital": bool(w.tach_digital),
+        "channels": {r: {"phasors": [_c(complex(c.phasors[k])) for k in o.orders],
+                         "flags": list(c.flags), "message": c.message, "mean_m": _f(c.mean_m),
+                         "subsync": [_f(c.subsync_hz), _f(c.subsync_amp_m), _f(c.whirl_ratio)],
+                         "phase_unc_rad": [_f(c.phase_unc.get(k, math.nan)) for k in o.orders]}
+                     for r, c in w.channels.items()},
+        "whirl": {p: [_f(v.freq_hz), _f(v.forward_m), _f(v.backward_m), v.direction]
+                  for p, v in w.whirl.items()},
+    } for w in result.windows]
+    data["errors"] = json_safe(result.errors)
+    data["warnings"] = json_safe(result.warnings)
+    return data
 
 
 def _num(v: Any) -> float:
