@@ -162,10 +162,15 @@ def full_from_rfft(xf: np.ndarray, yf: np.ndarray, n: int, fs: float,
     if xf.shape != yf.shape or xf.shape[-1] != m:
         raise ValueError(f"one-sided transforms of length n//2 + 1 = {m} expected, got "
                          f"{xf.shape} and {yf.shape}")
-    ctype = np.result_type(xf, yf, np.complex64)       # complex64 stays single precision
-    amp = np.empty((*xf.shape[:-1], n), dtype=np.finfo(ctype).dtype)
-    full_amp(xf.astype(ctype, copy=False).reshape(-1, m), yf.astype(ctype, copy=False).reshape(-1, m),
-             amp.dtype.type(w_sum), amp.reshape(-1, n))   # compiled: both halves in one pass
+    if xf.dtype == np.complex64 and yf.dtype == np.complex64:   # the batch's transforms
+        real: type = np.float32
+    else:
+        real = np.float32 if np.result_type(xf, yf, np.complex64) == np.complex64 else np.float64
+        ctype = np.complex64 if real is np.float32 else np.complex128
+        xf, yf = xf.astype(ctype, copy=False), yf.astype(ctype, copy=False)
+    amp = np.empty((*xf.shape[:-1], n), dtype=real)
+    # compiled: both halves in one pass
+    full_amp(xf.reshape(-1, m), yf.reshape(-1, m), real(w_sum), amp.reshape(-1, n))
     return FullSpectrum(_freqs(n, float(fs)), amp, window)
 
 
