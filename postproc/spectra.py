@@ -26,6 +26,7 @@ file (``spectra.h5``) so memory does not grow with the recording.
 from __future__ import annotations
 
 import functools
+import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -241,7 +242,7 @@ def subsync_band_hz(
     (100.0, 900.0)
     """
     df = float(freq_hz[1] - freq_hz[0])
-    sweep = abs(speed_change_hz) if np.isfinite(speed_change_hz) else 0.0
+    sweep = abs(speed_change_hz) if math.isfinite(speed_change_hz) else 0.0
     lo = max(min_ratio * speed_hz, 4 * df)
     hi = min(max_ratio * speed_hz, speed_hz - 0.5 * sweep - 4 * df)
     return lo, hi
@@ -292,7 +293,7 @@ def subsync_peaks(
     """
     rows = np.atleast_2d(amp)
     out = np.full((rows.shape[0], 3), np.nan)
-    if not (np.isfinite(speed_hz) and speed_hz > 0):
+    if not (math.isfinite(speed_hz) and speed_hz > 0):
         return out
     # the band's bins by binary search on the (increasing) bin frequencies
     lo, hi = subsync_band_hz(freq_hz, speed_hz, min_ratio=min_ratio, max_ratio=max_ratio,

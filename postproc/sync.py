@@ -332,8 +332,13 @@ def _check_inputs(x: np.ndarray, fs: float, orders: Sequence[float], method: str
 
 
 @functools.lru_cache(maxsize=64)
+@functools.lru_cache(maxsize=64)
 def _valid_orders(ords: tuple[float, ...]) -> tuple[float, ...]:
-    """``ords`` if every order is a positive small-integer ratio, else ValueError."""
+    """``ords`` if every order is a positive small-integer ratio, else ValueError.
+
+    Cached: a batch checks the same orders in every window, and ``Fraction``
+    costs microseconds per order.
+    """
     if not ords:
         raise ValueError("orders must name at least one order, e.g. (1,)")
     for o in ords:
