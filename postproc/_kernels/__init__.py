@@ -5,8 +5,11 @@ module                  kernels for
 ======================  ======================================================
 :mod:`.tach`            trigger, sub-sample edges, interval test, speed fit
 :mod:`.sync`            the default synchronous estimator's angle fit and fit
-:mod:`.spectra`         the spectrum's finishing pass, Hann peak interpolation
-:mod:`.block`           probe conversion, window sums, windowing of a block
+:mod:`.spectra`         the spectrum's finishing pass, Hann peak interpolation,
+                        the full spectrum ``|X ± iY|``, its whirl-peak search,
+                        the noise-floor medians
+:mod:`.block`           probe conversion, window sums, windowing of a block,
+                        the digital-tach level test
 :mod:`.linalg`          small Cholesky solves and Chebyshev fits (shared)
 :mod:`._twins`          the plain-Python/NumPy twin of every kernel (tests only)
 ======================  ======================================================

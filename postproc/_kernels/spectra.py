@@ -1,8 +1,11 @@
-"""Compiled kernels of the amplitude spectra (:mod:`postproc.spectra`).
+"""Compiled kernels of the amplitude spectra (:mod:`postproc.spectra`, :mod:`postproc.fullspectrum`).
 
-The last steps of the single-precision spectrum in one pass, and the
-Hann-interpolated peak of a band of each spectrum row.  Rules:
-:mod:`postproc._kernels`; twins: :mod:`postproc._kernels._twins`.
+The last steps of the single-precision spectrum in one pass, the
+Hann-interpolated peak of a band of each spectrum row, the two-sided
+spectrum of an X/Y pair from the probes' one-sided transforms and its
+sub-synchronous whirl peak, and the band medians of the noise floor
+(:func:`postproc.window.noise_floor`).  Rules: :mod:`postproc._kernels`;
+twins: :mod:`postproc._kernels._twins`.
 """
 
 from __future__ import annotations
