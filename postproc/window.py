@@ -45,7 +45,8 @@ from typing import Any
 
 import numpy as np
 
-from postproc._kernels.block import to_metres, window_sums
+from postproc._kernels.block import level_span, to_metres, window_sums
+from postproc._kernels.spectra import band_medians
 from postproc.fullspectrum import full_from_rfft, whirl_peak
 from postproc.model import PLANES, PROBE_ROLES, ChannelInfo
 from postproc.results import (
@@ -162,12 +163,12 @@ def tach_is_digital(tach: np.ndarray, n_edges: int) -> bool:
     """
     if tach.size == 0 or n_edges < 1:
         return False
-    lo, hi = float(np.nanmin(tach)), float(np.nanmax(tach))
+    x = np.ascontiguousarray(tach, dtype=tach.dtype if tach.dtype.kind == "f" else np.float64)
+    lo, hi, mid = level_span(x, 0.1)   # compiled: two passes
     swing = hi - lo
     if not (math.isfinite(swing) and swing > 0):
         return False
-    mid = np.count_nonzero((tach > lo + 0.1 * swing) & (tach < hi - 0.1 * swing))
-    return int(mid) < 0.5 * n_edges
+    return mid < 0.5 * n_edges
 
 
 def noise_floor(freq_hz: np.ndarray, amp: np.ndarray, speed_hz: float, orders: Sequence[float],
@@ -190,10 +191,7 @@ def noise_floor(freq_hz: np.ndarray, amp: np.ndarray, speed_hz: float, orders: S
         near = 4 * df + o * sweep
         k0 = max(int((fc - half) / df), 1)
         k1 = min(int((fc + half) / df) + 1, freq_hz.size)
-        d = np.abs(freq_hz[k0:k1] - fc)
-        sel = np.flatnonzero(d > near) + k0
-        if sel.size >= 8:
-            out[:, j] = np.median(amp[:, sel], axis=1)
+        band_medians(freq_hz, amp, k0, k1, fc, near, out[:, j])   # compiled (>= 8 bins)
     return out
 
 
@@ -281,6 +279,60 @@ def analyse_window(
 
     roles = cmap.roles
     k_roles = len(roles)
+    stack, nan_rows, fit_rows, chans = _probe_checks(block, cmap, edges, fs, options, can_sync)
+    if fit_rows:
+        _fit(stack, fit_rows, roles, chans, fs, edges, options)
+
+    freq = amp = None
+    digital = False
+    if edges is not None and cmap.tach_row is not None:
+        digital = cmap.tach_units == "1" or tach_is_digital(block[cmap.tach_row], edges.n_edges)
+    full_freq = None
+    full: dict[str, np.ndarray] = {}
+    whirl: dict[str, PlaneWhirl] = {}
+    if k_roles:
+        spec_in = stack
+        if nan_rows.any():
+            spec_in = stack.copy()
+            spec_in[nan_rows] = 0.0
+        freq, amp, rows_rfft = single_rows_spectrum(spec_in, fs, window="hann")
+        if nan_rows.any():
+            amp[nan_rows] = np.nan
+        peaks = subsync_peaks(freq, amp, sp, min_ratio=options.subsync_band[0],
+                              max_ratio=options.subsync_band[1], speed_change_hz=change)
+        for k, role in enumerate(roles):
+            if not nan_rows[k]:
+                c = chans[role]
+                c.subsync_hz, c.subsync_amp_m, c.whirl_ratio = peaks[k].tolist()
+        if fit_rows:
+            _phase_unc(freq, amp, chans, roles, fit_rows, sp, change, fs, digital, options.orders)
+        full_freq, full, whirl = _full_spectra(rows_rfft, n, roles, nan_rows, fs, sp, change,
+                                               options)
+    return WindowAnalysis(
+        time_s=t0_s + 0.5 * n / fs, speed_hz=sp, speed_change_hz=change,
+        speed_method=est.method if est is not None else "none", n_revs=n_revs, flags=flags,
+        message=message, channels=chans, orders=options.orders,
+        n_missing_pulses=int(edges.n_missing) if edges is not None else 0,
+        n_extra_pulses=int(edges.n_extra) if edges is not None else 0,
+        start=0, stop=n, edges=edges, probes_m=stack, freq_hz=freq, spectra=amp,
+        whirl=whirl, tach_digital=digital, full_freq_hz=full_freq, full_spectra=full,
+    )
+
+
+def _probe_checks(block: np.ndarray, cmap: ChannelMap, edges: Any, fs: float,
+                  options: ProcessOptions, can_sync: bool
+                  ) -> tuple[np.ndarray, np.ndarray, list[int], dict[str, ChannelAnalysis]]:
+    """The probes in metres and each one's checks: ``(stack, nan_rows, fit_rows, channels)``.
+
+    ``stack`` holds the probes in metres (float32, rows in ``cmap.roles``
+    order); a probe with NaN samples is flagged ``nan_samples``, one touching
+    the ±``clip_v`` rail ``clipped``; the mean over the whole revolutions
+    between the first and last edge is the centerline point.  ``fit_rows``
+    are the rows that passed, when the window can be fitted at all.
+    """
+    n = block.shape[1]
+    roles = cmap.roles
+    k_roles = len(roles)
     raw = block[cmap.probe_rows[0]:cmap.probe_rows[-1] + 1] if cmap.contiguous else block[cmap.probe_rows]
     stack = np.empty((k_roles, n), dtype=np.float32)
     if k_roles:
@@ -317,50 +369,20 @@ def analyse_window(
             fit_rows.append(k)
         chans[role] = ChannelAnalysis(role, dict.fromkeys(options.orders, NAN_PHASOR), cflags, mean,
                                       message=cmsg, raw_min=lo[k], raw_max=hi[k])
-    if fit_rows:
-        _fit(stack, fit_rows, roles, chans, fs, edges, options)
+    return stack, nan_rows, fit_rows, chans
 
-    freq = amp = None
-    digital = False
-    if edges is not None and cmap.tach_row is not None:
-        digital = cmap.tach_units == "1" or tach_is_digital(block[cmap.tach_row], edges.n_edges)
-    full_freq = None
-    full: dict[str, np.ndarray] = {}
-    whirl: dict[str, PlaneWhirl] = {}
-    if k_roles:
-        spec_in = stack
-        if nan_rows.any():
-            spec_in = stack.copy()
-            spec_in[nan_rows] = 0.0
-        freq, amp, rows_rfft = single_rows_spectrum(spec_in, fs, window="hann")
-        if nan_rows.any():
-            amp[nan_rows] = np.nan
-        peaks = subsync_peaks(freq, amp, sp, min_ratio=options.subsync_band[0],
-                              max_ratio=options.subsync_band[1], speed_change_hz=change)
-        for k, role in enumerate(roles):
-            if not nan_rows[k]:
-                c = chans[role]
-                c.subsync_hz, c.subsync_amp_m, c.whirl_ratio = peaks[k].tolist()
-        if fit_rows:
-            noise = noise_floor(freq, amp, sp, options.orders, change)
-            amps = np.abs(np.array([[chans[r].phasors[o] for o in options.orders]
-                                    for r in roles], dtype=np.complex128))
-            unc = phase_uncertainty(amps, noise, options.orders, sp, fs, digital)
-            for k in fit_rows:
-                c = chans[roles[k]]
-                c.phase_unc = {o: float(u) for o, u in zip(options.orders, unc[k], strict=True)
-                               if math.isfinite(u)}
-        full_freq, full, whirl = _full_spectra(rows_rfft, n, roles, nan_rows, fs, sp, change,
-                                               options)
-    return WindowAnalysis(
-        time_s=t0_s + 0.5 * n / fs, speed_hz=sp, speed_change_hz=change,
-        speed_method=est.method if est is not None else "none", n_revs=n_revs, flags=flags,
-        message=message, channels=chans, orders=options.orders,
-        n_missing_pulses=int(edges.n_missing) if edges is not None else 0,
-        n_extra_pulses=int(edges.n_extra) if edges is not None else 0,
-        start=0, stop=n, edges=edges, probes_m=stack, freq_hz=freq, spectra=amp,
-        whirl=whirl, tach_digital=digital, full_freq_hz=full_freq, full_spectra=full,
-    )
+
+def _phase_unc(freq: np.ndarray, amp: np.ndarray, chans: dict[str, ChannelAnalysis],
+               roles: tuple[str, ...], fit_rows: list[int], speed_hz: float, change_hz: float,
+               fs: float, digital: bool, orders: tuple[float, ...]) -> None:
+    """``phase_unc`` of the fitted probes (:func:`noise_floor`, :func:`phase_uncertainty`)."""
+    noise = noise_floor(freq, amp, speed_hz, orders, change_hz)
+    amps = np.abs(np.array([[chans[r].phasors[o] for o in orders] for r in roles],
+                           dtype=np.complex128))
+    unc = phase_uncertainty(amps, noise, orders, speed_hz, fs, digital)
+    for k in fit_rows:
+        chans[roles[k]].phase_unc = {o: float(u) for o, u in zip(orders, unc[k], strict=True)
+                                     if math.isfinite(u)}
 
 
 def _full_spectra(rows_rfft: np.ndarray, n: int, roles: tuple[str, ...], nan_rows: np.ndarray,
@@ -384,7 +406,7 @@ def _full_spectra(rows_rfft: np.ndarray, n: int, roles: tuple[str, ...], nan_row
             continue
         spec = full_from_rfft(rows_rfft[ix], rows_rfft[iy], n, fs)
         freq = spec.freq_hz
-        full[plane] = spec.amp.astype(np.float32)
+        full[plane] = spec.amp.astype(np.float32, copy=False)
         pk = whirl_peak(spec, speed_hz, min_ratio=options.subsync_band[0],
                         max_ratio=options.subsync_band[1],
                         speed_change_hz=change_hz if math.isfinite(change_hz) else 0.0)
