@@ -110,7 +110,7 @@ def test_rigsim_sweep___sigterm_on_local_pool___exit_143_finished_kept(tmp_path:
 
 @pytest.fixture(scope="module")
 def cluster():
-    distributed = pytest.importorskip("distributed")
+    import distributed  # a dependency of the project: never skipped
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                                   host="127.0.0.1", dashboard_address="127.0.0.1:0") as c:
         yield c

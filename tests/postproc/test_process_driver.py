@@ -186,7 +186,7 @@ def test_workers_2___tables_identical_to_serial_and_index_over_inputs(two_inputs
 
 
 def test_dask_localcluster_loopback___tables_identical_to_serial(two_inputs):
-    distributed = pytest.importorskip("distributed")
+    import distributed  # a dependency of the project: never skipped
     d, serial = two_inputs
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                                   host="127.0.0.1", dashboard_address=None) as cluster:

@@ -108,7 +108,7 @@ def test_stability_map_cli___negative_resolution___refused_exit_2(tmp_path, caps
 
 @pytest.fixture(scope="module")
 def dask_cluster():
-    distributed = pytest.importorskip("distributed")
+    import distributed  # a dependency of the project: never skipped
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                                   host="127.0.0.1", dashboard_address="127.0.0.1:0") as cluster:
         yield cluster

@@ -158,7 +158,7 @@ def dask_cluster():
     # dashboard_address=None would still start the scheduler's HTTP server, on
     # 0.0.0.0:8787 (a clash with any other cluster, and not loopback): a random
     # loopback port keeps every listening socket on 127.0.0.1.
-    distributed = pytest.importorskip("distributed")
+    import distributed  # a dependency of the project: never skipped
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                                   host="127.0.0.1", dashboard_address="127.0.0.1:0") as cluster:
         yield cluster
