@@ -130,8 +130,14 @@ def _add_process(sub: Any) -> None:
     p.add_argument("--subsync-threshold-um", type=float, default=1.0,
                    help="whirl on/off threshold, 0-pk (default: %(default)s µm)")
     p.add_argument("--no-figures", action="store_true", help="tables only")
-    p.add_argument("--figure-formats", default="png,svg", metavar="png,svg,pdf",
-                   help="files per figure (default: %(default)s; PNG is always written)")
+    p.add_argument("--figure-set", choices=("default", "all"), default="default",
+                   help="default: Bode and polar 1X, waterfall, full-spectrum cascades, "
+                   "sub-synchronous, centerline, coast-down, orbit at the 1X peak; all: also "
+                   "every order, per-probe cascades, full-spectrum waterfalls and the orbit "
+                   "views (default: %(default)s)")
+    p.add_argument("--figure-formats", default="png", metavar="png,svg,pdf",
+                   help="files per figure (default: %(default)s; PNG is always written, "
+                   "SVG/PDF for papers)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--strict", action="store_true",
                    help="exit status 1 also when a window failed (skipped windows never fail)")
@@ -155,6 +161,7 @@ def _run_process(args: Any) -> int:
         tolerance_rpm=args.tolerance_rpm, pairing=args.pairing, slow_roll_rpm=args.slow_roll_rpm,
         figures=not args.no_figures,
         figure_formats=tuple(f.strip().lower() for f in args.figure_formats.split(",") if f.strip()),
+        figure_set=args.figure_set,
     )
     status, _ = process_inputs(args.inputs, args.out, options, baseline=args.baseline,
                                progress_bar=False if args.no_progress else None,

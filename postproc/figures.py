@@ -1,25 +1,26 @@
-"""Every figure of a processed recording: which ones, drawn and saved, in parallel processes.
+"""The figures of a processed recording: which ones, drawn and saved, in parallel processes.
 
 :func:`figure_jobs` lists the figures of a :class:`~postproc.results.ProcessResult`
-(Bode and polar per order, cascades and waterfall from ``spectra.h5``, the
-full-spectrum cascade and waterfall per plane from ``fullspectra.h5``,
-sub-synchronous, centerline, coast-down, orbit, and the orbit views: a 1X
-orbit gallery across speeds per plane, nX-filtered orbits of the largest-1X
-and the fastest window, the centerline in the clearance circle when the
-recording's metadata give ``clearance_m``, a polar plot with speed labels
-along the curve).  :func:`write_figures` saves them as PNG plus the options'
-formats; with ``workers > 1`` the jobs are split by their cost between this
-process and forked children (each draws and saves its share; nothing is
-pickled), so the figures take about 1/workers of the time on that many
-cores.  Dense layers (the spectra images, curves of many points) are
-rasterised in SVG/PDF by the figure functions, so a vector file stays small
-and quick to write.
+in a figure set.  The default set (:data:`DEFAULT_FIGURES`) is what every run
+needs; ``"all"`` adds Bode and polar per order, the cascade of each probe, the
+full-spectrum waterfall per plane, the orbit of the fastest clean window and
+the orbit views (a 1X orbit gallery across speeds per plane, nX-filtered
+orbits of the largest-1X and the fastest window, the centerline in the
+clearance circle when the recording's metadata give ``clearance_m``, a polar
+plot with speed labels along the curve).  :func:`write_figures` saves them as
+PNG plus the options' formats; with ``workers > 1`` the jobs are split by
+their cost between this process and forked children (each draws and saves
+its share; nothing is pickled), so the figures take about 1/workers of the
+time on that many cores.  Dense layers (the spectra images, curves of many
+points) are rasterised in SVG/PDF by the figure functions, so a vector file
+stays small and quick to write.
 
 Nothing is redrawn that did not change: ``figures.json`` in the output folder
 records a key of what the figures were drawn from (the result's numbers and
-options, the recording file's size and time, the figure code); processing the
-same recording with the same options into the same folder again finds the
-key and keeps the files.
+options, the recording file's size and time, the figure code) and the files
+of each figure; processing the same recording with the same options into the
+same folder again keeps every figure already there in the wanted formats and
+draws only the missing ones (e.g. ``--figure-set all`` after a default run).
 """
 
 from __future__ import annotations
@@ -32,7 +33,7 @@ import os
 import signal
 import sys
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -44,7 +45,8 @@ from postproc.phase import compensate_phase_deg, phasor_phase_deg
 from postproc.results import ProcessResult, result_to_dict
 from postproc.spectra import read_cascade
 
-__all__ = ["FigureJob", "GALLERY_PANELS", "default_workers", "figure_jobs", "write_figures"]
+__all__ = ["DEFAULT_FIGURES", "FIGURE_SETS", "FigureJob", "GALLERY_PANELS", "default_workers",
+           "figure_jobs", "write_figures"]
 
 GALLERY_PANELS = 16
 """Most orbits on one gallery page (snapshots evenly spread over the speed range)."""
@@ -52,11 +54,13 @@ GALLERY_PANELS = 16
 
 @dataclass(frozen=True)
 class FigureJob:
-    """One figure: file stem, how to draw it (``None``: nothing to draw), relative cost."""
+    """One figure: file stem, how to draw it (``None``: nothing to draw), relative cost,
+    whether it is in the default set (:data:`DEFAULT_FIGURES`)."""
 
     stem: str
     draw: Callable[[], Figure | None]
     cost: float = 1.0
+    default: bool = False
 
 
 def _tag(order: float) -> str:
@@ -141,13 +145,34 @@ def _full(out: Path, plane: str, kind: str) -> Figure | None:
                                                     cas.speed_hz, plane=plane)
 
 
-def figure_jobs(result: ProcessResult, out_dir: str | Path) -> list[FigureJob]:
-    """Every figure of ``result`` (spectra read from ``out_dir``), in report order."""
+DEFAULT_FIGURES = ("bode_1X", "polar_1X", "waterfall", "fullspectrum_cascade_<Plane>", "subsync",
+                   "centerline", "coastdown", "orbit_peak")
+"""The figures of every run (``figure_set="default"``), the ones a rotordynamics
+engineer reads first: Bode and polar of 1X (of the first order when 1 is not
+among the orders), the waterfall of every probe, the full-spectrum cascade of
+each plane, sub-synchronous whirl, shaft centerline, coast-down and the orbit
+of the window with the largest 1X (the critical speed).  ``figure_set="all"``
+adds Bode and polar of the other orders, the cascade of each probe, the
+full-spectrum waterfalls, the orbit of the fastest clean window and the orbit
+views (gallery, nX orbits, centerline in the clearance, polar with speed labels)."""
+
+FIGURE_SETS = ("default", "all")
+
+
+def figure_jobs(result: ProcessResult, out_dir: str | Path, figure_set: str = "all"
+                ) -> list[FigureJob]:
+    """The figures of ``result`` (spectra read from ``out_dir``) in ``figure_set``, report order."""
+    if figure_set not in FIGURE_SETS:
+        raise ValueError(f"figure set {figure_set!r} is not one of {FIGURE_SETS}")
     out = Path(out_dir)
+    orders = result.options.orders
+    main = 1.0 if 1.0 in orders else orders[0]
     jobs: list[FigureJob] = []
-    for o in result.options.orders:
-        jobs.append(FigureJob(f"bode_{_tag(o)}", lambda o=o: plots.bode_figure(result, o), 1.5))
-        jobs.append(FigureJob(f"polar_{_tag(o)}", lambda o=o: plots.polar_figure(result, o), 1.2))
+    for o in orders:
+        jobs.append(FigureJob(f"bode_{_tag(o)}", lambda o=o: plots.bode_figure(result, o), 1.5,
+                              o == main))
+        jobs.append(FigureJob(f"polar_{_tag(o)}", lambda o=o: plots.polar_figure(result, o), 1.2,
+                              o == main))
     spectra = out / "spectra.h5"
     if spectra.exists():
         holder: dict[str, object] = {}
@@ -161,24 +186,25 @@ def figure_jobs(result: ProcessResult, out_dir: str | Path) -> list[FigureJob]:
             jobs.append(FigureJob(f"cascade_{role}",
                                   lambda r=role: plots.cascade_figure(cascade(), r), 2.0))
         jobs.append(FigureJob("waterfall",
-                              lambda: plots.waterfall_figure(cascade(), result.roles), 3.0))
+                              lambda: plots.waterfall_figure(cascade(), result.roles), 3.0, True))
     planes = _planes_with_both(result)
     for plane in planes:
         jobs.append(FigureJob(f"fullspectrum_cascade_{plane}",
-                              lambda p=plane: _full(out, p, "cascade"), 2.0))
+                              lambda p=plane: _full(out, p, "cascade"), 2.0, True))
         jobs.append(FigureJob(f"fullspectrum_waterfall_{plane}",
                               lambda p=plane: _full(out, p, "waterfall"), 2.0))
-    jobs += [FigureJob("subsync", lambda: plots.subsync_figure(result), 1.5),
-             FigureJob("centerline", lambda: plots.centerline_figure(result), 1.5),
-             FigureJob("coastdown", lambda: plots.coastdown_figure(result), 1.0),
+    jobs += [FigureJob("subsync", lambda: plots.subsync_figure(result), 1.5, True),
+             FigureJob("centerline", lambda: plots.centerline_figure(result), 1.5, True),
+             FigureJob("coastdown", lambda: plots.coastdown_figure(result), 1.0, True),
+             FigureJob("orbit_peak", lambda: plots.orbit_figure(result, "peak"), 1.0, True),
              FigureJob("orbit", lambda: plots.orbit_figure(result), 1.0)]
-    if 1.0 in result.options.orders:
+    if 1.0 in orders:
         clearance = result.metadata.get("clearance_m", math.nan)
         clearance = float(clearance) if isinstance(clearance, int | float) else math.nan
         for plane in planes:
             jobs.append(FigureJob(f"orbit_gallery_{plane}",
                                   lambda p=plane: _gallery(result, p), 2.5))
-            if 2.0 in result.options.orders:
+            if 2.0 in orders:
                 jobs.append(FigureJob(f"orbit_nx_{plane}_peak",
                                       lambda p=plane: _nx(result, "peak", p), 1.5))
                 jobs.append(FigureJob(f"orbit_nx_{plane}_fastest",
@@ -188,7 +214,7 @@ def figure_jobs(result: ProcessResult, out_dir: str | Path) -> list[FigureJob]:
                                       lambda p=plane: _clearance(result, p, clearance), 1.0))
             jobs.append(FigureJob(f"polar_speed_{plane}", lambda p=plane: _polar_speed(result, p),
                                   1.0))
-    return jobs
+    return jobs if figure_set == "all" else [j for j in jobs if j.default]
 
 
 def _formats(result: ProcessResult) -> tuple[str, ...]:
@@ -239,10 +265,14 @@ CACHE_FILE = "figures.json"
 
 
 def figures_key(result: ProcessResult) -> str:
-    """Hash of everything the figures are drawn from (see the module notes)."""
+    """Hash of everything the figures are drawn from (see the module notes).
+
+    The figure set and the file formats are not part of it: they choose which
+    files are wanted, not what a figure looks like.
+    """
     h = hashlib.sha256()
     h.update(json.dumps(result_to_dict(result), sort_keys=True, default=str).encode())
-    h.update(repr((result.options, _formats(result))).encode())
+    h.update(repr(replace(result.options, figure_formats=(), figure_set="default")).encode())
     try:
         st = os.stat(result.recording_path)
         h.update(f"{st.st_size}:{st.st_mtime_ns}".encode())
@@ -253,39 +283,51 @@ def figures_key(result: ProcessResult) -> str:
     return h.hexdigest()
 
 
-def _cached(out: Path, key: str) -> list[Path] | None:
+def _cached(out: Path, key: str) -> dict[str, list[str]]:
+    """File names per figure stem already drawn in ``out`` from the data of ``key``."""
     try:
         rec = json.loads((out / CACHE_FILE).read_text(encoding="utf-8"))
     except (OSError, ValueError):
-        return None
-    files = [out / f for f in rec.get("files", [])] if rec.get("key") == key else []
-    return files if files and all(f.is_file() for f in files) else None
+        return {}
+    drawn = rec.get("figures") if isinstance(rec, dict) and rec.get("key") == key else None
+    if not isinstance(drawn, dict):
+        return {}
+    return {stem: names for stem, names in drawn.items()
+            if isinstance(names, list) and all((out / n).is_file() for n in names)}
 
 
 def write_figures(result: ProcessResult, out_dir: str | Path, *, workers: int = 1) -> list[Path]:
-    """Draw and save every figure of ``result`` into ``out_dir``; returns the files, job order.
+    """Draw and save the figures of ``result`` into ``out_dir``; returns the files, job order.
 
-    ``workers`` > 1 forks ``workers − 1`` children to draw their share
-    (POSIX ``fork``; elsewhere, or inside a daemon worker, everything is
-    drawn here).  A child that fails makes this raise ``RuntimeError``.
-    Figures already in ``out_dir`` from the same data are kept, not redrawn
-    (:data:`CACHE_FILE`).
+    Which figures: ``result.options.figure_set`` (:data:`DEFAULT_FIGURES` or
+    all), as PNG plus ``result.options.figure_formats``.  ``workers`` > 1
+    forks ``workers − 1`` children to draw their share (POSIX ``fork``;
+    elsewhere, or inside a daemon worker, everything is drawn here).  A child
+    that fails makes this raise ``RuntimeError``.  A figure already in
+    ``out_dir`` in every wanted format, drawn from the same data, is kept, not
+    redrawn (:data:`CACHE_FILE`).
     """
     out = Path(out_dir)
     key = figures_key(result)
-    hit = _cached(out, key)
-    if hit is not None:
-        return hit
-    (out / CACHE_FILE).unlink(missing_ok=True)
-    files = _draw_all(result, out, workers)
-    (out / CACHE_FILE).write_text(json.dumps({"key": key, "files": [f.name for f in files]}),
-                                  encoding="utf-8")
-    return files
-
-
-def _draw_all(result: ProcessResult, out: Path, workers: int) -> list[Path]:
-    jobs = figure_jobs(result, out)
+    drawn = _cached(out, key)
+    jobs = figure_jobs(result, out, result.options.figure_set)
     formats = _formats(result)
+
+    def wanted(stem: str, names: list[str]) -> list[Path]:
+        return [out / f"{stem}.{f}" for f in formats if f"{stem}.{f}" in names]
+
+    todo = [j for j in jobs if j.stem not in drawn
+            or (drawn[j.stem] and len(wanted(j.stem, drawn[j.stem])) < len(formats))]
+    (out / CACHE_FILE).unlink(missing_ok=True)
+    written = {p.name for p in _draw_all(todo, out, formats, workers)}
+    for job in todo:
+        drawn[job.stem] = sorted(n for n in written if n.rsplit(".", 1)[0] == job.stem)
+    (out / CACHE_FILE).write_text(json.dumps({"key": key, "figures": drawn}), encoding="utf-8")
+    return [p for j in jobs for p in wanted(j.stem, drawn[j.stem])]
+
+
+def _draw_all(jobs: list[FigureJob], out: Path, formats: tuple[str, ...], workers: int
+              ) -> list[Path]:
     n = min(max(int(workers), 1), len(jobs))
     can_fork = ("fork" in multiprocessing.get_all_start_methods()
                 and not multiprocessing.current_process().daemon)

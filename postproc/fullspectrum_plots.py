@@ -16,7 +16,15 @@ from collections.abc import Sequence
 import numpy as np
 from matplotlib.figure import Figure
 
-from postproc.plots import ORDER_LINES, PLANE_COLOUR, _norm, _order_label, cell_edges, spectra_image
+from postproc.plots import (
+    ORDER_LINES,
+    PLANE_COLOUR,
+    _norm,
+    _order_label,
+    cell_edges,
+    fixed_layout,
+    spectra_image,
+)
 
 __all__ = ["full_cascade_figure", "full_waterfall_figure"]
 
@@ -97,8 +105,9 @@ def full_cascade_figure(freq_hz: np.ndarray, amp: np.ndarray, speed_hz: np.ndarr
     max_bins
         Display columns (spectra are max-pooled so narrow peaks stay visible).
     """
-    fig = Figure(figsize=(10.0, 6.5), layout="constrained")
+    fig = Figure(figsize=(10.0, 6.5))
     ax = fig.subplots()
+    fixed_layout(fig, left=0.75, right=0.2, bottom=0.55, top=0.4)
     spd = np.asarray(speed_hz, dtype=np.float64)
     ok = np.isfinite(spd)
     order = np.argsort(spd[ok], kind="stable")
@@ -127,8 +136,9 @@ def full_waterfall_figure(freq_hz: np.ndarray, amp: np.ndarray, time_s: np.ndarr
     Parameters as :func:`full_cascade_figure`, with ``time_s`` per window;
     ``speed_hz`` (optional, per window) draws the order lines.
     """
-    fig = Figure(figsize=(10.0, 6.5), layout="constrained")
+    fig = Figure(figsize=(10.0, 6.5))
     ax = fig.subplots()
+    fixed_layout(fig, left=0.75, right=0.2, bottom=0.55, top=0.4)
     t = np.asarray(time_s, dtype=np.float64)
     order = np.argsort(t, kind="stable")
     t = t[order]

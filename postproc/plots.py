@@ -130,13 +130,32 @@ def _planes(result: ProcessResult) -> list[str]:
     return [p for p, (x, y) in PLANES.items() if x in result.roles or y in result.roles]
 
 
+def fixed_layout(fig: Figure, *, left: float = 0.8, right: float = 0.3, bottom: float = 0.6,
+                 top: float = 0.45, wspace: float = 0.2, hspace: float = 0.2) -> None:
+    """Place the subplot grid with fixed margins (inches), instead of a layout engine.
+
+    A constrained layout measures every tick label and title at each save,
+    about half the time of a figure; the figures of every run have a known
+    shape, so their margins are fixed here.  ``top`` is the margin above the
+    axes titles' row without a suptitle; each suptitle line adds 0.22 in.
+    ``wspace``/``hspace`` are fractions of the mean axes width/height
+    (:meth:`matplotlib.figure.Figure.subplots_adjust`).  Call it before
+    ``colorbar(ax=[...])`` of several axes (which moves them).
+    """
+    w, h = fig.get_size_inches()
+    title = fig.get_suptitle()
+    top_in = top + (0.22 * (title.count("\n") + 1) + 0.1 if title else 0.0)
+    fig.subplots_adjust(left=left / w, right=1 - right / w, bottom=bottom / h,
+                        top=1 - top_in / h, wspace=wspace, hspace=hspace)
+
+
 # --------------------------------------------------------------------------- Bode / polar
 
 
 def bode_figure(result: ProcessResult, order: float = 1.0) -> Figure:
     """Amplitude and compensated phase vs speed; FH, FV, major axis; Front and Rear."""
     planes = _planes(result)
-    fig = Figure(figsize=(6.0 * len(planes) + 1, 7.5), layout="constrained")
+    fig = Figure(figsize=(6.0 * len(planes) + 1, 7.5))
     axes = fig.subplots(2, len(planes), sharex=True, squeeze=False)
     for col, plane in enumerate(planes):
         colour = PLANE_COLOUR[plane]
@@ -168,6 +187,7 @@ def bode_figure(result: ProcessResult, order: float = 1.0) -> Figure:
         ax_a.set_ylim(bottom=0)
     fig.suptitle(_title(result, f"Bode plot {_order_label(order)}"))
     _note_runs(fig, result)
+    fixed_layout(fig, left=0.75, right=0.25, bottom=0.55, top=0.35, wspace=0.17, hspace=0.08)
     return fig
 
 
@@ -188,7 +208,7 @@ def _angular_bars(ax, theta: np.ndarray, r: np.ndarray, unc_rad: np.ndarray, col
 def polar_figure(result: ProcessResult, order: float = 1.0) -> Figure:
     """Polar plot of the compensated phasors per plane with krpm labels."""
     planes = _planes(result)
-    fig = Figure(figsize=(5.5 * len(planes) + 1, 5.8), layout="constrained")
+    fig = Figure(figsize=(5.5 * len(planes) + 1, 5.8))
     for col, plane in enumerate(planes):
         ax = fig.add_subplot(1, len(planes), col + 1, projection="polar")
         ax.set_theta_zero_location("E")
@@ -219,6 +239,7 @@ def polar_figure(result: ProcessResult, order: float = 1.0) -> Figure:
         ax.legend(loc="lower left", bbox_to_anchor=(-0.1, -0.15), fontsize=8)
     fig.suptitle(_title(result, f"Polar plot {_order_label(order)}"))
     _note_runs(fig, result)
+    fixed_layout(fig, left=0.55, right=0.35, bottom=0.8, top=0.75, wspace=0.35)
     return fig
 
 
@@ -274,8 +295,9 @@ def cell_edges(v: np.ndarray) -> np.ndarray:
 
 def cascade_figure(cascade: Cascade, role: str, *, title: str = "") -> Figure:
     """Spectra stacked against speed (krpm) for one probe, with order lines."""
-    fig = Figure(figsize=(9.0, 6.5), layout="constrained")
+    fig = Figure(figsize=(9.0, 6.5))
     ax = fig.subplots()
+    fixed_layout(fig, left=0.75, right=0.2, bottom=0.55, top=0.4)
     ok = np.isfinite(cascade.speed_hz)
     order = np.argsort(cascade.speed_hz[ok], kind="stable")
     spd = cascade.speed_hz[ok][order] * 0.06
@@ -310,8 +332,10 @@ def waterfall_figure(cascade: Cascade, roles: Sequence[str], *, title: str = "")
     n = len(roles)
     ncol = 2 if n > 1 else 1
     nrow = int(math.ceil(n / ncol))
-    fig = Figure(figsize=(6.0 * ncol + 1, 4.2 * nrow + 0.6), layout="constrained")
+    fig = Figure(figsize=(6.0 * ncol + 1, 4.2 * nrow + 0.6))
     axes = np.atleast_1d(fig.subplots(nrow, ncol, squeeze=False).ravel())
+    fig.suptitle(title or "Waterfall (spectra vs time)")
+    fixed_layout(fig, left=0.7, right=0.3, bottom=0.55, top=0.35, wspace=0.2, hspace=0.32)
     fmax = _fmax(cascade)
     m = int(np.searchsorted(cascade.freq_hz, fmax, "right"))
     t = cascade.time_s
@@ -338,8 +362,8 @@ def waterfall_figure(cascade: Cascade, roles: Sequence[str], *, title: str = "")
     for ax in axes[n:]:
         ax.set_visible(False)
     if mesh is not None:
-        fig.colorbar(mesh, ax=axes[:n].tolist(), label="amplitude (µm, 0-pk)")
-    fig.suptitle(title or "Waterfall (spectra vs time)")
+        fig.colorbar(mesh, ax=axes[:n].tolist(), label="amplitude (µm, 0-pk)", fraction=0.06,
+                     pad=0.03)
     return fig
 
 
@@ -348,7 +372,7 @@ def waterfall_figure(cascade: Cascade, roles: Sequence[str], *, title: str = "")
 
 def subsync_figure(result: ProcessResult) -> Figure:
     """Sub-synchronous peak amplitude and whirl-frequency ratio vs speed."""
-    fig = Figure(figsize=(9.0, 7.5), layout="constrained")
+    fig = Figure(figsize=(9.0, 7.5))
     ax_a, ax_r = fig.subplots(2, 1, sharex=True)
     speed = result.speed_hz * 0.06
     thr = result.options.subsync_threshold_um
@@ -380,13 +404,14 @@ def subsync_figure(result: ProcessResult) -> Figure:
         ax.legend(fontsize=8, loc="best")
     fig.suptitle(_title(result, "Sub-synchronous whirl"))
     _note_runs(fig, result)
+    fixed_layout(fig, left=0.75, right=0.25, bottom=0.55, top=0.35, hspace=0.08)
     return fig
 
 
 def centerline_figure(result: ProcessResult) -> Figure:
     """Normalised average position: Y vs X per plane, and X, Y vs speed."""
     cl = result.centerline
-    fig = Figure(figsize=(15.0, 5.2), layout="constrained")
+    fig = Figure(figsize=(15.0, 5.2))
     ax_xy, ax_x, ax_y = fig.subplots(1, 3)
     if cl is not None:
         spd = cl.speed_hz * 0.06
@@ -420,12 +445,13 @@ def centerline_figure(result: ProcessResult) -> Figure:
         ax.legend(fontsize=8)
     fig.suptitle(_title(result, "Average position"))
     _note_runs(fig, result)
+    fixed_layout(fig, left=0.7, right=0.2, bottom=0.55, top=0.35, wspace=0.3)
     return fig
 
 
 def coastdown_figure(result: ProcessResult) -> Figure:
     """Speed vs time with the exponential fit over its range."""
-    fig = Figure(figsize=(9.0, 5.2), layout="constrained")
+    fig = Figure(figsize=(9.0, 5.2))
     ax = fig.subplots()
     t = np.array([w.time_s for w in result.windows])
     s = np.array([w.speed_hz for w in result.windows]) * 0.06
@@ -445,18 +471,25 @@ def coastdown_figure(result: ProcessResult) -> Figure:
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=9)
     fig.suptitle(_title(result, "Coast-down"))
+    fixed_layout(fig, left=0.7, right=0.25, bottom=0.55, top=0.05)
     return fig
 
 
-def orbit_figure(result: ProcessResult) -> Figure | None:
-    """Raw and filtered (1X, and all orders) orbits of the stored orbit window."""
-    ow = getattr(result, "orbit_window", None)
+def orbit_figure(result: ProcessResult, which: str = "fastest") -> Figure | None:
+    """Raw and filtered (1X, and all orders) orbits of one stored window.
+
+    ``which``: ``"fastest"``, the fastest clean window (``result.orbit_window``),
+    or ``"peak"``, the window of the largest 1X amplitude (``result.peak_window``,
+    at the critical speed).
+    """
+    ow = getattr(result, "peak_window" if which == "peak" else "orbit_window", None)
     if ow is None:
         return None
+    what = "largest 1X" if which == "peak" else "fastest clean window"
     planes = [p for p, (x, y) in PLANES.items() if x in ow["probes_m"] and y in ow["probes_m"]]
     if not planes:
         return None
-    fig = Figure(figsize=(5.5 * len(planes) + 0.5, 5.6), layout="constrained")
+    fig = Figure(figsize=(5.5 * len(planes) + 0.5, 5.6))
     axes = fig.subplots(1, len(planes), squeeze=False)[0]
     for ax, plane in zip(axes, planes, strict=True):
         rx, ry = PLANES[plane]
@@ -492,7 +525,8 @@ def orbit_figure(result: ProcessResult) -> Figure | None:
         ax.set_title(f"{plane} orbit at {ow['speed_hz'] * 0.06:.1f} krpm (mean removed)")
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=8, loc="upper right")
-    fig.suptitle(_title(result, f"Orbit, window {ow['index']} at {ow['time_s']:.2f} s"))
+    fig.suptitle(_title(result, f"Orbit, window {ow['index']} at {ow['time_s']:.2f} s ({what})"))
+    fixed_layout(fig, left=0.7, right=0.2, bottom=0.55, top=0.35, wspace=0.2)
     return fig
 
 

@@ -46,6 +46,9 @@ _CAPTIONS = {
     "centerline": "Shaft average centerline, normalised to the highest-speed window after the "
                   "first.",
     "coastdown": "Speed vs time with the exponential coast-down fit.",
+    "orbit_peak": "Orbit of the window with the largest 1X amplitude (the critical speed): raw "
+                  "(2 revolutions), 1X filtered with the keyphasor dot and direction of travel, "
+                  "and the sum of all estimated orders.",
     "orbit": "Orbit of the fastest clean window: raw (2 revolutions), 1X filtered with the "
              "keyphasor dot and direction of travel, and the sum of all estimated orders.",
     "fullspectrum": "Full spectrum of the plane (x + iy): backward whirl (against the rotation) "

@@ -93,7 +93,10 @@ class ProcessOptions:
     figures
         Draw the figures and ``report.html``.
     figure_formats
-        Files written per figure (``png`` always, plus ``svg`` and/or ``pdf``).
+        Files written per figure (``png`` always, plus ``svg`` and/or ``pdf`` on request).
+    figure_set
+        ``"default"``: the figures every run needs (:data:`postproc.figures.DEFAULT_FIGURES`);
+        ``"all"``: every figure the data allow (nX, per-probe cascades, orbit views).
     """
 
     method: Method = "default"
@@ -113,7 +116,8 @@ class ProcessOptions:
     pairing: Literal["interpolate", "nearest"] = "interpolate"
     slow_roll_rpm: tuple[float, float] | None = None
     figures: bool = True
-    figure_formats: tuple[str, ...] = ("png", "svg")
+    figure_formats: tuple[str, ...] = ("png",)
+    figure_set: Literal["default", "all"] = "default"
 
     def __post_init__(self) -> None:
         if self.method not in ("default", "thesis"):
@@ -143,6 +147,8 @@ class ProcessOptions:
         bad = [f for f in self.figure_formats if f not in ("png", "svg", "pdf")]
         if bad:
             raise ValueError(f"figure formats {bad} are not among ('png', 'svg', 'pdf')")
+        if self.figure_set not in ("default", "all"):
+            raise ValueError(f"figure set {self.figure_set!r} is not one of ('default', 'all')")
         if self.slow_roll_rpm is not None and not 0 <= self.slow_roll_rpm[0] < self.slow_roll_rpm[1]:
             raise ValueError(f"slow_roll_rpm must be LOW-HIGH with 0 <= LOW < HIGH, got {self.slow_roll_rpm}")
 

@@ -34,15 +34,16 @@ def rendered(tmp_path_factory):
     d = tmp_path_factory.mktemp("plots")
     sc = replace(SCENARIOS["coastdown_short"], spinup_s=5.0, duration_s=10.0)
     _record(d / "run.h5", sc)
-    # PNG only here (the report shows PNGs); the SVG path is tested on one figure below
+    # every figure, PNG only (the default format; the report shows PNGs); the SVG path
+    # is tested on one figure below
     status, (res,) = process_inputs([d / "run.h5"], d / "out",
-                                    ProcessOptions(orders=(1.0,), figure_formats=("png",)),
+                                    ProcessOptions(orders=(1.0,), figure_set="all"),
                                     stream=io.StringIO())
     return d / "out", res
 
 
 EXPECTED = ("bode_1X", "polar_1X", "cascade_FH", "cascade_FV", "cascade_RH", "cascade_RV",
-            "waterfall", "subsync", "centerline", "coastdown", "orbit",
+            "waterfall", "subsync", "centerline", "coastdown", "orbit", "orbit_peak",
             "fullspectrum_cascade_Front", "fullspectrum_cascade_Rear",
             "fullspectrum_waterfall_Front", "fullspectrum_waterfall_Rear")
 ORBIT_PAGE = ("orbit_gallery_Front", "orbit_gallery_Rear", "polar_speed_Front",
