@@ -2,8 +2,8 @@
 
 What is timed, wall clock: the ``postproc process`` command run as a
 subprocess (``python -m postproc.cli process REC --out DIR``: interpreter
-start, imports, analysis, tables, ``summary.json``, every default figure as
-PNG + SVG, ``report.html``, ``orbits.html``) on a 2-minute coast-down recorded
+start, imports, analysis, tables, ``summary.json``, the default figure set as
+PNG, ``report.html``) on a 2-minute coast-down recorded
 continuously by the simulated rig (5 channels at 100 kS/s, 600 windows of
 0.2 s, 1X and 2X).  Each timed run writes into a fresh folder, so no figure
 is reused; the best of ``--repeat`` runs is reported after one untimed
@@ -15,6 +15,8 @@ use).  Printed, all measured in this run:
   figure processes') with the machine's load average, since on a shared
   machine the wall time includes waiting for a core;
 * the same command with ``--no-figures`` (tables only), for the share of the figures;
+* the same command with ``--figure-set all --figure-formats png,svg`` (every
+  figure, PNG + SVG: what a run drew before the default set), for comparison;
 * the same command again into the folder of a finished run (figures kept,
   not redrawn);
 * the parallel speed-up on ``--inputs`` copies of a shorter recording:
@@ -94,14 +96,19 @@ def main() -> int:
         load0 = os.getloadavg()[0]
         wall, cpu = timed([], "full")
         wall_t, cpu_t = timed(["--no-figures"], "tables")
-        again, _ = run(["process", str(rec), "--out", str(work / "full0")])
+        wall_a, cpu_a = timed(["--figure-set", "all", "--figure-formats", "png,svg"], "all")
+        again = run(["process", str(rec), "--out", str(work / "full0")])
         print(f"load average (1 min) during the runs: {load0:.1f}-{os.getloadavg()[0]:.1f}")
-        print(f"end to end, default figures (PNG+SVG): {wall:6.2f} s wall, {cpu:6.2f} s CPU  "
+        print(f"end to end, default figures (PNG):    {wall:6.2f} s wall, {cpu:6.2f} s CPU  "
               f"-> {duration / wall:5.1f}x real time (target >= 30x)")
         print(f"tables only (--no-figures):           {wall_t:6.2f} s wall, {cpu_t:6.2f} s CPU  "
               f"-> {duration / wall_t:5.1f}x real time")
-        print(f"same command into a finished folder:   {again:6.2f} s wall "
-              f"(figures kept)  -> {duration / again:5.1f}x real time")
+        print(f"every figure, PNG + SVG (--figure-set all --figure-formats png,svg): {wall_a:.2f} s "
+              f"wall, {cpu_a:.2f} s CPU -> {duration / wall_a:.1f}x real time")
+        print(f"default figures cost {wall - wall_t:.2f} s wall, {cpu - cpu_t:.2f} s CPU; every "
+              f"figure as PNG + SVG {wall_a - wall_t:.2f} s wall, {cpu_a - cpu_t:.2f} s CPU")
+        print(f"same command into a finished folder:   {again[0]:6.2f} s wall "
+              f"(figures kept)  -> {duration / again[0]:5.1f}x real time")
 
         short = work / "short.h5"
         make_recording(short, a.speedup_duration)

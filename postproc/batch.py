@@ -49,7 +49,6 @@ from postproc.results import (
     format_summary,
     index_row,
     json_safe,
-    result_to_dict,
     summary_dict,
 )
 from postproc.tables import write_tables
@@ -110,11 +109,11 @@ def write_outputs(result: ProcessResult, out_dir: str | Path, *, figure_workers:
             files.append(out / name)
     (out / "summary.json").write_text(json.dumps(summary_dict(result), indent=2, default=str,
                                                  allow_nan=False), encoding="utf-8")
-    (out / "result.json").write_text(json.dumps(result_to_dict(result), default=str,
-                                                allow_nan=False), encoding="utf-8")
+    text = figures.result_text(result)
+    (out / "result.json").write_text(text, encoding="utf-8")
     files += [out / "summary.json", out / "result.json"]
     if result.options.figures:
-        files += figures.write_figures(result, out, workers=figure_workers)
+        files += figures.write_figures(result, out, workers=figure_workers, text=text)
         files.append(out / figures.CACHE_FILE)
         result.outputs = [str(p.relative_to(out)) for p in files]
         files.append(report.write_report(result, out))

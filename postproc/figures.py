@@ -264,14 +264,21 @@ CACHE_FILE = "figures.json"
 """Where :func:`write_figures` records what the figures in a folder were drawn from."""
 
 
-def figures_key(result: ProcessResult) -> str:
+def result_text(result: ProcessResult) -> str:
+    """``result.json``'s text: :func:`~postproc.results.result_to_dict` as JSON."""
+    return json.dumps(result_to_dict(result), default=str, allow_nan=False)
+
+
+def figures_key(result: ProcessResult, text: str | None = None) -> str:
     """Hash of everything the figures are drawn from (see the module notes).
 
-    The figure set and the file formats are not part of it: they choose which
-    files are wanted, not what a figure looks like.
+    ``text``: :func:`result_text` of ``result`` when the caller has it already
+    (serialising 600 windows again costs a few tenths of a second).  The
+    figure set and the file formats are not part of the key: they choose
+    which files are wanted, not what a figure looks like.
     """
     h = hashlib.sha256()
-    h.update(json.dumps(result_to_dict(result), sort_keys=True, default=str).encode())
+    h.update((text if text is not None else result_text(result)).encode())
     h.update(repr(replace(result.options, figure_formats=(), figure_set="default")).encode())
     try:
         st = os.stat(result.recording_path)
@@ -296,7 +303,8 @@ def _cached(out: Path, key: str) -> dict[str, list[str]]:
             if isinstance(names, list) and all((out / n).is_file() for n in names)}
 
 
-def write_figures(result: ProcessResult, out_dir: str | Path, *, workers: int = 1) -> list[Path]:
+def write_figures(result: ProcessResult, out_dir: str | Path, *, workers: int = 1,
+                  text: str | None = None) -> list[Path]:
     """Draw and save the figures of ``result`` into ``out_dir``; returns the files, job order.
 
     Which figures: ``result.options.figure_set`` (:data:`DEFAULT_FIGURES` or
@@ -305,10 +313,10 @@ def write_figures(result: ProcessResult, out_dir: str | Path, *, workers: int = 
     elsewhere, or inside a daemon worker, everything is drawn here).  A child
     that fails makes this raise ``RuntimeError``.  A figure already in
     ``out_dir`` in every wanted format, drawn from the same data, is kept, not
-    redrawn (:data:`CACHE_FILE`).
+    redrawn (:data:`CACHE_FILE`).  ``text``: as in :func:`figures_key`.
     """
     out = Path(out_dir)
-    key = figures_key(result)
+    key = figures_key(result, text)
     drawn = _cached(out, key)
     jobs = figure_jobs(result, out, result.options.figure_set)
     formats = _formats(result)

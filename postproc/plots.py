@@ -546,7 +546,8 @@ def save(fig: Figure, out_dir: Path, stem: str, *, dpi: int = 110,
     paths = []
     for k, fmt in enumerate(formats):
         path = out_dir / f"{stem}.{fmt}"
-        fig.savefig(path, dpi=dpi)
+        # zlib level 1 encodes faster than the default 6; the files are ~10 % larger
+        fig.savefig(path, dpi=dpi, **({"pil_kwargs": {"compress_level": 1}} if fmt == "png" else {}))
         if k == 0:
             # the constrained layout is solved by the first save; keep it for the
             # others instead of solving it again (the layout is most of the time)
