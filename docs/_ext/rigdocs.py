@@ -630,7 +630,7 @@ def make_sample_figures(out_dir: Path, sample_data: Path | None = None) -> list[
         results = Path(tmp) / "results"
         with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):
             status = postproc_main(["process", str(data / "coastdown.h5"), "--out", str(results),
-                                    "--figure-formats", "png", "--no-progress"])
+                                    "--figure-set", "all", "--no-progress"])
         if status != 0:
             raise RuntimeError(f"processing the sample coast-down failed (exit {status})")
         copied = []

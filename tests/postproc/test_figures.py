@@ -1,0 +1,104 @@
+"""Which figures ``postproc process`` draws (default set, all) and what it keeps from a former run."""
+
+from __future__ import annotations
+
+import io
+import json
+import shutil
+from dataclasses import replace
+
+import pytest
+
+from hardware_mock import SCENARIOS, SimulatedRig
+from postproc import figures
+from postproc.batch import process_inputs
+from postproc.recording import RecordingWriter
+from postproc.results import ProcessOptions
+
+FS = 50_000.0
+
+DEFAULT = ["bode_1X", "polar_1X", "waterfall", "fullspectrum_cascade_Front",
+           "fullspectrum_cascade_Rear", "subsync", "centerline", "coastdown", "orbit_peak"]
+
+
+@pytest.fixture(scope="module")
+def processed(tmp_path_factory):
+    """A short coast-down processed with 1X and 2X, tables and spectra only."""
+    d = tmp_path_factory.mktemp("figs")
+    rig = SimulatedRig(replace(SCENARIOS["coastdown_short"], spinup_s=2.0, duration_s=5.0),
+                       sample_rate_hz=FS, seed=3)
+    with RecordingWriter(d / "run.h5", rig.channels, FS, source="mock", device="Simulated rig") as w:
+        for _, block in rig.stream(int(FS * 0.5)):
+            w.append(block)
+    status, (res,) = process_inputs([d / "run.h5"], d / "out", ProcessOptions(figures=False),
+                                    stream=io.StringIO())
+    assert status == 0
+    return d / "out", res
+
+
+def _folder(processed, tmp_path):
+    out, res = processed
+    for name in ("spectra.h5", "fullspectra.h5"):
+        shutil.copy(out / name, tmp_path / name)
+    return tmp_path, res
+
+
+def test_figure_jobs___default_set___the_listed_figures_in_report_order(processed):
+    out, res = processed
+    assert [j.stem for j in figures.figure_jobs(res, out, "default")] == DEFAULT
+    every = [j.stem for j in figures.figure_jobs(res, out, "all")]
+    assert set(DEFAULT) < set(every)
+    assert {"bode_2X", "polar_2X", "cascade_FH", "fullspectrum_waterfall_Rear", "orbit",
+            "orbit_gallery_Front", "orbit_nx_Rear_peak", "polar_speed_Front"} <= set(every)
+    # without 1X, the default Bode and polar are of the first order given
+    two = replace(res, options=replace(res.options, orders=(2.0, 3.0)))
+    assert [j.stem for j in figures.figure_jobs(two, out, "default")][:2] == ["bode_2X",
+                                                                               "polar_2X"]
+    with pytest.raises(ValueError, match="figure set 'some' is not one of"):
+        figures.figure_jobs(res, out, "some")
+    with pytest.raises(ValueError, match="figure set 'some' is not one of"):
+        ProcessOptions(figure_set="some")
+
+
+def _mtimes(out):
+    return {p.name: p.stat().st_mtime_ns for p in out.iterdir() if p.suffix in (".png", ".svg")}
+
+
+def _with(res, **kw):
+    return replace(res, options=replace(res.options, **kw))
+
+
+def test_write_figures___default_png___then_all_draws_only_the_missing(processed, tmp_path):
+    out, res = _folder(processed, tmp_path)
+    files = figures.write_figures(res, out, workers=2)
+    assert [p.name for p in files] == [f"{s}.png" for s in DEFAULT]
+    assert sorted(_mtimes(out)) == sorted(f"{s}.png" for s in DEFAULT)   # PNG only
+    drawn = _mtimes(out)
+
+    files = figures.write_figures(_with(res, figure_set="all"), out, workers=2)
+    names = [p.name for p in files]
+    assert {"cascade_FH.png", "orbit.png", "bode_2X.png"} <= set(names)
+    assert {k: v for k, v in _mtimes(out).items() if k in drawn} == drawn   # kept, not redrawn
+
+    # SVG wanted too: the default figures drawn again (both files), the others kept
+    svg = _with(res, figure_formats=("png", "svg"))
+    files = figures.write_figures(svg, out, workers=2)
+    assert [p.name for p in files] == [f"{s}.{f}" for s in DEFAULT for f in ("png", "svg")]
+    rec = json.loads((out / figures.CACHE_FILE).read_text(encoding="utf-8"))
+    assert rec["figures"]["bode_1X"] == ["bode_1X.png", "bode_1X.svg"]
+    assert rec["figures"]["cascade_FH"] == ["cascade_FH.png"]
+
+    drawn = _mtimes(out)
+    files = figures.write_figures(_with(res, figure_set="all"), out, workers=1)
+    assert [p.name for p in files] == names and _mtimes(out) == drawn   # nothing drawn
+
+
+def test_write_figures___other_data___everything_drawn_again(processed, tmp_path):
+    out, res = _folder(processed, tmp_path)
+    figures.write_figures(res, out)
+    first = (out / "coastdown.png").stat().st_mtime_ns
+    other = _with(res, subsync_threshold_um=2.0)
+    assert figures.figures_key(other) != figures.figures_key(res)
+    assert figures.figures_key(res, figures.result_text(res)) == figures.figures_key(res)
+    figures.write_figures(other, out)
+    assert (out / "coastdown.png").stat().st_mtime_ns != first
