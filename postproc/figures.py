@@ -43,7 +43,7 @@ from postproc import fullspectrum_plots, orbit_views, plots
 from postproc.model import PLANES
 from postproc.phase import compensate_phase_deg, phasor_phase_deg
 from postproc.results import ProcessResult, result_to_dict
-from postproc.spectra import read_cascade
+from postproc.spectra import Cascade, read_cascade
 
 __all__ = ["DEFAULT_FIGURES", "FIGURE_SETS", "FigureJob", "GALLERY_PANELS", "default_workers",
            "figure_jobs", "write_figures"]
@@ -54,8 +54,9 @@ GALLERY_PANELS = 16
 
 @dataclass(frozen=True)
 class FigureJob:
-    """One figure: file stem, how to draw it (``None``: nothing to draw), relative cost,
-    whether it is in the default set (:data:`DEFAULT_FIGURES`)."""
+    """One figure: file stem, how to draw it (``None``: nothing to draw), relative cost
+    (about 4 per CPU second of a 600-window recording's figure, to split the jobs
+    evenly between processes), whether it is in the default set (:data:`DEFAULT_FIGURES`)."""
 
     stem: str
     draw: Callable[[], Figure | None]
@@ -131,12 +132,9 @@ def _polar_speed(result: ProcessResult, plane: str) -> Figure | None:
         title=f"{plane} plane 1X vs speed (compensated; labels: krpm)")
 
 
-def _full(out: Path, plane: str, kind: str) -> Figure | None:
-    path = out / "fullspectra.h5"
-    if not path.exists():
-        return None
-    cas = read_cascade(path, max_rows=800)
-    if plane not in cas.amp:
+def _full(read: Callable[[], Cascade | None], plane: str, kind: str) -> Figure | None:
+    cas = read()
+    if cas is None or plane not in cas.amp:
         return None
     if kind == "cascade":
         return fullspectrum_plots.full_cascade_figure(cas.freq_hz, cas.amp[plane], cas.speed_hz,
@@ -169,51 +167,60 @@ def figure_jobs(result: ProcessResult, out_dir: str | Path, figure_set: str = "a
     main = 1.0 if 1.0 in orders else orders[0]
     jobs: list[FigureJob] = []
     for o in orders:
-        jobs.append(FigureJob(f"bode_{_tag(o)}", lambda o=o: plots.bode_figure(result, o), 1.5,
+        jobs.append(FigureJob(f"bode_{_tag(o)}", lambda o=o: plots.bode_figure(result, o), 2.0,
                               o == main))
-        jobs.append(FigureJob(f"polar_{_tag(o)}", lambda o=o: plots.polar_figure(result, o), 1.2,
+        jobs.append(FigureJob(f"polar_{_tag(o)}", lambda o=o: plots.polar_figure(result, o), 2.9,
                               o == main))
+    holder: dict[str, Cascade | None] = {}
+
+    def cached(name: str) -> Cascade | None:
+        """``out/name`` read once per process (the jobs of one file share it)."""
+        if name not in holder:
+            path = out / name
+            holder[name] = read_cascade(path, max_rows=800) if path.exists() else None
+        return holder[name]
+
     spectra = out / "spectra.h5"
     if spectra.exists():
-        holder: dict[str, object] = {}
-
-        def cascade():
-            if "c" not in holder:
-                holder["c"] = read_cascade(spectra, max_rows=800)
-            return holder["c"]
+        def cascade() -> Cascade:
+            return cached("spectra.h5")
 
         for role in result.roles:
             jobs.append(FigureJob(f"cascade_{role}",
                                   lambda r=role: plots.cascade_figure(cascade(), r), 2.0))
         jobs.append(FigureJob("waterfall",
-                              lambda: plots.waterfall_figure(cascade(), result.roles), 3.0, True))
+                              lambda: plots.waterfall_figure(cascade(), result.roles), 4.5, True))
     planes = _planes_with_both(result)
+
+    def full() -> Cascade | None:
+        return cached("fullspectra.h5")
+
     for plane in planes:
         jobs.append(FigureJob(f"fullspectrum_cascade_{plane}",
-                              lambda p=plane: _full(out, p, "cascade"), 2.0, True))
+                              lambda p=plane: _full(full, p, "cascade"), 2.0, True))
         jobs.append(FigureJob(f"fullspectrum_waterfall_{plane}",
-                              lambda p=plane: _full(out, p, "waterfall"), 2.0))
-    jobs += [FigureJob("subsync", lambda: plots.subsync_figure(result), 1.5, True),
-             FigureJob("centerline", lambda: plots.centerline_figure(result), 1.5, True),
-             FigureJob("coastdown", lambda: plots.coastdown_figure(result), 1.0, True),
-             FigureJob("orbit_peak", lambda: plots.orbit_figure(result, "peak"), 1.0, True),
-             FigureJob("orbit", lambda: plots.orbit_figure(result), 1.0)]
+                              lambda p=plane: _full(full, p, "waterfall"), 2.0))
+    jobs += [FigureJob("subsync", lambda: plots.subsync_figure(result), 1.2, True),
+             FigureJob("centerline", lambda: plots.centerline_figure(result), 1.4, True),
+             FigureJob("coastdown", lambda: plots.coastdown_figure(result), 0.6, True),
+             FigureJob("orbit_peak", lambda: plots.orbit_figure(result, "peak"), 1.1, True),
+             FigureJob("orbit", lambda: plots.orbit_figure(result), 1.1)]
     if 1.0 in orders:
         clearance = result.metadata.get("clearance_m", math.nan)
         clearance = float(clearance) if isinstance(clearance, int | float) else math.nan
         for plane in planes:
             jobs.append(FigureJob(f"orbit_gallery_{plane}",
-                                  lambda p=plane: _gallery(result, p), 2.5))
+                                  lambda p=plane: _gallery(result, p), 8.0))
             if 2.0 in orders:
                 jobs.append(FigureJob(f"orbit_nx_{plane}_peak",
-                                      lambda p=plane: _nx(result, "peak", p), 1.5))
+                                      lambda p=plane: _nx(result, "peak", p), 3.0))
                 jobs.append(FigureJob(f"orbit_nx_{plane}_fastest",
-                                      lambda p=plane: _nx(result, "fastest", p), 1.5))
+                                      lambda p=plane: _nx(result, "fastest", p), 3.0))
             if math.isfinite(clearance) and clearance > 0:
                 jobs.append(FigureJob(f"centerline_clearance_{plane}",
                                       lambda p=plane: _clearance(result, p, clearance), 1.0))
             jobs.append(FigureJob(f"polar_speed_{plane}", lambda p=plane: _polar_speed(result, p),
-                                  1.0))
+                                  1.3))
     return jobs if figure_set == "all" else [j for j in jobs if j.default]
 
 

@@ -57,11 +57,26 @@ def _fmax(freq: np.ndarray, speed_hz: np.ndarray, max_order: float) -> float:
     return min(top, float(freq[-1]))
 
 
-def _draw(fig: Figure, ax, freq: np.ndarray, amp: np.ndarray, yval: np.ndarray,
+def _full_norm(amp: np.ndarray, scale: float):
+    """The colour scale of :func:`postproc.plots._norm` over all of ``amp`` × ``scale``.
+
+    Amplitudes are ≥ 0, so the largest finite one is the largest positive one:
+    one pass over the stored float32 rows instead of a scaled float64 copy.
+    """
+    with np.errstate(invalid="ignore"):
+        top = float(np.nanmax(amp)) if amp.size and not np.isnan(amp).all() else np.nan
+    if np.isfinite(top):
+        return _norm(np.array([top * scale]))
+    return _norm(np.asarray(amp, dtype=np.float64) * scale)
+
+
+def _draw(fig: Figure, ax, freq: np.ndarray, amp: np.ndarray, scale: float, yval: np.ndarray,
           line_speed_hz: np.ndarray, line_y: np.ndarray, fmax: float, orders: Sequence[float],
           unit_label: str, max_bins: int) -> None:
+    # pooled first, scaled after: only the displayed band [-fmax, fmax] is converted
     f_edges, pooled = _two_sided_pool(freq, amp, fmax, max_bins)
-    mesh = spectra_image(ax, f_edges, cell_edges(yval), pooled, _norm(amp))
+    mesh = spectra_image(ax, f_edges, cell_edges(yval), pooled.astype(np.float64) * scale,
+                         _full_norm(amp, scale))
     fig.colorbar(mesh, ax=ax, label=f"amplitude ({unit_label}, 0-pk radius)", pad=0.01)
     # order labels where the lines are fastest inside the plot (near its top for a cascade)
     ok = np.isfinite(line_speed_hz) & (line_y <= yval.min() + 0.92 * (yval.max() - yval.min()))
@@ -112,11 +127,11 @@ def full_cascade_figure(freq_hz: np.ndarray, amp: np.ndarray, speed_hz: np.ndarr
     ok = np.isfinite(spd)
     order = np.argsort(spd[ok], kind="stable")
     s = spd[ok][order]
-    a = np.asarray(amp, dtype=np.float64)[ok][order] * scale
+    a = np.asarray(amp)[np.flatnonzero(ok)[order]]
     if s.size:
         fmax = _fmax(freq_hz, s, max_order)
         line = np.linspace(0.0, s.max() * 1.02, 60)
-        _draw(fig, ax, freq_hz, a, s * 0.06, line, line * 0.06, fmax, orders, unit_label,
+        _draw(fig, ax, freq_hz, a, scale, s * 0.06, line, line * 0.06, fmax, orders, unit_label,
               max_bins)
     else:
         ax.text(0.5, 0.5, "no window with a speed", ha="center", transform=ax.transAxes)
@@ -142,13 +157,13 @@ def full_waterfall_figure(freq_hz: np.ndarray, amp: np.ndarray, time_s: np.ndarr
     t = np.asarray(time_s, dtype=np.float64)
     order = np.argsort(t, kind="stable")
     t = t[order]
-    a = np.asarray(amp, dtype=np.float64)[order] * scale
+    a = np.asarray(amp)[order]
     spd = (np.full(t.size, np.nan) if speed_hz is None
            else np.asarray(speed_hz, dtype=np.float64)[order])
     if t.size:
         fmax = _fmax(freq_hz, spd, max_order)
-        _draw(fig, ax, freq_hz, a, t, spd, t, fmax, orders if speed_hz is not None else (),
-              unit_label, max_bins)
+        _draw(fig, ax, freq_hz, a, scale, t, spd, t, fmax,
+              orders if speed_hz is not None else (), unit_label, max_bins)
     else:
         ax.text(0.5, 0.5, "no windows", ha="center", transform=ax.transAxes)
     ax.set_ylabel("time (s)")
