@@ -103,18 +103,25 @@ def write_outputs(result: ProcessResult, out_dir: str | Path, *, figure_workers:
     (:func:`postproc.figures.write_figures`).
     """
     out = Path(out_dir)
-    files = write_tables(result, out)
-    for name in ("spectra.h5", "fullspectra.h5"):
-        if (out / name).exists():
-            files.append(out / name)
-    (out / "summary.json").write_text(json.dumps(summary_dict(result), indent=2, default=str,
-                                                 allow_nan=False), encoding="utf-8")
+    files: list[Path] = []
     text = figures.result_text(result)
-    (out / "result.json").write_text(text, encoding="utf-8")
-    files += [out / "summary.json", out / "result.json"]
-    if result.options.figures:
-        files += figures.write_figures(result, out, workers=figure_workers, text=text)
-        files.append(out / figures.CACHE_FILE)
+
+    def tables() -> None:
+        files.extend(write_tables(result, out))
+        files.extend(out / n for n in ("spectra.h5", "fullspectra.h5") if (out / n).exists())
+        (out / "summary.json").write_text(json.dumps(summary_dict(result), indent=2,
+                                                     default=str, allow_nan=False),
+                                          encoding="utf-8")
+        (out / "result.json").write_text(text, encoding="utf-8")
+        files.extend((out / "summary.json", out / "result.json"))
+
+    if not result.options.figures:
+        tables()
+    else:
+        # the tables are written while the forked figure process draws its share
+        drawn = figures.write_figures(result, out, workers=figure_workers, text=text,
+                                      meanwhile=tables)
+        files += [*drawn, out / figures.CACHE_FILE]
         result.outputs = [str(p.relative_to(out)) for p in files]
         files.append(report.write_report(result, out))
     result.outputs = [str(p.relative_to(out)) for p in files]

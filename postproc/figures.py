@@ -311,7 +311,8 @@ def _cached(out: Path, key: str) -> dict[str, list[str]]:
 
 
 def write_figures(result: ProcessResult, out_dir: str | Path, *, workers: int = 1,
-                  text: str | None = None) -> list[Path]:
+                  text: str | None = None, meanwhile: Callable[[], None] | None = None
+                  ) -> list[Path]:
     """Draw and save the figures of ``result`` into ``out_dir``; returns the files, job order.
 
     Which figures: ``result.options.figure_set`` (:data:`DEFAULT_FIGURES` or
@@ -321,6 +322,9 @@ def write_figures(result: ProcessResult, out_dir: str | Path, *, workers: int = 
     that fails makes this raise ``RuntimeError``.  A figure already in
     ``out_dir`` in every wanted format, drawn from the same data, is kept, not
     redrawn (:data:`CACHE_FILE`).  ``text``: as in :func:`figures_key`.
+    ``meanwhile``: work of this process done while the children draw (the
+    tables), before this process draws its own share; an exception from it
+    stops the children and propagates.
     """
     out = Path(out_dir)
     key = figures_key(result, text)
@@ -334,19 +338,21 @@ def write_figures(result: ProcessResult, out_dir: str | Path, *, workers: int = 
     todo = [j for j in jobs if j.stem not in drawn
             or (drawn[j.stem] and len(wanted(j.stem, drawn[j.stem])) < len(formats))]
     (out / CACHE_FILE).unlink(missing_ok=True)
-    written = {p.name for p in _draw_all(todo, out, formats, workers)}
+    written = {p.name for p in _draw_all(todo, out, formats, workers, meanwhile)}
     for job in todo:
         drawn[job.stem] = sorted(n for n in written if n.rsplit(".", 1)[0] == job.stem)
     (out / CACHE_FILE).write_text(json.dumps({"key": key, "figures": drawn}), encoding="utf-8")
     return [p for j in jobs for p in wanted(j.stem, drawn[j.stem])]
 
 
-def _draw_all(jobs: list[FigureJob], out: Path, formats: tuple[str, ...], workers: int
-              ) -> list[Path]:
+def _draw_all(jobs: list[FigureJob], out: Path, formats: tuple[str, ...], workers: int,
+              meanwhile: Callable[[], None] | None = None) -> list[Path]:
     n = min(max(int(workers), 1), len(jobs))
     can_fork = ("fork" in multiprocessing.get_all_start_methods()
                 and not multiprocessing.current_process().daemon)
     if n <= 1 or not can_fork:
+        if meanwhile is not None:
+            meanwhile()
         files = _render(jobs, out, formats)
     else:
         groups = _split(jobs, n)
@@ -359,6 +365,8 @@ def _draw_all(jobs: list[FigureJob], out: Path, formats: tuple[str, ...], worker
             w.close()   # the child holds the write end: EOF here if it dies
         written: set[str] = set()
         try:
+            if meanwhile is not None:
+                meanwhile()
             written |= {str(p) for p in _render(groups[0], out, formats)}
             for r, _ in pipes:
                 if r.poll(None):
