@@ -1,25 +1,26 @@
-"""Every figure of a processed recording: which ones, drawn and saved, in parallel processes.
+"""The figures of a processed recording: which ones, drawn and saved, in parallel processes.
 
 :func:`figure_jobs` lists the figures of a :class:`~postproc.results.ProcessResult`
-(Bode and polar per order, cascades and waterfall from ``spectra.h5``, the
-full-spectrum cascade and waterfall per plane from ``fullspectra.h5``,
-sub-synchronous, centerline, coast-down, orbit, and the orbit views: a 1X
-orbit gallery across speeds per plane, nX-filtered orbits of the largest-1X
-and the fastest window, the centerline in the clearance circle when the
-recording's metadata give ``clearance_m``, a polar plot with speed labels
-along the curve).  :func:`write_figures` saves them as PNG plus the options'
-formats; with ``workers > 1`` the jobs are split by their cost between this
-process and forked children (each draws and saves its share; nothing is
-pickled), so the figures take about 1/workers of the time on that many
-cores.  Dense layers (the spectra images, curves of many points) are
-rasterised in SVG/PDF by the figure functions, so a vector file stays small
-and quick to write.
+in a figure set.  The default set (:data:`DEFAULT_FIGURES`) is what every run
+needs; ``"all"`` adds Bode and polar per order, the cascade of each probe, the
+full-spectrum waterfall per plane, the orbit of the fastest clean window and
+the orbit views (a 1X orbit gallery across speeds per plane, nX-filtered
+orbits of the largest-1X and the fastest window, the centerline in the
+clearance circle when the recording's metadata give ``clearance_m``, a polar
+plot with speed labels along the curve).  :func:`write_figures` saves them as
+PNG plus the options' formats; with ``workers > 1`` the jobs are split by
+their cost between this process and forked children (each draws and saves
+its share; nothing is pickled), so the figures take about 1/workers of the
+time on that many cores.  Dense layers (the spectra images, curves of many
+points) are rasterised in SVG/PDF by the figure functions, so a vector file
+stays small and quick to write.
 
 Nothing is redrawn that did not change: ``figures.json`` in the output folder
 records a key of what the figures were drawn from (the result's numbers and
-options, the recording file's size and time, the figure code); processing the
-same recording with the same options into the same folder again finds the
-key and keeps the files.
+options, the recording file's size and time, the figure code) and the files
+of each figure; processing the same recording with the same options into the
+same folder again keeps every figure already there in the wanted formats and
+draws only the missing ones (e.g. ``--figure-set all`` after a default run).
 """
 
 from __future__ import annotations
@@ -32,7 +33,7 @@ import os
 import signal
 import sys
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -42,9 +43,10 @@ from postproc import fullspectrum_plots, orbit_views, plots
 from postproc.model import PLANES
 from postproc.phase import compensate_phase_deg, phasor_phase_deg
 from postproc.results import ProcessResult, result_to_dict
-from postproc.spectra import read_cascade
+from postproc.spectra import Cascade, read_cascade
 
-__all__ = ["FigureJob", "GALLERY_PANELS", "default_workers", "figure_jobs", "write_figures"]
+__all__ = ["DEFAULT_FIGURES", "FIGURE_SETS", "FigureJob", "GALLERY_PANELS", "default_workers",
+           "figure_jobs", "write_figures"]
 
 GALLERY_PANELS = 16
 """Most orbits on one gallery page (snapshots evenly spread over the speed range)."""
@@ -52,11 +54,14 @@ GALLERY_PANELS = 16
 
 @dataclass(frozen=True)
 class FigureJob:
-    """One figure: file stem, how to draw it (``None``: nothing to draw), relative cost."""
+    """One figure: file stem, how to draw it (``None``: nothing to draw), relative cost
+    (about 4 per CPU second of a 600-window recording's figure, to split the jobs
+    evenly between processes), whether it is in the default set (:data:`DEFAULT_FIGURES`)."""
 
     stem: str
     draw: Callable[[], Figure | None]
     cost: float = 1.0
+    default: bool = False
 
 
 def _tag(order: float) -> str:
@@ -127,12 +132,9 @@ def _polar_speed(result: ProcessResult, plane: str) -> Figure | None:
         title=f"{plane} plane 1X vs speed (compensated; labels: krpm)")
 
 
-def _full(out: Path, plane: str, kind: str) -> Figure | None:
-    path = out / "fullspectra.h5"
-    if not path.exists():
-        return None
-    cas = read_cascade(path, max_rows=800)
-    if plane not in cas.amp:
+def _full(read: Callable[[], Cascade | None], plane: str, kind: str) -> Figure | None:
+    cas = read()
+    if cas is None or plane not in cas.amp:
         return None
     if kind == "cascade":
         return fullspectrum_plots.full_cascade_figure(cas.freq_hz, cas.amp[plane], cas.speed_hz,
@@ -141,54 +143,85 @@ def _full(out: Path, plane: str, kind: str) -> Figure | None:
                                                     cas.speed_hz, plane=plane)
 
 
-def figure_jobs(result: ProcessResult, out_dir: str | Path) -> list[FigureJob]:
-    """Every figure of ``result`` (spectra read from ``out_dir``), in report order."""
+DEFAULT_FIGURES = ("bode_1X", "polar_1X", "waterfall", "fullspectrum_cascade_<Plane>", "subsync",
+                   "centerline", "coastdown", "orbit_peak")
+"""The figures of every run (``figure_set="default"``), the ones a rotordynamics
+engineer reads first: Bode and polar of 1X (of the first order when 1 is not
+among the orders), the waterfall of every probe, the full-spectrum cascade of
+each plane, sub-synchronous whirl, shaft centerline, coast-down and the orbit
+of the window with the largest 1X (the critical speed).  ``figure_set="all"``
+adds Bode and polar of the other orders, the cascade of each probe, the
+full-spectrum waterfalls, the orbit of the fastest clean window and the orbit
+views (gallery, nX orbits, centerline in the clearance, polar with speed labels)."""
+
+FIGURE_SETS = ("default", "all")
+
+
+def figure_jobs(result: ProcessResult, out_dir: str | Path, figure_set: str = "all"
+                ) -> list[FigureJob]:
+    """The figures of ``result`` (spectra read from ``out_dir``) in ``figure_set``, report order."""
+    if figure_set not in FIGURE_SETS:
+        raise ValueError(f"figure set {figure_set!r} is not one of {FIGURE_SETS}")
     out = Path(out_dir)
+    orders = result.options.orders
+    main = 1.0 if 1.0 in orders else orders[0]
     jobs: list[FigureJob] = []
-    for o in result.options.orders:
-        jobs.append(FigureJob(f"bode_{_tag(o)}", lambda o=o: plots.bode_figure(result, o), 1.5))
-        jobs.append(FigureJob(f"polar_{_tag(o)}", lambda o=o: plots.polar_figure(result, o), 1.2))
+    for o in orders:
+        jobs.append(FigureJob(f"bode_{_tag(o)}", lambda o=o: plots.bode_figure(result, o), 2.0,
+                              o == main))
+        jobs.append(FigureJob(f"polar_{_tag(o)}", lambda o=o: plots.polar_figure(result, o), 2.9,
+                              o == main))
+    holder: dict[str, Cascade | None] = {}
+
+    def cached(name: str) -> Cascade | None:
+        """``out/name`` read once per process (the jobs of one file share it)."""
+        if name not in holder:
+            path = out / name
+            holder[name] = read_cascade(path, max_rows=800) if path.exists() else None
+        return holder[name]
+
     spectra = out / "spectra.h5"
     if spectra.exists():
-        holder: dict[str, object] = {}
-
-        def cascade():
-            if "c" not in holder:
-                holder["c"] = read_cascade(spectra, max_rows=800)
-            return holder["c"]
+        def cascade() -> Cascade:
+            return cached("spectra.h5")
 
         for role in result.roles:
             jobs.append(FigureJob(f"cascade_{role}",
                                   lambda r=role: plots.cascade_figure(cascade(), r), 2.0))
         jobs.append(FigureJob("waterfall",
-                              lambda: plots.waterfall_figure(cascade(), result.roles), 3.0))
+                              lambda: plots.waterfall_figure(cascade(), result.roles), 4.5, True))
     planes = _planes_with_both(result)
+
+    def full() -> Cascade | None:
+        return cached("fullspectra.h5")
+
     for plane in planes:
         jobs.append(FigureJob(f"fullspectrum_cascade_{plane}",
-                              lambda p=plane: _full(out, p, "cascade"), 2.0))
+                              lambda p=plane: _full(full, p, "cascade"), 2.0, True))
         jobs.append(FigureJob(f"fullspectrum_waterfall_{plane}",
-                              lambda p=plane: _full(out, p, "waterfall"), 2.0))
-    jobs += [FigureJob("subsync", lambda: plots.subsync_figure(result), 1.5),
-             FigureJob("centerline", lambda: plots.centerline_figure(result), 1.5),
-             FigureJob("coastdown", lambda: plots.coastdown_figure(result), 1.0),
-             FigureJob("orbit", lambda: plots.orbit_figure(result), 1.0)]
-    if 1.0 in result.options.orders:
+                              lambda p=plane: _full(full, p, "waterfall"), 2.0))
+    jobs += [FigureJob("subsync", lambda: plots.subsync_figure(result), 1.2, True),
+             FigureJob("centerline", lambda: plots.centerline_figure(result), 1.4, True),
+             FigureJob("coastdown", lambda: plots.coastdown_figure(result), 0.6, True),
+             FigureJob("orbit_peak", lambda: plots.orbit_figure(result, "peak"), 1.1, True),
+             FigureJob("orbit", lambda: plots.orbit_figure(result), 1.1)]
+    if 1.0 in orders:
         clearance = result.metadata.get("clearance_m", math.nan)
         clearance = float(clearance) if isinstance(clearance, int | float) else math.nan
         for plane in planes:
             jobs.append(FigureJob(f"orbit_gallery_{plane}",
-                                  lambda p=plane: _gallery(result, p), 2.5))
-            if 2.0 in result.options.orders:
+                                  lambda p=plane: _gallery(result, p), 8.0))
+            if 2.0 in orders:
                 jobs.append(FigureJob(f"orbit_nx_{plane}_peak",
-                                      lambda p=plane: _nx(result, "peak", p), 1.5))
+                                      lambda p=plane: _nx(result, "peak", p), 3.0))
                 jobs.append(FigureJob(f"orbit_nx_{plane}_fastest",
-                                      lambda p=plane: _nx(result, "fastest", p), 1.5))
+                                      lambda p=plane: _nx(result, "fastest", p), 3.0))
             if math.isfinite(clearance) and clearance > 0:
                 jobs.append(FigureJob(f"centerline_clearance_{plane}",
                                       lambda p=plane: _clearance(result, p, clearance), 1.0))
             jobs.append(FigureJob(f"polar_speed_{plane}", lambda p=plane: _polar_speed(result, p),
-                                  1.0))
-    return jobs
+                                  1.3))
+    return jobs if figure_set == "all" else [j for j in jobs if j.default]
 
 
 def _formats(result: ProcessResult) -> tuple[str, ...]:
@@ -238,11 +271,22 @@ CACHE_FILE = "figures.json"
 """Where :func:`write_figures` records what the figures in a folder were drawn from."""
 
 
-def figures_key(result: ProcessResult) -> str:
-    """Hash of everything the figures are drawn from (see the module notes)."""
+def result_text(result: ProcessResult) -> str:
+    """``result.json``'s text: :func:`~postproc.results.result_to_dict` as JSON."""
+    return json.dumps(result_to_dict(result), default=str, allow_nan=False)
+
+
+def figures_key(result: ProcessResult, text: str | None = None) -> str:
+    """Hash of everything the figures are drawn from (see the module notes).
+
+    ``text``: :func:`result_text` of ``result`` when the caller has it already
+    (serialising 600 windows again costs a few tenths of a second).  The
+    figure set and the file formats are not part of the key: they choose
+    which files are wanted, not what a figure looks like.
+    """
     h = hashlib.sha256()
-    h.update(json.dumps(result_to_dict(result), sort_keys=True, default=str).encode())
-    h.update(repr((result.options, _formats(result))).encode())
+    h.update((text if text is not None else result_text(result)).encode())
+    h.update(repr(replace(result.options, figure_formats=(), figure_set="default")).encode())
     try:
         st = os.stat(result.recording_path)
         h.update(f"{st.st_size}:{st.st_mtime_ns}".encode())
@@ -253,43 +297,62 @@ def figures_key(result: ProcessResult) -> str:
     return h.hexdigest()
 
 
-def _cached(out: Path, key: str) -> list[Path] | None:
+def _cached(out: Path, key: str) -> dict[str, list[str]]:
+    """File names per figure stem already drawn in ``out`` from the data of ``key``."""
     try:
         rec = json.loads((out / CACHE_FILE).read_text(encoding="utf-8"))
     except (OSError, ValueError):
-        return None
-    files = [out / f for f in rec.get("files", [])] if rec.get("key") == key else []
-    return files if files and all(f.is_file() for f in files) else None
+        return {}
+    drawn = rec.get("figures") if isinstance(rec, dict) and rec.get("key") == key else None
+    if not isinstance(drawn, dict):
+        return {}
+    return {stem: names for stem, names in drawn.items()
+            if isinstance(names, list) and all((out / n).is_file() for n in names)}
 
 
-def write_figures(result: ProcessResult, out_dir: str | Path, *, workers: int = 1) -> list[Path]:
-    """Draw and save every figure of ``result`` into ``out_dir``; returns the files, job order.
+def write_figures(result: ProcessResult, out_dir: str | Path, *, workers: int = 1,
+                  text: str | None = None, meanwhile: Callable[[], None] | None = None
+                  ) -> list[Path]:
+    """Draw and save the figures of ``result`` into ``out_dir``; returns the files, job order.
 
-    ``workers`` > 1 forks ``workers − 1`` children to draw their share
-    (POSIX ``fork``; elsewhere, or inside a daemon worker, everything is
-    drawn here).  A child that fails makes this raise ``RuntimeError``.
-    Figures already in ``out_dir`` from the same data are kept, not redrawn
-    (:data:`CACHE_FILE`).
+    Which figures: ``result.options.figure_set`` (:data:`DEFAULT_FIGURES` or
+    all), as PNG plus ``result.options.figure_formats``.  ``workers`` > 1
+    forks ``workers − 1`` children to draw their share (POSIX ``fork``;
+    elsewhere, or inside a daemon worker, everything is drawn here).  A child
+    that fails makes this raise ``RuntimeError``.  A figure already in
+    ``out_dir`` in every wanted format, drawn from the same data, is kept, not
+    redrawn (:data:`CACHE_FILE`).  ``text``: as in :func:`figures_key`.
+    ``meanwhile``: work of this process done while the children draw (the
+    tables), before this process draws its own share; an exception from it
+    stops the children and propagates.
     """
     out = Path(out_dir)
-    key = figures_key(result)
-    hit = _cached(out, key)
-    if hit is not None:
-        return hit
-    (out / CACHE_FILE).unlink(missing_ok=True)
-    files = _draw_all(result, out, workers)
-    (out / CACHE_FILE).write_text(json.dumps({"key": key, "files": [f.name for f in files]}),
-                                  encoding="utf-8")
-    return files
-
-
-def _draw_all(result: ProcessResult, out: Path, workers: int) -> list[Path]:
-    jobs = figure_jobs(result, out)
+    key = figures_key(result, text)
+    drawn = _cached(out, key)
+    jobs = figure_jobs(result, out, result.options.figure_set)
     formats = _formats(result)
+
+    def wanted(stem: str, names: list[str]) -> list[Path]:
+        return [out / f"{stem}.{f}" for f in formats if f"{stem}.{f}" in names]
+
+    todo = [j for j in jobs if j.stem not in drawn
+            or (drawn[j.stem] and len(wanted(j.stem, drawn[j.stem])) < len(formats))]
+    (out / CACHE_FILE).unlink(missing_ok=True)
+    written = {p.name for p in _draw_all(todo, out, formats, workers, meanwhile)}
+    for job in todo:
+        drawn[job.stem] = sorted(n for n in written if n.rsplit(".", 1)[0] == job.stem)
+    (out / CACHE_FILE).write_text(json.dumps({"key": key, "figures": drawn}), encoding="utf-8")
+    return [p for j in jobs for p in wanted(j.stem, drawn[j.stem])]
+
+
+def _draw_all(jobs: list[FigureJob], out: Path, formats: tuple[str, ...], workers: int,
+              meanwhile: Callable[[], None] | None = None) -> list[Path]:
     n = min(max(int(workers), 1), len(jobs))
     can_fork = ("fork" in multiprocessing.get_all_start_methods()
                 and not multiprocessing.current_process().daemon)
     if n <= 1 or not can_fork:
+        if meanwhile is not None:
+            meanwhile()
         files = _render(jobs, out, formats)
     else:
         groups = _split(jobs, n)
@@ -302,6 +365,8 @@ def _draw_all(result: ProcessResult, out: Path, workers: int) -> list[Path]:
             w.close()   # the child holds the write end: EOF here if it dies
         written: set[str] = set()
         try:
+            if meanwhile is not None:
+                meanwhile()
             written |= {str(p) for p in _render(groups[0], out, formats)}
             for r, _ in pipes:
                 if r.poll(None):
