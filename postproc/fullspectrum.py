@@ -47,10 +47,9 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.fft
-import scipy.signal
 
 from postproc._kernels.spectra import full_amp, whirl_search
-from postproc.spectra import interpolate_peak, subsync_band_hz
+from postproc.spectra import interpolate_peak, subsync_band_hz, window_values
 
 __all__ = [
     "FullSpectrum",
@@ -177,7 +176,7 @@ def full_from_rfft(xf: np.ndarray, yf: np.ndarray, n: int, fs: float,
 @functools.lru_cache(maxsize=16)
 def _window(window: str, n: int, single: bool) -> tuple[np.ndarray, float]:
     """The window (read-only, float32 for single precision) and its sum, cached per length."""
-    w = np.ones(n) if window == "rect" else scipy.signal.get_window(window, n, fftbins=True)
+    w = window_values(window, n).copy()
     total = float(w.sum())
     w = w.astype(np.float32) if single else w
     w.setflags(write=False)

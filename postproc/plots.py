@@ -26,7 +26,12 @@ from matplotlib.figure import Figure
 
 from postproc.model import PLANES
 from postproc.orbit import filtered_orbit, raw_orbit
-from postproc.phase import compensate_phase_deg, display_unwrap, phasor_phase_deg, split_runs
+from postproc.phase import (
+    compensate_phase_deg,
+    display_unwrap,
+    phasor_phase_deg,
+    runs_with_main,
+)
 from postproc.spectra import Cascade, pool_bins
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -57,16 +62,14 @@ def _finite(*arrays: np.ndarray) -> np.ndarray:
 
 
 def _segments(speed: np.ndarray) -> list[tuple[np.ndarray, bool]]:
-    """Split the windows (time order) at the top speed: (indices, is_main) pairs.
+    """The windows (time order) split at the top speed: (indices, is_main) pairs.
 
     A coast-down test has a short run-up before the top speed and the
     coast-down after it; joining them with one line draws nonsense, so they
-    are drawn as separate curves, the longer one as the main curve (full
-    colour, in the legend) and the other faint.
+    are drawn as separate curves, the main one (:func:`postproc.phase.runs_with_main`)
+    in full colour and in the legend, the other faint -- as the live Bode view does.
     """
-    parts = split_runs(speed)
-    main = max(range(len(parts)), key=lambda i: np.isfinite(speed[parts[i]]).sum())
-    return [(p, i == main) for i, p in enumerate(parts)]
+    return runs_with_main(speed)
 
 
 DENSE_POINTS = 300

@@ -34,7 +34,6 @@ from typing import Literal
 
 import numpy as np
 import scipy.fft
-import scipy.signal
 
 from postproc._kernels.block import window_rows
 from postproc._kernels.spectra import hann_peaks, spectrum_finish
@@ -45,6 +44,30 @@ _WINDOWS: tuple[str, ...] = ("hann", "flattop", "rect")
 _window_cache: dict[tuple[str, int], np.ndarray] = {}
 
 
+def _hann(n: int) -> np.ndarray:
+    """The periodic Hann window, computed exactly as ``scipy.signal.get_window("hann", n)``.
+
+    The same operations in the same order (a cosine sum over ``n + 1`` points
+    from −π to π, the last dropped), so the values are bit-identical (tested)
+    without importing ``scipy.signal`` (about a second of every command's start).
+    """
+    if n <= 1:
+        return np.ones(n)   # scipy's length guard
+    fac = np.linspace(-np.pi, np.pi, n + 1)
+    w = np.zeros(n + 1)
+    for k, a in enumerate((0.5, 0.5)):
+        w += a * np.cos(k * fac)
+    return w[:-1]
+
+
+def window_values(name: str, n: int) -> np.ndarray:
+    """The window ``name`` (``"hann"``, ``"flattop"``, ``"rect"``) of ``n`` samples, periodic.
+
+    Cached per (name, n) and shared: do not modify it.
+    """
+    return _window(name, n)
+
+
 def _window(name: str, n: int) -> np.ndarray:
     if name not in _WINDOWS:
         raise ValueError(f"window {name!r} is not one of {_WINDOWS}")
@@ -53,7 +76,11 @@ def _window(name: str, n: int) -> np.ndarray:
     if w is None:
         if name == "rect":
             w = np.ones(n)
+        elif name == "hann":
+            w = _hann(n)
         else:
+            import scipy.signal  # ~1 s to import: only for the windows that need it
+
             w = scipy.signal.get_window(name, n, fftbins=True)
         if len(_window_cache) > 16:
             _window_cache.clear()

@@ -102,7 +102,6 @@ from fractions import Fraction
 from typing import Literal
 
 import numpy as np
-from scipy import signal
 
 from postproc._kernels.sync import angle_fit, design_fit, fit_phasors
 from postproc.tach import TachEdges
@@ -438,6 +437,8 @@ def _butter_bandpass(order: int, lo_hz: float, hi_hz: float, fs: float) -> np.nd
 
     ``sosfilt`` needs a writable array and does not modify it; callers must not either.
     """
+    from scipy import signal  # imported on first use: ~1 s, only the thesis method needs it
+
     return signal.butter(order, (lo_hz, hi_hz), btype="bandpass", output="sos", fs=fs)
 
 
@@ -466,6 +467,8 @@ def _check_variant(variant: str) -> _ThesisSpec:
 def _thesis(x: np.ndarray, fs: float, t: np.ndarray, r: np.ndarray, orders: tuple[float, ...],
             *, variant: ThesisVariant = THESIS_VARIANT
             ) -> tuple[dict[float, OrderPhasor], float, list[str]]:
+    from scipy import signal  # imported on first use (~1 s)
+
     spec = _check_variant(variant)
     n = x.size
     speed = float((r[-1] - r[0]) / (t[-1] - t[0]))
@@ -822,5 +825,7 @@ def subsync_residual(x: np.ndarray, fs: float, edges_s: np.ndarray | TachEdges) 
     cutoff = fit.speed_hz
     if cutoff >= NYQUIST_FRACTION * fs:
         return resid
+    from scipy import signal  # imported on first use (~1 s)
+
     sos = signal.butter(4, cutoff, btype="lowpass", output="sos", fs=fs)
     return signal.sosfiltfilt(sos, resid)

@@ -177,3 +177,13 @@ def test_amplitude_spectrum___single_precision_rows___match_double_per_row():
     assert a32[:, k] == pytest.approx(a64[:, k], rel=1e-5)
 
 
+
+
+@pytest.mark.parametrize("n", [1, 2, 7, 1024, 20_000, 20_001])
+def test_hann_window___any_length___bit_identical_to_scipy_get_window(n: int) -> None:
+    import scipy.signal
+
+    from postproc.spectra import window_values
+
+    np.testing.assert_array_equal(window_values("hann", n),
+                                  scipy.signal.get_window("hann", n, fftbins=True))
