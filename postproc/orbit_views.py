@@ -32,7 +32,7 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
 from postproc.orbit import Orbit, ellipse_from_phasors, filtered_orbit, raw_orbit
-from postproc.plots import PLANE_COLOUR, _order_label
+from postproc.plots import PLANE_COLOUR, _order_label, arc_marks
 
 __all__ = [
     "averaged_orbit",
@@ -148,24 +148,6 @@ def nice_speed_marks(speed_hz: np.ndarray, n: int = 6) -> np.ndarray:
     mag = 10.0 ** math.floor(math.log10(raw))
     step = next(m * mag for m in (1, 2, 5, 10) if m * mag >= raw)
     return np.arange(math.ceil(lo / step) * step, hi + 1e-9, step)
-
-
-def arc_marks(x: np.ndarray, y: np.ndarray, n: int = 7) -> np.ndarray:
-    """Indices of about ``n`` points equally spaced along the path ``(x, y)``, both ends included.
-
-    Labels placed by arc length stay apart where a curve moves and do not pile
-    up where it lingers (speed marks at round krpm would, e.g. well above a
-    critical speed, where the response hardly changes).
-    """
-    xa = np.asarray(x, dtype=np.float64)
-    ya = np.asarray(y, dtype=np.float64)
-    if xa.size == 0:
-        return np.zeros(0, dtype=np.intp)
-    arc = np.concatenate(([0.0], np.cumsum(np.hypot(np.diff(xa), np.diff(ya)))))
-    if arc[-1] <= 0:
-        return np.array([0], dtype=np.intp)
-    targets = np.linspace(0.0, arc[-1], max(n, 2))
-    return np.unique(np.searchsorted(arc, targets).clip(0, xa.size - 1))
 
 
 # --------------------------------------------------------------------------- drawing

@@ -208,6 +208,24 @@ def _angular_bars(ax, theta: np.ndarray, r: np.ndarray, unc_rad: np.ndarray, col
                                      rasterized=int(has.sum()) > DENSE_POINTS))
 
 
+def arc_marks(x: np.ndarray, y: np.ndarray, n: int = 7) -> np.ndarray:
+    """Indices of about ``n`` points equally spaced along the path ``(x, y)``, both ends included.
+
+    Labels placed by arc length stay apart where a curve moves and do not pile
+    up where it lingers (speed marks at round krpm would, e.g. well above a
+    critical speed, where the response hardly changes).
+    """
+    xa = np.asarray(x, dtype=np.float64)
+    ya = np.asarray(y, dtype=np.float64)
+    if xa.size == 0:
+        return np.zeros(0, dtype=np.intp)
+    arc = np.concatenate(([0.0], np.cumsum(np.hypot(np.diff(xa), np.diff(ya)))))
+    if arc[-1] <= 0:
+        return np.array([0], dtype=np.intp)
+    targets = np.linspace(0.0, arc[-1], max(n, 2))
+    return np.unique(np.searchsorted(arc, targets).clip(0, xa.size - 1))
+
+
 def polar_figure(result: ProcessResult, order: float = 1.0) -> Figure:
     """Polar plot of the compensated phasors per plane with krpm labels."""
     planes = _planes(result)
@@ -228,13 +246,15 @@ def polar_figure(result: ProcessResult, order: float = 1.0) -> Figure:
             _curve(ax, np.deg2rad(-ph), a, ROLE_STYLE[role], colour, ROLE_LABEL[role], s,
                    marker=".", ms=3, lw=1.0)
             _angular_bars(ax, th, a[ok], result.phase_unc_rad(role, order)[ok], colour)
-            if ok.sum() >= 2:
-                ss = s[ok]
-                marks = np.unique(np.round(np.linspace(ss.min(), ss.max(), 6)))
-                for mk in marks:
-                    j = int(np.argmin(np.abs(ss - mk)))
-                    ax.annotate(f"{ss[j]:.0f}", (th[j], a[ok][j]), fontsize=7, color=colour,
-                                xytext=(3, 3), textcoords="offset points")
+            # speed labels along the main run, equally spaced by arc length (they
+            # do not pile up near the centre, where the low speeds linger)
+            main = next(p for p, is_main in _segments(s) if is_main)
+            main = main[ok[main]]
+            if main.size >= 2:
+                r_m, th_m = a[main], np.deg2rad(-ph[main])
+                for j in arc_marks(r_m * np.cos(th_m), r_m * np.sin(th_m), 7):
+                    ax.annotate(f"{s[main][j]:.0f}", (th_m[j], r_m[j]), fontsize=7,
+                                color=colour, xytext=(3, 3), textcoords="offset points")
         ax.set_title(f"{plane} plane {_order_label(order)}: µm 0-pk, lag in deg clockwise\n"
                      "(labels: krpm)", fontsize=9)
         ax.set_thetagrids(np.arange(0, 360, 45),
