@@ -440,9 +440,14 @@ def test_calibrate_action___wizard_on_the_running_rig___accepted_gain_in_the_liv
     assert rec.id in w.statusBar().currentMessage()
     # the live view converts FV with the new gain at once: the amplitude scales by the ratio
     assert w.engine.running
-    seq = w.live.latest().seq
-    st = _wait_state(qtbot, w, lambda st: st.seq > seq + 1 and "FV" in st.phasors
-                     and "FH" in st.phasors)
+    # the live model converts with the new gain from its next analysis of fresh samples;
+    # paced states in between reuse the last analysis (same phasors, new seq), so wait
+    # for a state analysed from a window that starts after the change
+    qtbot.waitUntil(lambda: w.engine.settings.channel("FV").calibration_id == rec.id,
+                    timeout=WAIT_MS)
+    n0 = w.engine.status().samples_acquired
+    st = _wait_state(qtbot, w, lambda st: "FV" in st.phasors and "FH" in st.phasors
+                     and st.end_index - st.window_s * st.sample_rate_hz > n0)
     # FV against FH (whose gain did not change), so a slow machine whose wizard outlasts
     # the dwell and reads the start of the coast-down still compares like with like; the
     # orbit's FV/FH ratio is steady there, 2 % covers noise and window-to-window change
