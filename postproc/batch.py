@@ -66,7 +66,7 @@ class Terminated(KeyboardInterrupt):
 #: runs a signal handler wherever the main thread is, and an exception raised
 #: inside a garbage-collector or weakref callback is printed and dropped
 #: ("Exception ignored in ..."), so the batch also checks this list after each
-#: input: a stop request is never lost.
+#: window and each input: a stop request is never lost.
 _received: list[int] = []
 
 
