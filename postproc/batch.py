@@ -54,7 +54,7 @@ from postproc.results import (
 from postproc.tables import write_tables
 
 __all__ = ["InputOutcome", "Terminated", "check_out_dir", "exit_status", "on_stop_signal",
-           "process_inputs", "process_one", "progress_bar", "stop_signals",
+           "process_inputs", "process_one", "progress_bar", "quiet_recorded_stops", "stop_signals",
            "write_outputs"]
 
 
@@ -87,15 +87,44 @@ def _checked(progress: Callable[[int, int], None] | None) -> Callable[[int, int]
 
 @contextlib.contextmanager
 def stop_signals() -> Iterator[None]:
-    """Install :func:`on_stop_signal` for SIGINT and SIGTERM (main thread) for a run."""
+    """Install :func:`on_stop_signal` for SIGINT and SIGTERM (main thread) for a run.
+
+    A stop whose exception Python swallows (raised inside a garbage-collector
+    or weakref callback) is not printed: it is recorded and acted on after the
+    window or input in progress.
+    """
     _received.clear()
     previous = {sig: signal.signal(sig, on_stop_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
-        yield
+        with quiet_recorded_stops(_received):
+            yield
     finally:
         for sig, handler in previous.items():
             signal.signal(sig, handler)
         _received.clear()
+
+
+@contextlib.contextmanager
+def quiet_recorded_stops(received: list[int]) -> Iterator[None]:
+    """Do not print a stop exception Python swallowed once its signal is in ``received``.
+
+    Python hands an exception raised inside a garbage-collector or weakref
+    callback to ``sys.unraisablehook``, which prints "Exception ignored ...
+    Traceback".  A command whose handler records the signal acts on it later,
+    so the user who pressed Ctrl-C sees only the command's one line.  Other
+    unraisable exceptions are printed as before.
+    """
+    previous_hook = sys.unraisablehook
+
+    def unraisable(info: Any) -> None:
+        if not (isinstance(info.exc_value, KeyboardInterrupt) and received):
+            previous_hook(info)
+
+    sys.unraisablehook = unraisable
+    try:
+        yield
+    finally:
+        sys.unraisablehook = previous_hook
 
 
 def _raise_if_stopped() -> None:

@@ -36,6 +36,7 @@ import numpy as np
 from tqdm import tqdm
 
 from postproc import cluster
+from postproc.batch import quiet_recorded_stops
 from sim_bridge.params import MAX_GRID_VALUES, parse_grid_values
 
 if TYPE_CHECKING:  # pragma: no cover - typing only
@@ -636,7 +637,8 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     signal.signal(signal.SIGTERM, stop)
     signal.signal(signal.SIGINT, stop)
     try:
-        return _sweep_command(args)
+        with quiet_recorded_stops(_received):
+            return _sweep_command(args)
     except _SweepError as exc:
         print(f"rigsim sweep: error: {exc}", file=sys.stderr)
         return 2

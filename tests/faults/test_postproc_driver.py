@@ -136,8 +136,38 @@ def test_postproc_process___stop_signal_swallowed_by_a_finaliser___batch_still_s
     with stop_signals(), pytest.raises(KeyboardInterrupt) as info:
         process_inputs(names, out, stream=stream, progress_bar=False,
                        options=ProcessOptions(figures=False))
-    assert stream.fired and len(swallowed) == 1 and isinstance(swallowed[0], KeyboardInterrupt)
+    # an exception raised in __del__ can only reach sys.unraisablehook; stop_signals()
+    # keeps the recorded stop from being printed ("Exception ignored ... Traceback")
+    assert stream.fired and swallowed == []
     assert isinstance(info.value, Terminated) == (signum == signal.SIGTERM)
     assert (info.value.finished, info.value.total) == (1, N_INPUTS)
     done = [d.name for d in sorted(out.iterdir()) if d.is_dir()]
     assert done == ["in1"]
+
+
+def test_quiet_recorded_stops___only_a_recorded_stop_is_kept_quiet(monkeypatch) -> None:
+    """The helper ``postproc process`` and ``rigsim sweep`` share: a swallowed stop
+    whose signal was recorded is not printed; anything else still is."""
+    import sys
+
+    from postproc.batch import quiet_recorded_stops
+
+    seen: list[type] = []
+    monkeypatch.setattr(sys, "unraisablehook", lambda u: seen.append(type(u.exc_value)))
+
+    class _Raises:
+        def __init__(self, exc: BaseException) -> None:
+            self.exc = exc
+
+        def __del__(self) -> None:
+            raise self.exc
+
+    hook = sys.unraisablehook
+    received: list[int] = []
+    with quiet_recorded_stops(received):
+        _Raises(KeyboardInterrupt())            # no signal recorded: printed
+        received.append(signal.SIGINT)
+        _Raises(KeyboardInterrupt())            # recorded: quiet
+        _Raises(ValueError("a real bug"))       # never quiet
+    assert seen == [KeyboardInterrupt, ValueError]
+    assert sys.unraisablehook is hook  # restored
