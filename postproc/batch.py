@@ -39,7 +39,8 @@ from typing import Any, TextIO
 
 from tqdm import tqdm
 
-from postproc import cluster, figures, report
+from postproc import cluster, report
+from postproc.figure_server import FigureServer
 from postproc.legacy import import_legacy_folder
 from postproc.process import process_recording
 from postproc.recording import Recording, open_recording
@@ -49,6 +50,7 @@ from postproc.results import (
     format_summary,
     index_row,
     json_safe,
+    result_text,
     summary_dict,
 )
 from postproc.tables import write_tables
@@ -133,16 +135,18 @@ def _raise_if_stopped() -> None:
         raise Terminated() if _received[0] == signal.SIGTERM else KeyboardInterrupt()
 
 
-def write_outputs(result: ProcessResult, out_dir: str | Path, *, figure_workers: int = 1
-                  ) -> list[Path]:
+def write_outputs(result: ProcessResult, out_dir: str | Path, *, figure_workers: int = 1,
+                  server: FigureServer | None = None) -> list[Path]:
     """Write the CSV tables, ``summary.json`` and (with ``options.figures``) figures and report.
 
     ``figure_workers`` > 1 renders the figures in that many processes
-    (:func:`postproc.figures.write_figures`).
+    (:func:`postproc.figures.write_figures`).  ``server``: a running
+    :class:`~postproc.figure_server.FigureServer` draws them while this
+    process writes the tables (else they are drawn from here).
     """
     out = Path(out_dir)
     files: list[Path] = []
-    text = figures.result_text(result)
+    text = result_text(result)
 
     def tables() -> None:
         files.extend(write_tables(result, out))
@@ -156,10 +160,17 @@ def write_outputs(result: ProcessResult, out_dir: str | Path, *, figure_workers:
     if not result.options.figures:
         tables()
     else:
-        # the tables are written while the forked figure process draws its share
-        drawn = figures.write_figures(result, out, workers=figure_workers, text=text,
-                                      meanwhile=tables)
-        files += [*drawn, out / figures.CACHE_FILE]
+        if server is not None and server.alive:
+            server.draw(result, out, workers=figure_workers, text=text)
+            tables()
+            drawn = server.wait()
+        else:
+            from postproc import figures  # matplotlib: only where figures are drawn
+
+            # the tables are written while the forked figure process draws its share
+            drawn = figures.write_figures(result, out, workers=figure_workers, text=text,
+                                          meanwhile=tables)
+        files += [*drawn, out / "figures.json"]   # postproc.figures.CACHE_FILE
         result.outputs = [str(p.relative_to(out)) for p in files]
         files.append(report.write_report(result, out))
     result.outputs = [str(p.relative_to(out)) for p in files]
@@ -247,12 +258,14 @@ class InputOutcome:
 
 def process_one(path: str | Path, target: str | Path, options: ProcessOptions,
                 baseline: ProcessResult | None = None, *, progress: bool = False,
-                figure_workers: int = 1, name: str = "") -> InputOutcome:
+                figure_workers: int = 1, name: str = "",
+                server: FigureServer | None = None) -> InputOutcome:
     """Process one INPUT into ``target`` (created; removed again if nothing could be written).
 
     The one per-input path of the serial run, the local worker processes and
-    the Dask workers.  A ``KeyboardInterrupt`` removes ``target`` (if this
-    call created it) and propagates.
+    the Dask workers.  ``server``: as in :func:`write_outputs`.  A
+    ``KeyboardInterrupt`` removes ``target`` (if this call created it) and
+    propagates.
     """
     path, target = Path(path), Path(target)
     created = not target.exists()
@@ -275,7 +288,7 @@ def process_one(path: str | Path, target: str | Path, options: ProcessOptions,
                                         source=str(path), progress=_checked(bar))
                 res.errors += inp.errors
                 _raise_if_stopped()
-                write_outputs(res, target, figure_workers=figure_workers)
+                write_outputs(res, target, figure_workers=figure_workers, server=server)
             except Exception as err:  # noqa: BLE001 - report it, go on with the next input
                 outcome.lines.append(f"{path}: error: {type(err).__name__}: {err}")
                 return outcome
@@ -327,9 +340,15 @@ _Report = Callable[[InputOutcome], None]
 
 def _run_serial(jobs: _Jobs, options: ProcessOptions, base: ProcessResult | None, progress: bool,
                 figure_workers: int, report_done: _Report) -> None:
-    for path, target, name in jobs:
-        report_done(process_one(path, target, options, base, progress=progress,
-                                figure_workers=figure_workers, name=name))
+    # the figure process imports and warms up on the other core during the first analysis
+    server = FigureServer.start() if options.figures else None
+    try:
+        for path, target, name in jobs:
+            report_done(process_one(path, target, options, base, progress=progress,
+                                    figure_workers=figure_workers, name=name, server=server))
+    finally:
+        if server is not None:
+            server.close()
 
 
 def _run_local(jobs: _Jobs, options: ProcessOptions, base: ProcessResult | None, workers: int,
@@ -412,7 +431,7 @@ def process_inputs(
         How long to try reaching ``scheduler``.
     figure_workers
         Processes rendering one input's figures; ``None``: 2 in a serial run
-        (:func:`postproc.figures.default_workers`), 1 inside parallel workers
+        (:func:`postproc.cluster.default_workers`), 1 inside parallel workers
         (the cores are taken by the inputs).
 
     Returns
@@ -465,7 +484,7 @@ def process_inputs(
             _run_local(jobs, options, base_result, min(workers, len(jobs)), report_done)
         else:
             _run_serial(jobs, options, base_result, bool(progress_bar),
-                        figure_workers if figure_workers is not None else figures.default_workers(),
+                        figure_workers if figure_workers is not None else cluster.default_workers(),
                         report_done)
         _raise_if_stopped()
     except KeyboardInterrupt as err:

@@ -17,7 +17,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from postproc import compare, legacy, report
+from postproc import legacy, report
 from postproc.baseline import DEFAULT_TOLERANCE_RPM
 from postproc.batch import Terminated, process_inputs, stop_signals
 from postproc.model import CLIP_LEVEL_V
@@ -209,6 +209,8 @@ def _add_compare(sub: Any) -> None:
 
 
 def _run_compare(args: Any) -> int:
+    from postproc import compare  # matplotlib: imported only by the commands that draw here
+
     for path in compare.compare(args.measured, args.simulated, args.out, campbell=args.campbell):
         print(f"wrote {path}")
     return 0

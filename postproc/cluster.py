@@ -1,16 +1,35 @@
-"""The one way every command reaches a Dask ``distributed`` cluster (``--scheduler``).
+"""Where work runs: the one way every command reaches a Dask cluster, and local processes.
 
 ``postproc process``, ``rigsim sweep`` (and the linear analyses and the
 identification, which run on the sweep's machinery) all connect through
 :func:`connect`, so an unreachable scheduler gives the same one-line message
 everywhere.  ``distributed`` is imported only when a scheduler is asked for.
+:func:`can_fork` and :func:`default_workers` say what this machine and
+process allow locally.
 """
 
 from __future__ import annotations
 
+import multiprocessing
+import os
 from typing import Any
 
-__all__ = ["SchedulerUnreachable", "connect"]
+__all__ = ["SchedulerUnreachable", "can_fork", "connect", "default_workers"]
+
+
+def can_fork() -> bool:
+    """Whether this process may fork children (POSIX ``fork``, and not a daemon worker)."""
+    return ("fork" in multiprocessing.get_all_start_methods()
+            and not multiprocessing.current_process().daemon)
+
+
+def default_workers() -> int:
+    """Processes for one input's figures: 2 when this process may use 2 cores or more."""
+    try:
+        cores = len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not Linux
+        cores = os.cpu_count() or 1
+    return min(2, cores)
 
 
 class SchedulerUnreachable(ValueError, ConnectionError):

@@ -3,15 +3,17 @@
 Method
 ------
 Unweighted non-linear least squares on the speed itself
-(:func:`scipy.optimize.curve_fit`, Levenberg–Marquardt), started from a
-straight-line fit of ``ln N`` vs t.  ``t0`` is the first time of the fitted
-range, so ``N0`` is the fitted speed there and N0 and τ are nearly
-uncorrelated.
+(Levenberg–Marquardt on the two parameters, :func:`_levenberg_marquardt`;
+the same minimum and covariance as :func:`scipy.optimize.curve_fit`, which
+the tests check, without importing scipy.optimize into every command),
+started from a straight-line fit of ``ln N`` vs t.  ``t0`` is the first time
+of the fitted range, so ``N0`` is the fitted speed there and N0 and τ are
+nearly uncorrelated.
 
 Uncertainty
 -----------
 ``tau_std_s`` is the 1-σ standard error of τ from the fit covariance,
-scaled by the residual variance (``absolute_sigma=False``): it assumes
+scaled by the residual variance (``curve_fit``'s ``absolute_sigma=False``): it assumes
 independent residuals.  Real coast-downs depart from a pure exponential
 smoothly (drag is not purely viscous), so their residuals are correlated and
 this figure is a lower bound on the true uncertainty; ``rms_residual_hz``
@@ -31,7 +33,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.optimize
 
 
 @dataclass(frozen=True)
@@ -155,18 +156,77 @@ def fit_coastdown(
         return no_fit("speed does not decay over the fitted range")
     p0 = (float(np.exp(icpt)), float(-1.0 / slope))
 
-    def model(x: np.ndarray, n0: float, tau: float) -> np.ndarray:
-        return n0 * np.exp(-x / tau)
-
     try:
-        popt, pcov = scipy.optimize.curve_fit(model, x, ss, p0=p0, absolute_sigma=False)
-    except (RuntimeError, ValueError) as exc:
+        (n0, tau), pcov = _levenberg_marquardt(x, ss, p0)
+    except RuntimeError as exc:
         return no_fit(f"exponential fit failed: {exc}")
-    n0, tau = (float(v) for v in popt)
-    resid = ss - model(x, n0, tau)
+    resid = ss - n0 * np.exp(-x / tau)
     # A perfect fit gives a zero covariance; an undetermined one inf.
     tau_std = float(np.sqrt(pcov[1, 1])) if np.isfinite(pcov[1, 1]) else float("nan")
     return CoastdownFit(
         n0_hz=n0, tau_s=tau, tau_std_s=tau_std, t0_s=t0, t_end_s=float(tt.max()),
         n_points=int(tt.size), rms_residual_hz=float(np.sqrt(np.mean(resid**2))),
     )
+
+
+def _levenberg_marquardt(x: np.ndarray, y: np.ndarray, p0: tuple[float, float], *,
+                         max_iter: int = 200, rtol: float = 1e-12
+                         ) -> tuple[tuple[float, float], np.ndarray]:
+    """Least-squares ``(n0, tau)`` of ``y ≈ n0·exp(−x/tau)`` and their covariance.
+
+    Levenberg–Marquardt with Marquardt's diagonal scaling, from ``p0``;
+    converged when a step changes each parameter by less than ``rtol``
+    relative.  The covariance is ``(JᵀJ)⁻¹ · SSR/(n − 2)`` at the solution
+    (as :func:`scipy.optimize.curve_fit` with ``absolute_sigma=False``);
+    ``inf`` where ``JᵀJ`` is singular.
+
+    Raises
+    ------
+    RuntimeError
+        When no step reduces the residual from a non-finite start, or the
+        iteration does not converge in ``max_iter`` steps.
+    """
+    def residual(p: np.ndarray) -> np.ndarray:
+        return y - p[0] * np.exp(-x / p[1])
+
+    def jacobian(p: np.ndarray) -> np.ndarray:
+        e = np.exp(-x / p[1])
+        return np.column_stack((e, p[0] * x / p[1] ** 2 * e))
+
+    p = np.array(p0, dtype=np.float64)
+    r = residual(p)
+    ssr = float(r @ r)
+    if not np.isfinite(ssr):
+        raise RuntimeError("the start values give a non-finite residual")
+    lam = 1e-3
+    for _ in range(max_iter):
+        jac = jacobian(p)
+        jtj, g = jac.T @ jac, jac.T @ r
+        while True:
+            a = jtj + lam * np.diag(np.diag(jtj))
+            try:
+                step = np.linalg.solve(a, g)
+            except np.linalg.LinAlgError:
+                step = np.full(2, np.nan)
+            trial = p + step
+            r_t = residual(trial) if trial[1] > 0 else np.full_like(r, np.nan)
+            ssr_t = float(r_t @ r_t)
+            if np.isfinite(ssr_t) and ssr_t <= ssr:
+                break
+            lam *= 10.0
+            if lam > 1e16:   # no step reduces the residual: p is the minimum
+                return (float(p[0]), float(p[1])), _covariance(jtj, ssr, x.size)
+        p, r, ssr = trial, r_t, ssr_t
+        lam = max(lam / 10.0, 1e-12)
+        if np.all(np.abs(step) <= rtol * np.abs(p)):
+            jac = jacobian(p)
+            return (float(p[0]), float(p[1])), _covariance(jac.T @ jac, ssr, x.size)
+    raise RuntimeError(f"no convergence in {max_iter} iterations")
+
+
+def _covariance(jtj: np.ndarray, ssr: float, n: int) -> np.ndarray:
+    try:
+        inv = np.linalg.inv(jtj)
+    except np.linalg.LinAlgError:
+        return np.full((2, 2), np.inf)
+    return inv * (ssr / (n - 2)) if n > 2 else np.full((2, 2), np.inf)

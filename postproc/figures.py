@@ -26,6 +26,7 @@ draws only the missing ones (e.g. ``--figure-set all`` after a default run).
 from __future__ import annotations
 
 import hashlib
+import io
 import json
 import math
 import multiprocessing
@@ -40,13 +41,14 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from postproc import fullspectrum_plots, orbit_views, plots
+from postproc.cluster import can_fork
 from postproc.model import PLANES
 from postproc.phase import compensate_phase_deg, phasor_phase_deg
-from postproc.results import ProcessResult, result_to_dict
+from postproc.results import ProcessResult, result_text
 from postproc.spectra import Cascade, read_cascade
 
-__all__ = ["DEFAULT_FIGURES", "FIGURE_SETS", "FigureJob", "GALLERY_PANELS", "default_workers",
-           "figure_jobs", "write_figures"]
+__all__ = ["DEFAULT_FIGURES", "FIGURE_SETS", "FigureJob", "GALLERY_PANELS", "figure_jobs",
+           "warm_up", "write_figures"]
 
 GALLERY_PANELS = 16
 """Most orbits on one gallery page (snapshots evenly spread over the speed range)."""
@@ -258,22 +260,27 @@ def _child(jobs: list[FigureJob], out: Path, formats: tuple[str, ...], conn) -> 
     conn.close()
 
 
-def default_workers() -> int:
-    """Figure processes for one input: 2 when this process may use 2 cores or more."""
-    try:
-        cores = len(os.sched_getaffinity(0))
-    except AttributeError:  # pragma: no cover - not Linux
-        cores = os.cpu_count() or 1
-    return min(2, cores)
+def warm_up() -> None:
+    """Draw and encode one small figure in memory: fonts, text layout and Agg loaded once.
+
+    A process that will draw figures calls this while it waits for its first
+    result (:mod:`postproc.figure_server`), so the first real figure does not
+    pay these one-time costs.
+    """
+    fig = Figure(figsize=(4.0, 3.0))
+    ax = fig.add_subplot()
+    ax.plot([0.0, 1.0, 2.0], [1.0, 3.0, 2.0], "o-", label="warm-up")
+    ax.imshow(np.ones((4, 4), dtype=np.float32), extent=(0.0, 2.0, 1.0, 3.0), aspect="auto")
+    ax.set_xlabel("Speed (krpm)")
+    ax.set_ylabel("Amplitude (µm 0-pk)")
+    ax.set_title("warm-up")
+    ax.legend(fontsize=8)
+    ax.grid(True, alpha=0.3)
+    fig.savefig(io.BytesIO(), format="png", dpi=110, pil_kwargs={"compress_level": 1})
 
 
 CACHE_FILE = "figures.json"
 """Where :func:`write_figures` records what the figures in a folder were drawn from."""
-
-
-def result_text(result: ProcessResult) -> str:
-    """``result.json``'s text: :func:`~postproc.results.result_to_dict` as JSON."""
-    return json.dumps(result_to_dict(result), default=str, allow_nan=False)
 
 
 def figures_key(result: ProcessResult, text: str | None = None) -> str:
@@ -348,9 +355,7 @@ def write_figures(result: ProcessResult, out_dir: str | Path, *, workers: int = 
 def _draw_all(jobs: list[FigureJob], out: Path, formats: tuple[str, ...], workers: int,
               meanwhile: Callable[[], None] | None = None) -> list[Path]:
     n = min(max(int(workers), 1), len(jobs))
-    can_fork = ("fork" in multiprocessing.get_all_start_methods()
-                and not multiprocessing.current_process().daemon)
-    if n <= 1 or not can_fork:
+    if n <= 1 or not can_fork():
         if meanwhile is not None:
             meanwhile()
         files = _render(jobs, out, formats)

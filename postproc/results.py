@@ -21,6 +21,7 @@ input itself fail.
 
 from __future__ import annotations
 
+import json
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -679,6 +680,11 @@ def result_to_dict(result: ProcessResult) -> dict[str, Any]:
     data["errors"] = json_safe(result.errors)
     data["warnings"] = json_safe(result.warnings)
     return data
+
+
+def result_text(result: ProcessResult) -> str:
+    """``result.json``'s text: :func:`result_to_dict` as JSON."""
+    return json.dumps(result_to_dict(result), default=str, allow_nan=False)
 
 
 def _num(v: Any) -> float:

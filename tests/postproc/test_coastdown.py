@@ -85,3 +85,37 @@ def test_process___gaps_of_unknown_length___no_coastdown_fit_and_says_why(tmp_pa
     assert np.allclose(res.speed_hz * 60.0, [60_000, 50_000, 40_000, 30_000], rtol=1e-4)
     assert not res.coastdown.ok and np.isnan(res.coastdown.tau_s)
     assert "3 gap(s) of unknown length" in res.coastdown.message
+
+
+@pytest.mark.parametrize("shape", ["noisy exponential", "quadratic drag", "short range"])
+def test_fit_coastdown___same_minimum_and_covariance_as_scipy_curve_fit(shape):
+    """The in-house Levenberg–Marquardt against scipy's, on the same points and start.
+
+    scipy's default tolerances (1.5e-8) stop short of the minimum by ~1e-7
+    relative; with tight ones both land in the same flat valley: the sum of
+    squares agrees to 1e-12 (ours no larger) and the parameters to 1e-8.
+    """
+    import scipy.optimize
+
+    rng = np.random.default_rng(3)
+    t = np.arange(0.0, 90.0, 0.2)
+    if shape == "quadratic drag":       # not an exponential: a 1/(1 + t/T) decay
+        s = 2000.0 / (1.0 + t / 40.0)
+    elif shape == "short range":
+        t = t[:12]
+        s = 2000.0 * np.exp(-t / 30.0) + rng.normal(0.0, 2.0, t.size)
+    else:
+        s = 2000.0 * np.exp(-t / 44.0) + rng.normal(0.0, 5.0, t.size)
+    fit = fit_coastdown(t, s, t_range_s=(t[0], t[-1]))
+    slope, icpt = np.polyfit(t, np.log(s), 1)
+    popt, pcov = scipy.optimize.curve_fit(lambda x, n0, tau: n0 * np.exp(-x / tau), t, s,
+                                          p0=(np.exp(icpt), -1.0 / slope),
+                                          ftol=1e-15, xtol=1e-15, gtol=1e-15)
+    def ssr(n0, tau):
+        return float(np.sum((s - n0 * np.exp(-t / tau)) ** 2))
+
+    assert fit.ok
+    assert ssr(fit.n0_hz, fit.tau_s) <= ssr(*popt) * (1 + 1e-12)
+    assert fit.n0_hz == pytest.approx(popt[0], rel=1e-8)
+    assert fit.tau_s == pytest.approx(popt[1], rel=1e-8)
+    assert fit.tau_std_s == pytest.approx(np.sqrt(pcov[1, 1]), rel=1e-6)

@@ -4,7 +4,10 @@ from __future__ import annotations
 
 import io
 import json
+import os
 import shutil
+import signal
+import time
 from dataclasses import replace
 
 import pytest
@@ -12,8 +15,10 @@ import pytest
 from hardware_mock import SCENARIOS, SimulatedRig
 from postproc import figures
 from postproc.batch import process_inputs
+from postproc.figure_server import FigureServer
 from postproc.recording import RecordingWriter
-from postproc.results import ProcessOptions
+from postproc.results import ProcessOptions, result_text
+from tests.faults.proc_tools import children, is_running
 
 FS = 50_000.0
 
@@ -99,6 +104,73 @@ def test_write_figures___other_data___everything_drawn_again(processed, tmp_path
     first = (out / "coastdown.png").stat().st_mtime_ns
     other = _with(res, subsync_threshold_um=2.0)
     assert figures.figures_key(other) != figures.figures_key(res)
-    assert figures.figures_key(res, figures.result_text(res)) == figures.figures_key(res)
+    assert figures.figures_key(res, result_text(res)) == figures.figures_key(res)
     figures.write_figures(other, out)
     assert (out / "coastdown.png").stat().st_mtime_ns != first
+
+
+# --------------------------------------------------------------------------- figure server
+
+
+def test_figure_server___draws_what_write_figures_draws_here(processed, tmp_path):
+    out, res = processed
+    here, there = tmp_path / "here", tmp_path / "there"
+    for d in (here, there):
+        d.mkdir()
+        _folder((out, res), d)
+    expected = figures.write_figures(res, here, workers=1)
+    with FigureServer.start() as server:
+        server.draw(res, there, workers=2, text=result_text(res))
+        got = server.wait()
+        # the same server takes the next input's job
+        server.draw(_with(res, figure_set="all"), there, workers=1)
+        every = server.wait()
+    assert [p.name for p in got] == [p.name for p in expected]
+    for a, b in zip(expected, got, strict=True):
+        assert a.read_bytes() == b.read_bytes(), a.name   # warm-up changes nothing drawn
+    assert {"orbit_gallery_Front.png", "cascade_FH.png"} <= {p.name for p in every}
+
+
+def test_figure_server___a_failing_draw___raises_with_its_message_and_serves_on(processed,
+                                                                                tmp_path):
+    out, res = _folder(processed, tmp_path)
+    with FigureServer.start() as server:
+        server.draw(res, tmp_path / "no" / "such" / "folder")
+        with pytest.raises(RuntimeError, match="drawing the figures failed: .*Error"):
+            server.wait()
+        server.draw(res, out)
+        assert len(server.wait()) == len(DEFAULT)
+
+
+def test_figure_server___killed___wait_raises_at_once_instead_of_hanging(processed, tmp_path):
+    out, res = _folder(processed, tmp_path)
+    server = FigureServer.start()
+    os.kill(server._proc.pid, signal.SIGKILL)
+    server._proc.join(5.0)
+    t0 = time.perf_counter()
+    with pytest.raises(RuntimeError, match="figure process (has ended|died)"):
+        server.draw(res, out)
+        server.wait()
+    assert time.perf_counter() - t0 < 2.0
+    assert not server.alive
+    server.close()
+
+
+def test_figure_server___closed_while_drawing___ends_at_once_with_its_children(processed,
+                                                                             tmp_path):
+    out, res = _folder(processed, tmp_path)
+    server = FigureServer.start()
+    server.draw(_with(res, figure_set="all", figure_formats=("png", "svg")), out, workers=2)
+    deadline = time.monotonic() + 10.0
+    while not children(server._proc.pid) and time.monotonic() < deadline:
+        time.sleep(0.02)   # the server has forked its drawing child
+    grandchildren = children(server._proc.pid)
+    assert grandchildren
+    t0 = time.perf_counter()
+    server.close()   # an interrupted run: the pending job is not waited for
+    assert time.perf_counter() - t0 < 2.0
+    assert not server.alive
+    deadline = time.monotonic() + 5.0
+    while any(is_running(p) for p in grandchildren) and time.monotonic() < deadline:
+        time.sleep(0.02)
+    assert not any(is_running(p) for p in grandchildren)
