@@ -31,6 +31,7 @@ import shutil
 import signal
 import sys
 import tempfile
+import threading
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field, replace
@@ -177,6 +178,14 @@ def write_outputs(result: ProcessResult, out_dir: str | Path, *, figure_workers:
     return files
 
 
+class _Bar(tqdm):
+    """A tqdm bar without tqdm's monitor thread (our bars update often enough by themselves):
+    this process stays single-threaded, so worker processes may be forked
+    (:func:`_pool_context`)."""
+
+    monitor_interval = 0
+
+
 def progress_bar(label: str, *, enabled: bool | None = None, stream: TextIO | None = None
                  ) -> Callable[[int, int], None] | None:
     """A ``progress(done, total)`` callback drawing a tqdm bar on ``stream`` (stderr).
@@ -188,12 +197,12 @@ def progress_bar(label: str, *, enabled: bool | None = None, stream: TextIO | No
         enabled = stream.isatty()
     if not enabled:
         return None
-    holder: dict[str, tqdm] = {}
+    holder: dict[str, _Bar] = {}
 
     def update(done: int, total: int) -> None:
         bar = holder.get("bar")
         if bar is None:
-            bar = holder["bar"] = tqdm(total=total, desc=label, unit="window", file=stream,
+            bar = holder["bar"] = _Bar(total=total, desc=label, unit="window", file=stream,
                                        leave=True, mininterval=0.1)
         bar.update(done - bar.n)
         if done >= total:
@@ -329,9 +338,24 @@ def _targets(inputs: Sequence[str | Path], out: Path) -> list[tuple[Path, Path, 
     return rows
 
 
-def _ignore_sigint() -> None:
-    """Worker processes leave Ctrl-C to the parent (which stops them), so no worker tracebacks."""
+def _worker_signals() -> None:
+    """Worker processes leave Ctrl-C to the parent (which stops them), so no worker tracebacks;
+    SIGTERM (the parent stopping them) ends them at once."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
+def _pool_context() -> multiprocessing.context.BaseContext:
+    """``fork`` where it is safe (POSIX, this process single-threaded), else ``spawn``.
+
+    Forked workers start with this process's imports (about 0.7 s of them), so
+    a few inputs on two cores gain from ``--workers 2``; a process with other
+    threads (a progress-bar monitor, a Dask client, a GUI) is never forked, since
+    a lock another thread holds would stay locked in the child.
+    """
+    if cluster.can_fork() and threading.active_count() == 1:
+        return multiprocessing.get_context("fork")
+    return multiprocessing.get_context("spawn")
 
 
 _Jobs = Sequence[tuple[Path, Path, str]]
@@ -353,8 +377,8 @@ def _run_serial(jobs: _Jobs, options: ProcessOptions, base: ProcessResult | None
 
 def _run_local(jobs: _Jobs, options: ProcessOptions, base: ProcessResult | None, workers: int,
                report_done: _Report) -> None:
-    ctx = multiprocessing.get_context("spawn")
-    pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_ignore_sigint)
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=_pool_context(),
+                               initializer=_worker_signals)
     futures = {pool.submit(process_one, p, t, options, base, name=n): (p, t, n)
                for p, t, n in jobs}
     try:
@@ -466,7 +490,7 @@ def process_inputs(
             return 1, []
     done: dict[str, InputOutcome] = {}
     parallel = scheduler is not None or (workers > 1 and len(jobs) > 1)
-    bar = (tqdm(total=len(jobs), desc="inputs", unit="input", file=sys.stderr, leave=True)
+    bar = (_Bar(total=len(jobs), desc="inputs", unit="input", file=sys.stderr, leave=True)
            if parallel and progress_bar else None)
 
     def report_done(o: InputOutcome) -> None:
