@@ -137,13 +137,16 @@ def _raise_if_stopped() -> None:
 
 
 def write_outputs(result: ProcessResult, out_dir: str | Path, *, figure_workers: int = 1,
-                  server: FigureServer | None = None) -> list[Path]:
+                  server: FigureServer | None = None, identified: str | Path | None = None
+                  ) -> list[Path]:
     """Write the CSV tables, ``summary.json`` and (with ``options.figures``) figures and report.
 
     ``figure_workers`` > 1 renders the figures in that many processes
     (:func:`postproc.figures.write_figures`).  ``server``: a running
     :class:`~postproc.figure_server.FigureServer` draws them while this
-    process writes the tables (else they are drawn from here).
+    process writes the tables (else they are drawn from here).  ``identified``:
+    a ``rigsim identify`` output folder for the report's "Identified model"
+    section (:func:`postproc.report.write_report`).
     """
     out = Path(out_dir)
     files: list[Path] = []
@@ -173,7 +176,7 @@ def write_outputs(result: ProcessResult, out_dir: str | Path, *, figure_workers:
                                           meanwhile=tables)
         files += [*drawn, out / "figures.json"]   # postproc.figures.CACHE_FILE
         result.outputs = [str(p.relative_to(out)) for p in files]
-        files.append(report.write_report(result, out))
+        files.append(report.write_report(result, out, identified=identified))
     result.outputs = [str(p.relative_to(out)) for p in files]
     return files
 
@@ -268,11 +271,12 @@ class InputOutcome:
 def process_one(path: str | Path, target: str | Path, options: ProcessOptions,
                 baseline: ProcessResult | None = None, *, progress: bool = False,
                 figure_workers: int = 1, name: str = "",
-                server: FigureServer | None = None) -> InputOutcome:
+                server: FigureServer | None = None, identified: str | Path | None = None
+                ) -> InputOutcome:
     """Process one INPUT into ``target`` (created; removed again if nothing could be written).
 
     The one per-input path of the serial run, the local worker processes and
-    the Dask workers.  ``server``: as in :func:`write_outputs`.  A
+    the Dask workers.  ``server``, ``identified``: as in :func:`write_outputs`.  A
     ``KeyboardInterrupt`` removes ``target`` (if this call created it) and
     propagates.
     """
@@ -297,7 +301,8 @@ def process_one(path: str | Path, target: str | Path, options: ProcessOptions,
                                         source=str(path), progress=_checked(bar))
                 res.errors += inp.errors
                 _raise_if_stopped()
-                write_outputs(res, target, figure_workers=figure_workers, server=server)
+                write_outputs(res, target, figure_workers=figure_workers, server=server,
+                              identified=identified)
             except Exception as err:  # noqa: BLE001 - report it, go on with the next input
                 outcome.lines.append(f"{path}: error: {type(err).__name__}: {err}")
                 return outcome
@@ -363,13 +368,15 @@ _Report = Callable[[InputOutcome], None]
 
 
 def _run_serial(jobs: _Jobs, options: ProcessOptions, base: ProcessResult | None, progress: bool,
-                figure_workers: int, report_done: _Report) -> None:
+                figure_workers: int, report_done: _Report,
+                identified: str | Path | None = None) -> None:
     # the figure process imports and warms up on the other core during the first analysis
     server = FigureServer.start() if options.figures else None
     try:
         for path, target, name in jobs:
             report_done(process_one(path, target, options, base, progress=progress,
-                                    figure_workers=figure_workers, name=name, server=server))
+                                    figure_workers=figure_workers, name=name, server=server,
+                                    identified=identified))
     finally:
         if server is not None:
             server.close()
@@ -433,6 +440,7 @@ def process_inputs(
     scheduler: str | None = None,
     scheduler_timeout_s: float = 10.0,
     figure_workers: int | None = None,
+    identified: str | Path | None = None,
 ) -> tuple[int, list[ProcessResult]]:
     """The ``postproc process`` command as a function: returns (exit status, results).
 
@@ -457,6 +465,9 @@ def process_inputs(
         Processes rendering one input's figures; ``None``: 2 in a serial run
         (:func:`postproc.cluster.default_workers`), 1 inside parallel workers
         (the cores are taken by the inputs).
+    identified
+        A ``rigsim identify`` output folder: the report gains its "Identified
+        model" section (one input, figures on; checked before processing).
 
     Returns
     -------
@@ -473,6 +484,11 @@ def process_inputs(
         its ``finished`` and ``total`` attributes count the inputs.
     """
     options = options or ProcessOptions()
+    if identified is not None:   # checked before the processing, not after it
+        if len(inputs) != 1 or not options.figures:
+            raise ValueError("--identified adds a section to the report of one recording: give "
+                             "one INPUT and no --no-figures")
+        report.load_identified(identified)
     stream = stream if stream is not None else sys.stdout
     if progress_bar is None:
         progress_bar = sys.stderr.isatty()
@@ -509,7 +525,7 @@ def process_inputs(
         else:
             _run_serial(jobs, options, base_result, bool(progress_bar),
                         figure_workers if figure_workers is not None else cluster.default_workers(),
-                        report_done)
+                        report_done, identified)
         _raise_if_stopped()
     except KeyboardInterrupt as err:
         _forget_unfinished(jobs, done, out)

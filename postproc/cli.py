@@ -17,7 +17,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from postproc import legacy, report
+from postproc import legacy
 from postproc.baseline import DEFAULT_TOLERANCE_RPM
 from postproc.batch import Terminated, process_inputs, stop_signals
 from postproc.model import CLIP_LEVEL_V
@@ -167,19 +167,14 @@ def _run_process(args: Any) -> int:
         figure_formats=tuple(f.strip().lower() for f in args.figure_formats.split(",") if f.strip()),
         figure_set=args.figure_set,
     )
-    if args.identified is not None:  # checked before the processing, not after it
-        if len(args.inputs) != 1 or args.no_figures:
-            raise ValueError("--identified adds a section to the report of one recording: give "
-                             "one INPUT and no --no-figures")
-        report.load_identified(args.identified)
     status, results = process_inputs(args.inputs, args.out, options, baseline=args.baseline,
                                      progress_bar=False if args.no_progress else None,
                                      strict=args.strict, workers=args.workers,
                                      scheduler=args.scheduler,
-                                     scheduler_timeout_s=args.scheduler_timeout_s)
+                                     scheduler_timeout_s=args.scheduler_timeout_s,
+                                     identified=args.identified)
     if args.identified is not None and results:
-        path = report.write_report(results[0], args.out, identified=args.identified)
-        print(f"{path}: with the identified model of {args.identified}")
+        print(f"{Path(args.out) / 'report.html'}: with the identified model of {args.identified}")
     return status
 
 
