@@ -13,7 +13,8 @@ children) while this process writes the tables; :meth:`FigureServer.wait`
 returns the files.  This process never imports matplotlib.
 
 The server is a plain child process: it ignores Ctrl-C (the parent stops
-the run and the server with it), ends on SIGTERM (stopping its children),
+the run and the server with it), ends at once on SIGTERM (stopping its
+drawing children first),
 and ends by itself when the parent's end of the pipe closes, so it cannot
 outlive the run.  Where ``fork`` is unavailable (or inside a daemon worker
 process) :meth:`FigureServer.start` returns ``None`` and the caller draws
@@ -23,6 +24,7 @@ in-process.
 from __future__ import annotations
 
 import multiprocessing
+import os
 import signal
 import sys
 from pathlib import Path
@@ -136,9 +138,12 @@ class FigureServer:
 
 
 def _stop(signum: int, frame: object) -> None:
-    # SIGTERM from the parent (an interrupted run): unwind, so the drawing
-    # children are stopped too (postproc.figures terminates them on any exit)
-    raise SystemExit(128 + signum)
+    # SIGTERM from the parent (an interrupted run): stop the drawing children and
+    # end at once.  Not an exception: one raised inside a garbage-collector or
+    # weakref callback would be swallowed and the drawing would go on.
+    for child in multiprocessing.active_children():
+        child.terminate()
+    os._exit(128 + signum)
 
 
 def _serve(conn: Any, parent_end: Any) -> None:
