@@ -37,6 +37,8 @@ if TYPE_CHECKING:
 
 __all__ = ["FigureServer"]
 
+_STOPS = {signal.SIGINT, signal.SIGTERM}
+
 _POLL_S = 0.2
 """How often :meth:`FigureServer.wait` checks that the server is still alive."""
 
@@ -47,6 +49,7 @@ class FigureServer:
 
     Use :meth:`start`; one :meth:`draw` at a time, each followed by
     :meth:`wait`; :meth:`close` when the run ends (also a context manager).
+    The server also ends by itself when this process's end of the pipe closes.
     """
 
     def __init__(self, proc: Any, conn: Any) -> None:
@@ -62,7 +65,13 @@ class FigureServer:
         ctx = multiprocessing.get_context("fork")
         here, there = ctx.Pipe(duplex=True)
         proc = ctx.Process(target=_serve, args=(there, here), name="postproc-figures")
-        proc.start()
+        # the child is born with the stop signals blocked and unblocks them once its
+        # own handlers are in place: a stop at any moment ends it cleanly
+        previous = signal.pthread_sigmask(signal.SIG_BLOCK, _STOPS)
+        try:
+            proc.start()
+        finally:
+            signal.pthread_sigmask(signal.SIG_SETMASK, previous)
         there.close()
         return cls(proc, here)
 
@@ -116,14 +125,9 @@ class FigureServer:
         return [Path(p) for p in payload]
 
     def close(self) -> None:
-        """End the server: at once if a draw is pending (an interrupted run), else when idle."""
-        if self._pending:
+        """End the server (at once: idle, it holds nothing; drawing, the run was interrupted)."""
+        if self._proc.is_alive():
             self._proc.terminate()
-        else:
-            try:
-                self._conn.send(None)
-            except (OSError, EOFError):
-                pass
         self._conn.close()
         self._proc.join(timeout=5.0)
         if self._proc.is_alive():
@@ -147,10 +151,11 @@ def _stop(signum: int, frame: object) -> None:
 
 
 def _serve(conn: Any, parent_end: Any) -> None:
-    """The server's loop: warm up, then draw each job received until ``None`` or EOF."""
+    """The server's loop: warm up, then draw each job received until EOF (or SIGTERM)."""
     parent_end.close()   # only the parent holds it: EOF here when the parent ends
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, _stop)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, _STOPS)
     sys.unraisablehook = sys.__unraisablehook__
     from postproc import figures
 
@@ -159,8 +164,6 @@ def _serve(conn: Any, parent_end: Any) -> None:
         try:
             job = conn.recv()
         except (EOFError, OSError):
-            return
-        if job is None:
             return
         result, out_dir, workers, text = job
         try:

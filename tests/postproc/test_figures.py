@@ -174,3 +174,15 @@ def test_figure_server___closed_while_drawing___ends_at_once_with_its_children(p
     while any(is_running(p) for p in grandchildren) and time.monotonic() < deadline:
         time.sleep(0.02)
     assert not any(is_running(p) for p in grandchildren)
+
+
+@pytest.mark.parametrize("after_s", [0.0, 0.3])
+def test_figure_server___closed_at_once_or_while_warming_up___ends_quietly(capfd, after_s):
+    """A run whose inputs fail at once closes the server right after starting it."""
+    server = FigureServer.start()
+    time.sleep(after_s)
+    t0 = time.perf_counter()
+    server.close()
+    assert time.perf_counter() - t0 < 1.0
+    assert not server.alive
+    assert capfd.readouterr().err == ""
