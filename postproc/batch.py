@@ -150,6 +150,10 @@ def write_outputs(result: ProcessResult, out_dir: str | Path, *, figure_workers:
     """
     out = Path(out_dir)
     files: list[Path] = []
+    drawing = (result.options.figures and server is not None and server.alive)
+    if drawing:
+        # handed over first: the server serialises the result for its key itself
+        server.draw(result, out, workers=figure_workers)
     text = result_text(result)
 
     def tables() -> None:
@@ -164,8 +168,7 @@ def write_outputs(result: ProcessResult, out_dir: str | Path, *, figure_workers:
     if not result.options.figures:
         tables()
     else:
-        if server is not None and server.alive:
-            server.draw(result, out, workers=figure_workers, text=text)
+        if drawing:
             tables()
             drawn = server.wait()
         else:
