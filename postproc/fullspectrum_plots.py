@@ -23,6 +23,7 @@ from postproc.plots import (
     _order_label,
     cell_edges,
     fixed_layout,
+    log_colorbar,
     spectra_image,
 )
 
@@ -77,7 +78,7 @@ def _draw(fig: Figure, ax, freq: np.ndarray, amp: np.ndarray, scale: float, yval
     f_edges, pooled = _two_sided_pool(freq, amp, fmax, max_bins)
     mesh = spectra_image(ax, f_edges, cell_edges(yval), pooled.astype(np.float64) * scale,
                          _full_norm(amp, scale))
-    fig.colorbar(mesh, ax=ax, label=f"amplitude ({unit_label}, 0-pk radius)", pad=0.01)
+    log_colorbar(fig, mesh, ax=ax, label=f"amplitude ({unit_label}, 0-pk radius)", pad=0.01)
     # order labels where the lines are fastest inside the plot (near its top for a cascade)
     ok = np.isfinite(line_speed_hz) & (line_y <= yval.min() + 0.92 * (yval.max() - yval.min()))
     j_top = np.flatnonzero(ok)[np.argmax(line_speed_hz[ok])] if ok.any() else None

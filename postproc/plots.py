@@ -195,17 +195,25 @@ def bode_figure(result: ProcessResult, order: float = 1.0) -> Figure:
 
 
 def _angular_bars(ax, theta: np.ndarray, r: np.ndarray, unc_rad: np.ndarray, colour: str) -> None:
-    """±1σ phase error bars on a polar plot: arcs of radius r from θ−u to θ+u."""
-    from matplotlib.collections import LineCollection
+    """±1σ phase error bars on a polar plot: arcs of radius r from θ−u to θ+u.
 
+    The arcs are sampled here (7 points each) and drawn as one line in data
+    coordinates, NaN between arcs: the polar transform runs once on one path
+    at draw time, instead of once per arc for a collection (and once more per
+    arc for its data limits).  The bars lie at the radii of their points, so
+    they do not change the axes limits.
+    """
     has = np.isfinite(unc_rad) & (unc_rad > 0) & np.isfinite(theta) & np.isfinite(r)
-    if not has.any():
+    n = int(has.sum())
+    if not n:
         return
     steps = np.linspace(-1.0, 1.0, 7)
-    th = theta[has, None] + unc_rad[has, None] * steps[None, :]
-    segs = np.stack([th, np.broadcast_to(r[has, None], th.shape)], axis=-1)
-    ax.add_collection(LineCollection(segs, colors=colour, linewidths=0.7, alpha=0.6,
-                                     rasterized=int(has.sum()) > DENSE_POINTS))
+    th = np.full((n, steps.size + 1), np.nan)
+    rr = np.full((n, steps.size + 1), np.nan)
+    th[:, :-1] = theta[has, None] + unc_rad[has, None] * steps[None, :]
+    rr[:, :-1] = r[has, None]
+    ax.plot(th.ravel(), rr.ravel(), "-", color=colour, lw=0.7, alpha=0.6,
+            rasterized=n > DENSE_POINTS, scalex=False, scaley=False)
 
 
 def arc_marks(x: np.ndarray, y: np.ndarray, n: int = 7) -> np.ndarray:
@@ -308,6 +316,29 @@ def spectra_image(ax, x_edges: np.ndarray, y_edges: np.ndarray, values: np.ndarr
                          cmap="viridis")
 
 
+def _plain_number(value: float, _pos=None) -> str:
+    return f"{value:g}"
+
+
+def log_colorbar(fig: Figure, mappable, **kw):
+    """``fig.colorbar(mappable, **kw)`` of a :class:`~matplotlib.colors.LogNorm` image,
+    labelled in plain numbers (0.1, 1, 10) at the decades, unlabelled ticks at 2 and 5.
+
+    Matplotlib's default log labels (10⁻¹ as mathtext) are typeset by a
+    parser that costs about 0.1 s per colour bar; decimal labels read as
+    well.  The decades are the major ticks, 2× and 5× the minor ones (a tick
+    at every integer multiple is too dense to help read a colour scale).
+    """
+    from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
+
+    cb = fig.colorbar(mappable, **kw)
+    cb.locator = LogLocator(base=10.0)
+    cb.formatter = FuncFormatter(_plain_number)
+    cb.minorlocator = LogLocator(base=10.0, subs=(2.0, 5.0))
+    cb.minorformatter = NullFormatter()
+    return cb
+
+
 def cell_edges(v: np.ndarray) -> np.ndarray:
     """Cell edges around sorted centres (half way between neighbours)."""
     if v.size == 1:
@@ -330,7 +361,7 @@ def cascade_figure(cascade: Cascade, role: str, *, title: str = "") -> Figure:
     if spd.size:
         f_edges, pooled = _pool(cascade.freq_hz[:m], amp)
         mesh = spectra_image(ax, f_edges, cell_edges(spd), pooled, _norm(amp))
-        fig.colorbar(mesh, ax=ax, label="amplitude (µm, 0-pk)")
+        log_colorbar(fig, mesh, ax=ax, label="amplitude (µm, 0-pk)")
         line_s = np.linspace(0, spd.max() * 1.02, 50)
         s_lab = 0.9 * spd.max()
         for o in ORDER_LINES:
@@ -385,8 +416,8 @@ def waterfall_figure(cascade: Cascade, roles: Sequence[str], *, title: str = "")
     for ax in axes[n:]:
         ax.set_visible(False)
     if mesh is not None:
-        fig.colorbar(mesh, ax=axes[:n].tolist(), label="amplitude (µm, 0-pk)", fraction=0.06,
-                     pad=0.03)
+        log_colorbar(fig, mesh, ax=axes[:n].tolist(), label="amplitude (µm, 0-pk)",
+                     fraction=0.06, pad=0.03)
     return fig
 
 
