@@ -24,6 +24,7 @@ from postproc.plots import (
     cell_edges,
     fixed_layout,
     log_colorbar,
+    set_title,
     spectra_image,
 )
 
@@ -58,26 +59,13 @@ def _fmax(freq: np.ndarray, speed_hz: np.ndarray, max_order: float) -> float:
     return min(top, float(freq[-1]))
 
 
-def _full_norm(amp: np.ndarray, scale: float):
-    """The colour scale of :func:`postproc.plots._norm` over all of ``amp`` × ``scale``.
-
-    Amplitudes are ≥ 0, so the largest finite one is the largest positive one:
-    one pass over the stored float32 rows instead of a scaled float64 copy.
-    """
-    with np.errstate(invalid="ignore"):
-        top = float(np.nanmax(amp)) if amp.size and not np.isnan(amp).all() else np.nan
-    if np.isfinite(top):
-        return _norm(np.array([top * scale]))
-    return _norm(np.asarray(amp, dtype=np.float64) * scale)
-
-
 def _draw(fig: Figure, ax, freq: np.ndarray, amp: np.ndarray, scale: float, yval: np.ndarray,
           line_speed_hz: np.ndarray, line_y: np.ndarray, fmax: float, orders: Sequence[float],
           unit_label: str, max_bins: int) -> None:
     # pooled first, scaled after: only the displayed band [-fmax, fmax] is converted
     f_edges, pooled = _two_sided_pool(freq, amp, fmax, max_bins)
     mesh = spectra_image(ax, f_edges, cell_edges(yval), pooled.astype(np.float64) * scale,
-                         _full_norm(amp, scale))
+                         _norm(amp, scale=scale))
     log_colorbar(fig, mesh, ax=ax, label=f"amplitude ({unit_label}, 0-pk radius)", pad=0.01)
     # order labels where the lines are fastest inside the plot (near its top for a cascade)
     ok = np.isfinite(line_speed_hz) & (line_y <= yval.min() + 0.92 * (yval.max() - yval.min()))
@@ -137,8 +125,8 @@ def full_cascade_figure(freq_hz: np.ndarray, amp: np.ndarray, speed_hz: np.ndarr
     else:
         ax.text(0.5, 0.5, "no window with a speed", ha="center", transform=ax.transAxes)
     ax.set_ylabel("speed (krpm)")
-    ax.set_title(title or f"Full-spectrum cascade, {plane} plane (X + iY)",
-                 color=PLANE_COLOUR.get(plane, "black"))
+    set_title(ax, title or f"Full-spectrum cascade, {plane} plane (X + iY)",
+              color=PLANE_COLOUR.get(plane, "black"))
     return fig
 
 
@@ -168,6 +156,6 @@ def full_waterfall_figure(freq_hz: np.ndarray, amp: np.ndarray, time_s: np.ndarr
     else:
         ax.text(0.5, 0.5, "no windows", ha="center", transform=ax.transAxes)
     ax.set_ylabel("time (s)")
-    ax.set_title(title or f"Full-spectrum waterfall, {plane} plane (X + iY)",
-                 color=PLANE_COLOUR.get(plane, "black"))
+    set_title(ax, title or f"Full-spectrum waterfall, {plane} plane (X + iY)",
+              color=PLANE_COLOUR.get(plane, "black"))
     return fig

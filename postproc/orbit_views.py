@@ -32,7 +32,7 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
 from postproc.orbit import Orbit, ellipse_from_phasors, filtered_orbit, raw_orbit
-from postproc.plots import PLANE_COLOUR, _order_label, arc_marks
+from postproc.plots import PLANE_COLOUR, _order_label, arc_marks, set_title
 
 __all__ = [
     "averaged_orbit",
@@ -238,7 +238,7 @@ def nx_orbit_figure(phasors_x: Mapping[float, complex], phasors_y: Mapping[float
             draw_orbit(ax, o, colour=c, label=lab, lw=lw, keyphasor=o.kind != "raw",
                        arrows=0 if o.kind == "raw" else 2)
         _square(ax, half)
-        ax.set_title(name, fontsize=11)
+        set_title(ax, name, fontsize=11)
         ax.set_xlabel("X, horizontal (µm)")
         _key_legend(ax)
     axes[0].set_ylabel("Y, vertical (µm)")
@@ -276,7 +276,7 @@ def orbit_gallery_figure(speed_hz: Sequence[float], phasors_x: Sequence[Mapping[
         draw_orbit(ax, orb, colour=colour, lw=1.4, arrows=1)
         _square(ax, half)
         major = ellipse_from_phasors(px[orders[0]], py[orders[0]]).major * UM
-        ax.set_title(f"{s * 0.06:.1f} krpm", fontsize=10)
+        set_title(ax, f"{s * 0.06:.1f} krpm", fontsize=10)
         ax.text(0.03, 0.04, f"{major:.1f} µm", transform=ax.transAxes, fontsize=8,
                 color="#444444")
     for ax in axes[len(items):]:
@@ -333,7 +333,7 @@ def centerline_clearance_figure(x_m: np.ndarray, y_m: np.ndarray, speed_hz: np.n
     ax_c.set_ylim(-lim, lim)
     ax_c.set_ylabel("Y, vertical (µm)")
     ax_c.legend(fontsize=8, loc="upper right")
-    ax_c.set_title("in the bearing")
+    set_title(ax_c, "in the bearing")
     for j in arc_marks(px, py, n_labels):
         ax_z.annotate(f"{s[order][j] * 0.06:.0f}", (px[j], py[j]), fontsize=9, color=colour,
                       xytext=(6, -3), textcoords="offset points",
@@ -342,7 +342,7 @@ def centerline_clearance_figure(x_m: np.ndarray, y_m: np.ndarray, speed_hz: np.n
     cx, cy = 0.5 * (px.max() + px.min()), 0.5 * (py.max() + py.min())
     ax_z.set_xlim(cx - 0.65 * span, cx + 0.65 * span)
     ax_z.set_ylim(cy - 0.65 * span, cy + 0.65 * span)
-    ax_z.set_title("enlarged (labels: krpm)")
+    set_title(ax_z, "enlarged (labels: krpm)")
     fig.suptitle(title or f"{plane} shaft centerline", color=colour)
     return fig
 

@@ -23,6 +23,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from matplotlib.colors import LogNorm
 from matplotlib.figure import Figure
+from matplotlib.ticker import AutoLocator
 
 from postproc.model import PLANES
 from postproc.orbit import filtered_orbit, raw_orbit
@@ -81,8 +82,8 @@ def _curve(ax, x: np.ndarray, y: np.ndarray, style: str, colour: str, label: str
            speed: np.ndarray, err: np.ndarray | None = None, **kw) -> None:
     """Plot y vs x per run (see :func:`_segments`), NaN points dropped.
 
-    ``err``: ± error bars (same units as ``y``; NaN = none) drawn as one
-    collection of vertical segments.
+    ``err``: ± error bars (same units as ``y``; NaN = none) drawn by
+    :func:`_vertical_bars`.
     """
     for part, main in _segments(speed):
         xs, ys = x[part], y[part]
@@ -95,8 +96,26 @@ def _curve(ax, x: np.ndarray, y: np.ndarray, style: str, colour: str, label: str
             e = err[part][ok]
             has = np.isfinite(e) & (e > 0)
             if has.any():
-                ax.vlines(xs[has], ys[has] - e[has], ys[has] + e[has], colors=colour,
-                          lw=0.7, alpha=0.6 if main else 0.2, rasterized=dense)
+                _vertical_bars(ax, xs[has], ys[has] - e[has], ys[has] + e[has], colour,
+                               alpha=0.6 if main else 0.2, rasterized=dense)
+
+
+def _vertical_bars(ax, x: np.ndarray, lo: np.ndarray, hi: np.ndarray, colour: str, *,
+                   alpha: float, rasterized: bool) -> None:
+    """Vertical bars from ``lo`` to ``hi`` at ``x``, drawn as one line with NaN between bars.
+
+    One path instead of a collection of one path per bar (``Axes.vlines``):
+    a collection builds a masked array and a path per bar, about 0.1 s for
+    the 2 × 600 bars of a Bode figure, and transforms each path again at
+    draw time.  The bars count in the data limits, as error bars should.
+    """
+    n = x.size
+    xs = np.full((n, 3), np.nan)
+    ys = np.full((n, 3), np.nan)
+    xs[:, 0] = xs[:, 1] = x
+    ys[:, 0], ys[:, 1] = lo, hi
+    ax.plot(xs.ravel(), ys.ravel(), "-", color=colour, lw=0.7, alpha=alpha,
+            solid_capstyle="butt", rasterized=rasterized)
 
 
 def _arrays(result: ProcessResult, role: str, order: float) -> tuple[np.ndarray, ...]:
@@ -131,6 +150,26 @@ def _note_runs(fig: Figure, result: ProcessResult) -> None:
 
 def _planes(result: ProcessResult) -> list[str]:
     return [p for p, (x, y) in PLANES.items() if x in result.roles or y in result.roles]
+
+
+def set_title(ax, text: str, **kw) -> None:
+    """``ax.set_title(text, **kw)`` at a fixed height, not auto-placed.
+
+    An auto-placed title is moved above any tick labels on top of the axes,
+    which makes matplotlib measure the axes' tick labels once more at every
+    draw (~15 ms per cartesian axes, ~30 ms per polar one).  The cartesian
+    axes here keep their ticks at the bottom and left: the title sits on the
+    top edge (``y=1``), where it would land anyway.  A polar axes has an angle
+    label above its top: the title is lifted by that label's height (1.6 × its
+    font size, the label's box with its descent) and the tick pad.
+    """
+    if ax.name == "polar" and "pad" not in kw:
+        from matplotlib import rcParams
+        from matplotlib.font_manager import FontProperties
+
+        label_pt = FontProperties(size=rcParams["xtick.labelsize"]).get_size_in_points()
+        kw["pad"] = rcParams["axes.titlepad"] + rcParams["xtick.major.pad"] + 1.6 * label_pt
+    ax.set_title(text, y=1.0, **kw)
 
 
 def fixed_layout(fig: Figure, *, left: float = 0.8, right: float = 0.3, bottom: float = 0.6,
@@ -177,7 +216,7 @@ def bode_figure(result: ProcessResult, order: float = 1.0) -> Figure:
             s = result.speed_hz * 0.06
             _curve(ax_a, s, result.major_m(plane, order) * 1e6, MAJOR_STYLE, "black",
                    f"{plane} major axis", s, lw=1.8)
-        ax_a.set_title(f"{plane} plane, {_order_label(order)}")
+        set_title(ax_a, f"{plane} plane, {_order_label(order)}")
         ax_a.set_ylabel(f"{_order_label(order)} amplitude (µm, 0-pk)")
         ax_p.set_ylabel("phase vs imbalance (deg, − = lag; bars ±1σ)")
         ax_p.set_xlabel("speed (krpm)")
@@ -263,8 +302,8 @@ def polar_figure(result: ProcessResult, order: float = 1.0) -> Figure:
                 for j in arc_marks(r_m * np.cos(th_m), r_m * np.sin(th_m), 7):
                     ax.annotate(f"{s[main][j]:.0f}", (th_m[j], r_m[j]), fontsize=7,
                                 color=colour, xytext=(3, 3), textcoords="offset points")
-        ax.set_title(f"{plane} plane {_order_label(order)}: µm 0-pk, lag in deg clockwise\n"
-                     "(labels: krpm)", fontsize=9)
+        set_title(ax, f"{plane} plane {_order_label(order)}: µm 0-pk, lag in deg clockwise\n"
+                  "(labels: krpm)", fontsize=9)
         ax.set_thetagrids(np.arange(0, 360, 45),
                           [f"−{d}°" if d else "0°" for d in range(0, 360, 45)])
         ax.legend(loc="lower left", bbox_to_anchor=(-0.1, -0.15), fontsize=8)
@@ -283,10 +322,24 @@ def _fmax(cascade: Cascade) -> float:
     return min(top, float(cascade.freq_hz[-1]))
 
 
-def _norm(values: np.ndarray) -> LogNorm:
-    v = values[np.isfinite(values) & (values > 0)]
-    vmax = float(v.max()) if v.size else 1.0
-    return LogNorm(vmin=vmax / 1000.0, vmax=vmax)
+def _norm(*arrays: np.ndarray, scale: float = 1.0) -> LogNorm:
+    """Log colour scale of three decades below the largest amplitude of ``arrays`` × ``scale``.
+
+    Amplitudes are ≥ 0, so the largest finite value is the largest positive
+    one: one NaN-skipping pass over each array as stored (e.g. float32 rows),
+    no scaled float64 copy.  Without a positive finite value (or with an
+    infinite one) the positive finite values are searched one by one (none:
+    the scale ends at 1).
+    """
+    tops = [float(np.fmax.reduce(np.asarray(a), axis=None)) for a in arrays if np.size(a)]
+    tops = [t for t in tops if not np.isnan(t)]
+    top = max(tops) * scale if tops else math.nan
+    if not (math.isfinite(top) and top > 0):
+        v = np.concatenate([np.asarray(a, dtype=np.float64).ravel() * scale for a in arrays]
+                           or [np.zeros(0)])
+        v = v[np.isfinite(v) & (v > 0)]
+        top = float(v.max()) if v.size else 1.0
+    return LogNorm(vmin=top / 1000.0, vmax=top)
 
 
 def _pool(freq: np.ndarray, amp: np.ndarray, max_bins: int = 900) -> tuple[np.ndarray, np.ndarray]:
@@ -376,8 +429,8 @@ def cascade_figure(cascade: Cascade, role: str, *, title: str = "") -> Figure:
     ax.set_xlim(0, fmax)
     ax.set_xlabel("frequency (Hz)")
     ax.set_ylabel("speed (krpm)")
-    ax.set_title(title or f"Cascade {ROLE_LABEL.get(role, role)} ({cascade.window} window; "
-                 "colour: largest bin per pixel column)")
+    set_title(ax, title or f"Cascade {ROLE_LABEL.get(role, role)} ({cascade.window} window; "
+              "colour: largest bin per pixel column)")
     return fig
 
 
@@ -393,8 +446,7 @@ def waterfall_figure(cascade: Cascade, roles: Sequence[str], *, title: str = "")
     fmax = _fmax(cascade)
     m = int(np.searchsorted(cascade.freq_hz, fmax, "right"))
     t = cascade.time_s
-    all_amp = np.concatenate([cascade.amp[r][:, :m].ravel() for r in roles]) * 1e6
-    norm = _norm(all_amp)
+    norm = _norm(*(cascade.amp[r][:, :m] for r in roles), scale=1e6)
     mesh = None
     for ax, role in zip(axes, roles, strict=False):
         amp = cascade.amp[role][:, :m].astype(np.float64) * 1e6
@@ -410,7 +462,7 @@ def waterfall_figure(cascade: Cascade, roles: Sequence[str], *, title: str = "")
                                 fontsize=8, xytext=(2, 2), textcoords="offset points")
             ax.set_ylim(t.min(), t.max())
         ax.set_xlim(0, fmax)
-        ax.set_title(ROLE_LABEL.get(role, role), color=PLANE_COLOUR[ROLE_PLANE.get(role, "Front")])
+        set_title(ax, ROLE_LABEL.get(role, role), color=PLANE_COLOUR[ROLE_PLANE.get(role, "Front")])
         ax.set_xlabel("frequency (Hz)")
         ax.set_ylabel("time (s)")
     for ax in axes[n:]:
@@ -446,9 +498,9 @@ def subsync_figure(result: ProcessResult) -> Figure:
                 ax_a.plot([spd / 1000.0], [thr], mk, color=colour, ms=9, mec="black")
     ax_a.axhline(thr, color="grey", lw=1.0, ls="-.", label=f"threshold {thr:g} µm")
     ax_a.set_ylabel("sub-synchronous peak (µm, 0-pk)")
-    ax_a.set_title("Sub-synchronous vibration (largest peak between "
-                   f"{result.options.subsync_band[0]:g} and {result.options.subsync_band[1]:g} × "
-                   "running speed); ▶ onset, ◀ end")
+    set_title(ax_a, "Sub-synchronous vibration (largest peak between "
+              f"{result.options.subsync_band[0]:g} and {result.options.subsync_band[1]:g} × "
+              "running speed); ▶ onset, ◀ end")
     ax_a.set_ylim(bottom=0)
     ax_r.set_ylabel("whirl frequency ratio (–)")
     ax_r.set_xlabel("speed (krpm)")
@@ -488,8 +540,8 @@ def centerline_figure(result: ProcessResult) -> Figure:
     ax_xy.set_xlabel("X, horizontal (µm)")
     ax_xy.set_ylabel("Y, vertical (µm)")
     ax_xy.set_aspect("equal", adjustable="datalim")
-    ax_xy.set_title("Shaft centerline (★ = reference: highest speed after the first window)",
-                    fontsize=10)
+    set_title(ax_xy, "Shaft centerline (★ = reference: highest speed after the first window)",
+              fontsize=10)
     ax_x.set_xlabel("speed (krpm)")
     ax_x.set_ylabel("X position (µm)")
     ax_y.set_xlabel("speed (krpm)")
@@ -576,7 +628,7 @@ def orbit_figure(result: ProcessResult, which: str = "fastest") -> Figure | None
         ax.set_aspect("equal", adjustable="datalim")
         ax.set_xlabel(f"X, horizontal {rx} (µm)")
         ax.set_ylabel(f"Y, vertical {ry} (µm)")
-        ax.set_title(f"{plane} orbit at {ow['speed_hz'] * 0.06:.1f} krpm (mean removed)")
+        set_title(ax, f"{plane} orbit at {ow['speed_hz'] * 0.06:.1f} krpm (mean removed)")
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=8, loc="upper right")
     fig.suptitle(_title(result, f"Orbit, window {ow['index']} at {ow['time_s']:.2f} s ({what})"))
@@ -591,12 +643,43 @@ FIGURE_FORMATS: tuple[str, ...] = ("png", "svg", "pdf")
 """Formats :func:`save` can write (PNG for the report; SVG/PDF vector for papers)."""
 
 
+class _InViewLocator(AutoLocator):
+    """:class:`~matplotlib.ticker.AutoLocator` without the ticks outside the view interval."""
+
+    def __call__(self):
+        locs = np.asarray(super().__call__())
+        lo, hi = sorted(self.axis.get_view_interval())
+        tol = 1e-10 * (hi - lo)
+        return locs[(locs >= lo - tol) & (locs <= hi + tol)]
+
+
+def _ticks_in_view(fig: Figure) -> None:
+    """Give each cartesian axis on the default tick locator one that keeps only the ticks in view.
+
+    The default locator also returns a tick beyond each end of the axis;
+    matplotlib does not draw those but builds them (five artists per tick),
+    about a quarter of all the ticks of a figure.  The ticks drawn and their
+    labels are the same.
+    """
+    for ax in fig.axes:
+        if ax.name != "rectilinear":
+            continue
+        for axis in (ax.xaxis, ax.yaxis):
+            if type(axis.get_major_locator()) is AutoLocator:
+                axis.set_major_locator(_InViewLocator())
+
+
 def save(fig: Figure, out_dir: Path, stem: str, *, dpi: int = 110,
          formats: tuple[str, ...] = ("png", "svg")) -> list[Path]:
-    """Save as ``stem.<format>`` for each format (default PNG and SVG); returns the paths."""
+    """Save as ``stem.<format>`` for each format (default PNG and SVG); returns the paths.
+
+    The figure's default tick locators are first swapped for ones that leave
+    out the ticks outside the axes (:func:`_ticks_in_view`; the same drawing).
+    """
     bad = [f for f in formats if f not in FIGURE_FORMATS]
     if bad or not formats:
         raise ValueError(f"figure formats {bad or formats} are not among {FIGURE_FORMATS}")
+    _ticks_in_view(fig)
     paths = []
     for k, fmt in enumerate(formats):
         path = out_dir / f"{stem}.{fmt}"
