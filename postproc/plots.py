@@ -322,6 +322,20 @@ def _fmax(cascade: Cascade) -> float:
     return min(top, float(cascade.freq_hz[-1]))
 
 
+class _FixedLogNorm(LogNorm):
+    """A :class:`~matplotlib.colors.LogNorm` whose limits are set: autoscaling leaves them.
+
+    ``LogNorm.autoscale_None`` takes the logarithm of the whole image to find
+    limits even when both are set (and then keeps them); matplotlib calls it
+    for each image and colour bar several times, ~10 ms per call on a
+    spectra image.
+    """
+
+    def autoscale_None(self, A) -> None:
+        if self.vmin is None or self.vmax is None:
+            super().autoscale_None(A)
+
+
 def _norm(*arrays: np.ndarray, scale: float = 1.0) -> LogNorm:
     """Log colour scale of three decades below the largest amplitude of ``arrays`` × ``scale``.
 
@@ -339,7 +353,7 @@ def _norm(*arrays: np.ndarray, scale: float = 1.0) -> LogNorm:
                            or [np.zeros(0)])
         v = v[np.isfinite(v) & (v > 0)]
         top = float(v.max()) if v.size else 1.0
-    return LogNorm(vmin=top / 1000.0, vmax=top)
+    return _FixedLogNorm(vmin=top / 1000.0, vmax=top)
 
 
 def _pool(freq: np.ndarray, amp: np.ndarray, max_bins: int = 900) -> tuple[np.ndarray, np.ndarray]:

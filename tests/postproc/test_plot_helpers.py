@@ -77,6 +77,14 @@ def test_norm___top_of_finite_positive_values_times_scale_three_decades() -> Non
     # an infinite value is no colour-scale top; no positive finite value: the scale ends at 1
     assert plots._norm(np.array([2.0, np.inf, np.nan])).vmax == 2.0
     assert plots._norm(np.array([np.nan, 0.0]), np.zeros(0)).vmax == 1.0
+    # matplotlib autoscales the norm of every image it draws: the set limits stay,
+    # unset ones are still found (as LogNorm does)
+    n.autoscale_None(np.array([1e-9, 1e3]))
+    assert (n.vmin, n.vmax) == (pytest.approx(5e-3), pytest.approx(5.0))
+    free = type(n)()
+    free.autoscale_None(np.array([0.0, 0.5, 2.0]))
+    assert (free.vmin, free.vmax) == (0.5, 2.0)
+    np.testing.assert_allclose(n(np.array([5e-3, 5e-2, 5.0])), [0.0, 1 / 3, 1.0])
 
 
 def test_log_colorbar___plain_decade_labels_no_mathtext_unlabelled_2_and_5() -> None:
