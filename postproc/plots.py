@@ -670,10 +670,10 @@ class _InViewLocator(AutoLocator):
 def _ticks_in_view(fig: Figure) -> None:
     """Give each cartesian axis on the default tick locator one that keeps only the ticks in view.
 
-    The default locator also returns a tick beyond each end of the axis;
-    matplotlib does not draw those but builds them (five artists per tick),
-    about a quarter of all the ticks of a figure.  The ticks drawn and their
-    labels are the same.
+    The default locator also returns the ticks just beyond each end of the
+    axis; matplotlib does not draw those but builds them (five artists per
+    tick): one in seven of the default figures' ticks.  The ticks drawn and
+    their labels are the same.
     """
     for ax in fig.axes:
         if ax.name != "rectilinear":
