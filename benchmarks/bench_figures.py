@@ -22,17 +22,27 @@ ratio recording duration / figure CPU (the real-time factor of the figures
 alone on one core).  On a shared machine CPU time still rises with load
 (caches, SMT): the load average is printed; compare runs made side by side.
 
+``--against ROOT`` compares with another checkout (e.g. ``git worktree add``
+of an older commit): this script runs in subprocesses on the same recording,
+alternately with ``PYTHONPATH`` at ``ROOT`` and at this checkout,
+``--rounds`` times each, and prints per figure the least pass-1 CPU of each
+side and their ratio (this checkout / ``ROOT``), the ratio of the totals
+being the gain measured in this run.
+
 Usage::
 
     .venv/bin/python benchmarks/bench_figures.py [--duration 120] [--repeat 2] [--keep DIR]
+    .venv/bin/python benchmarks/bench_figures.py --against ../old-checkout [--rounds 3]
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import io
+import json
 import os
-import shutil
+import subprocess
 import sys
 import tempfile
 import time
@@ -55,29 +65,77 @@ def time_jobs(result, out: Path, figs: Path) -> dict[str, tuple[float, float]]:
     return times
 
 
+HERE = Path(__file__).resolve()
+
+
+def against(root: Path, a: argparse.Namespace) -> int:
+    """Pass-1 CPU per figure of the checkout at ``root`` and of this one, run alternately."""
+    from bench_pipeline import make_recording  # the same coast-down recording
+
+    with tempfile.TemporaryDirectory(prefix="bench_figures_cmp_") as tmp:
+        rec = Path(tmp) / "coastdown.h5"
+        make_recording(rec, a.duration)
+        sides = {"other": root.resolve(), "this": HERE.parents[1]}
+        runs: dict[str, list[dict[str, list[float]]]] = {k: [] for k in sides}
+        for _ in range(a.rounds):
+            for side, path in sides.items():
+                env = dict(os.environ, PYTHONPATH=str(path))
+                proc = subprocess.run([sys.executable, str(HERE), "--recording", str(rec),
+                                       "--repeat", "0", "--json"], env=env, check=True,
+                                      capture_output=True, text=True)
+                runs[side].append(json.loads(proc.stdout.splitlines()[-1]))
+    least = {side: {stem: min((r[stem] for r in rs), key=sum) for stem in rs[0]}
+             for side, rs in runs.items()}
+    print(f"least pass-1 CPU of {a.rounds} runs each (s), other = {sides['other']}, "
+          f"this = {sides['this']}; load average (1 min) {os.getloadavg()[0]:.1f}")
+    print(f"{'figure':28s} {'other: draw   save    sum':>26s}   {'this: draw   save    sum':>25s}"
+          f"  this/other")
+    for stem, (od, os_) in least["other"].items():
+        td, ts = least["this"].get(stem, (float("nan"), float("nan")))
+        print(f"{stem:28s} {od:11.3f} {os_:6.3f} {od + os_:6.3f}   {td:10.3f} {ts:6.3f} "
+              f"{td + ts:6.3f}  {(td + ts) / (od + os_):9.2f}")
+    tot = {side: sum(map(sum, v.values())) for side, v in least.items()}
+    print(f"{'total (default set)':28s} {tot['other']:25.3f}   {tot['this']:24.3f}  "
+          f"{tot['this'] / tot['other']:9.2f}")
+    return 0
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--duration", type=float, default=120.0, help="coast-down length (s)")
     ap.add_argument("--repeat", type=int, default=2, help="passes after the first (best kept)")
     ap.add_argument("--keep", type=Path, default=None, help="keep the files in this folder")
+    ap.add_argument("--recording", type=Path, default=None,
+                    help="time the figures of this recording (none made)")
+    ap.add_argument("--json", action="store_true",
+                    help="also print pass 1 as one JSON line {stem: [draw, save]}")
+    ap.add_argument("--against", type=Path, default=None,
+                    help="compare with the checkout at this path (see the module notes)")
+    ap.add_argument("--rounds", type=int, default=3, help="runs of each side with --against")
     a = ap.parse_args()
+    if a.against is not None:
+        return against(a.against, a)
     from bench_pipeline import make_recording  # the same coast-down recording
 
     from postproc import plots
     from postproc.batch import process_inputs
     from postproc.results import ProcessOptions
 
-    work = a.keep or Path(tempfile.mkdtemp(prefix="bench_figures_"))
-    work.mkdir(parents=True, exist_ok=True)
-    try:
-        rec = work / "coastdown.h5"
-        duration = make_recording(rec, a.duration)
+    with contextlib.ExitStack() as stack:
+        if a.keep is None:
+            work = Path(stack.enter_context(tempfile.TemporaryDirectory(prefix="bench_figures_")))
+        else:
+            work = a.keep
+            work.mkdir(parents=True, exist_ok=True)
+        rec = a.recording or work / "coastdown.h5"
+        duration = make_recording(rec, a.duration) if a.recording is None else 0.0
         out = work / "out"
         opts = ProcessOptions(figures=False, orders=(1.0, 2.0))
         status, (res,) = process_inputs([rec], out, opts, stream=io.StringIO(),
                                         progress_bar=False)
         if status != 0:
             raise RuntimeError(f"postproc process failed on {rec}: {res.errors}")
+        duration = duration or float(res.duration_s)
         print(f"recording: {duration:.0f} s coast-down, {len(res.windows)} windows; "
               f"load average (1 min) {os.getloadavg()[0]:.1f}")
         figs = work / "figures"
@@ -108,9 +166,8 @@ def main() -> int:
         print(f"\nfigures alone: recording duration / figure CPU = {duration / tot1:.0f}x real time "
               f"(pass 1), {duration / totb:.0f}x (best); load average (1 min) at the end "
               f"{os.getloadavg()[0]:.1f}")
-    finally:
-        if a.keep is None:
-            shutil.rmtree(work, ignore_errors=True)
+        if a.json:
+            print(json.dumps(first))
     return 0
 
 
