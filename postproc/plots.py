@@ -358,9 +358,10 @@ def _norm(*arrays: np.ndarray, scale: float = 1.0) -> LogNorm:
 
 def _pool(freq: np.ndarray, amp: np.ndarray, max_bins: int = 900) -> tuple[np.ndarray, np.ndarray]:
     """Spectra max-pooled onto at most ``max_bins`` display bins (a peak narrower than a
-    pixel must not vanish in the rendering); returns (bin edges, pooled amplitudes)."""
+    pixel must not vanish in the rendering); returns (bin edges, pooled amplitudes, float64)."""
     m = freq.size
     k = max(int(np.ceil(m / max_bins)), 1)
+    amp = np.asarray(amp, dtype=np.float64)   # pool_bins' maximum.at is slow across dtypes
     if k == 1 or not amp.size:
         return cell_edges(freq), amp
     df = float(freq[1] - freq[0])
@@ -424,10 +425,10 @@ def cascade_figure(cascade: Cascade, role: str, *, title: str = "") -> Figure:
     spd = cascade.speed_hz[ok][order] * 0.06
     fmax = _fmax(cascade)
     m = int(np.searchsorted(cascade.freq_hz, fmax, "right"))
-    amp = cascade.amp[role][ok][order][:, :m].astype(np.float64) * 1e6
+    amp = cascade.amp[role][ok][order][:, :m]     # as stored (m); pooled first, scaled after
     if spd.size:
         f_edges, pooled = _pool(cascade.freq_hz[:m], amp)
-        mesh = spectra_image(ax, f_edges, cell_edges(spd), pooled, _norm(amp))
+        mesh = spectra_image(ax, f_edges, cell_edges(spd), pooled * 1e6, _norm(amp, scale=1e6))
         log_colorbar(fig, mesh, ax=ax, label="amplitude (µm, 0-pk)")
         line_s = np.linspace(0, spd.max() * 1.02, 50)
         s_lab = 0.9 * spd.max()
@@ -463,10 +464,10 @@ def waterfall_figure(cascade: Cascade, roles: Sequence[str], *, title: str = "")
     norm = _norm(*(cascade.amp[r][:, :m] for r in roles), scale=1e6)
     mesh = None
     for ax, role in zip(axes, roles, strict=False):
-        amp = cascade.amp[role][:, :m].astype(np.float64) * 1e6
         if t.size:
-            f_edges, pooled = _pool(cascade.freq_hz[:m], amp)
-            mesh = spectra_image(ax, f_edges, cell_edges(t), pooled, norm)
+            # as stored (m): pooled first, scaled after (one pass over the full rows)
+            f_edges, pooled = _pool(cascade.freq_hz[:m], cascade.amp[role][:, :m])
+            mesh = spectra_image(ax, f_edges, cell_edges(t), pooled * 1e6, norm)
             for o in ORDER_LINES:
                 ax.plot(o * cascade.speed_hz, t, "--", color="white", lw=0.8, alpha=0.55)
                 ok = np.isfinite(cascade.speed_hz) & (o * cascade.speed_hz < fmax)
