@@ -385,5 +385,5 @@ def polar_speed_figure(speed_hz: np.ndarray, phasors: Mapping[str, np.ndarray], 
                               "alpha": 0.7})
     ax.set_thetagrids(np.arange(0, 360, 45), [f"−{d}°" if d else "0°" for d in range(0, 360, 45)])
     ax.legend(loc="lower left", bbox_to_anchor=(-0.12, -0.12), fontsize=8)
-    ax.set_title(title or "Polar plot: µm 0-pk, lag clockwise (labels: krpm)", fontsize=10)
+    set_title(ax, title or "Polar plot: µm 0-pk, lag clockwise (labels: krpm)", fontsize=10)
     return fig
