@@ -78,6 +78,10 @@ DENSE_POINTS = 300
 markers as vector elements make a slow, megabyte SVG and look no better."""
 
 
+BARS_LABEL = "_error bars"
+"""Label of the lines that draw error bars (the leading ``_`` keeps them out of legends)."""
+
+
 def _curve(ax, x: np.ndarray, y: np.ndarray, style: str, colour: str, label: str,
            speed: np.ndarray, err: np.ndarray | None = None, **kw) -> None:
     """Plot y vs x per run (see :func:`_segments`), NaN points dropped.
@@ -115,7 +119,7 @@ def _vertical_bars(ax, x: np.ndarray, lo: np.ndarray, hi: np.ndarray, colour: st
     xs[:, 0] = xs[:, 1] = x
     ys[:, 0], ys[:, 1] = lo, hi
     ax.plot(xs.ravel(), ys.ravel(), "-", color=colour, lw=0.7, alpha=alpha,
-            solid_capstyle="butt", rasterized=rasterized)
+            solid_capstyle="butt", rasterized=rasterized, label=BARS_LABEL)
 
 
 def _arrays(result: ProcessResult, role: str, order: float) -> tuple[np.ndarray, ...]:
@@ -252,7 +256,7 @@ def _angular_bars(ax, theta: np.ndarray, r: np.ndarray, unc_rad: np.ndarray, col
     th[:, :-1] = theta[has, None] + unc_rad[has, None] * steps[None, :]
     rr[:, :-1] = r[has, None]
     ax.plot(th.ravel(), rr.ravel(), "-", color=colour, lw=0.7, alpha=0.6,
-            rasterized=n > DENSE_POINTS, scalex=False, scaley=False)
+            rasterized=n > DENSE_POINTS, scalex=False, scaley=False, label=BARS_LABEL)
 
 
 def arc_marks(x: np.ndarray, y: np.ndarray, n: int = 7) -> np.ndarray:

@@ -50,7 +50,7 @@ def test_angular_bars___one_arc_per_point_at_its_radius_from_minus_to_plus_sigma
         assert th.size == 7
         np.testing.assert_allclose(rr, r[k])
         np.testing.assert_allclose([th.min(), th.max()], [theta[k] - unc[k], theta[k] + unc[k]])
-    assert line.get_label().startswith("_")   # not in the legend
+    assert line.get_label() == plots.BARS_LABEL and line.get_label().startswith("_")  # no legend
     plots._angular_bars(ax, theta, r, np.full(6, np.nan), "red")
     assert len(ax.get_lines()) == 1           # nothing to draw, nothing added
 
@@ -61,6 +61,7 @@ def test_vertical_bars___each_bar_from_lo_to_hi_and_in_the_data_limits() -> None
     x = np.array([1.0, 2.0, 3.0])
     plots._vertical_bars(ax, x, x - 0.5, x * 10.0, "blue", alpha=0.6, rasterized=False)
     (line,) = ax.get_lines()
+    assert line.get_label() == plots.BARS_LABEL
     bars = _pieces(line)
     assert [tuple(b[0]) for b in bars] == [(1.0, 1.0), (2.0, 2.0), (3.0, 3.0)]
     assert [tuple(b[1]) for b in bars] == [(0.5, 10.0), (1.5, 20.0), (2.5, 30.0)]

@@ -88,6 +88,8 @@ def test_bode_phase___mock_coastdown___continuous_no_360_jump(mock_run):
     assert phase_axes
     for ax in phase_axes:
         for line in ax.get_lines():
+            if line.get_label() == plots.BARS_LABEL:
+                continue  # the ±1σ bars (vertical strokes), not a phase curve
             x, y = (np.asarray(v, dtype=float) for v in line.get_data())
             order = np.argsort(x)
             steps = np.abs(np.diff(y[order]))
