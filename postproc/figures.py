@@ -174,12 +174,19 @@ def figure_jobs(result: ProcessResult, out_dir: str | Path, figure_set: str = "a
         jobs.append(FigureJob(f"polar_{_tag(o)}", lambda o=o: plots.polar_figure(result, o), 2.9,
                               o == main))
     holder: dict[str, Cascade | None] = {}
+    speeds = result.speed_hz[np.isfinite(result.speed_hz)]
+    # the one-sided spectra are drawn up to SPECTRA_MAX_ORDER x the top speed: read
+    # only those columns (a 0.1 % margin keeps the view exactly as with every column)
+    one_sided_top = (plots.SPECTRA_MAX_ORDER * float(speeds.max()) * 1.001 if speeds.size
+                     else None)
 
     def cached(name: str) -> Cascade | None:
         """``out/name`` read once per process (the jobs of one file share it)."""
         if name not in holder:
             path = out / name
-            holder[name] = read_cascade(path, max_rows=800) if path.exists() else None
+            top = one_sided_top if name == "spectra.h5" else None
+            holder[name] = (read_cascade(path, max_rows=800, max_freq_hz=top)
+                            if path.exists() else None)
         return holder[name]
 
     spectra = out / "spectra.h5"

@@ -320,9 +320,13 @@ def polar_figure(result: ProcessResult, order: float = 1.0) -> Figure:
 # --------------------------------------------------------------------------- cascade / waterfall
 
 
+SPECTRA_MAX_ORDER = 7.0
+"""Cascades and waterfalls show frequencies up to this multiple of the top speed."""
+
+
 def _fmax(cascade: Cascade) -> float:
     s = cascade.speed_hz[np.isfinite(cascade.speed_hz)]
-    top = 7.0 * float(s.max()) if s.size else float(cascade.freq_hz[-1])
+    top = SPECTRA_MAX_ORDER * float(s.max()) if s.size else float(cascade.freq_hz[-1])
     return min(top, float(cascade.freq_hz[-1]))
 
 
