@@ -32,7 +32,14 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
 from postproc.orbit import Orbit, ellipse_from_phasors, filtered_orbit, raw_orbit
-from postproc.plots import PLANE_COLOUR, _order_label, arc_marks, set_title
+from postproc.plots import (
+    PLANE_COLOUR,
+    _order_label,
+    arc_marks,
+    quiet_angle_deg,
+    set_title,
+    spaced_marks,
+)
 
 __all__ = [
     "averaged_orbit",
@@ -369,20 +376,27 @@ def polar_speed_figure(speed_hz: np.ndarray, phasors: Mapping[str, np.ndarray], 
     ax.set_theta_zero_location("E")
     ax.set_theta_direction(-1)      # lag grows clockwise: the angle drawn is −phase
     palette = ("#1f5fbf", "#c8102e", "#2a9d3f", "#7a3fb0")
-    for k, (name, p) in enumerate(phasors.items()):
-        p = np.asarray(p, dtype=np.complex128)
+    curves = [np.asarray(p, dtype=np.complex128) for p in phasors.values()]
+    r_top = max((float(np.nanmax(np.abs(p), initial=0.0)) * UM for p in curves), default=0.0)
+    taken: list[tuple[float, float]] = []
+    drawn_th, drawn_r = [], []
+    for k, (name, p) in enumerate(zip(phasors, curves, strict=True)):
         ok = np.isfinite(s) & np.isfinite(p)
         order = np.flatnonzero(ok)[np.argsort(s[ok], kind="stable")]
         th = -np.angle(p[order])
         r = np.abs(p[order]) * UM
+        drawn_th.append(th)
+        drawn_r.append(r)
         c = (colours or {}).get(name, palette[k % len(palette)])
         ax.plot(th, r, (styles or {}).get(name, "-"), color=c, lw=1.4, label=name)
-        for j in arc_marks(r * np.cos(th), r * np.sin(th), n_labels):
+        for j in spaced_marks(r * np.cos(th), r * np.sin(th), n_labels, taken, 0.08 * r_top):
             ax.plot(th[j], r[j], "o", color=c, ms=4)
             ax.annotate(f"{s[order][j] * 0.06:.0f}", (th[j], r[j]), fontsize=8, color=c,
                         xytext=(4, 4), textcoords="offset points",
                         bbox={"boxstyle": "round,pad=0.1", "fc": "white", "ec": "none",
                               "alpha": 0.7})
+    if drawn_th:
+        ax.set_rlabel_position(quiet_angle_deg(np.concatenate(drawn_th), np.concatenate(drawn_r)))
     ax.set_thetagrids(np.arange(0, 360, 45), [f"−{d}°" if d else "0°" for d in range(0, 360, 45)])
     ax.legend(loc="lower left", bbox_to_anchor=(-0.12, -0.12), fontsize=8)
     set_title(ax, title or "Polar plot: µm 0-pk, lag clockwise (labels: krpm)", fontsize=10)

@@ -277,6 +277,41 @@ def arc_marks(x: np.ndarray, y: np.ndarray, n: int = 7) -> np.ndarray:
     return np.unique(np.searchsorted(arc, targets).clip(0, xa.size - 1))
 
 
+def spaced_marks(x: np.ndarray, y: np.ndarray, n: int, taken: list[tuple[float, float]],
+                 min_dist: float) -> list[int]:
+    """:func:`arc_marks` of the path, without those within ``min_dist`` of a label in ``taken``.
+
+    ``taken`` holds the positions of the labels already placed on the same axes
+    (other curves' included) and gains the kept ones, so the labels of two
+    probes at the same speeds (e.g. both at the top speed, near the centre of a
+    polar plot) do not print over each other.
+    """
+    kept = []
+    for j in arc_marks(x, y, n):
+        px, py = float(x[j]), float(y[j])
+        if all(math.hypot(px - qx, py - qy) >= min_dist for qx, qy in taken):
+            kept.append(int(j))
+            taken.append((px, py))
+    return kept
+
+
+def quiet_angle_deg(theta: np.ndarray, radius: np.ndarray) -> float:
+    """Middle (deg, the axes' own theta) of the 45° sector holding the least of the curves.
+
+    Where a polar plot's radial tick labels go, so they do not sit on a curve or its labels.
+    """
+    th = np.asarray(theta, dtype=np.float64)
+    r = np.asarray(radius, dtype=np.float64)
+    ok = np.isfinite(th) & np.isfinite(r)
+    if not ok.any():
+        return 22.5
+    # sectors between the 45° grid lines; a point counts by its radius (the labels run
+    # from the centre outwards, so what is far out in a sector covers more of them)
+    sector = np.minimum(np.floor(np.mod(np.rad2deg(th[ok]), 360.0) / 45.0), 7).astype(np.intp)
+    weight = np.bincount(sector, weights=r[ok], minlength=8)
+    return float(22.5 + 45.0 * int(np.argmin(weight)))
+
+
 def polar_figure(result: ProcessResult, order: float = 1.0) -> Figure:
     """Polar plot of the compensated phasors per plane with krpm labels."""
     planes = _planes(result)
@@ -286,6 +321,10 @@ def polar_figure(result: ProcessResult, order: float = 1.0) -> Figure:
         ax.set_theta_zero_location("E")
         ax.set_theta_direction(-1)  # lag grows clockwise
         colour = PLANE_COLOUR[plane]
+        taken: list[tuple[float, float]] = []
+        drawn_th, drawn_r = [], []
+        r_top = max((float(np.nanmax(_arrays(result, r, order)[1], initial=0.0))
+                     for r in PLANES[plane] if r in result.roles), default=0.0)
         for role in PLANES[plane]:
             if role not in result.roles:
                 continue
@@ -301,11 +340,17 @@ def polar_figure(result: ProcessResult, order: float = 1.0) -> Figure:
             # do not pile up near the centre, where the low speeds linger)
             main = next(p for p, is_main in _segments(s) if is_main)
             main = main[ok[main]]
+            drawn_th.append(th)
+            drawn_r.append(a[ok])
             if main.size >= 2:
                 r_m, th_m = a[main], np.deg2rad(-ph[main])
-                for j in arc_marks(r_m * np.cos(th_m), r_m * np.sin(th_m), 7):
+                for j in spaced_marks(r_m * np.cos(th_m), r_m * np.sin(th_m), 7, taken,
+                                      0.08 * r_top):
                     ax.annotate(f"{s[main][j]:.0f}", (th_m[j], r_m[j]), fontsize=7,
                                 color=colour, xytext=(3, 3), textcoords="offset points")
+        if drawn_th:
+            ax.set_rlabel_position(quiet_angle_deg(np.concatenate(drawn_th),
+                                                   np.concatenate(drawn_r)))
         set_title(ax, f"{plane} plane {_order_label(order)}: µm 0-pk, lag in deg clockwise\n"
                   "(labels: krpm)", fontsize=9)
         ax.set_thetagrids(np.arange(0, 360, 45),

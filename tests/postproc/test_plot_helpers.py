@@ -163,3 +163,30 @@ def test_save___svg_of_a_trimmed_figure_still_written(tmp_path) -> None:
     buf = io.BytesIO()
     fig.savefig(buf, format="png")
     assert buf.getvalue()[:4] == b"\x89PNG"
+
+
+def test_spaced_marks___two_probes_at_the_same_speeds___second_curve_labels_dropped_where_close():
+    t = np.linspace(0.0, np.pi, 200)
+    x, y = np.cos(t), np.sin(t)
+    taken: list[tuple[float, float]] = []
+    first = plots.spaced_marks(x, y, 7, taken, 0.08)
+    assert first == list(plots.arc_marks(x, y, 7))
+    # the same curve again: every label would print over one already there
+    assert plots.spaced_marks(x, y, 7, taken, 0.08) == []
+    # a curve 0.05 away: too close at every label; 0.2 away: all kept
+    assert plots.spaced_marks(x * 1.05, y * 1.05, 7, taken, 0.08) == []
+    assert len(plots.spaced_marks(x * 1.2, y * 1.2, 7, taken, 0.08)) == 7
+    xy = np.array(taken)
+    d = np.hypot(*(xy[:, None, :] - xy[None, :, :]).transpose(2, 0, 1))
+    assert d[np.triu_indices(len(taken), 1)].min() >= 0.08
+
+
+@pytest.mark.parametrize("centre_deg", [10.0, 100.0, 200.0, 300.0])
+def test_quiet_angle___curve_in_one_region___radial_labels_in_an_empty_sector(centre_deg):
+    th = np.deg2rad(centre_deg + np.linspace(-60.0, 60.0, 100))
+    r = np.linspace(1.0, 5.0, 100)
+    ang = plots.quiet_angle_deg(th, r)
+    assert ang % 45.0 == pytest.approx(22.5)   # between the 45° grid lines
+    gap = abs((ang - centre_deg + 180.0) % 360.0 - 180.0)
+    assert gap > 60.0 + 22.5 - 1e-9            # the whole sector is clear of the curve
+    assert plots.quiet_angle_deg(np.array([np.nan]), np.array([1.0])) == 22.5
