@@ -169,9 +169,9 @@ def figure_jobs(result: ProcessResult, out_dir: str | Path, figure_set: str = "a
     main = 1.0 if 1.0 in orders else orders[0]
     jobs: list[FigureJob] = []
     for o in orders:
-        jobs.append(FigureJob(f"bode_{_tag(o)}", lambda o=o: plots.bode_figure(result, o), 2.0,
+        jobs.append(FigureJob(f"bode_{_tag(o)}", lambda o=o: plots.bode_figure(result, o), 1.4,
                               o == main))
-        jobs.append(FigureJob(f"polar_{_tag(o)}", lambda o=o: plots.polar_figure(result, o), 2.9,
+        jobs.append(FigureJob(f"polar_{_tag(o)}", lambda o=o: plots.polar_figure(result, o), 1.2,
                               o == main))
     holder: dict[str, Cascade | None] = {}
     speeds = result.speed_hz[np.isfinite(result.speed_hz)]
@@ -196,9 +196,9 @@ def figure_jobs(result: ProcessResult, out_dir: str | Path, figure_set: str = "a
 
         for role in result.roles:
             jobs.append(FigureJob(f"cascade_{role}",
-                                  lambda r=role: plots.cascade_figure(cascade(), r), 2.0))
+                                  lambda r=role: plots.cascade_figure(cascade(), r), 1.0))
         jobs.append(FigureJob("waterfall",
-                              lambda: plots.waterfall_figure(cascade(), result.roles), 4.5, True))
+                              lambda: plots.waterfall_figure(cascade(), result.roles), 2.2, True))
     planes = _planes_with_both(result)
 
     def full() -> Cascade | None:
@@ -206,30 +206,30 @@ def figure_jobs(result: ProcessResult, out_dir: str | Path, figure_set: str = "a
 
     for plane in planes:
         jobs.append(FigureJob(f"fullspectrum_cascade_{plane}",
-                              lambda p=plane: _full(full, p, "cascade"), 2.0, True))
+                              lambda p=plane: _full(full, p, "cascade"), 0.85, True))
         jobs.append(FigureJob(f"fullspectrum_waterfall_{plane}",
-                              lambda p=plane: _full(full, p, "waterfall"), 2.0))
-    jobs += [FigureJob("subsync", lambda: plots.subsync_figure(result), 1.2, True),
-             FigureJob("centerline", lambda: plots.centerline_figure(result), 1.4, True),
-             FigureJob("coastdown", lambda: plots.coastdown_figure(result), 0.6, True),
-             FigureJob("orbit_peak", lambda: plots.orbit_figure(result, "peak"), 1.1, True),
-             FigureJob("orbit", lambda: plots.orbit_figure(result), 1.1)]
+                              lambda p=plane: _full(full, p, "waterfall"), 0.9))
+    jobs += [FigureJob("subsync", lambda: plots.subsync_figure(result), 1.0, True),
+             FigureJob("centerline", lambda: plots.centerline_figure(result), 1.1, True),
+             FigureJob("coastdown", lambda: plots.coastdown_figure(result), 0.4, True),
+             FigureJob("orbit_peak", lambda: plots.orbit_figure(result, "peak"), 0.8, True),
+             FigureJob("orbit", lambda: plots.orbit_figure(result), 0.85)]
     if 1.0 in orders:
         clearance = result.metadata.get("clearance_m", math.nan)
         clearance = float(clearance) if isinstance(clearance, int | float) else math.nan
         for plane in planes:
             jobs.append(FigureJob(f"orbit_gallery_{plane}",
-                                  lambda p=plane: _gallery(result, p), 8.0))
+                                  lambda p=plane: _gallery(result, p), 4.7))
             if 2.0 in orders:
                 jobs.append(FigureJob(f"orbit_nx_{plane}_peak",
-                                      lambda p=plane: _nx(result, "peak", p), 3.0))
+                                      lambda p=plane: _nx(result, "peak", p), 1.8))
                 jobs.append(FigureJob(f"orbit_nx_{plane}_fastest",
-                                      lambda p=plane: _nx(result, "fastest", p), 3.0))
+                                      lambda p=plane: _nx(result, "fastest", p), 1.8))
             if math.isfinite(clearance) and clearance > 0:
                 jobs.append(FigureJob(f"centerline_clearance_{plane}",
-                                      lambda p=plane: _clearance(result, p, clearance), 1.0))
+                                      lambda p=plane: _clearance(result, p, clearance), 0.8))
             jobs.append(FigureJob(f"polar_speed_{plane}", lambda p=plane: _polar_speed(result, p),
-                                  1.3))
+                                  0.9))
     return jobs if figure_set == "all" else [j for j in jobs if j.default]
 
 
