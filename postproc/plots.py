@@ -616,7 +616,8 @@ def centerline_figure(result: ProcessResult) -> Figure:
     ax_y.set_ylabel("Y position (µm)")
     for ax in (ax_xy, ax_x, ax_y):
         ax.grid(True, alpha=0.3)
-        ax.legend(fontsize=8)
+        if ax.get_legend_handles_labels()[0]:   # no centerline: no empty legend (and warning)
+            ax.legend(fontsize=8)
     fig.suptitle(_title(result, "Average position"))
     _note_runs(fig, result)
     fixed_layout(fig, left=0.7, right=0.2, bottom=0.55, top=0.35, wspace=0.3)
