@@ -45,7 +45,7 @@ from typing import Any
 
 import numpy as np
 
-from postproc._kernels.block import level_span, to_metres, window_sums
+from postproc._kernels.block import level_span, probe_pass
 from postproc._kernels.spectra import band_medians
 from postproc.fullspectrum import full_from_rfft, whirl_peak
 from postproc.model import PLANES, PROBE_ROLES, ChannelInfo
@@ -106,6 +106,8 @@ class ChannelMap:
                              "convert to metres")
         self.scale = np.array([1.0 / c.volts_per_m if c.raw_units == "V" else 1.0 for c in chans])
         self.offset = np.array([c.dc_offset_m for c in chans])
+        self.scale_list = self.scale.tolist()
+        self.offset_list = self.offset.tolist()
         self.volts = np.array([c.raw_units == "V" for c in chans], dtype=bool)
         self.tach_units = channels[self.tach_row].raw_units if self.tach_row is not None else ""
         self.contiguous = bool(self.probe_rows.size) and bool(
@@ -335,16 +337,14 @@ def _probe_checks(block: np.ndarray, cmap: ChannelMap, edges: Any, fs: float,
     k_roles = len(roles)
     raw = block[cmap.probe_rows[0]:cmap.probe_rows[-1] + 1] if cmap.contiguous else block[cmap.probe_rows]
     stack = np.empty((k_roles, n), dtype=np.float32)
-    if k_roles:
-        to_metres(raw, cmap.scale, cmap.offset, stack)
     i0 = i1 = 0
     if edges is not None and edges.n_edges >= 2:
         i0 = int(math.ceil(edges.times_s[0] * fs))
         i1 = int(math.ceil(edges.times_s[-1] * fs))
-    sums = np.empty((k_roles, 3))
-    window_sums(stack, i0, i1, sums)  # one pass: both means and the NaN count
-    hi = raw.max(axis=1).tolist() if k_roles else []
-    lo = raw.min(axis=1).tolist() if k_roles else []
+    res = np.empty((k_roles, 5))
+    for k in range(k_roles):   # compiled, row by row (a row of a block is contiguous)
+        probe_pass(raw[k], cmap.scale_list[k], cmap.offset_list[k], i0, i1, stack[k], res, k)
+    sums = res.tolist()   # per row: sum, sum over whole revolutions, NaNs, min and max raw
     nan_rows = np.zeros(k_roles, dtype=bool)
     fit_rows: list[int] = []
     clip = options.clip_v
@@ -352,15 +352,16 @@ def _probe_checks(block: np.ndarray, cmap: ChannelMap, edges: Any, fs: float,
     for k, role in enumerate(roles):
         cflags: list[str] = []
         cmsg = ""
-        mean = float(sums[k, 0]) / n
+        tot, part, n_nan, lo, hi = sums[k]
+        mean = tot / n
         if not math.isfinite(mean):
             cflags.append("nan_samples")
-            cmsg = f"{int(sums[k, 2])} NaN sample(s)"
+            cmsg = f"{int(n_nan)} NaN sample(s)"
             nan_rows[k] = True
             mean = math.nan
         elif i1 - i0 >= 2:
-            mean = float(sums[k, 1]) / (i1 - i0)
-        if cmap.volts[k] and (hi[k] >= clip or lo[k] <= -clip):
+            mean = part / (i1 - i0)
+        if cmap.volts[k] and (hi >= clip or lo <= -clip):
             n_clip = int(np.count_nonzero(np.abs(raw[k]) >= clip))
             cflags.append("clipped")
             cmsg = "; ".join(filter(None, [cmsg, f"{n_clip} sample(s) at the ±{clip:g} V rail"]))
@@ -368,7 +369,7 @@ def _probe_checks(block: np.ndarray, cmap: ChannelMap, edges: Any, fs: float,
         if can_sync and not cflags:
             fit_rows.append(k)
         chans[role] = ChannelAnalysis(role, dict.fromkeys(options.orders, NAN_PHASOR), cflags, mean,
-                                      message=cmsg, raw_min=lo[k], raw_max=hi[k])
+                                      message=cmsg, raw_min=lo, raw_max=hi)
     return stack, nan_rows, fit_rows, chans
 
 

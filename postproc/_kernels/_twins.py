@@ -155,18 +155,15 @@ def design_fit_py(coef: np.ndarray, tc: float, half: float, dt: float, steps: np
     g[:, m:] = basis @ np.asarray(x, dtype=np.float64).T
 
 
-def to_metres_py(raw: np.ndarray, scale: np.ndarray, offset: np.ndarray, out: np.ndarray) -> None:
-    """Plain-NumPy twin of :func:`to_metres`."""
-    out[:] = np.asarray(raw, dtype=np.float64) * scale[:, None] + offset[:, None]
-
-
-def window_sums_py(x: np.ndarray, i0: int, i1: int, out: np.ndarray) -> None:
-    """Plain-NumPy twin of :func:`window_sums`."""
-    xx = np.asarray(x, dtype=np.float64)
-    out[:, 0] = xx.sum(axis=1)
-    a = min(max(i0, 0), xx.shape[1])
-    out[:, 1] = xx[:, a:max(i1, a)].sum(axis=1)
-    out[:, 2] = np.isnan(xx).sum(axis=1)
+def probe_pass_py(raw: np.ndarray, scale: float, offset: float, i0: int, i1: int,
+                  out: np.ndarray, res: np.ndarray, k: int) -> None:
+    """Plain-NumPy twin of :func:`probe_pass`."""
+    out[:] = np.asarray(raw, dtype=np.float64) * scale + offset
+    xx = out.astype(np.float64)
+    a = min(max(i0, 0), xx.size)
+    empty = raw.size == 0
+    res[k] = (xx.sum(), xx[a:max(i1, a)].sum(), np.isnan(xx).sum(),
+              math.nan if empty else float(np.min(raw)), math.nan if empty else float(np.max(raw)))
 
 
 def level_span_py(x: np.ndarray, frac: float) -> tuple[float, float, int]:
@@ -339,9 +336,8 @@ def cheb_fit_py(u: np.ndarray, r: np.ndarray, deg: int) -> tuple[np.ndarray, flo
 
 TWINS: dict[str, Callable[..., object]] = {
     "block.level_span": level_span_py,
-    "block.to_metres": to_metres_py,
+    "block.probe_pass": probe_pass_py,
     "block.window_rows": window_rows_py,
-    "block.window_sums": window_sums_py,
     "spectra.band_medians": band_medians_py,
     "spectra.full_amp": full_amp_py,
     "spectra.hann_peaks": hann_peaks_py,

@@ -1,7 +1,8 @@
 """Compiled passes over blocks of samples (channels × samples).
 
-Probe conversion of a raw block to metres, the per-row sums that give the
-window means and the NaN check, and the windowing pass of the spectra.
+Probe conversion of a raw row to metres with the sums that give the window
+means, the NaN check and the raw extremes of the clipping check, the
+windowing pass of the spectra and the digital-tach level test.
 Rules: :mod:`postproc._kernels`; twins: :mod:`postproc._kernels._twins`.
 """
 
@@ -12,60 +13,91 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["level_span", "to_metres", "window_rows", "window_sums"]
-
-@njit(cache=True)
-def to_metres(raw: np.ndarray, scale: np.ndarray, offset: np.ndarray, out: np.ndarray) -> None:
-    """``out[c] = raw[c] · scale[c] + offset[c]`` in float64, stored in ``out``'s dtype.
-
-    The probe conversion of a whole block of raw float32 samples in one pass
-    (``scale = 1 / volts_per_m``, ``offset = dc_offset_m``; see
-    :meth:`postproc.model.ChannelInfo.to_displacement_m`).
-    """
-    k, n = raw.shape
-    for c in range(k):
-        a = scale[c]
-        b = offset[c]
-        for s in range(n):
-            out[c, s] = raw[c, s] * a + b
-
+__all__ = ["level_span", "probe_pass", "window_rows"]
 
 _SUM_FLAGS = {"reassoc", "contract"}
 """fastmath flags for the plain sums: reordering lets them vectorise; no ``nnan``/``ninf``
 (NaN must still propagate and be detected)."""
 
 
+@njit(cache=True)
+def _convert(raw: np.ndarray, a: float, b: float, out: np.ndarray) -> None:
+    """``out = raw · a + b`` in float64 (no fused multiply-add), stored in ``out``'s dtype."""
+    for s in range(raw.size):
+        out[s] = raw[s] * a + b
+
+
 @njit(cache=True, fastmath=_SUM_FLAGS)
-def _row_sum(x: np.ndarray, c: int, a: int, b: int) -> float:
+def _sum(x: np.ndarray) -> float:
+    """Float64 sum of ``x`` (any order: vectorised)."""
     tot = 0.0
-    for s in range(a, b):
-        tot += np.float64(x[c, s])
+    for s in range(x.size):
+        tot += np.float64(x[s])
     return tot
 
 
-@njit(cache=True)
-def window_sums(x: np.ndarray, i0: int, i1: int, out: np.ndarray) -> None:
-    """Per row of ``x``: ``out[c] = (sum, sum of [i0, i1), number of NaN samples)``, float64 sums.
+@njit(cache=True, fastmath={"nnan", "nsz"})
+def _finite_span(x: np.ndarray) -> tuple[float, float]:
+    """(min, max) of a non-empty ``x`` known to hold no NaN (the flags let it vectorise)."""
+    lo = hi = np.float64(x[0])
+    for s in range(1, x.size):
+        v = np.float64(x[s])
+        lo = min(lo, v)
+        hi = max(hi, v)
+    return lo, hi
 
-    One pass gives the mean position over the window and over whole
-    revolutions, and the NaN check (a NaN makes the sums NaN; the NaNs are
-    counted only then).
+
+@njit(cache=True)
+def _span(x: np.ndarray) -> tuple[float, float]:
+    """(min, max) of ``x`` as ``np.min``/``np.max``: NaN when ``x`` holds a NaN."""
+    lo = math.inf
+    hi = -math.inf
+    for s in range(x.size):
+        v = np.float64(x[s])
+        if v != v:
+            return math.nan, math.nan
+        lo = min(lo, v)
+        hi = max(hi, v)
+    return lo, hi
+
+
+@njit(cache=True)
+def probe_pass(raw: np.ndarray, scale: float, offset: float, i0: int, i1: int, out: np.ndarray,
+               res: np.ndarray, k: int) -> None:
+    """One probe row of a window: its metres, sums, NaN count and raw extremes.
+
+    ``out = raw · scale + offset`` in float64, stored in ``out``'s dtype (the
+    probe conversion: ``scale = 1 / volts_per_m``, ``offset = dc_offset_m``,
+    see :meth:`postproc.model.ChannelInfo.to_displacement_m`) and
+    ``res[k] = (sum of out, sum of out[i0:i1], NaN samples of out, min raw,
+    max raw)``: the mean position over the window and over whole revolutions,
+    the NaN check (a NaN makes the sums NaN; the NaNs are counted only then)
+    and the clipping check (NaN extremes when ``raw`` holds a NaN, as
+    ``np.min``/``np.max``).  ``raw`` and ``out`` are 1-D (a contiguous row
+    vectorises; the sums are float64, in any order).
     """
-    k, n = x.shape
+    n = raw.size
+    _convert(raw, scale, offset, out)
     a = min(max(i0, 0), n)
     b = min(max(i1, a), n)
-    for c in range(k):
-        part = _row_sum(x, c, a, b)
-        tot = _row_sum(x, c, 0, a) + part + _row_sum(x, c, b, n)
-        n_nan = 0
-        if tot != tot:
-            for s in range(n):
-                v = x[c, s]
-                if v != v:
-                    n_nan += 1
-        out[c, 0] = tot
-        out[c, 1] = part
-        out[c, 2] = n_nan
+    part = _sum(out[a:b])
+    tot = _sum(out[:a]) + part + _sum(out[b:])
+    n_nan = 0
+    if n == 0:
+        lo = hi = math.nan
+    elif math.isfinite(tot):
+        lo, hi = _finite_span(raw)
+    else:
+        for s in range(n):
+            v = out[s]
+            if v != v:
+                n_nan += 1
+        lo, hi = _span(raw)
+    res[k, 0] = tot
+    res[k, 1] = part
+    res[k, 2] = n_nan
+    res[k, 3] = lo
+    res[k, 4] = hi
 
 
 @njit(cache=True, fastmath=_SUM_FLAGS)

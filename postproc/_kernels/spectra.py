@@ -116,20 +116,27 @@ def full_amp(xf: np.ndarray, yf: np.ndarray, w_sum: float, out: np.ndarray) -> N
     rows, n = out.shape
     lo = n // 2
     for r in range(rows):
+        # rows and halves sliced first: loops from 0 over contiguous 1-D arrays
+        # vectorise (an offset index is wrapped when negative, which they do not)
+        xr = xf[r]
+        yr = yf[r]
+        fwd = out[r, lo:]
         for k in range(n - lo):
-            a = xf[r, k]
-            b = yf[r, k]
+            a = xr[k]
+            b = yr[k]
             re = np.float64(a.real - b.imag)
             im = np.float64(a.imag + b.real)
-            out[r, lo + k] = math.sqrt(re * re + im * im)
-            out[r, lo + k] /= w_sum
+            fwd[k] = math.sqrt(re * re + im * im)
+            fwd[k] /= w_sum
+        bwd = out[r, :lo]
         for j in range(lo):
-            a = xf[r, lo - j]
-            b = yf[r, lo - j]
+            i = np.uint64(lo - j)   # unsigned: no negative-index wrap generated
+            a = xr[i]
+            b = yr[i]
             re = np.float64(a.real + b.imag)
             im = np.float64(b.real - a.imag)
-            out[r, j] = math.sqrt(re * re + im * im)
-            out[r, j] /= w_sum
+            bwd[j] = math.sqrt(re * re + im * im)
+            bwd[j] /= w_sum
 
 
 @njit(cache=True)
