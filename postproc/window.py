@@ -341,10 +341,12 @@ def _probe_checks(block: np.ndarray, cmap: ChannelMap, edges: Any, fs: float,
     if edges is not None and edges.n_edges >= 2:
         i0 = int(math.ceil(edges.times_s[0] * fs))
         i1 = int(math.ceil(edges.times_s[-1] * fs))
-    res = np.empty((k_roles, 5))
+    res = np.empty((k_roles, 3))
     for k in range(k_roles):   # compiled, row by row (a row of a block is contiguous)
         probe_pass(raw[k], cmap.scale_list[k], cmap.offset_list[k], i0, i1, stack[k], res, k)
-    sums = res.tolist()   # per row: sum, sum over whole revolutions, NaNs, min and max raw
+    sums = res.tolist()   # per row: sum, sum over whole revolutions, NaN samples
+    his = raw.max(axis=1).tolist() if k_roles else []
+    los = raw.min(axis=1).tolist() if k_roles else []
     nan_rows = np.zeros(k_roles, dtype=bool)
     fit_rows: list[int] = []
     clip = options.clip_v
@@ -352,7 +354,8 @@ def _probe_checks(block: np.ndarray, cmap: ChannelMap, edges: Any, fs: float,
     for k, role in enumerate(roles):
         cflags: list[str] = []
         cmsg = ""
-        tot, part, n_nan, lo, hi = sums[k]
+        tot, part, n_nan = sums[k]
+        lo, hi = los[k], his[k]
         mean = tot / n
         if not math.isfinite(mean):
             cflags.append("nan_samples")

@@ -161,9 +161,7 @@ def probe_pass_py(raw: np.ndarray, scale: float, offset: float, i0: int, i1: int
     out[:] = np.asarray(raw, dtype=np.float64) * scale + offset
     xx = out.astype(np.float64)
     a = min(max(i0, 0), xx.size)
-    empty = raw.size == 0
-    res[k] = (xx.sum(), xx[a:max(i1, a)].sum(), np.isnan(xx).sum(),
-              math.nan if empty else float(np.min(raw)), math.nan if empty else float(np.max(raw)))
+    res[k] = (xx.sum(), xx[a:max(i1, a)].sum(), np.isnan(xx).sum())
 
 
 def level_span_py(x: np.ndarray, frac: float) -> tuple[float, float, int]:

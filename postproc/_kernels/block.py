@@ -36,45 +36,19 @@ def _sum(x: np.ndarray) -> float:
     return tot
 
 
-@njit(cache=True, fastmath={"nnan", "nsz"})
-def _finite_span(x: np.ndarray) -> tuple[float, float]:
-    """(min, max) of a non-empty ``x`` known to hold no NaN (the flags let it vectorise)."""
-    lo = hi = np.float64(x[0])
-    for s in range(1, x.size):
-        v = np.float64(x[s])
-        lo = min(lo, v)
-        hi = max(hi, v)
-    return lo, hi
-
-
-@njit(cache=True)
-def _span(x: np.ndarray) -> tuple[float, float]:
-    """(min, max) of ``x`` as ``np.min``/``np.max``: NaN when ``x`` holds a NaN."""
-    lo = math.inf
-    hi = -math.inf
-    for s in range(x.size):
-        v = np.float64(x[s])
-        if v != v:
-            return math.nan, math.nan
-        lo = min(lo, v)
-        hi = max(hi, v)
-    return lo, hi
-
-
 @njit(cache=True)
 def probe_pass(raw: np.ndarray, scale: float, offset: float, i0: int, i1: int, out: np.ndarray,
                res: np.ndarray, k: int) -> None:
-    """One probe row of a window: its metres, sums, NaN count and raw extremes.
+    """One probe row of a window: its metres, their sums and NaN count.
 
     ``out = raw · scale + offset`` in float64, stored in ``out``'s dtype (the
     probe conversion: ``scale = 1 / volts_per_m``, ``offset = dc_offset_m``,
     see :meth:`postproc.model.ChannelInfo.to_displacement_m`) and
-    ``res[k] = (sum of out, sum of out[i0:i1], NaN samples of out, min raw,
-    max raw)``: the mean position over the window and over whole revolutions,
-    the NaN check (a NaN makes the sums NaN; the NaNs are counted only then)
-    and the clipping check (NaN extremes when ``raw`` holds a NaN, as
-    ``np.min``/``np.max``).  ``raw`` and ``out`` are 1-D (a contiguous row
-    vectorises; the sums are float64, in any order).
+    ``res[k] = (sum of out, sum of out[i0:i1], NaN samples of out)``: the
+    mean position over the window and over whole revolutions and the NaN
+    check (a NaN makes the sums NaN; the NaNs are counted only then).
+    ``raw`` and ``out`` are 1-D (a contiguous row vectorises; the sums are
+    float64, in any order).
     """
     n = raw.size
     _convert(raw, scale, offset, out)
@@ -83,21 +57,14 @@ def probe_pass(raw: np.ndarray, scale: float, offset: float, i0: int, i1: int, o
     part = _sum(out[a:b])
     tot = _sum(out[:a]) + part + _sum(out[b:])
     n_nan = 0
-    if n == 0:
-        lo = hi = math.nan
-    elif math.isfinite(tot):
-        lo, hi = _finite_span(raw)
-    else:
+    if tot != tot:
         for s in range(n):
             v = out[s]
             if v != v:
                 n_nan += 1
-        lo, hi = _span(raw)
     res[k, 0] = tot
     res[k, 1] = part
     res[k, 2] = n_nan
-    res[k, 3] = lo
-    res[k, 4] = hi
 
 
 @njit(cache=True, fastmath=_SUM_FLAGS)

@@ -58,31 +58,27 @@ def test_twin_registry___twins___take_the_kernels_parameters_and_are_plain_pytho
 
 
 @covers("block.probe_pass")
-def test_probe_pass_kernel___metres_sums_nan_count_and_extremes___match_plain_numpy_twin():
+def test_probe_pass_kernel___metres_sums_and_nan_count___match_plain_numpy_twin():
     big = np.random.default_rng(0).standard_normal((4, 6000)).astype(np.float32)
     x = big[:3, 500:5500]   # rows of a window inside a longer block, as the batch passes them
     x[1, 7] = np.nan
     x[2, 9] = np.inf
     sc, off = np.array([1e-4, -2e-4, 1.0]), np.array([4e-4, 0.0, -1e-3])
     m1, m2 = np.empty(x.shape, np.float32), np.empty(x.shape, np.float32)
-    a, b = np.empty((3, 5)), np.empty((3, 5))
+    a, b = np.empty((3, 3)), np.empty((3, 3))
     for k in range(3):
         block.probe_pass(x[k], sc[k], off[k], 100, 4000, m1[k], a, k)
         tw.probe_pass_py(x[k], sc[k], off[k], 100, 4000, m2[k], b, k)
     np.testing.assert_array_equal(m1, m2)
     np.testing.assert_allclose(a, b, rtol=1e-12)
-    assert np.isnan(a[1, [0, 3, 4]]).all() and a[1, 2] == 1 and a[0, 2] == 0
-    assert a[2, 0] == np.inf and a[2, 2] == 0 and a[2, 4] == np.inf
-    # and against the definition: the sums of the float64 metres, the raw extremes
-    np.testing.assert_allclose(a[0, :3], [m1[0].astype(float).sum(),
-                                          m1[0, 100:4000].astype(float).sum(), 0], rtol=1e-12)
-    assert (a[0, 3], a[0, 4]) == (float(x[0].min()), float(x[0].max()))
-    # the range clipped to the row, an empty row
+    assert np.isnan(a[1, 0]) and a[1, 2] == 1 and a[0, 2] == 0
+    assert a[2, 0] == np.inf and a[2, 2] == 0
+    # and against the definition: the sums of the float64 metres
+    np.testing.assert_allclose(a[0], [m1[0].astype(float).sum(),
+                                      m1[0, 100:4000].astype(float).sum(), 0], rtol=1e-12)
+    # the range clipped to the row
     block.probe_pass(x[0], 1.0, 0.0, -5, 10**6, m1[0], a, 0)
     assert a[0, 1] == pytest.approx(a[0, 0], rel=1e-12)
-    e = np.empty((1, 5))
-    block.probe_pass(np.zeros(0, np.float32), 1.0, 0.0, 0, 0, np.zeros(0, np.float32), e, 0)
-    assert e[0, 0] == 0 and np.isnan(e[0, 3:]).all()
 
 
 @covers("tach.edge_refine")
