@@ -252,9 +252,10 @@ def band_medians(freq_hz: np.ndarray, amp: np.ndarray, k0: int, k1: int, fc_hz: 
         if bad:
             out[c] = math.nan
             continue
-        buf.sort()
+        # the middle value(s) by selection, not a full sort
+        part = np.partition(buf, mid)
         if cnt % 2:
-            out[c] = buf[mid]
+            out[c] = part[mid]
         else:
-            out[c] = (buf[mid - 1] + buf[mid]) * 0.5
+            out[c] = (part[:mid].max() + part[mid]) * 0.5
     return cnt
