@@ -741,6 +741,7 @@ class Recording:
         order = json.loads(self._attr("order", grp))
         channels = []
         self._datasets = []
+        self._chunk_plan: dict[str, tuple[int, list[Any]]] = {}
         for name in order:
             if name not in grp:
                 raise FormatError(f"{self.path}: dataset /channels/{name} is missing")
@@ -899,8 +900,52 @@ class Recording:
         out = np.empty((len(chans), stop - start), dtype=dtype)
         by_name = {c.name: ds for c, ds in zip(self.channels, self._datasets, strict=True)}
         for row, ch in zip(out, chans, strict=True):
-            row[:] = by_name[ch.name][start:stop]
+            ds = by_name[ch.name]
+            if not self._read_chunks(ds, start, stop, row):
+                row[:] = ds[start:stop]
         return out
+
+    def _read_chunks(self, ds: h5py.Dataset, start: int, stop: int, row: np.ndarray) -> bool:
+        """Samples ``[start, stop)`` of ``ds`` into ``row`` chunk by chunk; False: not possible.
+
+        For a chunked dataset without filters stored as ``row``'s native dtype
+        (how the recorder writes), each chunk is read whole past HDF5's chunk
+        cache and selection machinery (``H5Dread_chunk``; the same bytes a
+        selection read returns): a chunk inside the range straight into
+        ``row``, one that straddles its ends into a buffer that is kept for
+        the next block when all of its samples are already valid (data a
+        writer may still complete is read again).  Anything else (another
+        layout or dtype, a chunk not yet allocated) returns False and the
+        caller reads through h5py.
+        """
+        plan = self._chunk_plan.get(ds.name)
+        if plan is None:
+            chunks = ds.chunks
+            ok = (chunks is not None and len(chunks) == 1 and ds.dtype == row.dtype
+                  and ds.dtype.isnative and ds.id.get_create_plist().get_nfilters() == 0)
+            plan = self._chunk_plan[ds.name] = (chunks[0] if ok else 0, [-1, None])
+        c, kept = plan
+        if not c or not row.flags.c_contiguous:
+            return False
+        pos = start
+        try:
+            while pos < stop:
+                ci = pos // c
+                c0 = ci * c
+                end = min(c0 + c, stop)
+                if pos == c0 and end == c0 + c:   # the whole chunk: straight into the row
+                    ds.id.read_direct_chunk((c0,), out=row[pos - start:end - start].view(np.uint8))
+                else:
+                    if kept[0] != ci:
+                        buf = np.empty(c, dtype=row.dtype) if kept[1] is None else kept[1]
+                        ds.id.read_direct_chunk((c0,), out=buf.view(np.uint8))
+                        kept[:] = [ci if c0 + c <= self.n_samples else -1, buf]
+                    row[pos - start:end - start] = kept[1][pos - c0:end - c0]
+                pos = end
+        except (RuntimeError, ValueError, OSError):
+            kept[0] = -1
+            return False
+        return True
 
     def read_window(self, start: int, stop: int, *, _snapshot: Snapshot | None = None,
                     _index: int = -1) -> SnapshotData:

@@ -343,3 +343,77 @@ def test_open_recording___file_being_written___opens_every_time_while_it_grows(
     finally:
         proc.kill()
         proc.communicate(timeout=30)
+
+
+def test_read_block___chunk_reads___equal_h5py_selections_across_chunk_boundaries(
+    tmp_path: Path,
+) -> None:
+    """The whole-chunk read path returns what a selection read does, at any range."""
+    path = tmp_path / "blocks.h5"
+    chans = rig_channels()
+    rng = np.random.default_rng(3)
+    data = rng.normal(0.0, 1.0, size=(len(chans), 300_000)).astype(np.float32)
+    with RecordingWriter(path, chans, 100_000.0) as w:
+        for k in range(0, 300_000, 30_000):
+            w.append(data[:, k:k + 30_000])
+    names = [c.name for c in chans]
+    with open_recording(path) as rec, h5py.File(path, "r") as f:
+        chunk = f["channels"][names[0]].chunks[0]
+        assert chunk < 300_000 // 3   # several chunks: the ranges below cross their edges
+        ranges = [(0, 1), (0, chunk), (chunk - 1, chunk + 1), (5, 3 * chunk + 7),
+                  (chunk, 2 * chunk), (299_990, 300_000), (0, 300_000)]
+        ranges += [tuple(sorted(rng.integers(0, 300_001, 2))) for _ in range(30)]
+        for a, b in ranges:     # in an order that revisits and skips the kept chunk
+            if a == b:
+                continue
+            got = rec.read_block(a, b)
+            want = np.stack([f["channels"][n][a:b] for n in names])
+            np.testing.assert_array_equal(got, want)
+            np.testing.assert_array_equal(got, data[:, a:b])
+        # another dtype is read (and converted) through h5py: the same values
+        np.testing.assert_array_equal(rec.read_block(10, 70_000, np.float64),
+                                      data[:, 10:70_000].astype(np.float64))
+
+
+def test_read_block___compressed_copy___falls_back_to_h5py_with_the_same_samples(
+    tmp_path: Path,
+) -> None:
+    path = tmp_path / "plain.h5"
+    data = _write_demo(path)
+    packed = tmp_path / "packed.h5"
+    with h5py.File(path, "r") as src, h5py.File(packed, "w") as dst:
+        for key, value in src.attrs.items():
+            dst.attrs[key] = value
+        for name in ("gaps", "snapshots"):
+            src.copy(name, dst)
+        grp = dst.create_group("channels")
+        for key, value in src["channels"].attrs.items():
+            grp.attrs[key] = value
+        for name, ds in src["channels"].items():
+            out = grp.create_dataset(name, data=ds[()], chunks=(4096,), compression="gzip",
+                                     maxshape=(None,))
+            for key, value in ds.attrs.items():
+                out.attrs[key] = value
+    with open_recording(packed) as rec:
+        np.testing.assert_array_equal(rec.read_block(1000, 50_000), data[:, 1000:50_000])
+
+
+def test_read_block___file_being_written___matches_selection_reads_as_it_grows(
+    tmp_path: Path,
+) -> None:
+    """Chunks a writer is still filling are read again, not served from the kept buffer."""
+    path = tmp_path / "live_blocks.h5"
+    proc = _start_writer(path)
+    try:
+        _wait_flushed(proc, 80_000)
+        rec = open_recording(path)
+        for _ in range(5):
+            time.sleep(0.25)
+            rec.refresh()
+            n = rec.n_samples
+            a = max(n - 70_000, 0)
+            np.testing.assert_array_equal(rec.read_block(a, n), rec.read_raw(a, n))
+        rec.close()
+    finally:
+        proc.kill()
+        proc.communicate(timeout=30)
