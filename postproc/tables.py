@@ -37,8 +37,33 @@ SYNC_COLUMNS = ("snapshot", "time_s", "speed_rpm", "channel", "order", "amp_um",
 BASELINE_COLUMNS = (*SYNC_COLUMNS, "speed_mismatch_rpm", "baseline_speed_rpm", "pairing")
 SLOW_ROLL_COLUMNS = (*SYNC_COLUMNS, "slow_roll_amp_um", "slow_roll_phase_deg", "slow_roll_points")
 
-_F10 = "{:.10g}".format
 _CHUNK = 4096
+
+
+def _float_cells(a: np.ndarray) -> list[str]:
+    """``{:.10g}`` of every value of the 1-D float array ``a`` (``nan``, ``inf`` as Python writes them).
+
+    Each run of bitwise-equal neighbours is formatted once (the per-window
+    columns repeat each window's value for every probe and order) and the
+    runs' values in one ``%`` operation, ``%.10g`` being the same conversion
+    as ``{:.10g}`` for a float.
+    """
+    n = a.size
+    if n == 0:
+        return []
+    if a.itemsize in (2, 4, 8):
+        bits = np.ascontiguousarray(a).view(f"i{a.itemsize}")
+        starts = np.flatnonzero(bits[1:] != bits[:-1]) + 1
+        starts = np.concatenate(([0], starts))
+    else:
+        starts = np.arange(n)
+    vals = a[starts].tolist()
+    text = ("%.10g\0" * len(vals)) % tuple(vals)
+    cells = text.split("\0")[:-1]
+    if len(vals) == n:
+        return cells
+    runs = np.diff(np.append(starts, n))
+    return np.repeat(np.array(cells, dtype=object), runs).tolist()
 
 
 def _cells(values: Any) -> list[Any]:
@@ -47,7 +72,7 @@ def _cells(values: Any) -> list[Any]:
     if a.dtype == bool:
         return a.astype(np.int64).tolist()
     if a.dtype.kind == "f":
-        return [_F10(v) for v in a.tolist()]
+        return _float_cells(a.ravel())
     return a.tolist()
 
 
