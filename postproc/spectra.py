@@ -119,7 +119,9 @@ _NO_MEANS = np.zeros(0)
 
 @functools.lru_cache(maxsize=16)
 def _rfftfreq(n: int, fs: float) -> np.ndarray:
-    return scipy.fft.rfftfreq(n, 1.0 / fs)
+    f = scipy.fft.rfftfreq(n, 1.0 / fs)
+    f.setflags(write=False)
+    return f
 
 
 def single_rows_spectrum(x: np.ndarray, fs: float, *, window: Window = "hann",
@@ -131,7 +133,8 @@ def single_rows_spectrum(x: np.ndarray, fs: float, *, window: Window = "hann",
     cached.  The third result is each row's one-sided transform of the
     windowed, mean-removed signal (complex64, ``(rows, n//2 + 1)``, unscaled),
     from which :func:`postproc.fullspectrum.full_from_rfft` builds the two-sided
-    spectrum of an X/Y pair without a second transform.
+    spectrum of an X/Y pair without a second transform.  The frequencies are
+    the cached grid of ``(n, fs)``, read-only (as the full spectrum's).
     """
     x = np.asarray(x, dtype=np.float32)
     if x.ndim != 2 or x.shape[1] < 2:
@@ -144,7 +147,7 @@ def single_rows_spectrum(x: np.ndarray, fs: float, *, window: Window = "hann",
     spec = scipy.fft.rfft(xw, axis=-1, overwrite_x=True, workers=1)
     amp = np.empty(spec.shape, dtype=np.float32)
     spectrum_finish(spec, gain, wk, wspec32, row_mean if detrend else _NO_MEANS, n % 2 == 0, amp)
-    return _rfftfreq(n, float(fs)).copy(), amp, spec
+    return _rfftfreq(n, float(fs)), amp, spec
 
 
 def amplitude_spectrum(
@@ -200,7 +203,7 @@ def amplitude_spectrum(
         raise ValueError(f"amplitude_spectrum needs at least 2 samples along axis {axis}, got {n}")
     if dtype == np.float32 and x.ndim == 2 and axis in (-1, 1):
         freq, amp, _ = single_rows_spectrum(x, fs, window=window, detrend=detrend)
-        return freq, amp
+        return freq.copy(), amp
     w = _window(window, n).astype(dtype, copy=False)
     shape = [1] * x.ndim
     shape[axis] = n
