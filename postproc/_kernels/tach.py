@@ -217,6 +217,10 @@ def offset_count_nan(raw: np.ndarray, offset: float, out: np.ndarray) -> int:
     return n_nan
 
 
+_SKIP = 16
+"""Samples :func:`trigger_rises` tests at once for a possible state change."""
+
+
 @njit(cache=True)
 def trigger_rises(y: np.ndarray, threshold: float, hysteresis: float, min_samples: float
                   ) -> tuple[np.ndarray, int, int, int]:
@@ -242,17 +246,40 @@ def trigger_rises(y: np.ndarray, threshold: float, hysteresis: float, min_sample
     nr = 0
     state = False
     lo_level = threshold - hysteresis
-    for s in range(n):
-        v = y[s]
-        if v > threshold:
-            if not state:
-                starts[nr] = s
-                state = True
-        elif v <= lo_level:
+    s = 0
+    while s < n:
+        # skip whole blocks that cannot change the state (a NaN never does): the
+        # block test is branch-free and vectorises, the per-sample loop is not
+        while s + _SKIP <= n:
+            blk = y[s:s + _SKIP]
+            hit = 0
             if state:
-                stops[nr] = s
-                nr += 1
-                state = False
+                for t in range(_SKIP):
+                    hit += blk[t] <= lo_level
+            else:
+                for t in range(_SKIP):
+                    hit += blk[t] > threshold
+            if hit:
+                break
+            s += _SKIP
+        # sample by sample up to the state change (or the end of the block)
+        stop = min(s + _SKIP, n)
+        while s < stop:
+            v = y[s]
+            if v > threshold:
+                if not state:
+                    starts[nr] = s
+                    state = True
+                    s += 1
+                    break
+            elif v <= lo_level:
+                if state:
+                    stops[nr] = s
+                    nr += 1
+                    state = False
+                    s += 1
+                    break
+            s += 1
     if state:
         stops[nr] = n
         nr += 1
