@@ -8,8 +8,8 @@ module                  kernels for
 :mod:`.spectra`         the spectrum's finishing pass, Hann peak interpolation,
                         the full spectrum ``|X ± iY|``, its whirl-peak search,
                         the noise-floor medians
-:mod:`.block`           probe conversion, window sums, windowing of a block,
-                        the digital-tach level test
+:mod:`.block`           probe conversion with the window sums, windowing of
+                        a block, the digital-tach level test
 :mod:`.linalg`          small Cholesky solves and Chebyshev fits (shared)
 :mod:`._twins`          the plain-Python/NumPy twin of every kernel (tests only)
 ======================  ======================================================
@@ -26,6 +26,12 @@ Rules for every kernel module
   scalar tuples.  Some kernels use ``fastmath`` flags to let sums vectorise;
   where NaN must still propagate (NaN checks by a sum), only
   ``reassoc``/``contract`` are allowed, never ``nnan``/``ninf``.
+* A loop vectorises only when it runs from 0 over contiguous 1-D arrays:
+  slice rows and ranges first (``r = x[c, a:b]`` then ``r[s]``).  An index
+  with an offset (``x[c, a + s]``, ``for s in range(a, b)``) is wrapped when
+  negative and that test keeps the loop scalar; a 2-D view of a window of a
+  block is not contiguous (pass its rows, which are).  Floating-point
+  min/max reductions do not vectorise even with ``fastmath`` (NumPy's do).
 * Kernel modules import NumPy, numba and ``math`` only -- nothing of
   :mod:`postproc` above them -- so they form the lowest layer.
 * Every public kernel (no leading underscore) has a twin registered in
