@@ -211,10 +211,10 @@ def design_fit(coef: np.ndarray, tc: float, half: float, dt: float, steps: np.nd
                         zr[j] = zt_r[s, c]
                         zi[j] = zt_i[s, c]
             for s in range(nb):
-                pr[s] = 1.0
-                pi[s] = 0.0
                 z2r[s] = zr[s] * zr[s] - zi[s] * zi[s]
                 z2i[s] = 2.0 * zr[s] * zi[s]
+            # the harmonic phasor p = z^m_done: z and z² are the arrays above (1·z and
+            # z·z give exactly those values), beyond them it is kept in pr, pi
             m_done = 0
             for i in range(steps.size):
                 row = 3 + 2 * i
@@ -223,18 +223,41 @@ def design_fit(coef: np.ndarray, tc: float, half: float, dt: float, steps: np.nd
                 while m_done < steps[i]:
                     # two harmonics at a time by exp(2iθ/q), else one by exp(iθ/q)
                     two = steps[i] - m_done >= 2
+                    nxt = m_done + (2 if two else 1)
+                    if nxt <= 2:
+                        m_done = nxt
+                        continue
                     mr = z2r if two else zr
                     mi = z2i if two else zi
+                    if m_done <= 2:   # the first product, from z or z² into pr, pi
+                        qr = zr if m_done == 1 else z2r
+                        qi = zi if m_done == 1 else z2i
+                        for s in range(nb):
+                            a = qr[s]
+                            b = qi[s]
+                            c_ = a * mr[s] - b * mi[s]
+                            d_ = a * mi[s] + b * mr[s]
+                            pr[s] = c_
+                            pi[s] = d_
+                            br[s] = c_
+                            bi[s] = d_
+                    else:   # in place (a separate loop: the same array read and written)
+                        for s in range(nb):
+                            a = pr[s]
+                            b = pi[s]
+                            c_ = a * mr[s] - b * mi[s]
+                            d_ = a * mi[s] + b * mr[s]
+                            pr[s] = c_
+                            pi[s] = d_
+                            br[s] = c_
+                            bi[s] = d_
+                    m_done = nxt
+                if m_done <= 2:   # this order's rows are z or z² themselves
+                    qr = zr if m_done == 1 else z2r
+                    qi = zi if m_done == 1 else z2i
                     for s in range(nb):
-                        a = pr[s]
-                        b = pi[s]
-                        c_ = a * mr[s] - b * mi[s]
-                        d_ = a * mi[s] + b * mr[s]
-                        pr[s] = c_
-                        pi[s] = d_
-                        br[s] = c_
-                        bi[s] = d_
-                    m_done += 2 if two else 1
+                        br[s] = qr[s]
+                        bi[s] = qi[s]
         if nb < _FIT_BLOCK:
             blk[:, nb:] = 0.0
         _gram_tiles(blk, nb, m, acc)
