@@ -216,14 +216,16 @@ def design_fit(coef: np.ndarray, tc: float, half: float, dt: float, steps: np.nd
             # the harmonic phasor p = z^m_done: z and z² are the arrays above (1·z and
             # z·z give exactly those values), beyond them it is kept in pr, pi
             m_done = 0
-            for i in range(steps.size):
+            i = 0
+            while i < steps.size:
                 row = 3 + 2 * i
                 br = blk[row]
                 bi = blk[row + 1]
                 while m_done < steps[i]:
                     # two harmonics at a time by exp(2iθ/q), else one by exp(iθ/q)
                     two = steps[i] - m_done >= 2
-                    nxt = m_done + (2 if two else 1)
+                    step = 2 if two else 1
+                    nxt = m_done + step
                     if nxt <= 2:
                         m_done = nxt
                         continue
@@ -241,6 +243,30 @@ def design_fit(coef: np.ndarray, tc: float, half: float, dt: float, steps: np.nd
                             pi[s] = d_
                             br[s] = c_
                             bi[s] = d_
+                        m_done = nxt
+                    elif nxt == steps[i] and i + 1 < steps.size and steps[i + 1] - nxt == step:
+                        # this product ends order i and one more by the same multiplier
+                        # ends order i + 1: both in one pass (p stays in registers)
+                        b2r = blk[row + 2]
+                        b2i = blk[row + 3]
+                        for s in range(nb):
+                            a = pr[s]
+                            b = pi[s]
+                            m_r = mr[s]
+                            m_i = mi[s]
+                            c_ = a * m_r - b * m_i
+                            d_ = a * m_i + b * m_r
+                            br[s] = c_
+                            bi[s] = d_
+                            e_ = c_ * m_r - d_ * m_i
+                            f_ = c_ * m_i + d_ * m_r
+                            pr[s] = e_
+                            pi[s] = f_
+                            b2r[s] = e_
+                            b2i[s] = f_
+                        m_done = nxt + step
+                        i += 1
+                        break
                     else:   # in place (a separate loop: the same array read and written)
                         for s in range(nb):
                             a = pr[s]
@@ -251,13 +277,14 @@ def design_fit(coef: np.ndarray, tc: float, half: float, dt: float, steps: np.nd
                             pi[s] = d_
                             br[s] = c_
                             bi[s] = d_
-                    m_done = nxt
+                        m_done = nxt
                 if m_done <= 2:   # this order's rows are z or z² themselves
                     qr = zr if m_done == 1 else z2r
                     qi = zi if m_done == 1 else z2i
                     for s in range(nb):
                         br[s] = qr[s]
                         bi[s] = qi[s]
+                i += 1
         if nb < _FIT_BLOCK:
             blk[:, nb:] = 0.0
         _gram_tiles(blk, nb, m, acc)
