@@ -305,15 +305,14 @@ def whirl_peak(spec: FullSpectrum, speed_hz: float, *, min_ratio: float = 0.1,
         raise ValueError(f"whirl_peak takes one spectrum (1-D amp), got shape {spec.amp.shape}")
     if not (math.isfinite(speed_hz) and speed_hz > 0):
         return _NO_PEAK
-    freq = spec.freq_hz
-    zero = int(np.searchsorted(freq, 0.0))
+    freq = np.asarray(spec.freq_hz, dtype=np.float64)
+    zero = int(freq.searchsorted(0.0))
     m = min(freq.size - zero, zero + 1)
     lo, hi = subsync_band_hz(freq[zero:zero + m], speed_hz, min_ratio=min_ratio,
                              max_ratio=max_ratio, speed_change_hz=speed_change_hz)
     out = np.empty(4)
     # compiled: both band maxima and the refined peaks at ±f in one pass
-    if not whirl_search(np.asarray(freq, dtype=np.float64), spec.amp, zero, lo, hi,
-                        spec.window == "hann", out):
+    if not whirl_search(freq, spec.amp, zero, lo, hi, spec.window == "hann", out):
         return _NO_PEAK
     ff, af, fb, ab = out.tolist()
     forward = af >= ab

@@ -328,11 +328,12 @@ def subsync_peaks(
     # the band's bins by binary search on the (increasing) bin frequencies
     lo, hi = subsync_band_hz(freq_hz, speed_hz, min_ratio=min_ratio, max_ratio=max_ratio,
                              speed_change_hz=speed_change_hz)
-    a = int(np.searchsorted(freq_hz, lo, "left"))
-    b = int(np.searchsorted(freq_hz, hi, "right"))
+    freq = np.asarray(freq_hz, dtype=np.float64)
+    a = int(freq.searchsorted(lo, "left"))
+    b = int(freq.searchsorted(hi, "right"))
     if b <= a:
         return out
-    hann_peaks(np.asarray(freq_hz, dtype=np.float64), rows, a, b, out[:, :2])
+    hann_peaks(freq, rows, a, b, out[:, :2])
     out[:, 2] = out[:, 0] / speed_hz
     return out
 

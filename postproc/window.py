@@ -294,18 +294,19 @@ def analyse_window(
     whirl: dict[str, PlaneWhirl] = {}
     if k_roles:
         spec_in = stack
-        if nan_rows.any():
+        any_nan = bool(nan_rows.any())
+        if any_nan:
             spec_in = stack.copy()
             spec_in[nan_rows] = 0.0
         freq, amp, rows_rfft = single_rows_spectrum(spec_in, fs, window="hann")
-        if nan_rows.any():
+        if any_nan:
             amp[nan_rows] = np.nan
         peaks = subsync_peaks(freq, amp, sp, min_ratio=options.subsync_band[0],
-                              max_ratio=options.subsync_band[1], speed_change_hz=change)
+                              max_ratio=options.subsync_band[1], speed_change_hz=change).tolist()
         for k, role in enumerate(roles):
             if not nan_rows[k]:
                 c = chans[role]
-                c.subsync_hz, c.subsync_amp_m, c.whirl_ratio = peaks[k].tolist()
+                c.subsync_hz, c.subsync_amp_m, c.whirl_ratio = peaks[k]
         if fit_rows:
             _phase_unc(freq, amp, chans, roles, fit_rows, sp, change, fs, digital, options.orders)
         full_freq, full, whirl = _full_spectra(rows_rfft, n, roles, nan_rows, fs, sp, change,
@@ -383,9 +384,9 @@ def _phase_unc(freq: np.ndarray, amp: np.ndarray, chans: dict[str, ChannelAnalys
     noise = noise_floor(freq, amp, speed_hz, orders, change_hz)
     amps = np.abs(np.array([[chans[r].phasors[o] for o in orders] for r in roles],
                            dtype=np.complex128))
-    unc = phase_uncertainty(amps, noise, orders, speed_hz, fs, digital)
+    unc = phase_uncertainty(amps, noise, orders, speed_hz, fs, digital).tolist()
     for k in fit_rows:
-        chans[roles[k]].phase_unc = {o: float(u) for o, u in zip(orders, unc[k], strict=True)
+        chans[roles[k]].phase_unc = {o: u for o, u in zip(orders, unc[k], strict=True)
                                      if math.isfinite(u)}
 
 
