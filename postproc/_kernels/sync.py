@@ -124,6 +124,26 @@ def _proj_tiles(blk: np.ndarray, x: np.ndarray, off: int, nb: int, m: int, g: np
             c0 += 1
 
 
+@njit(cache=True, inline="always")
+def _times(qr: np.ndarray, qi: np.ndarray, mr: np.ndarray, mi: np.ndarray, pr: np.ndarray,
+           pi: np.ndarray, br: np.ndarray, bi: np.ndarray, nb: int) -> None:
+    """``p = q · m`` over ``nb`` samples (complex, as real/imaginary arrays) into ``p`` and ``b``.
+
+    Inlined: where ``q`` is ``p`` (in place) the compiler sees one array read
+    and written, which vectorises; a choice between arrays made inside the
+    loop's caller would need a run-time overlap test that an in-place pass fails.
+    """
+    for s in range(nb):
+        a = qr[s]
+        b = qi[s]
+        c_ = a * mr[s] - b * mi[s]
+        d_ = a * mi[s] + b * mr[s]
+        pr[s] = c_
+        pi[s] = d_
+        br[s] = c_
+        bi[s] = d_
+
+
 @njit(cache=True)
 def design_fit(coef: np.ndarray, tc: float, half: float, dt: float, steps: np.ndarray,
                q: int, x: np.ndarray, g: np.ndarray) -> None:
@@ -232,17 +252,10 @@ def design_fit(coef: np.ndarray, tc: float, half: float, dt: float, steps: np.nd
                     mr = z2r if two else zr
                     mi = z2i if two else zi
                     if m_done <= 2:   # the first product, from z or z² into pr, pi
-                        qr = zr if m_done == 1 else z2r
-                        qi = zi if m_done == 1 else z2i
-                        for s in range(nb):
-                            a = qr[s]
-                            b = qi[s]
-                            c_ = a * mr[s] - b * mi[s]
-                            d_ = a * mi[s] + b * mr[s]
-                            pr[s] = c_
-                            pi[s] = d_
-                            br[s] = c_
-                            bi[s] = d_
+                        if m_done == 1:
+                            _times(zr, zi, mr, mi, pr, pi, br, bi, nb)
+                        else:
+                            _times(z2r, z2i, mr, mi, pr, pi, br, bi, nb)
                         m_done = nxt
                     elif nxt == steps[i] and i + 1 < steps.size and steps[i + 1] - nxt == step:
                         # this product ends order i and one more by the same multiplier
@@ -267,16 +280,8 @@ def design_fit(coef: np.ndarray, tc: float, half: float, dt: float, steps: np.nd
                         m_done = nxt + step
                         i += 1
                         break
-                    else:   # in place (a separate loop: the same array read and written)
-                        for s in range(nb):
-                            a = pr[s]
-                            b = pi[s]
-                            c_ = a * mr[s] - b * mi[s]
-                            d_ = a * mi[s] + b * mr[s]
-                            pr[s] = c_
-                            pi[s] = d_
-                            br[s] = c_
-                            bi[s] = d_
+                    else:   # in place
+                        _times(pr, pi, mr, mi, pr, pi, br, bi, nb)
                         m_done = nxt
                 if m_done <= 2:   # this order's rows are z or z² themselves
                     qr = zr if m_done == 1 else z2r
