@@ -675,6 +675,7 @@ class Recording:
 
     def __init__(self, path: str | Path) -> None:
         self.path = Path(path)
+        self._raw: Any = None   # the file opened for _read_chunks
         if not self.path.is_file():
             raise FileNotFoundError(f"{self.path}: no such recording file")
         try:
@@ -741,7 +742,7 @@ class Recording:
         order = json.loads(self._attr("order", grp))
         channels = []
         self._datasets = []
-        self._chunk_plan: dict[str, tuple[int, list[Any]]] = {}
+        self._chunk_plan: dict[str, tuple[int, dict[int, int]]] = {}
         for name in order:
             if name not in grp:
                 raise FormatError(f"{self.path}: dataset /channels/{name} is missing")
@@ -906,46 +907,75 @@ class Recording:
         return out
 
     def _read_chunks(self, ds: h5py.Dataset, start: int, stop: int, row: np.ndarray) -> bool:
-        """Samples ``[start, stop)`` of ``ds`` into ``row`` chunk by chunk; False: not possible.
+        """Samples ``[start, stop)`` of ``ds`` into ``row`` from the file's bytes; False: not possible.
 
         For a chunked dataset without filters stored as ``row``'s native dtype
-        (how the recorder writes), each chunk is read whole past HDF5's chunk
-        cache and selection machinery (``H5Dread_chunk``; the same bytes a
-        selection read returns): a chunk inside the range straight into
-        ``row``, one that straddles its ends into a buffer that is kept for
-        the next block when all of its samples are already valid (data a
-        writer may still complete is read again).  Anything else (another
-        layout or dtype, a chunk not yet allocated) returns False and the
-        caller reads through h5py.
+        (how the recorder writes), a chunk's samples are the bytes at its file
+        address (from HDF5's chunk index), so each chunk's part of the range
+        is read with one positional read straight into ``row`` -- past HDF5's
+        chunk cache, selection machinery and per-call overhead.  A chunk not
+        in the index yet (a file still being written) re-reads the index once.
+        Anything else (another layout or dtype, no ``os.preadv``, a chunk not
+        allocated, a short read) returns False and the caller reads through h5py.
         """
+        if row.dtype != ds.dtype or not row.flags.c_contiguous:
+            return False
         plan = self._chunk_plan.get(ds.name)
         if plan is None:
-            chunks = ds.chunks
-            ok = (chunks is not None and len(chunks) == 1 and ds.dtype == row.dtype
-                  and ds.dtype.isnative and ds.id.get_create_plist().get_nfilters() == 0)
-            plan = self._chunk_plan[ds.name] = (chunks[0] if ok else 0, [-1, None])
-        c, kept = plan
-        if not c or not row.flags.c_contiguous:
+            plan = self._chunk_plan[ds.name] = self._plan_chunks(ds)
+        chunk, where = plan
+        if not chunk:
             return False
+        item = row.itemsize
+        fd = self._raw.fileno()
         pos = start
-        try:
-            while pos < stop:
-                ci = pos // c
-                c0 = ci * c
-                end = min(c0 + c, stop)
-                if pos == c0 and end == c0 + c:   # the whole chunk: straight into the row
-                    ds.id.read_direct_chunk((c0,), out=row[pos - start:end - start].view(np.uint8))
-                else:
-                    if kept[0] != ci:
-                        buf = np.empty(c, dtype=row.dtype) if kept[1] is None else kept[1]
-                        ds.id.read_direct_chunk((c0,), out=buf.view(np.uint8))
-                        kept[:] = [ci if c0 + c <= self.n_samples else -1, buf]
-                    row[pos - start:end - start] = kept[1][pos - c0:end - c0]
-                pos = end
-        except (RuntimeError, ValueError, OSError):
-            kept[0] = -1
-            return False
+        while pos < stop:
+            ci = pos // chunk
+            c0 = ci * chunk
+            end = min(c0 + chunk, stop)
+            addr = where.get(ci)
+            if addr is None:
+                where.update(self._chunk_addresses(ds, chunk))
+                addr = where.get(ci)
+                if addr is None:
+                    return False
+            part = row[pos - start:end - start]
+            if os.preadv(fd, [part], addr + (pos - c0) * item) != part.nbytes:
+                return False
+            pos = end
         return True
+
+    def _plan_chunks(self, ds: h5py.Dataset) -> tuple[int, dict[int, int]]:
+        """(chunk length, file address of each chunk) for :meth:`_read_chunks`; (0, {}): not usable."""
+        chunks = ds.chunks
+        dtype = ds.dtype
+        if not (chunks is not None and len(chunks) == 1 and dtype.isnative
+                and ds.id.get_create_plist().get_nfilters() == 0 and hasattr(os, "preadv")
+                and hasattr(ds.id, "chunk_iter")):
+            return 0, {}
+        chunk = int(chunks[0])
+        where = self._chunk_addresses(ds, chunk)
+        if self._raw is None:
+            self._raw = open(self.path, "rb")   # noqa: SIM115 - closed in close()
+        if not where:
+            return 0, {}
+        # the addresses must give the bytes HDF5 reads (a user block would shift them)
+        ci, addr = next(iter(where.items()))
+        mine = np.empty(chunk, dtype=dtype)
+        hdf5 = np.empty(chunk, dtype=dtype)
+        ds.id.read_direct_chunk((ci * chunk,), out=hdf5.view(np.uint8))
+        if (os.preadv(self._raw.fileno(), [mine], addr) != mine.nbytes
+                or mine.tobytes() != hdf5.tobytes()):
+            return 0, {}
+        return chunk, where
+
+    @staticmethod
+    def _chunk_addresses(ds: h5py.Dataset, chunk: int) -> dict[int, int]:
+        """File address of every allocated chunk of the 1-D ``ds``, by chunk index."""
+        where: dict[int, int] = {}
+        ds.id.chunk_iter(lambda info: where.__setitem__(info.chunk_offset[0] // chunk,
+                                                         int(info.byte_offset)))
+        return where
 
     def read_window(self, start: int, stop: int, *, _snapshot: Snapshot | None = None,
                     _index: int = -1) -> SnapshotData:
@@ -999,6 +1029,9 @@ class Recording:
     def close(self) -> None:
         """Close the file."""
         self._file.close()
+        if self._raw is not None:
+            self._raw.close()
+            self._raw = None
 
     def __enter__(self) -> Recording:
         return self
