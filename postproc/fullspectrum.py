@@ -135,7 +135,8 @@ def full_spectrum(x: np.ndarray, y: np.ndarray, fs: float, *, window: str = "han
 
 
 def full_from_rfft(xf: np.ndarray, yf: np.ndarray, n: int, fs: float,
-                   w_sum: float | None = None, *, window: str = "hann") -> FullSpectrum:
+                   w_sum: float | None = None, *, window: str = "hann",
+                   max_hz: float | None = None) -> FullSpectrum:
     """The full spectrum of ``x + iy`` from the one-sided transforms of ``x`` and ``y``.
 
     With ``X``, ``Y`` the ``rfft`` of the windowed, mean-removed signals (length
@@ -143,7 +144,9 @@ def full_from_rfft(xf: np.ndarray, yf: np.ndarray, n: int, fs: float,
     ``Z[k] = X[k] + iY[k]`` at ``+k`` (forward) and ``conj(X[k]) + i·conj(Y[k])`` at
     ``−k`` (backward), since x and y are real: no second transform is needed.
     Amplitudes are the circular-component radii ``|Z| / Σw`` (``w_sum``: Σw, by
-    default that of ``window`` at length ``n``).
+    default that of ``window`` at length ``n``).  With ``max_hz`` and one
+    pair of transforms (1-D), only the bins with ``|f| <= max_hz`` are
+    computed (the same values); the others are NaN.
 
     Examples
     --------
@@ -168,9 +171,19 @@ def full_from_rfft(xf: np.ndarray, yf: np.ndarray, n: int, fs: float,
         ctype = np.complex64 if real is np.float32 else np.complex128
         xf, yf = xf.astype(ctype, copy=False), yf.astype(ctype, copy=False)
     amp = np.empty((*xf.shape[:-1], n), dtype=real)
-    # compiled: both halves in one pass
-    full_amp(xf.reshape(-1, m), yf.reshape(-1, m), real(w_sum), amp.reshape(-1, n))
-    return FullSpectrum(_freqs(n, float(fs)), amp, window)
+    freq = _freqs(n, float(fs))
+    zero = n // 2
+    k = int(freq.searchsorted(max_hz, "right")) - 1 - zero if max_hz is not None else n
+    if xf.ndim == 1 and 0 <= k < (n - 1) // 2:
+        # bins -k … k: the kernel's layout for the first k + 1 bins of the transforms
+        amp[:zero - k] = np.nan
+        amp[zero + k + 1:] = np.nan
+        full_amp(xf[:k + 1].reshape(1, -1), yf[:k + 1].reshape(1, -1), real(w_sum),
+                 amp[zero - k:zero + k + 1].reshape(1, -1))
+    else:
+        # compiled: both halves in one pass
+        full_amp(xf.reshape(-1, m), yf.reshape(-1, m), real(w_sum), amp.reshape(-1, n))
+    return FullSpectrum(freq, amp, window)
 
 
 @functools.lru_cache(maxsize=16)

@@ -225,6 +225,7 @@ def process_recording(
     full_keep = slice(int(kept[0]), int(kept[-1]) + 1)   # |f| <= limit: one run of the ascending grid
     n_full = full_grid.size
     full_grid = full_grid[full_keep]
+    full_max_hz = FULL_SPECTRUM_MAX_FRACTION * fs   # the windows' full spectra: only that far
     full_writer: CascadeWriter | None = None
     planes = tuple(pl for pl, (rx, ry) in PLANES.items() if rx in roles and ry in roles)
     last_kept_rpm = math.nan
@@ -248,7 +249,7 @@ def process_recording(
                     if math.isfinite(s_rpm):
                         last_kept_rpm = s_rpm
                 w = analyse_window(raw, reader.channels, fs, win_opts, t0_s=t0, n_gaps=n_gaps,
-                                   speed=speed)
+                                   speed=speed, full_max_hz=full_max_hz)
                 w.index, w.start, w.stop, w.label = win.index, win.start, win.stop, win.label
                 if w.spectra is not None and out_dir is not None:
                     if writer is None:

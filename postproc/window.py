@@ -225,6 +225,7 @@ def analyse_window(
     t0_s: float = 0.0,
     n_gaps: int = 0,
     speed: tuple[SpeedEstimate | None, list[str], str] | None = None,
+    full_max_hz: float | None = None,
 ) -> WindowAnalysis:
     """Analyse one window of samples (see the module notes).
 
@@ -247,6 +248,10 @@ def analyse_window(
     speed
         The tach result if already computed (:func:`speed_of`; the batch's
         ``--every-rpm`` thinning measures speed first).
+    full_max_hz
+        Compute the full spectra only up to ``|f| = full_max_hz`` (and at
+        least over the whirl-peak search band), NaN beyond: the batch stores
+        no more.  ``None``: the whole spectrum.
 
     Returns
     -------
@@ -310,7 +315,7 @@ def analyse_window(
         if fit_rows:
             _phase_unc(freq, amp, chans, roles, fit_rows, sp, change, fs, digital, options.orders)
         full_freq, full, whirl = _full_spectra(rows_rfft, n, roles, nan_rows, fs, sp, change,
-                                               options)
+                                               options, full_max_hz)
     return WindowAnalysis(
         time_s=t0_s + 0.5 * n / fs, speed_hz=sp, speed_change_hz=change,
         speed_method=est.method if est is not None else "none", n_revs=n_revs, flags=flags,
@@ -391,25 +396,33 @@ def _phase_unc(freq: np.ndarray, amp: np.ndarray, chans: dict[str, ChannelAnalys
 
 
 def _full_spectra(rows_rfft: np.ndarray, n: int, roles: tuple[str, ...], nan_rows: np.ndarray,
-                  fs: float, speed_hz: float, change_hz: float, options: ProcessOptions
+                  fs: float, speed_hz: float, change_hz: float, options: ProcessOptions,
+                  max_hz: float | None = None
                   ) -> tuple[np.ndarray | None, dict[str, np.ndarray], dict[str, PlaneWhirl]]:
     """Each plane's full spectrum (float32 amplitudes) and sub-synchronous peak.
 
     Built from the probes' one-sided transforms the window's spectra already took
-    (:func:`postproc.fullspectrum.full_from_rfft`), not from a second transform.
+    (:func:`postproc.fullspectrum.full_from_rfft`), not from a second transform;
+    with ``max_hz``, up to two bins past ``|f| = max_hz`` (a spectrum interpolated
+    onto another grid finds its neighbours) and 8 bins past the whirl search band
+    (the search reads its band and the bins around the peak).
     """
     freq = None
     full: dict[str, np.ndarray] = {}
     whirl: dict[str, PlaneWhirl] = {}
     if n < 8:
         return freq, full, whirl
+    if max_hz is not None:
+        max_hz += 2 * fs / n
+        if math.isfinite(speed_hz):
+            max_hz = max(max_hz, options.subsync_band[1] * speed_hz + 8 * fs / n)
     for plane, (rx, ry) in PLANES.items():
         if rx not in roles or ry not in roles:
             continue
         ix, iy = roles.index(rx), roles.index(ry)
         if nan_rows[ix] or nan_rows[iy]:
             continue
-        spec = full_from_rfft(rows_rfft[ix], rows_rfft[iy], n, fs)
+        spec = full_from_rfft(rows_rfft[ix], rows_rfft[iy], n, fs, max_hz=max_hz)
         freq = spec.freq_hz
         full[plane] = spec.amp.astype(np.float32, copy=False)
         pk = whirl_peak(spec, speed_hz, min_ratio=options.subsync_band[0],

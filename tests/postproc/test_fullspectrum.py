@@ -10,6 +10,7 @@ import pytest
 from hardware_mock import SimulatedRig
 from postproc.fullspectrum import (
     FullSpectrum,
+    full_from_rfft,
     full_spectrum,
     order_components,
     phasor_components,
@@ -152,3 +153,23 @@ def test_full_spectrum___mock_rig_forward_whirl___direction_and_amplitudes_of_th
         f1, b1 = phasor_components(truth.phasor_m[rx][1].mean(), truth.phasor_m[ry][1].mean())
         assert oc.forward[0] == pytest.approx(float(f1), rel=0.01)
         assert oc.backward[0] == pytest.approx(float(b1), rel=0.01)
+
+
+def test_full_from_rfft___max_hz___computes_the_same_bins_up_to_it_and_nan_beyond() -> None:
+    rng = np.random.default_rng(4)
+    for n in (20_000, 12_345, 64):
+        x = rng.standard_normal(n).astype(np.float32)
+        y = rng.standard_normal(n).astype(np.float32)
+        xf, yf = np.fft.rfft(x).astype(np.complex64), np.fft.rfft(y).astype(np.complex64)
+        whole = full_from_rfft(xf, yf, n, 100_000.0)
+        for max_hz in (0.0, 3_000.0, 25_000.0, 49_000.0, 60_000.0):
+            part = full_from_rfft(xf, yf, n, 100_000.0, max_hz=max_hz)
+            inside = np.abs(part.freq_hz) <= max_hz
+            np.testing.assert_array_equal(part.freq_hz, whole.freq_hz)
+            np.testing.assert_array_equal(part.amp[inside], whole.amp[inside])
+            computed = ~np.isnan(part.amp)
+            assert computed[inside].all()
+            # beyond: NaN, unless max_hz reaches the edge of the spectrum (all computed)
+            assert np.isnan(part.amp[~inside]).all() or computed.all()
+            if computed.all():
+                np.testing.assert_array_equal(part.amp, whole.amp)
