@@ -45,7 +45,7 @@ from typing import Any
 
 import numpy as np
 
-from postproc._kernels.block import level_span, to_metres, window_sums
+from postproc._kernels.block import level_span, probe_pass
 from postproc._kernels.spectra import band_medians
 from postproc.fullspectrum import full_from_rfft, whirl_peak
 from postproc.model import PLANES, PROBE_ROLES, ChannelInfo
@@ -106,6 +106,8 @@ class ChannelMap:
                              "convert to metres")
         self.scale = np.array([1.0 / c.volts_per_m if c.raw_units == "V" else 1.0 for c in chans])
         self.offset = np.array([c.dc_offset_m for c in chans])
+        self.scale_list = self.scale.tolist()
+        self.offset_list = self.offset.tolist()
         self.volts = np.array([c.raw_units == "V" for c in chans], dtype=bool)
         self.tach_units = channels[self.tach_row].raw_units if self.tach_row is not None else ""
         self.contiguous = bool(self.probe_rows.size) and bool(
@@ -223,6 +225,7 @@ def analyse_window(
     t0_s: float = 0.0,
     n_gaps: int = 0,
     speed: tuple[SpeedEstimate | None, list[str], str] | None = None,
+    full_max_hz: float | None = None,
 ) -> WindowAnalysis:
     """Analyse one window of samples (see the module notes).
 
@@ -245,6 +248,10 @@ def analyse_window(
     speed
         The tach result if already computed (:func:`speed_of`; the batch's
         ``--every-rpm`` thinning measures speed first).
+    full_max_hz
+        Compute the full spectra only up to ``|f| = full_max_hz`` (and at
+        least over the whirl-peak search band), NaN beyond: the batch stores
+        no more.  ``None``: the whole spectrum.
 
     Returns
     -------
@@ -292,22 +299,23 @@ def analyse_window(
     whirl: dict[str, PlaneWhirl] = {}
     if k_roles:
         spec_in = stack
-        if nan_rows.any():
+        any_nan = bool(nan_rows.any())
+        if any_nan:
             spec_in = stack.copy()
             spec_in[nan_rows] = 0.0
         freq, amp, rows_rfft = single_rows_spectrum(spec_in, fs, window="hann")
-        if nan_rows.any():
+        if any_nan:
             amp[nan_rows] = np.nan
         peaks = subsync_peaks(freq, amp, sp, min_ratio=options.subsync_band[0],
-                              max_ratio=options.subsync_band[1], speed_change_hz=change)
+                              max_ratio=options.subsync_band[1], speed_change_hz=change).tolist()
         for k, role in enumerate(roles):
             if not nan_rows[k]:
                 c = chans[role]
-                c.subsync_hz, c.subsync_amp_m, c.whirl_ratio = peaks[k].tolist()
+                c.subsync_hz, c.subsync_amp_m, c.whirl_ratio = peaks[k]
         if fit_rows:
             _phase_unc(freq, amp, chans, roles, fit_rows, sp, change, fs, digital, options.orders)
         full_freq, full, whirl = _full_spectra(rows_rfft, n, roles, nan_rows, fs, sp, change,
-                                               options)
+                                               options, full_max_hz)
     return WindowAnalysis(
         time_s=t0_s + 0.5 * n / fs, speed_hz=sp, speed_change_hz=change,
         speed_method=est.method if est is not None else "none", n_revs=n_revs, flags=flags,
@@ -335,16 +343,16 @@ def _probe_checks(block: np.ndarray, cmap: ChannelMap, edges: Any, fs: float,
     k_roles = len(roles)
     raw = block[cmap.probe_rows[0]:cmap.probe_rows[-1] + 1] if cmap.contiguous else block[cmap.probe_rows]
     stack = np.empty((k_roles, n), dtype=np.float32)
-    if k_roles:
-        to_metres(raw, cmap.scale, cmap.offset, stack)
     i0 = i1 = 0
     if edges is not None and edges.n_edges >= 2:
         i0 = int(math.ceil(edges.times_s[0] * fs))
         i1 = int(math.ceil(edges.times_s[-1] * fs))
-    sums = np.empty((k_roles, 3))
-    window_sums(stack, i0, i1, sums)  # one pass: both means and the NaN count
-    hi = raw.max(axis=1).tolist() if k_roles else []
-    lo = raw.min(axis=1).tolist() if k_roles else []
+    res = np.empty((k_roles, 3))
+    for k in range(k_roles):   # compiled, row by row (a row of a block is contiguous)
+        probe_pass(raw[k], cmap.scale_list[k], cmap.offset_list[k], i0, i1, stack[k], res, k)
+    sums = res.tolist()   # per row: sum, sum over whole revolutions, NaN samples
+    his = raw.max(axis=1).tolist() if k_roles else []
+    los = raw.min(axis=1).tolist() if k_roles else []
     nan_rows = np.zeros(k_roles, dtype=bool)
     fit_rows: list[int] = []
     clip = options.clip_v
@@ -352,15 +360,17 @@ def _probe_checks(block: np.ndarray, cmap: ChannelMap, edges: Any, fs: float,
     for k, role in enumerate(roles):
         cflags: list[str] = []
         cmsg = ""
-        mean = float(sums[k, 0]) / n
+        tot, part, n_nan = sums[k]
+        lo, hi = los[k], his[k]
+        mean = tot / n
         if not math.isfinite(mean):
             cflags.append("nan_samples")
-            cmsg = f"{int(sums[k, 2])} NaN sample(s)"
+            cmsg = f"{int(n_nan)} NaN sample(s)"
             nan_rows[k] = True
             mean = math.nan
         elif i1 - i0 >= 2:
-            mean = float(sums[k, 1]) / (i1 - i0)
-        if cmap.volts[k] and (hi[k] >= clip or lo[k] <= -clip):
+            mean = part / (i1 - i0)
+        if cmap.volts[k] and (hi >= clip or lo <= -clip):
             n_clip = int(np.count_nonzero(np.abs(raw[k]) >= clip))
             cflags.append("clipped")
             cmsg = "; ".join(filter(None, [cmsg, f"{n_clip} sample(s) at the ±{clip:g} V rail"]))
@@ -368,7 +378,7 @@ def _probe_checks(block: np.ndarray, cmap: ChannelMap, edges: Any, fs: float,
         if can_sync and not cflags:
             fit_rows.append(k)
         chans[role] = ChannelAnalysis(role, dict.fromkeys(options.orders, NAN_PHASOR), cflags, mean,
-                                      message=cmsg, raw_min=lo[k], raw_max=hi[k])
+                                      message=cmsg, raw_min=lo, raw_max=hi)
     return stack, nan_rows, fit_rows, chans
 
 
@@ -379,32 +389,40 @@ def _phase_unc(freq: np.ndarray, amp: np.ndarray, chans: dict[str, ChannelAnalys
     noise = noise_floor(freq, amp, speed_hz, orders, change_hz)
     amps = np.abs(np.array([[chans[r].phasors[o] for o in orders] for r in roles],
                            dtype=np.complex128))
-    unc = phase_uncertainty(amps, noise, orders, speed_hz, fs, digital)
+    unc = phase_uncertainty(amps, noise, orders, speed_hz, fs, digital).tolist()
     for k in fit_rows:
-        chans[roles[k]].phase_unc = {o: float(u) for o, u in zip(orders, unc[k], strict=True)
+        chans[roles[k]].phase_unc = {o: u for o, u in zip(orders, unc[k], strict=True)
                                      if math.isfinite(u)}
 
 
 def _full_spectra(rows_rfft: np.ndarray, n: int, roles: tuple[str, ...], nan_rows: np.ndarray,
-                  fs: float, speed_hz: float, change_hz: float, options: ProcessOptions
+                  fs: float, speed_hz: float, change_hz: float, options: ProcessOptions,
+                  max_hz: float | None = None
                   ) -> tuple[np.ndarray | None, dict[str, np.ndarray], dict[str, PlaneWhirl]]:
     """Each plane's full spectrum (float32 amplitudes) and sub-synchronous peak.
 
     Built from the probes' one-sided transforms the window's spectra already took
-    (:func:`postproc.fullspectrum.full_from_rfft`), not from a second transform.
+    (:func:`postproc.fullspectrum.full_from_rfft`), not from a second transform;
+    with ``max_hz``, up to two bins past ``|f| = max_hz`` (a spectrum interpolated
+    onto another grid finds its neighbours) and 8 bins past the whirl search band
+    (the search reads its band and the bins around the peak).
     """
     freq = None
     full: dict[str, np.ndarray] = {}
     whirl: dict[str, PlaneWhirl] = {}
     if n < 8:
         return freq, full, whirl
+    if max_hz is not None:
+        max_hz += 2 * fs / n
+        if math.isfinite(speed_hz):
+            max_hz = max(max_hz, options.subsync_band[1] * speed_hz + 8 * fs / n)
     for plane, (rx, ry) in PLANES.items():
         if rx not in roles or ry not in roles:
             continue
         ix, iy = roles.index(rx), roles.index(ry)
         if nan_rows[ix] or nan_rows[iy]:
             continue
-        spec = full_from_rfft(rows_rfft[ix], rows_rfft[iy], n, fs)
+        spec = full_from_rfft(rows_rfft[ix], rows_rfft[iy], n, fs, max_hz=max_hz)
         freq = spec.freq_hz
         full[plane] = spec.amp.astype(np.float32, copy=False)
         pk = whirl_peak(spec, speed_hz, min_ratio=options.subsync_band[0],

@@ -124,6 +124,26 @@ def _proj_tiles(blk: np.ndarray, x: np.ndarray, off: int, nb: int, m: int, g: np
             c0 += 1
 
 
+@njit(cache=True, inline="always")
+def _times(qr: np.ndarray, qi: np.ndarray, mr: np.ndarray, mi: np.ndarray, pr: np.ndarray,
+           pi: np.ndarray, br: np.ndarray, bi: np.ndarray, nb: int) -> None:
+    """``p = q · m`` over ``nb`` samples (complex, as real/imaginary arrays) into ``p`` and ``b``.
+
+    Inlined: where ``q`` is ``p`` (in place) the compiler sees one array read
+    and written, which vectorises; a choice between arrays made inside the
+    loop's caller would need a run-time overlap test that an in-place pass fails.
+    """
+    for s in range(nb):
+        a = qr[s]
+        b = qi[s]
+        c_ = a * mr[s] - b * mi[s]
+        d_ = a * mi[s] + b * mr[s]
+        pr[s] = c_
+        pi[s] = d_
+        br[s] = c_
+        bi[s] = d_
+
+
 @njit(cache=True)
 def design_fit(coef: np.ndarray, tc: float, half: float, dt: float, steps: np.ndarray,
                q: int, x: np.ndarray, g: np.ndarray) -> None:
@@ -211,30 +231,65 @@ def design_fit(coef: np.ndarray, tc: float, half: float, dt: float, steps: np.nd
                         zr[j] = zt_r[s, c]
                         zi[j] = zt_i[s, c]
             for s in range(nb):
-                pr[s] = 1.0
-                pi[s] = 0.0
                 z2r[s] = zr[s] * zr[s] - zi[s] * zi[s]
                 z2i[s] = 2.0 * zr[s] * zi[s]
+            # the harmonic phasor p = z^m_done: z and z² are the arrays above (1·z and
+            # z·z give exactly those values), beyond them it is kept in pr, pi
             m_done = 0
-            for i in range(steps.size):
+            i = 0
+            while i < steps.size:
                 row = 3 + 2 * i
                 br = blk[row]
                 bi = blk[row + 1]
                 while m_done < steps[i]:
                     # two harmonics at a time by exp(2iθ/q), else one by exp(iθ/q)
                     two = steps[i] - m_done >= 2
+                    step = 2 if two else 1
+                    nxt = m_done + step
+                    if nxt <= 2:
+                        m_done = nxt
+                        continue
                     mr = z2r if two else zr
                     mi = z2i if two else zi
+                    if m_done <= 2:   # the first product, from z or z² into pr, pi
+                        if m_done == 1:
+                            _times(zr, zi, mr, mi, pr, pi, br, bi, nb)
+                        else:
+                            _times(z2r, z2i, mr, mi, pr, pi, br, bi, nb)
+                        m_done = nxt
+                    elif nxt == steps[i] and i + 1 < steps.size and steps[i + 1] - nxt == step:
+                        # this product ends order i and one more by the same multiplier
+                        # ends order i + 1: both in one pass (p stays in registers)
+                        b2r = blk[row + 2]
+                        b2i = blk[row + 3]
+                        for s in range(nb):
+                            a = pr[s]
+                            b = pi[s]
+                            m_r = mr[s]
+                            m_i = mi[s]
+                            c_ = a * m_r - b * m_i
+                            d_ = a * m_i + b * m_r
+                            br[s] = c_
+                            bi[s] = d_
+                            e_ = c_ * m_r - d_ * m_i
+                            f_ = c_ * m_i + d_ * m_r
+                            pr[s] = e_
+                            pi[s] = f_
+                            b2r[s] = e_
+                            b2i[s] = f_
+                        m_done = nxt + step
+                        i += 1
+                        break
+                    else:   # in place
+                        _times(pr, pi, mr, mi, pr, pi, br, bi, nb)
+                        m_done = nxt
+                if m_done <= 2:   # this order's rows are z or z² themselves
+                    qr = zr if m_done == 1 else z2r
+                    qi = zi if m_done == 1 else z2i
                     for s in range(nb):
-                        a = pr[s]
-                        b = pi[s]
-                        c_ = a * mr[s] - b * mi[s]
-                        d_ = a * mi[s] + b * mr[s]
-                        pr[s] = c_
-                        pi[s] = d_
-                        br[s] = c_
-                        bi[s] = d_
-                    m_done += 2 if two else 1
+                        br[s] = qr[s]
+                        bi[s] = qi[s]
+                i += 1
         if nb < _FIT_BLOCK:
             blk[:, nb:] = 0.0
         _gram_tiles(blk, nb, m, acc)
