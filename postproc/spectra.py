@@ -370,9 +370,13 @@ def pool_bins(freq_hz: np.ndarray, amp: np.ndarray, bin_hz: float, n_bins: int) 
     k = (np.asarray(freq_hz) // bin_hz).astype(np.int64)
     ok = (k >= 0) & (k < n_bins)
     out = np.zeros((a.shape[0], n_bins))
-    vals = np.where(np.isfinite(a[:, ok]), a[:, ok], 0.0)
-    for row in range(a.shape[0]):
-        np.maximum.at(out[row], k[ok], vals[row])
+    kk = k[ok]
+    if kk.size:
+        vals = np.where(np.isfinite(a[:, ok]), a[:, ok], 0.0)
+        # the frequencies increase, so each display bin's lines are one run: one
+        # reduction per run and row (a bin's maximum, never below the 0 it starts at)
+        starts = np.flatnonzero(np.r_[True, kk[1:] != kk[:-1]])
+        out[:, kk[starts]] = np.maximum(np.maximum.reduceat(vals, starts, axis=1), 0.0)
     return out[0] if np.ndim(amp) == 1 else out
 
 

@@ -187,3 +187,24 @@ def test_hann_window___any_length___bit_identical_to_scipy_get_window(n: int) ->
 
     np.testing.assert_array_equal(window_values("hann", n),
                                   scipy.signal.get_window("hann", n, fftbins=True))
+
+
+@pytest.mark.parametrize(("n", "bin_hz", "n_bins"), [(2001, 5.0, 300), (2001, 37.3, 40),
+                                                     (300, 1.0, 500), (7, 10.0, 3)])
+def test_pool_bins___against_a_bin_by_bin_maximum___nan_ignored_empty_bins_zero(n, bin_hz,
+                                                                                 n_bins):
+    from postproc.spectra import pool_bins
+
+    rng = np.random.default_rng(n)
+    freq = np.linspace(0.0, 2.5 * n, n)
+    amp = rng.random((6, n)).astype(np.float32)
+    amp[rng.random(amp.shape) < 0.05] = np.nan
+    want = np.zeros((6, n_bins))
+    for b in range(n_bins):
+        sel = (freq >= b * bin_hz) & (freq < (b + 1) * bin_hz)
+        if sel.any():
+            want[:, b] = np.max(np.where(sel & np.isfinite(amp), amp, 0.0), axis=1)
+    got = pool_bins(freq, amp, bin_hz, n_bins)
+    assert got.shape == (6, n_bins)
+    np.testing.assert_array_equal(got, want)
+    np.testing.assert_array_equal(pool_bins(freq, amp[2], bin_hz, n_bins), want[2])
