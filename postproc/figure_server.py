@@ -43,7 +43,6 @@ _POLL_S = 0.2
 """How often :meth:`FigureServer.wait` checks that the server is still alive."""
 
 
-
 class FigureServer:
     """A forked process drawing :func:`postproc.figures.write_figures` for this one.
 
