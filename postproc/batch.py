@@ -169,7 +169,12 @@ def write_outputs(result: ProcessResult, out_dir: str | Path, *, figure_workers:
         tables()
     else:
         if drawing:
-            tables()
+            try:
+                tables()
+            except Exception:
+                with contextlib.suppress(RuntimeError):
+                    server.wait()   # collect the job: the next input needs the server free
+                raise
             drawn = server.wait()
         else:
             from postproc import figures  # matplotlib: only where figures are drawn

@@ -186,3 +186,31 @@ def test_figure_server___closed_at_once_or_while_warming_up___ends_quietly(capfd
     assert time.perf_counter() - t0 < 1.0
     assert not server.alive
     assert capfd.readouterr().err == ""
+
+
+def test_serial_run___tables_of_one_input_fail___the_next_input_still_gets_its_figures(
+        processed, tmp_path, monkeypatch):
+    """A failure while the server draws must not leave its job pending for the next input."""
+    import postproc.batch as batch
+
+    out, _ = processed
+    inputs = []
+    for k in range(2):
+        shutil.copy(out.parent / "run.h5", tmp_path / f"in{k}.h5")
+        inputs.append(tmp_path / f"in{k}.h5")
+    calls = []
+    real = batch.write_tables
+
+    def flaky(result, folder):
+        calls.append(folder)
+        if len(calls) == 1:
+            raise OSError(28, "No space left on device")
+        return real(result, folder)
+
+    monkeypatch.setattr(batch, "write_tables", flaky)
+    stream = io.StringIO()
+    status, results = process_inputs(inputs, tmp_path / "out", ProcessOptions(), stream=stream)
+    text = stream.getvalue()
+    assert status == 1 and "in0.h5: error: OSError" in text and "No space left" in text
+    assert [r.source for r in results] == [str(inputs[1])]
+    assert {f"{s}.png" for s in DEFAULT} <= {p.name for p in (tmp_path / "out" / "in1").iterdir()}
