@@ -187,6 +187,39 @@ def test_workers_2___tables_identical_to_serial_and_index_over_inputs(two_inputs
     assert "peak 1X Front" in html and "τ (s)" in html and "whirl onset" in html
 
 
+def test_command_workers_2___forked_workers___tables_identical_to_serial(two_inputs):
+    """The command run from a shell is single-threaded, so its workers are forked."""
+    d, serial = two_inputs
+    out = d / "par_cli"
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)}
+    code = ("import sys, postproc.batch as b; from postproc.cli import main; ctx = b._pool_context; "
+            "b._pool_context = lambda: print('start method', ctx().get_start_method(), "
+            "file=sys.stderr) or ctx(); sys.exit(main(sys.argv[1:]))")
+    proc = subprocess.run([sys.executable, "-c", code, "process", str(d / "a.h5"),
+                           str(d / "b.h5"), "--out", str(out), "--workers", "2", "--no-figures",
+                           "--no-progress"], capture_output=True, text=True, env=env, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    assert "start method fork" in proc.stderr and "Traceback" not in proc.stderr
+    _same_tables(serial, out)
+
+
+def test_pool_context___another_thread_running___spawn_not_fork():
+    import threading
+
+    from postproc.batch import _pool_context
+
+    stop = threading.Event()
+    t = threading.Thread(target=stop.wait)
+    t.start()
+    try:
+        assert _pool_context().get_start_method() == "spawn"
+    finally:
+        stop.set()
+        t.join()
+    if threading.active_count() == 1:
+        assert _pool_context().get_start_method() == "fork"
+
+
 def test_dask_localcluster_loopback___tables_identical_to_serial(two_inputs):
     import distributed  # a dependency of the project: never skipped
     d, serial = two_inputs
