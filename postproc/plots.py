@@ -414,9 +414,8 @@ def _pool(freq: np.ndarray, amp: np.ndarray, max_bins: int = 900) -> tuple[np.nd
     pixel must not vanish in the rendering); returns (bin edges, pooled amplitudes, float64)."""
     m = freq.size
     k = max(int(np.ceil(m / max_bins)), 1)
-    amp = np.asarray(amp, dtype=np.float64)   # pool_bins' maximum.at is slow across dtypes
-    if k == 1 or not amp.size:
-        return cell_edges(freq), amp
+    if k == 1 or not np.size(amp):
+        return cell_edges(freq), np.asarray(amp, dtype=np.float64)
     df = float(freq[1] - freq[0])
     n_bins = int(np.ceil((freq[-1] + 0.5 * df) / (k * df)))
     return np.arange(n_bins + 1) * k * df, pool_bins(freq, amp, k * df, n_bins)
