@@ -323,12 +323,9 @@ def polar_figure(result: ProcessResult, order: float = 1.0) -> Figure:
         colour = PLANE_COLOUR[plane]
         taken: list[tuple[float, float]] = []
         drawn_th, drawn_r = [], []
-        r_top = max((float(np.nanmax(_arrays(result, r, order)[1], initial=0.0))
-                     for r in PLANES[plane] if r in result.roles), default=0.0)
-        for role in PLANES[plane]:
-            if role not in result.roles:
-                continue
-            s, a, ph = _arrays(result, role, order)
+        curves = {r: _arrays(result, r, order) for r in PLANES[plane] if r in result.roles}
+        r_top = max((float(np.nanmax(c[1], initial=0.0)) for c in curves.values()), default=0.0)
+        for role, (s, a, ph) in curves.items():
             ok = _finite(s, a, ph)
             # theta_direction=-1 draws +angle clockwise; a lag (negative phase) must go
             # clockwise, so plot the lag −phase as the angle.
